@@ -1,0 +1,152 @@
+"""The control laws of eqs. (11)-(14), (29)-(31) as compiled functions on arrays.
+
+Single input (the depth plane has one stern-plane angle): s, K, K*, B2, P are scalars here;
+the design functions keep the general matrix form. The controller sees the error state
+e = x - x_ref with x_ref = [0, 0, 0, z_ref] (an equilibrium of eq. (4) for any z_ref).
+
+Controller state (a float64 vector of length ``STATE_SIZE``):
+``[u_cr, s_prev, s_dot_filtered, started]``; only the AFSMC uses it.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..design import SMCDesign
+from ..fuzzy.engine import FisArrays, evaluate
+
+KIND_SMC, KIND_AFSMC = 0, 1
+STATE_SIZE = 4
+U_CR, S_PREV, S_DOT, STARTED = 0, 1, 2, 3
+INFO_SIZE = 4
+INFO_S, INFO_U_EQ, INFO_U_CR, INFO_S_DOT = 0, 1, 2, 3
+
+
+class SlidingArrays(NamedTuple):
+    """Scalar/array form of an :class:`SMCDesign` for compiled code."""
+
+    M: np.ndarray      # (4, 4)
+    C1: np.ndarray     # (3,)
+    L: np.ndarray      # (3,)
+    K: float
+    K_star: float
+    B2: float
+    P: float
+    rho: float
+    sigma: float
+    r_D2: float
+
+
+class AfsmcGains(NamedTuple):
+    """Scalings of the two fuzzy units (paper: k1 = 1.5, k2 = 1, k3 = 30, a1 = 1, a2 = 2) and
+    the time constant of the s_dot filter (reading R11)."""
+
+    k1: float = 1.5
+    k2: float = 1.0
+    k3: float = 30.0
+    a1: float = 1.0
+    a2: float = 2.0
+    tau_sdot: float = 0.02
+
+
+class AfsmcArrays(NamedTuple):
+    main: FisArrays
+    aux: FisArrays
+    gains: AfsmcGains
+
+
+def sliding_arrays(d: SMCDesign) -> SlidingArrays:
+    """Pack a single-input design for compiled code."""
+    if d.B2.shape != (1, 1):
+        raise ValueError("compiled laws are single-input; B2 must be 1x1")
+    return SlidingArrays(np.ascontiguousarray(d.M), np.ascontiguousarray(d.C1[0]),
+                         np.ascontiguousarray(d.L[0]), float(d.K[0, 0]), float(d.K_star[0, 0]),
+                         float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2)
+
+
+@njit(cache=True)
+def sliding_variable(sa, e, x1):
+    """x_hat = M e (eq. (6)) into x1 (the first three components); returns
+    s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
+    s = 0.0
+    for r in range(3):
+        acc = 0.0
+        for c in range(4):
+            acc += sa.M[r, c] * e[c]
+        x1[r] = acc
+        s += sa.C1[r] * acc
+    x2 = 0.0
+    for c in range(4):
+        x2 += sa.M[3, c] * e[c]
+    return s + x2
+
+
+@njit(cache=True)
+def equivalent_control(sa, x1, s):
+    """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
+    acc = (sa.K - sa.K_star) * s
+    for r in range(3):
+        acc += sa.L[r] * x1[r]
+    return -acc / sa.B2
+
+
+@njit(cache=True)
+def robust_control(sa, s):
+    """u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s   (eq. (14))."""
+    v = sa.B2 * sa.P * s
+    return -(1.0 + sa.rho / (abs(v) + sa.sigma)) * v / sa.r_D2
+
+
+@njit(cache=True)
+def filtered_s_dot(s, dt, tau, state):
+    """s_dot from the measured s: backward difference through a first-order low-pass filter
+    of time constant tau (discretised by backward Euler; reading R11). Updates state."""
+    if state[STARTED] == 0.0:
+        state[S_PREV] = s
+        state[S_DOT] = 0.0
+        state[STARTED] = 1.0
+        return 0.0
+    raw = (s - state[S_PREV]) / dt
+    state[S_DOT] += dt / (tau + dt) * (raw - state[S_DOT])
+    state[S_PREV] = s
+    return state[S_DOT]
+
+
+@njit(cache=True)
+def fuzzy_rate(ap, B2, s, s_dot):
+    """u_cr' = sign(B2) k3 a3 W1^T Phi1(k1 s, k2 s_dot), a3 = W2^T Phi2(a1 s, a2 s_dot)
+    (eq. (29) with the reading R10 of how k3 and a3 combine). sign(B2) makes the law
+    independent of the sign the transform gives B2."""
+    g = ap.gains
+    y = evaluate(ap.main, g.k1 * s, g.k2 * s_dot)
+    a3 = evaluate(ap.aux, g.a1 * s, g.a2 * s_dot)
+    return math.copysign(1.0, B2) * g.k3 * a3 * y
+
+
+@njit(cache=True)
+def control_step(kind, sa, ap, e, dt, state, info):
+    """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
+
+    ``state`` (length STATE_SIZE) is updated in place; ``info`` receives s, u_eq, u_cr, s_dot
+    (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
+    uses it).
+    For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
+    integral in eq. (29)).
+    """
+    x1 = np.empty(3)
+    s = sliding_variable(sa, e, x1)
+    u_eq = equivalent_control(sa, x1, s)
+    s_dot = filtered_s_dot(s, dt, ap.gains.tau_sdot, state)
+    if kind == KIND_SMC:
+        u_cr = robust_control(sa, s)
+    else:
+        u_cr = state[U_CR]
+        state[U_CR] = u_cr + dt * fuzzy_rate(ap, sa.B2, s, s_dot)
+    info[INFO_S] = s
+    info[INFO_U_EQ] = u_eq
+    info[INFO_U_CR] = u_cr
+    info[INFO_S_DOT] = s_dot
+    return u_cr + u_eq

@@ -1,0 +1,7 @@
+"""Layer 2: pure design functions. Each returns its diagnostics (poles, residuals)."""
+from .regular_form import RegularForm, paper_transform, qr_transform, regular_form
+from .smc import SMCDesign, smc_design, solve_riccati
+from .surface import SlidingSurface, sliding_surface
+
+__all__ = ["RegularForm", "paper_transform", "qr_transform", "regular_form", "SlidingSurface",
+           "sliding_surface", "SMCDesign", "smc_design", "solve_riccati"]

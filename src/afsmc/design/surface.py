@@ -1,0 +1,68 @@
+"""Sliding surface of eq. (9): s = C1 x1_hat + C2 x2_hat, C2 = I.
+
+On s = 0, x1_hat' = (A11 - A12 C1) x1_hat (from eq. (8) with x2_hat = -C1 x1_hat), so the
+sliding-mode poles are eig(A11 - A12 C1); the paper's "|lambda I + (A11 - A12 C1)| = 0" is
+read as placing those poles (docs/paper-reading.md, R6).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import place_poles
+
+from ..errors import DesignError
+from .regular_form import RegularForm
+
+
+@dataclass(frozen=True)
+class SlidingSurface:
+    """Result of :func:`sliding_surface`.
+
+    Attributes
+    ----------
+    C1 : ndarray (m, n-m)
+    poles : ndarray (complex)   achieved sliding-mode poles eig(A11 - A12 C1)
+    requested : ndarray or None  the poles asked for (pole placement), else None
+    placement_error : float      max distance between requested and achieved poles (0 if given C1)
+    """
+
+    C1: np.ndarray
+    poles: np.ndarray
+    requested: np.ndarray | None
+    placement_error: float
+
+
+def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
+    """Sliding surface of eq. (9) from a given ``C1`` or by placing ``poles``.
+
+    Exactly one of ``C1`` and ``poles`` must be given. The surface is refused
+    (:class:`DesignError`) unless every sliding-mode pole has a negative real part.
+    """
+    if (C1 is None) == (poles is None):
+        raise DesignError("sliding_surface: give exactly one of C1 and poles")
+    m, k = rf.B2.shape[0], rf.n1
+    requested = None
+    if poles is not None:
+        requested = np.sort_complex(np.asarray(poles, dtype=complex).reshape(-1))
+        if requested.shape != (k,):
+            raise DesignError(f"sliding_surface: need {k} poles, found {requested.shape[0]}")
+        _refuse_unstable(requested, "requested")
+        ctrb = np.hstack([np.linalg.matrix_power(rf.A11, i) @ rf.A12 for i in range(k)])
+        if np.linalg.matrix_rank(ctrb) < k:
+            raise DesignError("sliding_surface: (A11, A12) is not controllable, "
+                              "the sliding-mode poles cannot be placed")
+        C1 = place_poles(rf.A11, rf.A12, requested).gain_matrix
+    C1 = np.asarray(C1, dtype=float).reshape(m, k)
+    achieved = np.sort_complex(np.linalg.eigvals(rf.A11 - rf.A12 @ C1))
+    _refuse_unstable(achieved, f"achieved (C1 = {C1.ravel().tolist()})")
+    err = 0.0 if requested is None else float(np.abs(achieved - requested).max())
+    C1.setflags(write=False)
+    return SlidingSurface(C1=C1, poles=achieved, requested=requested, placement_error=err)
+
+
+def _refuse_unstable(poles: np.ndarray, which: str) -> None:
+    if np.any(poles.real >= 0):
+        raise DesignError(f"sliding_surface: {which} sliding-mode poles "
+                          f"{np.round(poles, 4).tolist()} are not all in the open left "
+                          "half-plane; the sliding mode would not converge")

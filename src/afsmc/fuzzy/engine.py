@@ -1,0 +1,122 @@
+"""Compiled two-input fuzzy inference (eqs. (27)-(28)) on plain arrays.
+
+The functions here are the only implementation of the inference; :class:`FuzzySystem` and the
+controllers call them, compiled by numba, and the tests call their ``py_func`` to check that
+the compiled and the plain-Python evaluation agree.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .membership import memberships, trapezoid
+
+AND_PRODUCT, AND_MIN = 0, 1
+DEFUZZ_WEIGHTED_CENTRE, DEFUZZ_CENTROID = 0, 1
+
+
+class FisArrays(NamedTuple):
+    """Array form of a two-input fuzzy system, as the compiled code sees it."""
+
+    in1: np.ndarray        # (n1, 4) trapezoids
+    in2: np.ndarray        # (n2, 4)
+    lo1: float
+    hi1: float
+    lo2: float
+    hi2: float
+    rules: np.ndarray      # (n1, n2) int64: output term index, -1 = no rule
+    out_mf: np.ndarray     # (no, 4)
+    out_centre: np.ndarray  # (no,)
+    and_method: int        # AND_PRODUCT or AND_MIN
+    defuzzifier: int       # DEFUZZ_WEIGHTED_CENTRE or DEFUZZ_CENTROID
+    grid: np.ndarray       # output universe samples for the centroid
+    fallback: float        # output when no rule fires
+
+
+@njit(cache=True)
+def firing_strengths(fis, x1, x2, w):
+    """Rule firing strengths into ``w`` (n1, n2) for inputs clipped to the universes.
+
+    phi_j(x) = mu_A1j(x1) mu_A2j(x2) (eq. (27)) with the product AND, or the minimum.
+    Returns the sum of strengths.
+    """
+    n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
+    m1 = np.empty(n1)
+    m2 = np.empty(n2)
+    memberships(min(max(x1, fis.lo1), fis.hi1), fis.in1, m1)
+    memberships(min(max(x2, fis.lo2), fis.hi2), fis.in2, m2)
+    total = 0.0
+    for i in range(n1):
+        for j in range(n2):
+            if fis.rules[i, j] < 0:
+                w[i, j] = 0.0
+                continue
+            if fis.and_method == AND_PRODUCT:
+                w[i, j] = m1[i] * m2[j]
+            else:
+                w[i, j] = min(m1[i], m2[j])
+            total += w[i, j]
+    return total
+
+
+@njit(cache=True)
+def _weighted_centre(fis, w, total):
+    """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis)."""
+    acc = 0.0
+    for i in range(w.shape[0]):
+        for j in range(w.shape[1]):
+            if w[i, j] > 0.0:
+                acc += w[i, j] * fis.out_centre[fis.rules[i, j]]
+    return acc / total
+
+
+@njit(cache=True)
+def _centroid(fis, w):
+    """Mamdani: min implication, max aggregation, centroid over the sampled output universe."""
+    no = fis.out_mf.shape[0]
+    level = np.zeros(no)
+    for i in range(w.shape[0]):
+        for j in range(w.shape[1]):
+            k = fis.rules[i, j]
+            if k >= 0 and w[i, j] > level[k]:
+                level[k] = w[i, j]
+    num = 0.0
+    den = 0.0
+    for g in range(fis.grid.shape[0]):
+        y = fis.grid[g]
+        mu = 0.0
+        for k in range(no):
+            if level[k] > 0.0:
+                m = fis.out_mf[k]
+                d = min(level[k], trapezoid(y, m[0], m[1], m[2], m[3]))
+                if d > mu:
+                    mu = d
+        num += y * mu
+        den += mu
+    if den <= 0.0:
+        return fis.fallback
+    return num / den
+
+
+@njit(cache=True)
+def evaluate(fis, x1, x2):
+    """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
+    where no rule fires gives ``fis.fallback``."""
+    if not (np.isfinite(x1) and np.isfinite(x2)):
+        return fis.fallback
+    w = np.empty((fis.in1.shape[0], fis.in2.shape[0]))
+    total = firing_strengths(fis, x1, x2, w)
+    if total <= 0.0:
+        return fis.fallback
+    if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
+        return _weighted_centre(fis, w, total)
+    return _centroid(fis, w)
+
+
+@njit(cache=True, nogil=True)
+def evaluate_batch(fis, x1, x2, out):
+    """:func:`evaluate` over arrays."""
+    for k in range(x1.shape[0]):
+        out[k] = evaluate(fis, x1[k], x2[k])

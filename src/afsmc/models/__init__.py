@@ -1,0 +1,6 @@
+"""Layer 1: vehicle models built from parameter sets (linear eqs. (3)-(4), uncertain eq. (5))."""
+from .linear import DEFAULT_SPEED, LinearModel, linear_model
+from .uncertainty import Uncertainty, no_uncertainty, paper_uncertainty
+
+__all__ = ["DEFAULT_SPEED", "LinearModel", "linear_model", "Uncertainty", "no_uncertainty",
+           "paper_uncertainty"]

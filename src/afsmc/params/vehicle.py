@@ -1,0 +1,164 @@
+"""Vehicle parameter sets: loading, validation and the frozen :class:`VehicleParams`.
+
+Parameter files are TOML, grouped in tables (``rigid_body``, ``added_mass``,
+``linear_damping``, ``quadratic_damping``, ``fins``), SI units, radians. A file is either
+fully valid or refused with an :class:`afsmc.errors.InputError` that names the file, the key,
+what was expected and what was found.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+SCHEMA_VERSION = 1
+
+# table -> key -> (constraint, description). Constraint is "positive", "negative", "any".
+_SCHEMA: dict[str, dict[str, str]] = {
+    "rigid_body": {"mass": "positive", "weight": "positive", "buoyancy": "positive",
+                   "I_yy": "positive", "x_G": "any", "z_G": "any", "x_B": "any", "z_B": "any"},
+    "added_mass": {"Z_wdot": "nonpositive", "Z_qdot": "any", "M_wdot": "any",
+                   "M_qdot": "nonpositive"},
+    "linear_damping": {"Z_uw": "any", "Z_uq": "any", "M_uw": "any", "M_uq": "any"},
+    "quadratic_damping": {"Z_ww": "nonpositive", "Z_qq": "any", "M_ww": "any",
+                          "M_qq": "nonpositive"},
+    "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
+}
+_EXPECT = {"positive": "a finite number > 0", "nonpositive": "a finite number <= 0 "
+           "(hydrodynamic added mass / damping opposes motion)", "any": "a finite number"}
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Vertical-plane parameters of an AUV (SI units, radians). Immutable.
+
+    Names follow Prestero (2001): ``Z_ww`` is Z_w|w|, ``Z_uu_ds`` is Z_uu_delta_s, etc.
+    """
+
+    name: str
+    source: str
+    mass: float
+    weight: float
+    buoyancy: float
+    I_yy: float
+    x_G: float
+    z_G: float
+    x_B: float
+    z_B: float
+    Z_wdot: float
+    Z_qdot: float
+    M_wdot: float
+    M_qdot: float
+    Z_uw: float
+    Z_uq: float
+    M_uw: float
+    M_uq: float
+    Z_ww: float
+    Z_qq: float
+    M_ww: float
+    M_qq: float
+    Z_uu_ds: float
+    M_uu_ds: float
+
+    @property
+    def R(self) -> np.ndarray:
+        """Rigid-body plus added-mass inertia block R of eq. (3)."""
+        return np.array([[self.mass - self.Z_wdot, -self.Z_qdot],
+                         [-self.M_wdot, self.I_yy - self.M_qdot]])
+
+    def replace(self, **changes: float) -> "VehicleParams":
+        """A copy with some coefficients changed, validated like a file."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = set(changes) - set(data)
+        if unknown:
+            raise InputError("<argument>", sorted(unknown)[0], "a VehicleParams field",
+                             "an unknown name")
+        data.update(changes)
+        return _validated(data, "<argument>")
+
+
+def available_parameter_sets() -> list[str]:
+    """Names of the parameter sets shipped with the package."""
+    folder = resources.files("afsmc.params") / "data"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_vehicle_params(name_or_path: str | Path) -> VehicleParams:
+    """Load a shipped parameter set by name (``"chen2019"``) or a TOML file by path."""
+    text, source = _read(name_or_path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, "<file>", "valid TOML", f"a syntax error ({exc})") from None
+    return _from_raw(raw, source)
+
+
+def _read(name_or_path: str | Path) -> tuple[str, str]:
+    name = str(name_or_path)
+    if name in available_parameter_sets():
+        res = resources.files("afsmc.params") / "data" / f"{name}.toml"
+        return res.read_text(encoding="utf-8"), f"{name}.toml (shipped)"
+    path = Path(name)
+    if not path.is_file():
+        raise InputError(name, "<file>", "a shipped parameter set "
+                         f"({', '.join(available_parameter_sets())}) or an existing TOML file",
+                         "no such set or file")
+    return path.read_text(encoding="utf-8"), str(path)
+
+
+def _from_raw(raw: dict, source: str) -> VehicleParams:
+    version = raw.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise InputError(source, "schema_version", f"{SCHEMA_VERSION}", repr(version))
+    data: dict[str, object] = {}
+    for meta in ("name", "source"):
+        value = raw.get(meta)
+        if not isinstance(value, str) or not value:
+            raise InputError(source, meta, "a non-empty string", repr(value))
+        data[meta] = value
+    allowed = set(_SCHEMA) | {"schema_version", "name", "source"}
+    for key in raw:
+        if key not in allowed:
+            raise InputError(source, key, f"one of {sorted(allowed)}", "an unknown key")
+    for table, keys in _SCHEMA.items():
+        section = raw.get(table)
+        if not isinstance(section, dict):
+            raise InputError(source, table, "a table of coefficients", repr(section))
+        for key in section:
+            if key not in keys:
+                raise InputError(source, f"{table}.{key}", f"one of {sorted(keys)}",
+                                 "an unknown key")
+        for key in keys:
+            if key not in section:
+                raise InputError(source, f"{table}.{key}", _EXPECT[keys[key]], "nothing (missing)")
+            data[key] = section[key]
+    return _validated(data, source)
+
+
+def _validated(data: dict, source: str) -> VehicleParams:
+    keyed = {k: f"{t}.{k}" for t, ks in _SCHEMA.items() for k in ks}
+    for key, constraint in ((k, c) for ks in _SCHEMA.values() for k, c in ks.items()):
+        value = data[key]
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        if ok and constraint == "positive":
+            ok = value > 0
+        if ok and constraint == "nonpositive":
+            ok = value <= 0
+        if not ok:
+            raise InputError(source, keyed[key], _EXPECT[constraint], repr(value))
+        data[key] = float(value)
+    params = VehicleParams(**data)
+    R = params.R
+    det = float(np.linalg.det(R))
+    scale = float(np.abs(R).max()) ** 2
+    if not abs(det) > 1e-9 * scale:
+        raise InputError(source, "added_mass / rigid_body (matrix R of eq. (3))",
+                         "an invertible R = [[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]",
+                         f"det(R) = {det:.3g} (singular)")
+    return params
