@@ -1,0 +1,90 @@
+"""Figures: time responses (Figures 5, 6), membership functions (3, 4), control surface."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..fuzzy import FuzzySystem, TermSet  # noqa: E402
+from ..sim import SimResult  # noqa: E402
+
+
+def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
+    """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
+    A run that diverged is drawn up to its divergence and marked."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    for label, res in runs:
+        ser = res.series(0)
+        if res.status[0].value != "ok":
+            label = f"{label} ({res.message(0)})"
+        axes[0].plot(ser["t"], ser["z"], label=label)
+        axes[1].plot(ser["t"], ser["s"], label=label)
+        axes[2].plot(ser["t"], ser["u"], label=label)
+    ser = runs[0][1].series(0)
+    axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
+    axes[0].set_ylabel("depth z (m)")
+    axes[1].set_ylabel("sliding surface s")
+    axes[2].set_ylabel("control u = delta_s (rad)")
+    axes[2].set_xlabel("time (s)")
+    for ax, tag in zip(axes, "abc"):
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"({tag})", loc="left", fontsize=9)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
+    lo, hi = terms.universe
+    x = np.linspace(lo, hi, 2001)
+    mu = np.array([terms.degrees(v) for v in x])
+    for j, name in enumerate(terms.names):
+        ax.plot(x, mu[:, j], label=name)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("membership")
+    ax.set_ylim(-0.02, 1.08)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=len(terms.names))
+
+
+def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str]) -> Path:
+    """Input and output membership functions of a fuzzy unit (Figures 3, 4)."""
+    sets = [fis.input1, fis.output] if fis.input1 == fis.input2 else \
+        [fis.input1, fis.input2, fis.output]
+    fig, axes = plt.subplots(len(sets), 1, figsize=(8, 2.8 * len(sets)))
+    for ax, terms, label, tag in zip(axes, sets, labels, "abc"):
+        _plot_terms(ax, terms, label)
+        ax.set_title(f"({tag})", loc="left", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str],
+                         points: int = 121) -> Path:
+    """Output of a two-input unit over its input universes (as MATLAB's gensurf)."""
+    x1 = np.linspace(*fis.input1.universe, points)
+    x2 = np.linspace(*fis.input2.universe, points)
+    g1, g2 = np.meshgrid(x1, x2, indexing="ij")
+    y = fis(g1, g2)
+    fig = plt.figure(figsize=(8, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(g1, g2, y, cmap="viridis", linewidth=0, antialiased=True)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_zlabel(labels[2])
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

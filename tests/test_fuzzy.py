@@ -1,0 +1,146 @@
+"""Eqs. (26)-(28): the fuzzy engine against simpful, hand-derived values and properties."""
+import numpy as np
+import pytest
+import simpful as sf
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from afsmc.fuzzy import AndMethod, Defuzzifier, FuzzySystem, TermSet, trapezoid
+from afsmc.fuzzy import engine
+from afsmc.fuzzy.paper_units import TABLE1, TABLE2, TABLE2_PRINTED_ROWS, aux_unit, main_unit
+
+MAIN, AUX = main_unit(), aux_unit()
+
+
+def _simpful_twin(fis: FuzzySystem) -> sf.FuzzySystem:
+    """The same system built in simpful (weighted-average Sugeno, product AND)."""
+    fs = sf.FuzzySystem(operators=["AND_PRODUCT"], show_banner=False, verbose=False)
+
+    def variable(terms, name):
+        sets = []
+        for term, (a, b, c, d) in zip(terms.names, terms.mf):
+            pts = [[a, 0.0] if a < b else [a, 1.0], [b, 1.0], [c, 1.0], [d, 0.0] if c < d else [d, 1.0]]
+            uniq = [p for k, p in enumerate(pts) if k == 0 or p[0] != pts[k - 1][0]]
+            sets.append(sf.FuzzySet(points=uniq, term=term))
+        fs.add_linguistic_variable(name, sf.LinguisticVariable(sets, universe_of_discourse=list(terms.universe)))
+
+    variable(fis.input1, "x1")
+    variable(fis.input2, "x2")
+    for name, centre in zip(fis.output.names, fis.output.centres):
+        fs.set_crisp_output_value(name, float(centre))
+    rules = [f"IF (x1 IS {a}) AND (x2 IS {b}) THEN (y IS {fis.rules[i][j]})"
+             for i, a in enumerate(fis.input1.names) for j, b in enumerate(fis.input2.names)]
+    fs.add_rules(rules)
+    return fs
+
+
+@pytest.mark.parametrize("fis", [MAIN, AUX], ids=["main", "aux"])
+def test_weighted_centre_matches_simpful(fis, rng):
+    twin = _simpful_twin(fis)
+    (lo1, hi1), (lo2, hi2) = fis.input1.universe, fis.input2.universe
+    x1, x2 = rng.uniform(lo1, hi1, 300), rng.uniform(lo2, hi2, 300)
+    ours = fis(x1, x2)
+    for a, b, y in zip(x1, x2, ours):
+        twin.set_variable("x1", a)
+        twin.set_variable("x2", b)
+        assert abs(y - twin.Sugeno_inference(["y"])["y"]) < 1e-12
+
+
+def test_eq26_membership_shape():
+    t = TermSet.from_breakpoints(("N", "Z", "P"), (-2, -1, 0, 1, 2))
+    # shoulders: N = 1 on [-2, -1]; P = 1 on [1, 2]; triangles in between
+    assert t.degrees(-2).tolist() == [1, 0, 0] and t.degrees(-1.5).tolist() == [1, 0, 0]
+    assert t.degrees(-0.25) == pytest.approx([0.25, 0.75, 0])
+    assert t.degrees(0.0).tolist() == [0, 1, 0] and t.degrees(1.7).tolist() == [0, 0, 1]
+    # clipping: outside the universe behaves as its edge
+    assert t.degrees(-50).tolist() == [1, 0, 0] and t.degrees(9).tolist() == [0, 0, 1]
+    assert trapezoid(0.5, 0, 1, 1, 2) == 0.5 and trapezoid(3, 0, 1, 1, 2) == 0.0
+
+
+@pytest.mark.parametrize("fis", [MAIN, AUX], ids=["main", "aux"])
+def test_paper_term_sets_are_partitions_of_unity(fis, rng):
+    """Why the normalised weighted centre equals eq. (27) as printed: sum phi_j = 1."""
+    for x in rng.uniform(-6, 6, (200, 2)):
+        assert fis.strengths(*x).sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_hand_derived_main_unit_values():
+    # k1 s = 0.1 (PS 0.92, PM 0.08), k2 s_dot = 0.2 (PS 0.52, PM 0.48): Table 1 rows PS, PM
+    # give NM (PS,PS), NB (PS,PM), NB (PM,PS), NB (PM,PM)
+    w = {("PS", "PS"): 0.92 * 0.52, ("PS", "PM"): 0.92 * 0.48, ("PM", "PS"): 0.08 * 0.52,
+         ("PM", "PM"): 0.08 * 0.48}
+    expected = (w[("PS", "PS")] * -1.67 + (1 - w[("PS", "PS")]) * -2.0)
+    assert MAIN(0.1, 0.2) == pytest.approx(expected, abs=1e-12)
+    fired = MAIN.explain(0.1, 0.2)
+    assert [(r.input1, r.input2, r.output) for r in fired][0] == ("PS", "PS", "NM")
+    assert sum(r.strength for r in fired) == pytest.approx(1.0)
+    assert MAIN(0.0, 0.0) == 0.0 and MAIN(-2, -2) == 2.0 and MAIN(5, 5) == -2.0
+
+
+def test_compiled_equals_plain_python(rng):
+    arrays = MAIN.arrays
+    for x in rng.uniform(-2.5, 2.5, (100, 2)):
+        assert engine.evaluate(arrays, *x) == engine.evaluate.py_func(arrays, *x)
+
+
+def test_no_rule_fires_gives_fallback():
+    terms = TermSet.from_triangles(("A", "B"), ((0, 1, 2), (3, 4, 5)), universe=(0, 5))
+    out = TermSet.from_triangles(("Y",), ((0, 1, 2),))
+    fis = FuzzySystem(terms, terms, out, (("Y", None), (None, "Y")), fallback=-7.0)
+    assert fis(2.5, 2.5) == -7.0            # in the gap between A and B
+    assert fis(1.0, 4.0) == -7.0            # fires only cells without a rule
+    assert fis(1.0, 1.0) == pytest.approx(1.0)
+    assert fis(np.nan, 1.0) == -7.0 and MAIN(np.inf, 0.0) == 0.0
+
+
+def test_min_and_centroid_hand_value():
+    fis = main_unit(AndMethod.MIN, Defuzzifier.CENTROID)
+    # on ZE x ZE only ZE fires (strength 1): the centroid of ZE(-0.01, 0, 0.01) is 0
+    assert abs(fis(0.0, 0.0)) < 1e-12
+    # at (-2, -2) only PB fires with strength 1: centroid of the PB triangle (1.67, 2, 2.4)
+    assert fis(-2.0, -2.0) == pytest.approx((1.67 + 2 + 2.4) / 3, abs=2e-3)
+
+
+def test_tables_and_completion():
+    assert len(TABLE1) == 7 and all(len(r) == 7 for r in TABLE1)
+    flip = {"NB": "PB", "NM": "PM", "NS": "PS", "ZE": "ZE", "PS": "NS", "PM": "NM", "PB": "NB"}
+    assert all(TABLE1[i][j] == flip[TABLE1[6 - i][6 - j]] for i in range(7) for j in range(7))
+    # printed rows of Table 2 unchanged; completed rows symmetric in (s, s_dot) -> (-s, -s_dot)
+    assert TABLE2[:TABLE2_PRINTED_ROWS] == (("PB",) * 3, ("PB",) * 3, ("PB", "PB", "PM"))
+    assert all(TABLE2[i][j] == TABLE2[6 - i][2 - j] for i in range(7) for j in range(3))
+    assert AUX(0, 0) < AUX(0.25, 0) < AUX(5, 0) == 1.0   # small on the surface, large far
+
+
+def test_bad_rule_table():
+    with pytest.raises(ValueError, match="rules"):
+        FuzzySystem(MAIN.input1, MAIN.input2, MAIN.output, TABLE1[:3])
+    with pytest.raises(ValueError, match="output terms"):
+        FuzzySystem(MAIN.input1, MAIN.input2, MAIN.output, [["XX"] * 7] * 7)
+
+
+finite = st.floats(-3, 3, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(finite, finite)
+def test_output_within_centre_range(x1, x2):
+    for fis in (MAIN, AUX):
+        y = fis(x1, x2)
+        assert fis.output.centres.min() - 1e-12 <= y <= fis.output.centres.max() + 1e-12
+
+
+@settings(max_examples=300, deadline=None)
+@given(finite, finite)
+def test_odd_symmetry_of_table1(x1, x2):
+    assert MAIN(-x1, -x2) == pytest.approx(-MAIN(x1, x2), abs=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(finite, finite, st.floats(-1, 1), st.floats(-1, 1))
+def test_continuity(x1, x2, d1, d2):
+    """Lipschitz: the steepest slope of a product of piecewise-linear partitions is bounded by
+    (output span) x (largest membership slope) per input."""
+    h = 1e-6
+    slope = (4.0) * (1 / 0.08)                       # span of centres x 1 / narrowest term
+    y0, y1 = MAIN(x1, x2), MAIN(x1 + h * d1, x2 + h * d2)
+    assert abs(y1 - y0) <= 2 * slope * h * (abs(d1) + abs(d2)) + 1e-12

@@ -1,0 +1,112 @@
+"""The batch simulator: RK4 order, zero-order hold, batching, divergence, metrics (eq. (32))."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from afsmc.control import AFSMC, SMC
+from afsmc.errors import InputError
+from afsmc.models import Uncertainty, no_uncertainty, paper_uncertainty
+from afsmc.sim import RunStatus, plant_batch, rk4_step, simulate
+from afsmc.sim.online_metrics import metrics_of_series
+
+X0 = np.array([0.02, 0.04, 0.1, 2.0])
+
+
+def test_rk4_fourth_order(model):
+    pb = plant_batch(model, [no_uncertainty()])
+    u, T = 0.1, 1.0
+    Aa = np.zeros((5, 5))
+    Aa[:4, :4], Aa[:4, 4] = model.A, model.B * u     # x' = A x + B u with u constant
+    exact = (expm(Aa * T) @ np.r_[X0, 1.0])[:4]
+    errors = []
+    for n in (50, 100, 200):
+        x = X0.copy()
+        for k in range(n):
+            rk4_step(k * T / n, x, u, T / n, pb, 0, np.empty((5, 4)))
+        errors.append(np.abs(x - exact).max())
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(14 < r < 18 for r in ratios), ratios     # ~16x per halving of dt
+
+
+def test_batch_equals_single_runs_and_workers(model, design):
+    rng = np.random.default_rng(7)
+    x0 = X0 + rng.normal(scale=0.1, size=(6, 4))
+    z_ref = rng.uniform(-1, 1, 6)
+    uncs = [paper_uncertainty(), no_uncertainty()] * 3
+    ctrl = AFSMC(design)
+    batch = simulate(model, ctrl, x0, z_ref, uncs, t_end=5.0, workers=2)
+    serial = simulate(model, ctrl, x0, z_ref, uncs, t_end=5.0, workers=1)
+    assert np.array_equal(batch.log, serial.log)
+    for i in (0, 3, 5):
+        one = simulate(model, ctrl, x0[i], z_ref[i], uncs[i], t_end=5.0)
+        assert np.array_equal(one.log[0], batch.log[i])
+        assert one.scenario_metrics(0) == batch.scenario_metrics(i)
+
+
+def test_zero_order_hold(model, design):
+    ctrl = SMC(design, dt=0.01)
+    res = simulate(model, ctrl, X0, t_end=1.0, dt=0.001)
+    u = res.series(0)["u"]
+    blocks = u[:1000].reshape(100, 10)
+    assert np.all(blocks == blocks[:, :1])             # held between control samples
+    assert np.any(np.diff(blocks[:, 0]) != 0)
+    with pytest.raises(InputError, match="divisor"):
+        simulate(model, ctrl, X0, t_end=1.0, dt=0.003)
+
+
+def test_divergence_is_a_status_not_a_crash(model, design):
+    # a strongly destabilising Delta A: the pitch mode grows without bound
+    dA = np.zeros((4, 4))
+    dA[1, 1] = 40.0
+    res = simulate(model, SMC(design), X0, uncertainty=Uncertainty(dA_const=dA), t_end=20.0)
+    assert res.status[0] is RunStatus.DIVERGED_BOUND
+    assert 0 < res.t_diverged[0] < 20.0
+    assert "diverged" in res.message(0) and f"{res.t_diverged[0]:.4f}" in res.message(0)
+    ser = res.series(0)
+    assert len(ser["t"]) == res.n_logged[0] and ser["t"][-1] < res.t_diverged[0]
+    assert all(np.all(np.isfinite(v)) for v in ser.values())
+    ok = simulate(model, SMC(design), X0, t_end=1.0)
+    assert ok.status[0] is RunStatus.OK and ok.t_diverged[0] == np.inf
+
+
+def test_metrics_of_series_reference_values():
+    t = np.arange(0, 10.001, 0.01)
+    e = np.where(t < 5, 1.0, 0.01)
+    s = np.full_like(t, 0.5)
+    u = np.where(np.arange(len(t)) % 2 == 0, 1.0, -1.0)
+    m = metrics_of_series(t, e, s, u, 6.0, 10.0)
+    assert m["E_z"] == pytest.approx(1e-4)                   # mean e^2 over the window
+    assert m["E_s"] == pytest.approx(0.25)
+    assert m["E_u"] == pytest.approx(1.0, rel=1e-3)          # variance of +-1
+    assert m["steady_state_error"] == pytest.approx(0.01)
+    assert m["settling_time"] == pytest.approx(5.0, abs=0.011)  # inside 2 % of e0 from t = 5
+    assert m["overshoot_pct"] == 0.0
+    never = metrics_of_series(t, np.where(t < 5, 1.0, 0.1), s, u, 6.0, 10.0)
+    assert never["settling_time"] == np.inf                  # still outside the band at the end
+    assert m["total_variation_u"] == pytest.approx(2.0 * (len(t) - 1))
+    assert m["max_abs_u"] == 1.0
+    assert m["IAE"] == pytest.approx(5.0 + 0.05, abs=0.02)
+
+
+def test_online_metrics_equal_series_metrics(model, design, setup):
+    res = simulate(model, AFSMC(design), X0, uncertainty=paper_uncertainty(), t_end=20.0,
+                   window=(5.0, None))
+    ser = res.series(0)
+    again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u"], 5.0, 20.0)
+    assert again == pytest.approx(res.scenario_metrics(0), rel=1e-12)
+
+
+def test_metrics_only_mode_keeps_memory_small(model, design):
+    res = simulate(model, SMC(design), np.tile(X0, (50, 1)), t_end=2.0, log=False)
+    assert res.log is None and res.metrics["E_z"].shape == (50,)
+    with pytest.raises(ValueError, match="log=False"):
+        res.series(0)
+
+
+def test_bad_simulation_inputs(model, design):
+    with pytest.raises(InputError, match="x0"):
+        simulate(model, SMC(design), [1.0, 2.0])
+    with pytest.raises(InputError, match="t_end"):
+        simulate(model, SMC(design), X0, t_end=-1.0)
+    with pytest.raises(InputError, match="uncertainty"):
+        simulate(model, SMC(design), np.tile(X0, (3, 1)), uncertainty=[no_uncertainty()] * 2)
