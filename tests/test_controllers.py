@@ -95,7 +95,7 @@ def test_controller_step_is_pure_and_matches_simulator(model, design):
     u, new_state, info = ctrl.step(X0, 0.0, state)
     assert np.array_equal(state, before) and not np.array_equal(new_state, before)
     res = simulate(model, ctrl, X0, t_end=0.002)
-    assert res.series(0)["u"][0] == u and res.series(0)["s"][0] == info.s
+    assert res.series(0)["u_cmd"][0] == u and res.series(0)["s"][0] == info.s
 
 
 def test_eq30_smc_law_terms(design):

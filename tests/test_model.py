@@ -5,7 +5,7 @@ import pytest
 from afsmc.errors import InputError
 from afsmc.models import linear_model, paper_uncertainty
 from afsmc.params import load_vehicle_params
-from afsmc.sim.plant import linear_plant_rhs, plant_batch
+from afsmc.sim.plant import linear_batch, linear_plant_rhs
 
 
 def test_eq3_A_is_T_inverse_A_prime(model):
@@ -41,11 +41,11 @@ def test_bad_speed():
 
 def test_eq5_compiled_rhs_matches_matrix_form(model, rng):
     unc = paper_uncertainty()
-    pb = plant_batch(model, [unc])
+    pb = linear_batch(model, [unc])
     for _ in range(20):
         t, x, u = rng.uniform(0, 50), rng.normal(size=4), rng.normal()
         expected = (model.A + unc.delta_A(t)) @ x + (model.B + unc.dB) * u + unc.N * unc.n(t)
-        got = linear_plant_rhs(t, x, u, pb, 0, np.empty(4))
-        assert np.abs(got - expected).max() < 1e-13
+        got = linear_plant_rhs(t, np.r_[x, 0.0], u, pb, 0, np.empty(5))
+        assert np.abs(got[:4] - expected).max() < 1e-13 and got[4] == model.U
     # the paper's single time-varying entry 0.1 sin t at (4, 1)
     assert unc.delta_A(np.pi / 2)[3, 0] == pytest.approx(0.1)

@@ -6,23 +6,23 @@ from scipy.linalg import expm
 from afsmc.control import AFSMC, SMC
 from afsmc.errors import InputError
 from afsmc.models import Uncertainty, no_uncertainty, paper_uncertainty
-from afsmc.sim import RunStatus, plant_batch, rk4_step, simulate
+from afsmc.sim import RunStatus, linear_batch, rk4_step, simulate
 from afsmc.sim.online_metrics import metrics_of_series
 
 X0 = np.array([0.02, 0.04, 0.1, 2.0])
 
 
 def test_rk4_fourth_order(model):
-    pb = plant_batch(model, [no_uncertainty()])
+    pb = linear_batch(model, [no_uncertainty()])
     u, T = 0.1, 1.0
     Aa = np.zeros((5, 5))
     Aa[:4, :4], Aa[:4, 4] = model.A, model.B * u     # x' = A x + B u with u constant
-    exact = (expm(Aa * T) @ np.r_[X0, 1.0])[:4]
+    exact = np.r_[(expm(Aa * T) @ np.r_[X0, 1.0])[:4], model.U * T]
     errors = []
     for n in (50, 100, 200):
-        x = X0.copy()
+        x = np.r_[X0, 0.0]
         for k in range(n):
-            rk4_step(k * T / n, x, u, T / n, pb, 0, np.empty((5, 4)))
+            rk4_step(k * T / n, x, u, T / n, pb, 0, np.empty((5, 5)))
         errors.append(np.abs(x - exact).max())
     ratios = errors[0] / errors[1], errors[1] / errors[2]
     assert all(14 < r < 18 for r in ratios), ratios     # ~16x per halving of dt
@@ -46,7 +46,7 @@ def test_batch_equals_single_runs_and_workers(model, design):
 def test_zero_order_hold(model, design):
     ctrl = SMC(design, dt=0.01)
     res = simulate(model, ctrl, X0, t_end=1.0, dt=0.001)
-    u = res.series(0)["u"]
+    u = res.series(0)["u_cmd"]
     blocks = u[:1000].reshape(100, 10)
     assert np.all(blocks == blocks[:, :1])             # held between control samples
     assert np.any(np.diff(blocks[:, 0]) != 0)
@@ -92,7 +92,8 @@ def test_online_metrics_equal_series_metrics(model, design, setup):
     res = simulate(model, AFSMC(design), X0, uncertainty=paper_uncertainty(), t_end=20.0,
                    window=(5.0, None))
     ser = res.series(0)
-    again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u"], 5.0, 20.0)
+    again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 5.0,
+                              20.0)
     assert again == pytest.approx(res.scenario_metrics(0), rel=1e-12)
 
 

@@ -62,5 +62,5 @@ def run_case(setup: PaperSetup, controller: str, model_kind: str,
     design = design or setup.design(model)
     ctrl = SMC(design, setup.dt) if controller == "smc" else AFSMC(design, setup.dt, setup.gains)
     unc = paper_uncertainty() if model_kind == "uncertain" else no_uncertainty()
-    return simulate(model, ctrl, np.array(setup.x0), setup.z_ref, unc, setup.t_end, setup.dt,
-                    window=setup.window)
+    return simulate(model, ctrl, np.array(setup.x0), setup.z_ref, unc, t_end=setup.t_end,
+                    dt=setup.dt, window=setup.window)

@@ -24,12 +24,15 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
             label = f"{label} ({res.message(0)})"
         axes[0].plot(ser["t"], ser["z"], label=label)
         axes[1].plot(ser["t"], ser["s"], label=label)
-        axes[2].plot(ser["t"], ser["u"], label=label)
+        line, = axes[2].plot(ser["t"], ser["u_fin"], label=label)
+        if np.any(ser["u_cmd"] != ser["u_fin"]):
+            axes[2].plot(ser["t"], ser["u_cmd"], ":", color=line.get_color(), lw=0.8,
+                         label=f"{label}: commanded")
     ser = runs[0][1].series(0)
     axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
     axes[0].set_ylabel("depth z (m)")
     axes[1].set_ylabel("sliding surface s")
-    axes[2].set_ylabel("control u = delta_s (rad)")
+    axes[2].set_ylabel("fin angle delta_s (rad)")
     axes[2].set_xlabel("time (s)")
     for ax, tag in zip(axes, "abc"):
         ax.grid(True, alpha=0.3)

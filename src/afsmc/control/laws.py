@@ -41,8 +41,10 @@ class SlidingArrays(NamedTuple):
 
 
 class AfsmcGains(NamedTuple):
-    """Scalings of the two fuzzy units (paper: k1 = 1.5, k2 = 1, k3 = 30, a1 = 1, a2 = 2) and
-    the time constant of the s_dot filter (reading R11)."""
+    """Scalings of the two fuzzy units (paper: k1 = 1.5, k2 = 1, k3 = 30, a1 = 1, a2 = 2), the
+    time constant of the s_dot filter (reading R11) and the anti-windup limit (rad): when finite,
+    u_cr stops integrating while |u_cr + u_eq| >= u_limit and the rate pushes further out
+    (conditional integration). inf: off, as in the paper."""
 
     k1: float = 1.5
     k2: float = 1.0
@@ -50,6 +52,7 @@ class AfsmcGains(NamedTuple):
     a1: float = 1.0
     a2: float = 2.0
     tau_sdot: float = 0.02
+    u_limit: float = math.inf
 
 
 class AfsmcArrays(NamedTuple):
@@ -134,7 +137,7 @@ def control_step(kind, sa, ap, e, dt, state, info):
     (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
     uses it).
     For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
-    integral in eq. (29)).
+    integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``).
     """
     x1 = np.empty(3)
     s = sliding_variable(sa, e, x1)
@@ -144,7 +147,11 @@ def control_step(kind, sa, ap, e, dt, state, info):
         u_cr = robust_control(sa, s)
     else:
         u_cr = state[U_CR]
-        state[U_CR] = u_cr + dt * fuzzy_rate(ap, sa.B2, s, s_dot)
+        rate = fuzzy_rate(ap, sa.B2, s, s_dot)
+        u = u_cr + u_eq
+        if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
+            rate = 0.0                                   # anti-windup: hold the integral
+        state[U_CR] = u_cr + dt * rate
     info[INFO_S] = s
     info[INFO_U_EQ] = u_eq
     info[INFO_U_CR] = u_cr

@@ -1,6 +1,9 @@
 """Layer 1: vehicle models built from parameter sets (linear eqs. (3)-(4), uncertain eq. (5))."""
 from .linear import DEFAULT_SPEED, LinearModel, linear_model
+from .environment import Disturbance, WaveField
+from .nonlinear import NonlinearModel
 from .uncertainty import Uncertainty, no_uncertainty, paper_uncertainty
 
-__all__ = ["DEFAULT_SPEED", "LinearModel", "linear_model", "Uncertainty", "no_uncertainty",
+__all__ = ["DEFAULT_SPEED", "Disturbance", "WaveField", "NonlinearModel", "LinearModel",
+           "linear_model", "Uncertainty", "no_uncertainty",
            "paper_uncertainty"]

@@ -1,6 +1,10 @@
 """Layer 4: batch closed-loop simulation (fixed-step RK4 plant, zero-order-hold controller)."""
-from .plant import PlantBatch, linear_plant_rhs, plant_batch, rk4_step
+from .actuator import Fins
+from .missions import Mission
+from .plant import PlantBatch, PlantKind, linear_batch, linear_plant_rhs, plant_batch, rk4_step
+from .sensors import Sensor, Sensors
 from .simulate import RunStatus, SimResult, simulate
 
-__all__ = ["PlantBatch", "linear_plant_rhs", "plant_batch", "rk4_step", "RunStatus", "SimResult",
+__all__ = ["Fins", "Mission", "PlantBatch", "PlantKind", "linear_batch", "linear_plant_rhs",
+           "plant_batch", "rk4_step", "RunStatus", "SimResult", "Sensor", "Sensors",
            "simulate"]

@@ -1,7 +1,10 @@
-"""The compiled closed-loop kernel: many scenarios, fixed-step RK4, ZOH controller.
+"""The compiled closed-loop kernel: many scenarios, fixed-step RK4, sampled controller.
 
-This is the hot loop. It calls the same compiled plant, law and metric functions that the
-rest of the package uses; there is no second copy of any equation.
+Per integration step k (t = k dt): sensors sample and hold; the reference generator advances;
+every ``ratio`` steps the controller computes u_cmd from the measured error; the fin follows
+u_cmd (saturation, rate, lag); metrics and log take the sample; RK4 advances the plant with the
+fin angle held. This is the hot loop; it calls the same compiled plant, sensor, actuator, law and
+metric functions as the rest of the package; there is no second copy of any equation.
 """
 from __future__ import annotations
 
@@ -11,77 +14,92 @@ import numpy as np
 from numba import njit
 
 from ..control import laws
+from .actuator import fin_update
+from .missions import reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
-from .plant import rk4_step
+from .plant import N_STATE, rk4_step
+from .sensors import measure
 
 STATUS_OK, STATUS_NONFINITE, STATUS_BOUND = 0, 1, 2
-LOG_T, LOG_W, LOG_Q, LOG_THETA, LOG_Z, LOG_ZREF, LOG_S, LOG_U, LOG_UEQ, LOG_UCR, LOG_SDOT = range(11)
-LOG_COLUMNS = ("t", "w", "q", "theta", "z", "z_ref", "s", "u", "u_eq", "u_cr", "s_dot")
+LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_cmd", "u_fin",
+               "u_eq", "u_cr", "s_dot", "z_meas")
+(L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_S, L_UCMD, L_UFIN, L_UEQ, L_UCR, L_SDOT,
+ L_ZMEAS) = range(len(LOG_COLUMNS))
 
 
 @njit(cache=True)
-def run_one(i, plant, kind, sa, ap, x0, z_ref, n_steps, dt, ratio, log_every, t0, t1, bound,
-            log, metrics):
+def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
+            ratio, log_every, t0, t1, bound, log, metrics):
     """Simulate scenario i; returns (status, time of divergence or -1, samples logged)."""
     x = x0.copy()
+    U = plant.coef[i, -1]
+    meas = np.zeros(4)
     e = np.empty(4)
     state = np.zeros(laws.STATE_SIZE)
     info = np.zeros(laws.INFO_SIZE)
-    work = np.empty((5, 4))
+    work = np.empty((5, N_STATE))
     acc = np.empty(ACC_SIZE)
+    rstate = np.array([x0[3], 0.0])
     metrics_init(acc)
-    u = 0.0
+    u_cmd = 0.0
+    delta = 0.0
     n_logged = 0
     status = STATUS_OK
     t_div = -1.0
     dt_c = dt * ratio
+    k = 0
     for k in range(n_steps + 1):
         t = k * dt
+        measure(x, k, seed, sensors, meas)
+        z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
+        th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
         if k % ratio == 0:
-            for r in range(4):
-                e[r] = x[r]
-            e[3] -= z_ref
-            u = laws.control_step(kind, sa, ap, e, dt_c, state, info)
-            if not math.isfinite(u):
+            e[0], e[1], e[2], e[3] = meas[0], meas[1], meas[2] - th_ref, meas[3] - z_ref
+            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info)
+            if not math.isfinite(u_cmd):
                 status, t_div = STATUS_NONFINITE, t
                 break
-        metrics_update(acc, t, dt, z_ref - x[3], info[laws.INFO_S], u, t0, t1)
+        delta = fin_update(delta, u_cmd, dt, fin)
+        metrics_update(acc, t, dt, z_ref - x[3], info[laws.INFO_S], delta, t0, t1)
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
             row = log[n_logged]
-            row[LOG_T] = t
-            for r in range(4):
-                row[LOG_W + r] = x[r]
-            row[LOG_ZREF] = z_ref
-            row[LOG_S] = info[laws.INFO_S]
-            row[LOG_U] = u
-            row[LOG_UEQ] = info[laws.INFO_U_EQ]
-            row[LOG_UCR] = info[laws.INFO_U_CR]
-            row[LOG_SDOT] = info[laws.INFO_S_DOT]
+            row[L_T] = t
+            for r in range(N_STATE):
+                row[L_W + r] = x[r]
+            row[L_ZREF] = z_ref
+            row[L_THREF] = th_ref
+            row[L_S] = info[laws.INFO_S]
+            row[L_UCMD] = u_cmd
+            row[L_UFIN] = delta
+            row[L_UEQ] = info[laws.INFO_U_EQ]
+            row[L_UCR] = info[laws.INFO_U_CR]
+            row[L_SDOT] = info[laws.INFO_S_DOT]
+            row[L_ZMEAS] = meas[3]
             n_logged += 1
         if k == n_steps:
             break
-        rk4_step(t, x, u, dt, plant, i, work)
-        for r in range(4):
+        rk4_step(t, x, delta, dt, plant, i, work)
+        for r in range(N_STATE):
             if not math.isfinite(x[r]):
                 status = STATUS_NONFINITE
-            elif abs(x[r]) > bound:
+            elif r < 4 and abs(x[r]) > bound:
                 status = STATUS_BOUND
         if status != STATUS_OK:
             t_div = t + dt
             break
-    t_last = (n_steps if status == STATUS_OK else k) * dt
-    metrics_finalize(acc, dt, t_last, metrics)
+    metrics_finalize(acc, dt, k * dt, metrics)
     return status, t_div, n_logged
 
 
 @njit(cache=True, nogil=True)
-def run_batch(lo, hi, plant, kind, sa, ap, x0, z_ref, n_steps, dt, ratio, log_every, t0, t1,
-              bound, logs, metrics, status, t_div, n_logged):
+def run_batch(lo, hi, plant, kind, sa, ap, fin, sensors, seeds, mission, z_offset, x0, n_steps,
+              dt, ratio, log_every, t0, t1, bound, logs, metrics, status, t_div, n_logged):
     """Scenarios lo..hi-1; outputs are written into the arrays given. Releases the GIL, so
     that threads can run disjoint slices of one batch on several cores."""
     for i in range(lo, hi):
-        st, td, nl = run_one(i, plant, kind, sa, ap, x0[i], z_ref[i], n_steps, dt, ratio,
-                             log_every, t0, t1, bound, logs[i], metrics[i])
+        st, td, nl = run_one(i, plant, kind, sa, ap, fin, sensors, seeds[i], mission,
+                             z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
+                             logs[i], metrics[i])
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

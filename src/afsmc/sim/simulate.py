@@ -12,10 +12,14 @@ import numpy as np
 
 from ..control.controllers import _SlidingController
 from ..errors import InputError
-from ..models import LinearModel, Uncertainty, no_uncertainty
+from ..models import Disturbance, LinearModel, NonlinearModel, Uncertainty, no_uncertainty
+from ..params import VehicleParams
 from . import closed_loop as cl
+from .actuator import Fins
+from .missions import Mission
 from .online_metrics import METRIC_NAMES
-from .plant import plant_batch
+from .plant import N_STATE, PlantKind, plant_batch
+from .sensors import Sensors
 
 
 class RunStatus(str, enum.Enum):
@@ -74,10 +78,10 @@ def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
     """Run the compiled kernel over contiguous slices of the batch, one thread each (the kernel
     releases the GIL). Results do not depend on the number of workers."""
     workers = max(1, min(n, workers or os.cpu_count() or 1))
-    edges = np.linspace(0, n, workers + 1).astype(int)
     if workers == 1:
         cl.run_batch(0, n, *args)
         return
+    edges = np.linspace(0, n, workers + 1).astype(int)
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for f in [pool.submit(cl.run_batch, int(a), int(b), *args)
                   for a, b in zip(edges[:-1], edges[1:])]:
@@ -94,34 +98,56 @@ def _batch(x, n, shape, key):
     return np.ascontiguousarray(arr)
 
 
-def simulate(model: LinearModel, controller: _SlidingController, x0, z_ref=0.0,
-             uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, t_end: float = 50.0,
-             dt: float = 1e-3, log: bool = True, log_every: int = 1,
+def _per_scenario(value, n, default, cls, key):
+    if value is None:
+        value = default
+    items = [value] * n if isinstance(value, cls) else list(value)
+    if len(items) != n or not all(isinstance(v, cls) for v in items):
+        raise InputError("<argument>", key, f"one {cls.__name__} or a sequence of {n}",
+                         f"{len(items)} items")
+    return items
+
+
+def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController, x0,
+             z_ref=0.0, uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, *,
+             disturbance: Disturbance | Sequence[Disturbance] | None = None,
+             params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
+             sensors: Sensors | None = None, mission: Mission | None = None,
+             rng: np.random.Generator | None = None, t_end: float = 50.0, dt: float = 1e-3,
+             log: bool = True, log_every: int = 1,
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
              workers: int | None = None) -> SimResult:
-    """Simulate one or many closed-loop scenarios of eq. (5) under ``controller``.
+    """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
     ----------
-    x0 : (4,) or (n, 4)   initial states [w, q, theta, z]
-    z_ref : float or (n,)  depth reference (m)
-    uncertainty : one Uncertainty for all, a sequence of n, or None (nominal, eq. (4))
-    t_end, dt : float      duration and RK4 step (s); the controller's dt must be a whole
-                           multiple of dt (zero-order hold in between)
+    model : LinearModel (eq. (5)) or NonlinearModel
+    x0 : (4,), (5,), (n, 4) or (n, 5)  initial [w, q, theta, z(, x_n)]
+    z_ref : float or (n,)  depth offset added to ``mission`` (default mission: constant 0)
+    uncertainty : Uncertainty or n of them: Delta A, Delta B, N n(t) of eq. (5) (linear plant)
+    disturbance : Disturbance or n of them: loads, vertical current, waves
+    params : n VehicleParams, per-scenario coefficients (parametric uncertainty); default: the
+             model's
+    fins, sensors, mission : actuator, measurement and reference (defaults: ideal, perfect, 0)
+    rng : numpy Generator, required for sensor noise and waves (draws the scenario seeds and
+          the wave phases)
+    t_end, dt : duration and RK4 step (s); the controller period must be a multiple of dt
     log, log_every : store every ``log_every``-th sample (False: metrics only, O(n) memory)
-    window : (t0, t1)      window of E_z, E_u, E_s (t1 None: t_end)
-    bound : float          a state component beyond this magnitude is a divergence
-    workers : int or None  threads (cores) for the batch; None: all cores
+    window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
+    bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
+    workers : threads (cores) for the batch; None: all cores
     """
     x0a = np.asarray(x0, dtype=float)
     n = 1 if x0a.ndim == 1 else x0a.shape[0]
-    x0b = _batch(x0a, n, (4,), "x0")
+    if x0a.shape[-1] == 4:
+        x0a = np.concatenate([x0a, np.zeros((*x0a.shape[:-1], 1))], axis=-1)
+    x0b = _batch(x0a, n, (N_STATE,), "x0")
     zr = _batch(np.asarray(z_ref, dtype=float), n, (), "z_ref")
-    if uncertainty is None:
-        uncertainty = no_uncertainty()
-    uncs = [uncertainty] * n if isinstance(uncertainty, Uncertainty) else list(uncertainty)
-    if len(uncs) != n:
-        raise InputError("<argument>", "uncertainty", f"one Uncertainty or {n}", str(len(uncs)))
+    uncs = _per_scenario(uncertainty, n, no_uncertainty(), Uncertainty, "uncertainty")
+    dists = _per_scenario(disturbance, n, Disturbance(), Disturbance, "disturbance")
+    prm = _per_scenario(params, n, model.params, VehicleParams, "params")
+    fins, sensors = fins or Fins(), sensors or Sensors()
+    mission = mission or Mission.constant(0.0)
     for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound)):
         if not (math.isfinite(val) and val > 0):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
@@ -131,6 +157,15 @@ def simulate(model: LinearModel, controller: _SlidingController, x0, z_ref=0.0,
                          f"{controller.dt} s", repr(dt))
     if not (isinstance(log_every, int) and log_every >= 1):
         raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
+    sens = sensors.arrays(dt)
+    noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
+    if noisy and rng is None:
+        raise InputError("<argument>", "rng", "a seeded numpy.random.Generator (sensor noise "
+                         "or waves are random)", "None")
+    seeds = (rng.integers(0, 2**63 - 1, n, dtype=np.int64).astype(np.uint64) if rng is not None
+             else np.zeros(n, dtype=np.uint64))
+    kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
+    plant = plant_batch(kind, prm, model.U, uncs, dists, rng)
     n_steps = int(round(t_end / dt))
     t0, t1 = float(window[0]), float(t_end if window[1] is None else window[1])
     n_rows = n_steps // log_every + 1 if log else 0
@@ -140,9 +175,9 @@ def simulate(model: LinearModel, controller: _SlidingController, x0, z_ref=0.0,
     t_div = np.empty(n)
     n_logged = np.empty(n, dtype=np.int64)
     sa, ap = controller.arrays
-    args = (plant_batch(model, uncs), int(controller.kind), sa, ap, x0b, zr, n_steps, float(dt),
-            int(ratio), int(log_every), t0, t1, float(bound), logs, metrics, status, t_div,
-            n_logged)
+    args = (plant, int(controller.kind), sa, ap, fins.arrays, sens, seeds, mission.arrays(), zr,
+            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound), logs,
+            metrics, status, t_div, n_logged)
     _run_threaded(n, workers, args)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)

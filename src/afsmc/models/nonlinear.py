@@ -1,0 +1,86 @@
+"""Nonlinear vertical-plane REMUS model (Prestero 2001, sec. 3; Fossen 2011, ch. 7 and 8).
+
+State x = [w, q, theta, z, x_n]: heave velocity relative to the water (m/s), pitch rate (rad/s),
+pitch (rad), depth (m, positive down), horizontal position (m). Surge speed through the water U
+is constant. With x_G = x_B = 0 allowed to be non-zero:
+
+  (m - Z_wdot) w' - (m x_G + Z_qdot) q' = m U q + m z_G q^2 + Z_uw U w + Z_uq U q
+        + Z_ww w|w| + Z_qq q|q| + Z_uu_ds U^2 ds + (W - B) cos(theta) + Z_ext
+  -(m x_G + M_wdot) w' + (I_yy - M_qdot) q' = -m z_G w q - m x_G U q + M_uw U w + M_uq U q
+        + M_ww w|w| + M_qq q|q| + M_uu_ds U^2 ds - (z_G W - z_B B) sin(theta)
+        - (x_G W - x_B B) cos(theta) + M_ext
+  theta' = q
+  z'     = -U sin(theta) + w cos(theta) + v_c          (v_c: vertical current, m/s, down > 0)
+  x_n'   =  U cos(theta) + w sin(theta)
+
+The heave and pitch equations are the rigid-body equations of Fossen (2011) eq. (7.8)-(7.9)
+restricted to the vertical plane (v = p = r = 0, u' = 0) with Prestero's hydrodynamic model
+(added mass, Munk moment and lift Z_uw, M_uw, Z_uq, M_uq, cross-flow drag Z_w|w|, M_w|w|,
+Z_q|q|, M_q|q|, stern-plane lift Z_uu_ds, M_uu_ds) and the hydrostatics of Prestero eq. (3.6).
+Heave velocity is relative to a uniform current (Fossen's relative-velocity formulation): the
+current enters the kinematics only. Linearised at w = q = theta = 0 with W = B and z_G = x_G = 0
+this is eq. (3) of Chen et al. (tested).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError
+from ..params import VehicleParams
+from .linear import DEFAULT_SPEED
+
+(C_M, C_W, C_B, C_IYY, C_XG, C_ZG, C_XB, C_ZB, C_ZWD, C_ZQD, C_MWD, C_MQD, C_ZUW, C_ZUQ, C_MUW,
+ C_MUQ, C_ZWW, C_ZQQ, C_MWW, C_MQQ, C_ZDS, C_MDS, C_U, N_COEF) = range(24)
+
+COEF_FIELDS = ("mass", "weight", "buoyancy", "I_yy", "x_G", "z_G", "x_B", "z_B", "Z_wdot",
+               "Z_qdot", "M_wdot", "M_qdot", "Z_uw", "Z_uq", "M_uw", "M_uq", "Z_ww", "Z_qq",
+               "M_ww", "M_qq", "Z_uu_ds", "M_uu_ds")
+
+
+def coefficient_vector(params: VehicleParams, U: float) -> np.ndarray:
+    """The coefficients (order COEF_FIELDS, then U) as the compiled plant reads them."""
+    return np.array([getattr(params, f) for f in COEF_FIELDS] + [float(U)])
+
+
+@njit(cache=True)
+def nonlinear_rhs(x, ds, c, z_ext, m_ext, v_c, dx):
+    """Right-hand side of the nonlinear model above for coefficient vector c; writes dx (5,).
+    ds: stern-plane angle (rad); z_ext, m_ext: external heave force (N) and pitch moment (N m)."""
+    w, q, th = x[0], x[1], x[2]
+    U = c[C_U]
+    m = c[C_M]
+    st, ct = math.sin(th), math.cos(th)
+    fw = (m * U * q + m * c[C_ZG] * q * q + c[C_ZUW] * U * w + c[C_ZUQ] * U * q
+          + c[C_ZWW] * w * abs(w) + c[C_ZQQ] * q * abs(q) + c[C_ZDS] * U * U * ds
+          + (c[C_W] - c[C_B]) * ct + z_ext)
+    fq = (-m * c[C_ZG] * w * q - m * c[C_XG] * U * q + c[C_MUW] * U * w + c[C_MUQ] * U * q
+          + c[C_MWW] * w * abs(w) + c[C_MQQ] * q * abs(q) + c[C_MDS] * U * U * ds
+          - (c[C_ZG] * c[C_W] - c[C_ZB] * c[C_B]) * st
+          - (c[C_XG] * c[C_W] - c[C_XB] * c[C_B]) * ct + m_ext)
+    r11 = m - c[C_ZWD]
+    r12 = -(m * c[C_XG] + c[C_ZQD])
+    r21 = -(m * c[C_XG] + c[C_MWD])
+    r22 = c[C_IYY] - c[C_MQD]
+    det = r11 * r22 - r12 * r21
+    dx[0] = (r22 * fw - r12 * fq) / det
+    dx[1] = (-r21 * fw + r11 * fq) / det
+    dx[2] = q
+    dx[3] = -U * st + w * ct + v_c
+    dx[4] = U * ct + w * st
+    return dx
+
+
+@dataclass(frozen=True)
+class NonlinearModel:
+    """The nonlinear plant of this module for a parameter set at surge speed U (m/s)."""
+
+    params: VehicleParams
+    U: float = DEFAULT_SPEED
+
+    def __post_init__(self):
+        if not (isinstance(self.U, (int, float)) and math.isfinite(self.U) and self.U > 0):
+            raise InputError("<argument>", "U", "a finite forward speed > 0 m/s", repr(self.U))

@@ -1,0 +1,55 @@
+"""Stern-plane actuator: saturation, rate limit and first-order servo lag.
+
+Per integration step of length dt, with the command c held:
+  c_sat   = clip(c, -max, max)
+  target  = c_sat + (delta - c_sat) exp(-dt / tau)      (exact first-order lag; tau = 0: c_sat)
+  delta  <- clip(delta + clip(target - delta, -rate dt, rate dt), -max, max)
+The fin angle is held over the RK4 step. Angles in radians inside; degrees only in ``*_deg``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from numba import njit
+
+
+class FinArrays(NamedTuple):
+    max_angle: float   # rad
+    max_rate: float    # rad/s
+    tau: float         # s
+
+
+@dataclass(frozen=True)
+class Fins:
+    """Stern-plane limits. Defaults: ideal (no limit, no lag), as in the paper."""
+
+    max_deg: float = math.inf
+    rate_deg_s: float = math.inf
+    tau: float = 0.0
+
+    def __post_init__(self):
+        if not self.max_deg > 0 or not self.rate_deg_s > 0 or not self.tau >= 0:
+            raise ValueError(f"fins need max_deg > 0, rate_deg_s > 0, tau >= 0; found "
+                             f"{self.max_deg}, {self.rate_deg_s}, {self.tau}")
+
+    @property
+    def arrays(self) -> FinArrays:
+        return FinArrays(math.radians(self.max_deg), math.radians(self.rate_deg_s),
+                         float(self.tau))
+
+    @property
+    def ideal(self) -> bool:
+        return math.isinf(self.max_deg) and math.isinf(self.rate_deg_s) and self.tau == 0.0
+
+
+@njit(cache=True)
+def fin_update(delta, command, dt, fin):
+    """The fin angle after one step (see module docstring)."""
+    c = min(max(command, -fin.max_angle), fin.max_angle)
+    target = c
+    if fin.tau > 0.0:
+        target = c + (delta - c) * math.exp(-dt / fin.tau)
+    step = min(max(target - delta, -fin.max_rate * dt), fin.max_rate * dt)
+    return min(max(delta + step, -fin.max_angle), fin.max_angle)

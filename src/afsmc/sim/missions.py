@@ -1,0 +1,179 @@
+"""Depth missions and the reference generator.
+
+A mission is a piecewise-linear depth profile, over time (steps, ramps, yo-yo) or over
+horizontal position (seabed following: z_ref = seabed(x_n + U T_look) - altitude). The raw
+profile goes through a rate- and acceleration-limited generator (state [z_r, v_r]):
+
+  v_target = clip(v_raw + sign(e) sqrt(2 a_max |e|), -v_max, v_max),   e = z_raw - z_r
+  v_r <- v_r + clip(v_target - v_r, -a_max dt, a_max dt),   z_r <- z_r + v_r dt
+
+started at the vehicle's initial depth. With no limits, z_r = z_raw (the paper's raw step).
+The pitch reference that goes with a depth rate is theta_r = -asin(v_r / U) (from z' = -U sin
+theta at w = 0), so that a controller is not asked to hold theta = 0 while diving.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple, Sequence
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError
+
+MISSION_TIME, MISSION_SEABED = 0, 1
+
+
+class MissionArrays(NamedTuple):
+    kind: int
+    xs: np.ndarray
+    zs: np.ndarray
+    altitude: float
+    lookahead: float
+    v_max: float
+    a_max: float
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A depth profile and the limits of its reference generator (SI units)."""
+
+    xs: tuple[float, ...]
+    zs: tuple[float, ...]
+    kind: int = MISSION_TIME
+    altitude: float = 0.0
+    lookahead_s: float = 0.0
+    max_rate: float = math.inf
+    max_accel: float = math.inf
+
+    def __post_init__(self):
+        xs = np.asarray(self.xs, dtype=float)
+        zs = np.asarray(self.zs, dtype=float)
+        if xs.ndim != 1 or xs.shape != zs.shape or len(xs) < 1:
+            raise InputError("<mission>", "points", "matching lists of at least one point",
+                             f"{len(xs)} abscissae and {len(zs)} depths")
+        if np.any(np.diff(xs) < 0) or not np.all(np.isfinite(xs)) or not np.all(np.isfinite(zs)):
+            raise InputError("<mission>", "points", "finite points with non-decreasing abscissae",
+                             repr(xs.tolist()))
+        if not (self.max_rate > 0 and self.max_accel > 0):
+            raise InputError("<mission>", "max_rate / max_accel", "values > 0",
+                             f"{self.max_rate}, {self.max_accel}")
+
+    # constructors ----------------------------------------------------------------------
+    @classmethod
+    def constant(cls, depth: float, **limits) -> "Mission":
+        return cls((0.0,), (float(depth),), **limits)
+
+    @classmethod
+    def steps(cls, times: Sequence[float], depths: Sequence[float], **limits) -> "Mission":
+        """Depth ``depths[j]`` from ``times[j]`` on (times ascending, first usually 0)."""
+        xs, zs = [], []
+        for j, (t, z) in enumerate(zip(times, depths)):
+            if j:
+                xs.append(float(t))
+                zs.append(zs[-1])
+            xs.append(float(t))
+            zs.append(float(z))
+        return cls(tuple(xs), tuple(zs), **limits)
+
+    @classmethod
+    def ramp(cls, z0: float, z1: float, t0: float, t1: float, **limits) -> "Mission":
+        return cls((0.0, float(t0), float(t1)), (float(z0), float(z0), float(z1)), **limits)
+
+    @classmethod
+    def yoyo(cls, top: float, bottom: float, vertical_speed: float, cycles: int,
+             t_start: float = 0.0, **limits) -> "Mission":
+        """Sawtooth between ``top`` and ``bottom`` at ``vertical_speed`` m/s, from top."""
+        if not (vertical_speed > 0 and cycles >= 1 and bottom != top):
+            raise InputError("<mission>", "yoyo", "vertical_speed > 0, cycles >= 1, top != bottom",
+                             f"{vertical_speed}, {cycles}, {top}, {bottom}")
+        leg = abs(bottom - top) / vertical_speed
+        xs, zs = [0.0, t_start], [top, top]
+        for c in range(cycles):
+            xs += [t_start + (2 * c + 1) * leg, t_start + (2 * c + 2) * leg]
+            zs += [bottom, top]
+        return cls(tuple(xs), tuple(float(z) for z in zs), **limits)
+
+    @classmethod
+    def seabed(cls, x: Sequence[float], depth: Sequence[float], altitude: float,
+               lookahead_s: float = 2.0, **limits) -> "Mission":
+        return cls(tuple(map(float, x)), tuple(map(float, depth)), MISSION_SEABED,
+                   float(altitude), float(lookahead_s), **limits)
+
+    @classmethod
+    def seabed_csv(cls, path: str | Path, altitude: float, **kw) -> "Mission":
+        """Seabed profile from a CSV with columns x (m) and depth (m, positive down)."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "<file>", "an existing CSV of x, depth", "no such file")
+        xs, zs = [], []
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not {"x", "depth"} <= set(reader.fieldnames):
+                raise InputError(str(path), "header", "columns 'x' and 'depth'",
+                                 repr(reader.fieldnames))
+            for line, row in enumerate(reader, start=2):
+                try:
+                    xs.append(float(row["x"]))
+                    zs.append(float(row["depth"]))
+                except (TypeError, ValueError):
+                    raise InputError(str(path), f"line {line}", "two numbers x, depth",
+                                     repr(row)) from None
+        if len(xs) < 2 or np.any(np.diff(xs) <= 0):
+            raise InputError(str(path), "x", "at least two rows with increasing x",
+                             f"{len(xs)} rows")
+        return cls.seabed(xs, zs, altitude, **kw)
+
+    def arrays(self) -> MissionArrays:
+        return MissionArrays(int(self.kind), np.asarray(self.xs, dtype=float),
+                             np.asarray(self.zs, dtype=float), float(self.altitude),
+                             float(self.lookahead_s), float(self.max_rate),
+                             float(self.max_accel))
+
+
+@njit(cache=True)
+def profile(xs, zs, x):
+    """Piecewise-linear interpolation, held beyond the ends; returns (value, slope).
+    A repeated abscissa is a jump (the later value holds from there)."""
+    n = xs.shape[0]
+    if x < xs[0] or n == 1:
+        return zs[0], 0.0
+    if x >= xs[n - 1]:
+        return zs[n - 1], 0.0
+    j = 0
+    while j + 1 < n and xs[j + 1] <= x:
+        j += 1
+    dx = xs[j + 1] - xs[j]
+    slope = (zs[j + 1] - zs[j]) / dx
+    return zs[j] + slope * (x - xs[j]), slope
+
+
+@njit(cache=True)
+def raw_reference(t, x_n, U, mission):
+    """(z_raw, dz_raw/dt) of the mission at time t and position x_n."""
+    if mission.kind == MISSION_TIME:
+        return profile(mission.xs, mission.zs, t)
+    z, slope = profile(mission.xs, mission.zs, x_n + U * mission.lookahead)
+    return z - mission.altitude, slope * U
+
+
+@njit(cache=True)
+def reference_update(t, x_n, U, mission, offset, dt, rstate):
+    """Advance the generator (rstate = [z_r, v_r]) by dt and return (z_r, v_r)."""
+    raw, v_raw = raw_reference(t, x_n, U, mission)
+    raw += offset
+    if math.isinf(mission.v_max) and math.isinf(mission.a_max):
+        rstate[0], rstate[1] = raw, v_raw
+        return raw, v_raw
+    e = raw - rstate[0]
+    if math.isinf(mission.a_max):                       # rate limit only
+        rstate[1] = min(max(e / dt, -mission.v_max), mission.v_max)
+    else:
+        brake = math.copysign(math.sqrt(2.0 * mission.a_max * abs(e)), e)
+        v_target = min(max(v_raw + brake, -mission.v_max), mission.v_max)
+        rstate[1] += min(max(v_target - rstate[1], -mission.a_max * dt), mission.a_max * dt)
+    rstate[0] += rstate[1] * dt
+    return rstate[0], rstate[1]

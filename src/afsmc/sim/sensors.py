@@ -1,0 +1,87 @@
+"""Sampled, noisy, biased sensors for heave velocity, pitch rate, pitch and depth.
+
+Channel c of scenario i is sampled every ``period_steps[c]`` integration steps and held in
+between: y = x_c + bias_c + sigma_c n, n ~ N(0, 1). The normal draws come from a counter-based
+generator keyed by (scenario seed, channel, sample index): the same seed gives the same noise
+whatever the batch size, order or number of threads. Scenario seeds are drawn from the caller's
+``numpy.random.Generator``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, uint64
+
+CHANNELS = ("w", "q", "theta", "z")
+
+
+class SensorArrays(NamedTuple):
+    sigma: np.ndarray          # (4,)
+    bias: np.ndarray           # (4,)
+    period_steps: np.ndarray   # (4,) int64
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One channel: noise standard deviation, bias (SI units, radians) and sample rate (Hz;
+    0 = every integration step)."""
+
+    noise_std: float = 0.0
+    bias: float = 0.0
+    rate_hz: float = 0.0
+
+    def __post_init__(self):
+        if not (self.noise_std >= 0 and math.isfinite(self.bias) and self.rate_hz >= 0):
+            raise ValueError(f"sensor needs noise_std >= 0, finite bias, rate_hz >= 0; found "
+                             f"{self.noise_std}, {self.bias}, {self.rate_hz}")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """The four channels the controllers see. Default: perfect, every step (as in the paper)."""
+
+    w: Sensor = field(default_factory=Sensor)
+    q: Sensor = field(default_factory=Sensor)
+    theta: Sensor = field(default_factory=Sensor)
+    z: Sensor = field(default_factory=Sensor)
+
+    def arrays(self, dt: float) -> SensorArrays:
+        chans = [self.w, self.q, self.theta, self.z]
+        period = [max(1, int(round(1.0 / (s.rate_hz * dt)))) if s.rate_hz > 0 else 1
+                  for s in chans]
+        return SensorArrays(np.array([s.noise_std for s in chans], dtype=float),
+                            np.array([s.bias for s in chans], dtype=float),
+                            np.array(period, dtype=np.int64))
+
+
+@njit(cache=True)
+def _mix(z):
+    """splitmix64 finaliser (uint64 -> uint64)."""
+    z = (z ^ (z >> uint64(30))) * uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> uint64(27))) * uint64(0x94D049BB133111EB)
+    return z ^ (z >> uint64(31))
+
+
+@njit(cache=True)
+def standard_normal(seed, channel, index):
+    """N(0, 1) draw number ``index`` of stream (seed, channel), by Box-Muller."""
+    key = _mix(uint64(seed) ^ _mix(uint64(channel) * uint64(0x9E3779B97F4A7C15)
+                                   + uint64(index)))
+    k2 = _mix(key + uint64(0x632BE59BD9B4E019))
+    u1 = ((key >> uint64(11)) + uint64(1)) * (1.0 / 9007199254740993.0)  # (0, 1]
+    u2 = (k2 >> uint64(11)) * (1.0 / 9007199254740992.0)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@njit(cache=True)
+def measure(x, k, seed, sensors, meas):
+    """Update the held measurements ``meas`` (4,) at integration step k."""
+    for c in range(4):
+        if k % sensors.period_steps[c] == 0:
+            noise = 0.0
+            if sensors.sigma[c] > 0.0:
+                noise = sensors.sigma[c] * standard_normal(seed, c, k // sensors.period_steps[c])
+            meas[c] = x[c] + sensors.bias[c] + noise
