@@ -5,7 +5,9 @@ the design functions keep the general matrix form. The controller sees the error
 e = x - x_ref with x_ref = [0, 0, 0, z_ref] (an equilibrium of eq. (4) for any z_ref).
 
 Controller state (a float64 vector of length ``STATE_SIZE``):
-``[u_cr, s_prev, s_dot_filtered, started]``; only the AFSMC uses it.
+``[u_cr, s_prev, s_dot_filtered, started, integral of depth error]``. The last entry is used
+by designs with integral action (:func:`afsmc.design.augment_with_integral`): their sliding
+variable sees e = [w, q, theta - theta_r, z - z_r, int (z - z_r) dt].
 """
 from __future__ import annotations
 
@@ -19,8 +21,8 @@ from ..design import SMCDesign
 from ..fuzzy.engine import FisArrays, evaluate
 
 KIND_SMC, KIND_AFSMC = 0, 1
-STATE_SIZE = 4
-U_CR, S_PREV, S_DOT, STARTED = 0, 1, 2, 3
+STATE_SIZE = 5
+U_CR, S_PREV, S_DOT, STARTED, INT_Z = 0, 1, 2, 3, 4
 INFO_SIZE = 4
 INFO_S, INFO_U_EQ, INFO_U_CR, INFO_S_DOT = 0, 1, 2, 3
 
@@ -28,9 +30,9 @@ INFO_S, INFO_U_EQ, INFO_U_CR, INFO_S_DOT = 0, 1, 2, 3
 class SlidingArrays(NamedTuple):
     """Scalar/array form of an :class:`SMCDesign` for compiled code."""
 
-    M: np.ndarray      # (4, 4)
-    C1: np.ndarray     # (3,)
-    L: np.ndarray      # (3,)
+    M: np.ndarray      # (n, n), n = 4, or 5 with integral action
+    C1: np.ndarray     # (n - 1,)
+    L: np.ndarray      # (n - 1,)
     K: float
     K_star: float
     B2: float
@@ -63,8 +65,9 @@ class AfsmcArrays(NamedTuple):
 
 def sliding_arrays(d: SMCDesign) -> SlidingArrays:
     """Pack a single-input design for compiled code."""
-    if d.B2.shape != (1, 1):
-        raise ValueError("compiled laws are single-input; B2 must be 1x1")
+    if d.B2.shape != (1, 1) or d.M.shape[0] not in (4, 5):
+        raise ValueError("compiled laws are single-input with 4 states (5 with integral "
+                         f"action); found B2 {d.B2.shape}, M {d.M.shape}")
     return SlidingArrays(np.ascontiguousarray(d.M), np.ascontiguousarray(d.C1[0]),
                          np.ascontiguousarray(d.L[0]), float(d.K[0, 0]), float(d.K_star[0, 0]),
                          float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2)
@@ -72,18 +75,19 @@ def sliding_arrays(d: SMCDesign) -> SlidingArrays:
 
 @njit(cache=True)
 def sliding_variable(sa, e, x1):
-    """x_hat = M e (eq. (6)) into x1 (the first three components); returns
+    """x_hat = M e (eq. (6)) into x1 (the first n - 1 components); returns
     s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
+    n = sa.M.shape[0]
     s = 0.0
-    for r in range(3):
+    for r in range(n - 1):
         acc = 0.0
-        for c in range(4):
+        for c in range(n):
             acc += sa.M[r, c] * e[c]
         x1[r] = acc
         s += sa.C1[r] * acc
     x2 = 0.0
-    for c in range(4):
-        x2 += sa.M[3, c] * e[c]
+    for c in range(n):
+        x2 += sa.M[n - 1, c] * e[c]
     return s + x2
 
 
@@ -91,7 +95,7 @@ def sliding_variable(sa, e, x1):
 def equivalent_control(sa, x1, s):
     """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
     acc = (sa.K - sa.K_star) * s
-    for r in range(3):
+    for r in range(sa.L.shape[0]):
         acc += sa.L[r] * x1[r]
     return -acc / sa.B2
 
@@ -139,8 +143,12 @@ def control_step(kind, sa, ap, e, dt, state, info):
     For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
     integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``).
     """
-    x1 = np.empty(3)
-    s = sliding_variable(sa, e, x1)
+    x1 = np.empty(4)
+    ex = np.empty(5)
+    for r in range(4):
+        ex[r] = e[r]
+    ex[4] = state[INT_Z]
+    s = sliding_variable(sa, ex, x1)
     u_eq = equivalent_control(sa, x1, s)
     s_dot = filtered_s_dot(s, dt, ap.gains.tau_sdot, state)
     if kind == KIND_SMC:
@@ -152,6 +160,10 @@ def control_step(kind, sa, ap, e, dt, state, info):
         if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
             rate = 0.0                                   # anti-windup: hold the integral
         state[U_CR] = u_cr + dt * rate
+    if sa.M.shape[0] == 5:
+        u = u_cr + u_eq
+        if not (abs(u) >= ap.gains.u_limit):             # anti-windup for the depth integral
+            state[INT_Z] += dt * e[3]
     info[INFO_S] = s
     info[INFO_U_EQ] = u_eq
     info[INFO_U_CR] = u_cr

@@ -15,7 +15,7 @@ from numba import njit
 
 from ..control import laws
 from .actuator import fin_update
-from .missions import reference_update
+from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
 from .plant import N_STATE, rk4_step
 from .sensors import measure
@@ -40,7 +40,10 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
     work = np.empty((5, N_STATE))
     acc = np.empty(ACC_SIZE)
     rstate = np.array([x0[3], 0.0])
-    metrics_init(acc)
+    step = 0.0
+    if mission.kind == MISSION_TIME:
+        step = mission.zs[-1] + z_offset - x0[3]
+    metrics_init(acc, step)
     u_cmd = 0.0
     delta = 0.0
     n_logged = 0
