@@ -1,22 +1,23 @@
 import numpy as np
 import pytest
 
-from afsmc.analysis.paper_setup import PaperSetup
+from afsmc.analysis.paper_setup import paper_scenario
 
 
 @pytest.fixture(scope="session")
-def setup():
-    return PaperSetup()
+def scenario():
+    """The paper's Case 2 scenario (AFSMC, uncertain model)."""
+    return paper_scenario("afsmc", "uncertain")
 
 
 @pytest.fixture(scope="session")
-def model(setup):
-    return setup.model()
+def model(scenario):
+    return scenario.design_model()
 
 
 @pytest.fixture(scope="session")
-def design(setup, model):
-    return setup.design(model)
+def design(scenario):
+    return scenario.design()
 
 
 @pytest.fixture

@@ -37,7 +37,9 @@ def test_bad_parameter_file_is_a_message_not_a_traceback(tmp_path):
     bad = tmp_path / "vehicle.toml"
     shipped = (resources.files("afsmc.params") / "data" / "chen2019.toml").read_text()
     bad.write_text(shipped.replace("mass = 30.48", "mass = -1"))
-    proc = subprocess.run([sys.executable, "-m", "afsmc.cli", "design", "--params", str(bad)],
+    scen = (resources.files("afsmc") / "scenarios" / "paper_case1_smc_nominal.toml").read_text()
+    (tmp_path / "s.toml").write_text(scen.replace('"chen2019"', '"vehicle.toml"'))
+    proc = subprocess.run([sys.executable, "-m", "afsmc.cli", "design", str(tmp_path / "s.toml")],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

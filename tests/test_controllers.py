@@ -1,6 +1,4 @@
 """Eqs. (11)-(14), (29)-(31): the SMC and AFSMC laws and the paper's finding."""
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -15,8 +13,8 @@ X0 = np.array([0.02, 0.04, 0.1, 2.0])
 
 
 @pytest.fixture(scope="module")
-def paper_runs(setup, model, design):
-    return {(c, m): run_case(setup, c, m, model, design)
+def paper_runs():
+    return {(c, m): run_case(c, m)
             for c, m in (("smc", "nominal"), ("smc", "uncertain"), ("afsmc", "uncertain"))}
 
 
@@ -61,7 +59,7 @@ def test_afsmc_integral_removes_matched_disturbance(model, design):
     assert np.abs(ser_s["s"][-5000:]).min() > 0.05      # the SMC keeps an offset on s
 
 
-def test_sign_of_B2_is_handled(model, design, setup):
+def test_sign_of_B2_is_handled(model, design):
     """Flipping x2_hat (B2 < 0) and C1 describes the same surface: same trajectory."""
     rf = regular_form(model.A, model.B, np.diag([1, 1, 1, -1.0]) @ design.M)
     assert rf.B2[0, 0] < 0

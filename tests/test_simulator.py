@@ -88,7 +88,7 @@ def test_metrics_of_series_reference_values():
     assert m["IAE"] == pytest.approx(5.0 + 0.05, abs=0.02)
 
 
-def test_online_metrics_equal_series_metrics(model, design, setup):
+def test_online_metrics_equal_series_metrics(model, design):
     res = simulate(model, AFSMC(design), X0, uncertainty=paper_uncertainty(), t_end=20.0,
                    window=(5.0, None))
     ser = res.series(0)

@@ -23,9 +23,30 @@ def _cmd_design(args) -> int:
     import json
 
     from .analysis.paper_report import design_record
-    from .analysis.paper_setup import PaperSetup
-    record = design_record(PaperSetup(params=args.params, U=args.speed))
-    print(json.dumps(record, indent=2))
+    from .scenario import Scenario
+    print(json.dumps(design_record(Scenario.load(args.scenario)), indent=2))
+    return 0
+
+
+def _cmd_simulate(args) -> int:
+    from .analysis.run_report import write_run
+    from .scenario import Scenario
+    scenario = Scenario.load(args.scenario)
+    result = scenario.run()
+    paths = write_run(scenario, result, Path(args.out))
+    m = result.scenario_metrics(0)
+    print(f"{scenario.spec.name}: {result.message(0)}")
+    print("  " + "  ".join(f"{k} = {m[k]:.4g}" for k in ("E_z", "IAE", "settling_time",
+                                                          "overshoot_pct", "max_abs_u")))
+    print("wrote:")
+    for p in paths:
+        print(f"  {p}")
+    return 0
+
+
+def _cmd_scenarios(args) -> int:
+    from .scenario import shipped_scenarios
+    print("\n".join(shipped_scenarios()))
     return 0
 
 
@@ -35,10 +56,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("paper", help="reproduce the paper: figures 3-6 and Table 3")
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.set_defaults(func=_cmd_paper)
-    d = sub.add_parser("design", help="print the paper's design (M, blocks, C1, K, L, P, poles)")
-    d.add_argument("--params", default="chen2019", help="parameter set name or TOML file")
-    d.add_argument("--speed", type=float, default=1.5, help="forward speed U, m/s")
+    d = sub.add_parser("design", help="print a scenario's design (M, blocks, C1, K, L, P, poles)")
+    d.add_argument("scenario", nargs="?", default="paper_case2_afsmc_uncertain",
+                   help="scenario file or shipped scenario name")
     d.set_defaults(func=_cmd_design)
+    r = sub.add_parser("simulate", help="run a scenario file: timeseries.csv, metrics.json, figure")
+    r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
+    r.add_argument("--out", default="run", help="output folder (default: run)")
+    r.set_defaults(func=_cmd_simulate)
+    ls = sub.add_parser("scenarios", help="list the shipped example scenarios")
+    ls.set_defaults(func=_cmd_scenarios)
     return parser
 
 

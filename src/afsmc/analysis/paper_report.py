@@ -10,7 +10,9 @@ import numpy as np
 
 from ..fuzzy.paper_units import aux_unit, main_unit
 from ..sim import SimResult
-from .paper_setup import CASES, PUBLISHED, PaperSetup, run_case
+from ..design import regular_form, augment_with_integral
+from ..scenario import Scenario
+from .paper_setup import CASES, PUBLISHED, paper_scenario
 from .plots import plot_control_surface, plot_membership, plot_responses
 
 ERRORS = ("E_z", "E_u", "E_s")
@@ -20,17 +22,19 @@ def _pairs(z) -> list[list[float]]:
     return [[float(np.real(p)), float(np.imag(p))] for p in np.ravel(z)]
 
 
-def design_record(setup: PaperSetup) -> dict:
+def design_record(scenario: Scenario) -> dict:
     """Everything design.json holds: model, transform, blocks, gains, diagnostics."""
-    model = setup.model()
-    d = setup.design(model)
-    from ..design import regular_form  # the blocks are recomputed from the same function
-    rf = regular_form(model.A, model.B, setup.transform)
+    model = scenario.design_model()
+    d = scenario.design()
+    c = scenario.spec.controller
+    A, B = augment_with_integral(model.A, model.B) if c.integral_action else (model.A, model.B)
+    rf = regular_form(A, B, c.transform)
     return {
         "U": model.U, "parameter_set": model.params.name, "state": ["w", "q", "theta", "z"],
         "A": model.A.tolist(), "B": model.B.tolist(), "M": rf.M.tolist(),
         "A11": rf.A11.tolist(), "A12": rf.A12.ravel().tolist(), "A21": rf.A21.ravel().tolist(),
         "A22": float(rf.A22[0, 0]), "B2": float(rf.B2[0, 0]), "C1": d.C1.ravel().tolist(),
+        "integral_action": c.integral_action,
         "K": float(d.K[0, 0]), "H": d.H.tolist(), "L": d.L.ravel().tolist(),
         "K_star": float(d.K_star[0, 0]), "Q": float(d.Q[0, 0]), "P": float(d.P[0, 0]),
         "riccati_residual": d.riccati_residual, "rho": d.rho, "sigma": d.sigma, "r_D2": d.r_D2,
@@ -45,7 +49,7 @@ def _json_number(x: float):
     return float(x) if math.isfinite(x) else None
 
 
-def table3_rows(results: dict[tuple[str, str], SimResult], setup: PaperSetup) -> list[dict]:
+def table3_rows(results: dict[tuple[str, str], SimResult]) -> list[dict]:
     """One row per run: ours, the paper's where published, the SMC/AFSMC ratios."""
     rows = []
     ours = {key: res.scenario_metrics(0) for key, res in results.items()}
@@ -56,7 +60,7 @@ def table3_rows(results: dict[tuple[str, str], SimResult], setup: PaperSetup) ->
         pub = PUBLISHED.get((ctrl, mdl), {})
         row.update({f"paper_{e}": pub.get(e) for e in ERRORS})
         row["status"] = results[(ctrl, mdl)].message(0)
-        row["window_s"] = list(setup.window)
+        row["window_s"] = list(results[(ctrl, mdl)].window)
         rows.append(row)
     smc, af = ours[("smc", "uncertain")], ours[("afsmc", "uncertain")]
     for row in rows:
@@ -97,17 +101,14 @@ def _fmt(v) -> str:
     return "-" if v is None else f"{v:.4g}"
 
 
-def run_paper(out: Path, setup: PaperSetup | None = None) -> tuple[list[dict], list[Path]]:
-    """Run the paper's cases and write every artefact into ``out``."""
-    setup = setup or PaperSetup()
+def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
+    """Run the paper's cases (the shipped paper scenarios) and write every artefact."""
     out.mkdir(parents=True, exist_ok=True)
-    model = setup.model()
-    design = setup.design(model)
-    results = {(c, m): run_case(setup, c, m, model, design) for _, c, m in CASES}
-    rows = table3_rows(results, setup)
+    results = {(c, m): paper_scenario(c, m).run() for _, c, m in CASES}
+    rows = table3_rows(results)
     paths = list(write_table3(rows, out))
     design_path = out / "design.json"
-    design_path.write_text(json.dumps(design_record(setup), indent=2))
+    design_path.write_text(json.dumps(design_record(paper_scenario()), indent=2))
     paths.append(design_path)
     paths.append(plot_responses([("SMC, nominal model", results[("smc", "nominal")]),
                                  ("SMC, uncertain model", results[("smc", "uncertain")])],

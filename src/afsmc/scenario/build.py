@@ -1,0 +1,116 @@
+"""From a validated scenario to objects, a run, and its files."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..control import AFSMC, SMC, AfsmcGains
+from ..design import SMCDesign, augment_with_integral, regular_form, sliding_surface, smc_design
+from ..errors import InputError
+from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
+                      no_uncertainty, paper_uncertainty)
+from ..params import VehicleParams, load_vehicle_params
+from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
+from .load import load_scenario
+from .schema import ScenarioSpec
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario and everything built from it."""
+
+    spec: ScenarioSpec
+    folder: Path
+    source: str
+
+    @classmethod
+    def load(cls, name_or_path) -> "Scenario":
+        spec, folder = load_scenario(name_or_path)
+        return cls(spec, folder, str(name_or_path))
+
+    # -- plant -----------------------------------------------------------------------
+    def vehicle(self) -> VehicleParams:
+        p = self.spec.plant.parameters
+        base = load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
+        pct = self.spec.uncertainty.coefficient_pct
+        try:
+            return base.replace(**{k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()})
+        except (AttributeError, InputError):
+            bad = next(k for k in pct if not hasattr(base, k))
+            raise InputError(self.source, f"uncertainty.coefficient_pct.{bad}",
+                             "a coefficient name of the parameter set", repr(bad)) from None
+
+    def design_model(self) -> LinearModel:
+        """The nominal linear model the controller is designed on (no coefficient change)."""
+        p = self.spec.plant.parameters
+        base = load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
+        return linear_model(base, self.spec.plant.speed)
+
+    def plant(self) -> LinearModel | NonlinearModel:
+        params, U = self.vehicle(), self.spec.plant.speed
+        return linear_model(params, U) if self.spec.plant.model == "linear" else \
+            NonlinearModel(params, U)
+
+    # -- controller ------------------------------------------------------------------
+    def design(self) -> SMCDesign:
+        c = self.spec.controller
+        model = self.design_model()
+        A, B = model.A, model.B
+        if c.integral_action:
+            A, B = augment_with_integral(A, B)
+        rf = regular_form(A, B, c.transform)
+        surface = (sliding_surface(rf, C1=np.array(c.C1)) if c.C1 is not None
+                   else sliding_surface(rf, poles=c.poles))
+        return smc_design(rf, surface, c.K_star, c.Q, c.rho, c.sigma, c.r_D2)
+
+    def controller(self, design: SMCDesign | None = None):
+        c = self.spec.controller
+        design = design or self.design()
+        if c.type == "smc":
+            return SMC(design, c.period)
+        a = c.afsmc
+        limit = math.radians(self.spec.fins.max_deg) if a.anti_windup else math.inf
+        gains = AfsmcGains(a.k1, a.k2, a.k3, a.a1, a.a2, a.tau_sdot, limit)
+        return AFSMC(design, c.period, gains)
+
+    # -- environment -----------------------------------------------------------------
+    def fins(self) -> Fins:
+        f = self.spec.fins
+        return Fins(f.max_deg, f.rate_deg_s, f.tau)
+
+    def sensors(self) -> Sensors:
+        s = self.spec.sensors
+        return Sensors(*(Sensor(ch.noise_std, ch.bias, ch.rate_hz) for ch in (s.w, s.q, s.theta, s.z)))
+
+    def disturbance(self) -> Disturbance:
+        d = self.spec.disturbance
+        return Disturbance(d.heave_force, d.heave_force_amp, d.heave_force_omega, d.pitch_moment,
+                           d.pitch_moment_amp, d.pitch_moment_omega, d.vertical_current,
+                           WaveField(d.waves.Hs, d.waves.Tp, d.waves.components), d.hull_length)
+
+    def mission(self) -> Mission:
+        m = self.spec.mission
+        lim = {"max_rate": m.max_rate, "max_accel": m.max_accel}
+        if m.type == "constant":
+            return Mission.constant(m.depth, **lim)
+        if m.type == "steps":
+            return Mission.steps(m.times, m.depths, **lim)
+        if m.type == "ramp":
+            return Mission.ramp(m.z0, m.z1, m.t0, m.t1, **lim)
+        if m.type == "yoyo":
+            return Mission.yoyo(m.top, m.bottom, m.vertical_speed, m.cycles, m.t_start, **lim)
+        return Mission.seabed_csv(self.folder / m.profile_csv, m.altitude,
+                                  lookahead_s=m.lookahead_s, **lim)
+
+    def run(self, log: bool = True) -> SimResult:
+        s = self.spec
+        unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
+        window = s.window if s.window is not None else (0.0, None)
+        return simulate(self.plant(), self.controller(), np.array(s.plant.initial.vector()),
+                        0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
+                        sensors=self.sensors(), mission=self.mission(),
+                        rng=np.random.default_rng(s.seed), t_end=s.duration, dt=s.dt, log=log,
+                        window=window)

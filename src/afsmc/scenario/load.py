@@ -1,0 +1,59 @@
+"""Reading scenario files: TOML -> :class:`ScenarioSpec`, every mistake an InputError."""
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from ..errors import InputError
+from .schema import ScenarioSpec
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the example scenarios shipped in the package."""
+    folder = resources.files("afsmc") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A shipped scenario by name, or a file path."""
+    name = str(name_or_path)
+    if name in shipped_scenarios():
+        return Path(str(resources.files("afsmc") / "scenarios" / f"{name}.toml"))
+    path = Path(name)
+    if not path.is_file():
+        raise InputError(name, "<file>", "an existing scenario TOML file or a shipped scenario "
+                         f"({', '.join(shipped_scenarios())})", "no such file")
+    return path
+
+
+def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
+    """Parse and validate; returns the spec and the folder that relative paths refer to."""
+    path = scenario_path(name_or_path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(str(path), "<file>", "valid TOML", f"a syntax error ({exc})") from None
+    try:
+        return ScenarioSpec.model_validate(raw), path.parent
+    except ValidationError as exc:
+        raise _input_error(str(path), exc) from None
+
+
+def _input_error(source: str, exc: ValidationError) -> InputError:
+    err = exc.errors()[0]
+    loc = [str(p) for p in err["loc"] if not str(p).endswith("Mission")]
+    key = ".".join(loc) or "<top level>"
+    kind = err["type"]
+    if kind == "missing":
+        return InputError(source, key, "a value (required key)", "nothing (missing)")
+    if kind == "extra_forbidden":
+        return InputError(source, key, "one of the documented keys (docs/scenarios.md)",
+                          "an unknown key")
+    expected = err["msg"].removeprefix("Value error, ")
+    found = repr(err.get("input")) if kind != "value_error" or loc else "see above"
+    if isinstance(err.get("input"), dict):
+        found = "a table"
+    return InputError(source, key, expected, found)
