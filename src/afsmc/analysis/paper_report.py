@@ -122,6 +122,12 @@ def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
     paths.append(plot_membership(aux, out / "fig4.png",
                                  "Figure 4: auxiliary fuzzy unit (Table 2, completed)",
                                  ["a1 s", "a2 s_dot", "a3 (fraction of k3)"]))
+    with_, without = (Scenario.load(n) for n in ("nonlinear_step_remedies",
+                                                 "nonlinear_step_paper_gains"))
+    paths.append(plot_responses([("paper gains, raw step", without.run()),
+                                 ("anti-windup + reference generator + re-designed gains",
+                                  with_.run())], out / "real_fins.png",
+                                "Beyond the paper: nonlinear REMUS, +-15 deg stern planes"))
     paths.append(plot_control_surface(main, out / "main_unit_surface.png",
                                       "Main fuzzy unit: control surface",
                                       ["k1 s", "k2 s_dot", "u_cr_dot / k3"]))

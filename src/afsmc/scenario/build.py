@@ -113,4 +113,4 @@ class Scenario:
                         0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
                         sensors=self.sensors(), mission=self.mission(),
                         rng=np.random.default_rng(s.seed), t_end=s.duration, dt=s.dt, log=log,
-                        window=window)
+                        window=window, max_pitch_deg=s.max_pitch_deg)

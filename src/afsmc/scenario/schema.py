@@ -198,6 +198,7 @@ class ScenarioSpec(_Strict):
     dt: Positive = 1e-3
     seed: Annotated[int, Field(ge=0)] = 0
     window: tuple[NonNeg, NonNeg] | None = None
+    max_pitch_deg: Annotated[float, Field(gt=0)] = math.inf
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec

@@ -20,7 +20,7 @@ from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_up
 from .plant import N_STATE, rk4_step
 from .sensors import measure
 
-STATUS_OK, STATUS_NONFINITE, STATUS_BOUND = 0, 1, 2
+STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH = 0, 1, 2, 3
 LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_cmd", "u_fin",
                "u_eq", "u_cr", "s_dot", "z_meas")
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_S, L_UCMD, L_UFIN, L_UEQ, L_UCR, L_SDOT,
@@ -29,7 +29,7 @@ LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_c
 
 @njit(cache=True)
 def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, t0, t1, bound, log, metrics):
+            ratio, log_every, t0, t1, bound, max_pitch, log, metrics):
     """Simulate scenario i; returns (status, time of divergence or -1, samples logged)."""
     x = x0.copy()
     U = plant.coef[i, -1]
@@ -87,6 +87,8 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
                 status = STATUS_NONFINITE
             elif r < 4 and abs(x[r]) > bound:
                 status = STATUS_BOUND
+        if status == STATUS_OK and abs(x[2]) > max_pitch:
+            status = STATUS_PITCH
         if status != STATUS_OK:
             t_div = t + dt
             break
@@ -96,13 +98,14 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
 
 @njit(cache=True, nogil=True)
 def run_batch(lo, hi, plant, kind, sa, ap, fin, sensors, seeds, mission, z_offset, x0, n_steps,
-              dt, ratio, log_every, t0, t1, bound, logs, metrics, status, t_div, n_logged):
+              dt, ratio, log_every, t0, t1, bound, max_pitch, logs, metrics, status, t_div,
+              n_logged):
     """Scenarios lo..hi-1; outputs are written into the arrays given. Releases the GIL, so
     that threads can run disjoint slices of one batch on several cores."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, kind, sa, ap, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
-                             logs[i], metrics[i])
+                             max_pitch, logs[i], metrics[i])
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

@@ -28,10 +28,11 @@ class RunStatus(str, enum.Enum):
     OK = "ok"
     DIVERGED_NONFINITE = "diverged (non-finite state or control)"
     DIVERGED_BOUND = "diverged (state beyond the divergence bound)"
+    DIVERGED_PITCH = "diverged (pitch beyond the attitude limit: control lost)"
 
 
 _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_NONFINITE,
-           cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND}
+           cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH}
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
              rng: np.random.Generator | None = None, t_end: float = 50.0, dt: float = 1e-3,
              log: bool = True, log_every: int = 1,
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
-             workers: int | None = None) -> SimResult:
+             max_pitch_deg: float = math.inf, workers: int | None = None) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
@@ -135,6 +136,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     log, log_every : store every ``log_every``-th sample (False: metrics only, O(n) memory)
     window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
     bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
+    max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
     workers : threads (cores) for the batch; None: all cores
     """
     x0a = np.asarray(x0, dtype=float)
@@ -148,8 +150,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     prm = _per_scenario(params, n, model.params, VehicleParams, "params")
     fins, sensors = fins or Fins(), sensors or Sensors()
     mission = mission or Mission.constant(0.0)
-    for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound)):
-        if not (math.isfinite(val) and val > 0):
+    for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound),
+                     ("max_pitch_deg", max_pitch_deg)):
+        if not (val > 0 and (math.isfinite(val) or key == "max_pitch_deg")):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
     ratio = round(controller.dt / dt)
     if ratio < 1 or abs(ratio * dt - controller.dt) > 1e-9 * controller.dt:
@@ -176,8 +179,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     n_logged = np.empty(n, dtype=np.int64)
     sa, ap = controller.arrays
     args = (plant, int(controller.kind), sa, ap, fins.arrays, sens, seeds, mission.arrays(), zr,
-            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound), logs,
-            metrics, status, t_div, n_logged)
+            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound),
+            math.radians(max_pitch_deg), logs, metrics, status, t_div, n_logged)
     _run_threaded(n, workers, args)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
