@@ -18,6 +18,7 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
     A run that diverged is drawn up to its divergence and marked."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
+    fin_peak = 0.0
     for label, res in runs:
         ser = res.series(0)
         if res.status[0].value != "ok":
@@ -25,9 +26,11 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
         axes[0].plot(ser["t"], ser["z"], label=label)
         axes[1].plot(ser["t"], ser["s"], label=label)
         line, = axes[2].plot(ser["t"], ser["u_fin"], label=label)
+        fin_peak = max(fin_peak, float(np.abs(ser["u_fin"]).max(initial=0.0)))
         if np.any(ser["u_cmd"] != ser["u_fin"]):
+            peak = float(np.abs(ser["u_cmd"]).max())
             axes[2].plot(ser["t"], ser["u_cmd"], ":", color=line.get_color(), lw=0.8,
-                         label=f"{label}: commanded")
+                         label=f"commanded (max |u_cmd| = {peak:.3g} rad)")
     ser = runs[0][1].series(0)
     axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
     axes[0].set_ylabel("depth z (m)")
@@ -37,7 +40,10 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     for ax, tag in zip(axes, "abc"):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"({tag})", loc="left", fontsize=9)
+    if fin_peak > 0:
+        axes[2].set_ylim(-2.0 * fin_peak, 2.0 * fin_peak)   # commanded may be off scale
     axes[0].legend(fontsize=8)
+    axes[2].legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
