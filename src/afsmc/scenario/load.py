@@ -53,7 +53,6 @@ def _input_error(source: str, exc: ValidationError) -> InputError:
         return InputError(source, key, "one of the documented keys (docs/scenarios.md)",
                           "an unknown key")
     expected = err["msg"].removeprefix("Value error, ")
-    found = repr(err.get("input")) if kind != "value_error" or loc else "see above"
-    if isinstance(err.get("input"), dict):
-        found = "a table"
+    value = err.get("input")
+    found = f"a table with keys {sorted(value)}" if isinstance(value, dict) else repr(value)
     return InputError(source, key, expected, found)

@@ -1,0 +1,107 @@
+"""Missions, the reference generator, scenario files and ``afsmc simulate``."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from afsmc.cli import main
+from afsmc.errors import InputError
+from afsmc.scenario import Scenario, shipped_scenarios
+from afsmc.sim.missions import Mission, profile, reference_update
+
+
+def _generate(mission, t_end=60.0, dt=0.01, x_speed=1.5, z0=0.0):
+    arr = mission.arrays()
+    st = np.array([z0, 0.0])
+    out = [reference_update(k * dt, k * dt * x_speed, 1.5, arr, 0.0, dt, st)
+           for k in range(int(t_end / dt))]
+    return np.array(out)
+
+
+def test_profiles():
+    m = Mission.steps([0, 10, 20], [1.0, 5.0, 2.0])
+    xs, zs = m.arrays().xs, m.arrays().zs
+    assert profile(xs, zs, 5.0)[0] == 1.0 and profile(xs, zs, 10.0)[0] == 5.0
+    assert profile(xs, zs, 25.0)[0] == 2.0
+    r = Mission.ramp(0.0, 10.0, 5.0, 15.0).arrays()
+    assert profile(r.xs, r.zs, 10.0) == (5.0, 1.0)
+    y = Mission.yoyo(5.0, 15.0, 0.5, 2).arrays()
+    assert profile(y.xs, y.zs, 20.0)[0] == 15.0 and profile(y.xs, y.zs, 40.0)[0] == 5.0
+    assert profile(y.xs, y.zs, 30.0) == (10.0, -0.5)
+
+
+def test_generator_respects_rate_and_acceleration():
+    ref = _generate(Mission.constant(10.0, max_rate=0.5, max_accel=0.1))
+    z, v = ref[:, 0], ref[:, 1]
+    assert np.abs(v).max() <= 0.5 + 1e-12
+    assert np.abs(np.diff(v)).max() <= 0.1 * 0.01 + 1e-12
+    assert abs(z[-1] - 10.0) < 0.01 and z.max() < 10.0 + 0.01   # arrives, no overshoot
+    raw = _generate(Mission.constant(10.0))
+    assert np.all(raw[:, 0] == 10.0)                            # no limits: the raw step
+
+
+def test_seabed_csv(tmp_path):
+    f = tmp_path / "bed.csv"
+    f.write_text("x,depth\n0,20\n100,30\n")
+    m = Mission.seabed_csv(f, altitude=3.0, lookahead_s=0.0)
+    ref = _generate(m, t_end=10.0)                              # x = 1.5 t
+    assert ref[-1, 0] == pytest.approx(20 + 10 * (1.5 * 9.99) / 100 - 3.0, abs=1e-9)
+    f.write_text("x,depth\n0,20\nten,30\n")
+    with pytest.raises(InputError, match="line 3"):
+        Mission.seabed_csv(f, altitude=3.0)
+    with pytest.raises(InputError, match="no such file"):
+        Mission.seabed_csv(tmp_path / "none.csv", altitude=3.0)
+
+
+def test_shipped_scenarios_load_and_cover_the_issue():
+    names = shipped_scenarios()
+    for n in ("paper_case1_smc_nominal", "paper_case1_smc_uncertain",
+              "paper_case2_afsmc_uncertain", "nonlinear_step_paper_gains",
+              "nonlinear_step_remedies", "yoyo_noise_waves", "seabed_following"):
+        assert n in names
+        Scenario.load(n).controller()                          # builds without error
+
+
+def test_real_fins_paper_gains_diverge_remedies_work():
+    bad = Scenario.load("nonlinear_step_paper_gains").run()
+    assert bad.status[0].name.startswith("DIVERGED") and np.isfinite(bad.t_diverged[0])
+    good = Scenario.load("nonlinear_step_remedies").run().scenario_metrics(0)
+    assert good["settling_time"] < 40 and abs(good["steady_state_error"]) < 0.01
+    assert good["max_abs_u"] <= np.radians(15) + 1e-12
+
+
+def _scenario_text():
+    return (Scenario.load("nonlinear_step_remedies").folder /
+            "nonlinear_step_remedies.toml").read_text()
+
+
+@pytest.mark.parametrize("edit, key, found", [
+    (("[fins]", "[fins]\ncolour = 1"), "fins.colour", "unknown"),
+    (("max_deg = 15.0", "max_deg = \"big\""), "fins.max_deg", "'big'"),
+    (("max_deg = 15.0", "max_deg = -15.0"), "fins.max_deg", "-15.0"),
+    (("duration = 60.0", ""), "duration", "missing"),
+    (("type = \"constant\"", "type = \"spiral\""), "mission", "'spiral'"),
+    (("poles = [-0.5, -0.6, -0.7, -0.8]", ""), "controller", "keys ["),
+])
+def test_bad_scenarios_are_refused_before_running(tmp_path, edit, key, found):
+    f = tmp_path / "bad_scenario.toml"
+    f.write_text(_scenario_text().replace(*edit))
+    with pytest.raises(InputError) as info:
+        Scenario.load(f)
+    err = info.value
+    assert "bad_scenario.toml" in str(err) and err.key.startswith(key), str(err)
+    assert found in err.found or found in str(err), str(err)
+
+
+def test_simulate_command_writes_files(tmp_path, capsys):
+    assert main(["simulate", "nonlinear_step_remedies", "--out", str(tmp_path)]) == 0
+    with (tmp_path / "timeseries.csv").open() as fh:
+        header = next(csv.reader(fh))
+    for col in ("t", "z", "z_ref", "theta", "q", "w", "s", "u_cmd", "u_fin"):
+        assert col in header
+    info = json.loads((tmp_path / "metrics.json").read_text())
+    assert info["status"] == "ok" and info["metrics"]["E_z"] is not None
+    assert (tmp_path / "response.png").stat().st_size > 0
+    assert main(["simulate", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml" in capsys.readouterr().err
