@@ -57,16 +57,18 @@ class _SlidingController:
         """Initial controller state (u_cr = 0, s_dot filter not started)."""
         return np.zeros(laws.STATE_SIZE)
 
-    def step(self, x, z_ref: float, state: np.ndarray):
-        """One control update from the measured state x = [w, q, theta, z].
+    def step(self, x, z_ref: float, state: np.ndarray, theta_ref: float = 0.0):
+        """One control update from the measured state x = [w, q, theta, z] (SI, radians) and
+        the references (``theta_ref`` goes with a depth rate: -asin(dz_ref/dt / U)).
 
         Returns ``(u, new_state, info)``; ``state`` is not modified.
         """
-        e = np.asarray(x, dtype=float).copy()
+        e = np.asarray(x, dtype=float)[:4].copy()
+        e[2] -= theta_ref
         e[3] -= z_ref
         new = np.array(state, dtype=float, copy=True)
         info = np.empty(laws.INFO_SIZE)
-        u = laws.control_step(int(self.kind), *self.arrays, e, self.dt, new, info)
+        u = laws.control_step(int(self.kind), *self.arrays, e, self.dt, new, info, np.empty(4))
         return u, new, StepInfo(*info)
 
 

@@ -73,25 +73,28 @@ def sliding_arrays(d: SMCDesign) -> SlidingArrays:
                          float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2)
 
 
-@njit(cache=True)
-def sliding_variable(sa, e, x1):
-    """x_hat = M e (eq. (6)) into x1 (the first n - 1 components); returns
-    s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
+@njit(cache=True, inline="always")
+def sliding_variable(sa, e, zeta, x1):
+    """x_hat = M [e, zeta] (eq. (6); zeta only with integral action, n = 5) into x1 (the first
+    n - 1 components); returns s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
     n = sa.M.shape[0]
     s = 0.0
-    for r in range(n - 1):
-        acc = 0.0
-        for c in range(n):
-            acc += sa.M[r, c] * e[c]
-        x1[r] = acc
-        s += sa.C1[r] * acc
     x2 = 0.0
-    for c in range(n):
-        x2 += sa.M[n - 1, c] * e[c]
+    for r in range(n):
+        acc = 0.0
+        for c in range(4):
+            acc += sa.M[r, c] * e[c]
+        if n == 5:
+            acc += sa.M[r, 4] * zeta
+        if r < n - 1:
+            x1[r] = acc
+            s += sa.C1[r] * acc
+        else:
+            x2 = acc
     return s + x2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def equivalent_control(sa, x1, s):
     """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
     acc = (sa.K - sa.K_star) * s
@@ -100,14 +103,14 @@ def equivalent_control(sa, x1, s):
     return -acc / sa.B2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_control(sa, s):
     """u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s   (eq. (14))."""
     v = sa.B2 * sa.P * s
     return -(1.0 + sa.rho / (abs(v) + sa.sigma)) * v / sa.r_D2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def filtered_s_dot(s, dt, tau, state):
     """s_dot from the measured s: backward difference through a first-order low-pass filter
     of time constant tau (discretised by backward Euler; reading R11). Updates state."""
@@ -122,7 +125,7 @@ def filtered_s_dot(s, dt, tau, state):
     return state[S_DOT]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fuzzy_rate(ap, B2, s, s_dot):
     """u_cr' = sign(B2) k3 a3 W1^T Phi1(k1 s, k2 s_dot), a3 = W2^T Phi2(a1 s, a2 s_dot)
     (eq. (29) with the reading R10 of how k3 and a3 combine). sign(B2) makes the law
@@ -134,21 +137,17 @@ def fuzzy_rate(ap, B2, s, s_dot):
 
 
 @njit(cache=True)
-def control_step(kind, sa, ap, e, dt, state, info):
+def control_step(kind, sa, ap, e, dt, state, info, x1):
     """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
 
-    ``state`` (length STATE_SIZE) is updated in place; ``info`` receives s, u_eq, u_cr, s_dot
+    ``state`` (length STATE_SIZE) is updated in place; ``x1`` is a scratch vector of length 4;
+    ``info`` receives s, u_eq, u_cr, s_dot
     (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
     uses it).
     For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
     integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``).
     """
-    x1 = np.empty(4)
-    ex = np.empty(5)
-    for r in range(4):
-        ex[r] = e[r]
-    ex[4] = state[INT_Z]
-    s = sliding_variable(sa, ex, x1)
+    s = sliding_variable(sa, e, state[INT_Z], x1)
     u_eq = equivalent_control(sa, x1, s)
     s_dot = filtered_s_dot(s, dt, ap.gains.tau_sdot, state)
     if kind == KIND_SMC:

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .membership import memberships, trapezoid
+from .membership import trapezoid
 
 AND_PRODUCT, AND_MIN = 0, 1
 DEFUZZ_WEIGHTED_CENTRE, DEFUZZ_CENTROID = 0, 1
@@ -35,6 +35,17 @@ class FisArrays(NamedTuple):
     fallback: float        # output when no rule fires
 
 
+@njit(cache=True, inline="always")
+def _and(fis, a, b):
+    """Rule strength from the two antecedent degrees: product (eq. (27)) or minimum."""
+    return a * b if fis.and_method == AND_PRODUCT else min(a, b)
+
+
+@njit(cache=True, inline="always")
+def _degree(mf, j, x):
+    return trapezoid(x, mf[j, 0], mf[j, 1], mf[j, 2], mf[j, 3])
+
+
 @njit(cache=True)
 def firing_strengths(fis, x1, x2, w):
     """Rule firing strengths into ``w`` (n1, n2) for inputs clipped to the universes.
@@ -42,33 +53,41 @@ def firing_strengths(fis, x1, x2, w):
     phi_j(x) = mu_A1j(x1) mu_A2j(x2) (eq. (27)) with the product AND, or the minimum.
     Returns the sum of strengths.
     """
-    n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
-    m1 = np.empty(n1)
-    m2 = np.empty(n2)
-    memberships(min(max(x1, fis.lo1), fis.hi1), fis.in1, m1)
-    memberships(min(max(x2, fis.lo2), fis.hi2), fis.in2, m2)
+    x1 = min(max(x1, fis.lo1), fis.hi1)
+    x2 = min(max(x2, fis.lo2), fis.hi2)
     total = 0.0
-    for i in range(n1):
-        for j in range(n2):
-            if fis.rules[i, j] < 0:
-                w[i, j] = 0.0
-                continue
-            if fis.and_method == AND_PRODUCT:
-                w[i, j] = m1[i] * m2[j]
-            else:
-                w[i, j] = min(m1[i], m2[j])
-            total += w[i, j]
+    for i in range(fis.in1.shape[0]):
+        m1 = _degree(fis.in1, i, x1)
+        for j in range(fis.in2.shape[0]):
+            w[i, j] = 0.0
+            if m1 > 0.0 and fis.rules[i, j] >= 0:
+                w[i, j] = _and(fis, m1, _degree(fis.in2, j, x2))
+                total += w[i, j]
     return total
 
 
-@njit(cache=True)
-def _weighted_centre(fis, w, total):
-    """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis)."""
+@njit(cache=True, inline="always")
+def _weighted_centre(fis, x1, x2):
+    """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
+    the strength table: only terms with a non-zero degree are visited."""
     acc = 0.0
-    for i in range(w.shape[0]):
-        for j in range(w.shape[1]):
-            if w[i, j] > 0.0:
-                acc += w[i, j] * fis.out_centre[fis.rules[i, j]]
+    total = 0.0
+    for i in range(fis.in1.shape[0]):
+        m1 = _degree(fis.in1, i, x1)
+        if m1 == 0.0:
+            continue
+        for j in range(fis.in2.shape[0]):
+            k = fis.rules[i, j]
+            if k < 0:
+                continue
+            m2 = _degree(fis.in2, j, x2)
+            if m2 == 0.0:
+                continue
+            w = _and(fis, m1, m2)
+            total += w
+            acc += w * fis.out_centre[k]
+    if total <= 0.0:
+        return fis.fallback
     return acc / total
 
 
@@ -89,8 +108,7 @@ def _centroid(fis, w):
         mu = 0.0
         for k in range(no):
             if level[k] > 0.0:
-                m = fis.out_mf[k]
-                d = min(level[k], trapezoid(y, m[0], m[1], m[2], m[3]))
+                d = min(level[k], _degree(fis.out_mf, k, y))
                 if d > mu:
                     mu = d
         num += y * mu
@@ -100,18 +118,19 @@ def _centroid(fis, w):
     return num / den
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def evaluate(fis, x1, x2):
     """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
     where no rule fires gives ``fis.fallback``."""
     if not (np.isfinite(x1) and np.isfinite(x2)):
         return fis.fallback
-    w = np.empty((fis.in1.shape[0], fis.in2.shape[0]))
-    total = firing_strengths(fis, x1, x2, w)
-    if total <= 0.0:
-        return fis.fallback
+    x1 = min(max(x1, fis.lo1), fis.hi1)
+    x2 = min(max(x2, fis.lo2), fis.hi2)
     if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
-        return _weighted_centre(fis, w, total)
+        return _weighted_centre(fis, x1, x2)
+    w = np.empty((fis.in1.shape[0], fis.in2.shape[0]))
+    if firing_strengths(fis, x1, x2, w) <= 0.0:
+        return fis.fallback
     return _centroid(fis, w)
 
 

@@ -46,25 +46,27 @@ def coefficient_vector(params: VehicleParams, U: float) -> np.ndarray:
     return np.array([getattr(params, f) for f in COEF_FIELDS] + [float(U)])
 
 
-@njit(cache=True)
-def nonlinear_rhs(x, ds, c, z_ext, m_ext, v_c, dx):
-    """Right-hand side of the nonlinear model above for coefficient vector c; writes dx (5,).
-    ds: stern-plane angle (rad); z_ext, m_ext: external heave force (N) and pitch moment (N m)."""
+@njit(cache=True, inline="always")
+def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
+    """Right-hand side of the nonlinear model above; writes dx (5,). The coefficients are
+    c[o + C_M], c[o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane angle (rad);
+    z_ext, m_ext: external heave force (N) and pitch moment (N m); v_c: vertical current."""
     w, q, th = x[0], x[1], x[2]
-    U = c[C_U]
-    m = c[C_M]
+    U = c[o + C_U]
+    m = c[o + C_M]
+    zg, xg = c[o + C_ZG], c[o + C_XG]
     st, ct = math.sin(th), math.cos(th)
-    fw = (m * U * q + m * c[C_ZG] * q * q + c[C_ZUW] * U * w + c[C_ZUQ] * U * q
-          + c[C_ZWW] * w * abs(w) + c[C_ZQQ] * q * abs(q) + c[C_ZDS] * U * U * ds
-          + (c[C_W] - c[C_B]) * ct + z_ext)
-    fq = (-m * c[C_ZG] * w * q - m * c[C_XG] * U * q + c[C_MUW] * U * w + c[C_MUQ] * U * q
-          + c[C_MWW] * w * abs(w) + c[C_MQQ] * q * abs(q) + c[C_MDS] * U * U * ds
-          - (c[C_ZG] * c[C_W] - c[C_ZB] * c[C_B]) * st
-          - (c[C_XG] * c[C_W] - c[C_XB] * c[C_B]) * ct + m_ext)
-    r11 = m - c[C_ZWD]
-    r12 = -(m * c[C_XG] + c[C_ZQD])
-    r21 = -(m * c[C_XG] + c[C_MWD])
-    r22 = c[C_IYY] - c[C_MQD]
+    fw = (m * U * q + m * zg * q * q + c[o + C_ZUW] * U * w + c[o + C_ZUQ] * U * q
+          + c[o + C_ZWW] * w * abs(w) + c[o + C_ZQQ] * q * abs(q) + c[o + C_ZDS] * U * U * ds
+          + (c[o + C_W] - c[o + C_B]) * ct + z_ext)
+    fq = (-m * zg * w * q - m * xg * U * q + c[o + C_MUW] * U * w + c[o + C_MUQ] * U * q
+          + c[o + C_MWW] * w * abs(w) + c[o + C_MQQ] * q * abs(q) + c[o + C_MDS] * U * U * ds
+          - (zg * c[o + C_W] - c[o + C_ZB] * c[o + C_B]) * st
+          - (xg * c[o + C_W] - c[o + C_XB] * c[o + C_B]) * ct + m_ext)
+    r11 = m - c[o + C_ZWD]
+    r12 = -(m * xg + c[o + C_ZQD])
+    r21 = -(m * xg + c[o + C_MWD])
+    r22 = c[o + C_IYY] - c[o + C_MQD]
     det = r11 * r22 - r12 * r21
     dx[0] = (r22 * fw - r12 * fq) / det
     dx[1] = (-r21 * fw + r11 * fq) / det

@@ -17,7 +17,7 @@ from ..control import laws
 from .actuator import fin_update
 from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
-from .plant import N_STATE, rk4_step
+from .plant import N_STATE, ROW_SIZE, rk4_step
 from .sensors import measure
 
 STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH = 0, 1, 2, 3
@@ -32,9 +32,10 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
             ratio, log_every, t0, t1, bound, max_pitch, log, metrics):
     """Simulate scenario i; returns (status, time of divergence or -1, samples logged)."""
     x = x0.copy()
-    U = plant.coef[i, -1]
+    U = plant.rows[i, ROW_SIZE - 1]
     meas = np.zeros(4)
     e = np.empty(4)
+    x1 = np.empty(4)
     state = np.zeros(laws.STATE_SIZE)
     info = np.zeros(laws.INFO_SIZE)
     work = np.empty((5, N_STATE))
@@ -58,7 +59,7 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
         th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
         if k % ratio == 0:
             e[0], e[1], e[2], e[3] = meas[0], meas[1], meas[2] - th_ref, meas[3] - z_ref
-            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info)
+            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info, x1)
             if not math.isfinite(u_cmd):
                 status, t_div = STATUS_NONFINITE, t
                 break

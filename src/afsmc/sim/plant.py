@@ -6,8 +6,10 @@ State x = [w, q, theta, z, x_n] (5,). Two plants:
   through R^-1 (eq. (3)) and the vertical current in z';
 * ``PLANT_NONLINEAR``: :mod:`afsmc.models.nonlinear`.
 
-A batch holds one row per scenario of every per-scenario quantity (uncertainty, coefficients,
-disturbances, wave components).
+A batch holds, per scenario, one row of floats (the layout ``R_*`` below: A + dA_const,
+dA_sin, B + dB, N, the n(t) and dA(t) parameters, the loads, the coefficient vector) and the
+wave components. One packed row per scenario, rather than a tuple of many arrays, keeps the
+compiled calls cheap: every array passed costs a reference-count update.
 """
 from __future__ import annotations
 
@@ -20,8 +22,8 @@ from numba import njit
 
 from ..models import LinearModel, Uncertainty, linear_model
 from ..models.environment import Disturbance, wave_loads
-from ..models.nonlinear import C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD, C_IYY, coefficient_vector
-from ..models.nonlinear import nonlinear_rhs
+from ..models.nonlinear import (C_IYY, C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD, N_COEF,
+                                coefficient_vector, nonlinear_rhs)
 from ..params import VehicleParams
 
 PLANT_LINEAR, PLANT_NONLINEAR = 0, 1
@@ -33,24 +35,38 @@ class PlantKind(enum.IntEnum):
     NONLINEAR = PLANT_NONLINEAR
 
 
+# layout of a scenario row
+R_A, R_DA_SIN, R_B, R_N = 0, 16, 32, 36
+R_OMEGA_A, R_N_CONST, R_N_AMP, R_OMEGA_N, R_DA_SIN_ON = 40, 41, 42, 43, 44
+R_LOADS = 45          # Z0, Z_amp, Z_omega, M0, M_amp, M_omega, v_current
+R_HALF_MASS, R_HULL = 52, 53
+R_COEF = 54
+ROW_SIZE = R_COEF + N_COEF
+
+
 class PlantBatch(NamedTuple):
+    """n scenarios: ``rows`` (n, ROW_SIZE) and ``waves`` (4, n, K): amplitude, omega, k, phase."""
+
     kind: int
-    A: np.ndarray          # (n, 4, 4)  A + dA_const
-    dA_sin: np.ndarray     # (n, 4, 4)
-    omega_a: np.ndarray    # (n,)
-    B: np.ndarray          # (n, 4)     B + dB
-    N: np.ndarray          # (n, 4)
-    n_const: np.ndarray    # (n,)
-    n_amp: np.ndarray      # (n,)
-    omega_n: np.ndarray    # (n,)
-    coef: np.ndarray       # (n, N_COEF)
-    loads: np.ndarray      # (n, 7): Z0, Z_amp, Z_omega, M0, M_amp, M_omega, v_current
-    wave_amp: np.ndarray   # (n, K)
-    wave_omega: np.ndarray
-    wave_k: np.ndarray
-    wave_phase: np.ndarray
-    wave_half_mass: np.ndarray  # (n,)
-    hull_length: np.ndarray     # (n,)
+    rows: np.ndarray
+    waves: np.ndarray
+
+
+def _row(model: LinearModel, params: VehicleParams, u: Uncertainty, d: Disturbance) -> np.ndarray:
+    row = np.zeros(ROW_SIZE)
+    row[R_A:R_A + 16] = (model.A + u.dA_const).ravel()
+    row[R_DA_SIN:R_DA_SIN + 16] = u.dA_sin.ravel()
+    row[R_B:R_B + 4] = model.B + u.dB
+    row[R_N:R_N + 4] = u.N
+    row[R_OMEGA_A:R_DA_SIN_ON + 1] = [u.omega_a, u.n_const, u.n_amp, u.omega_n,
+                                      float(np.any(u.dA_sin))]
+    row[R_LOADS:R_LOADS + 7] = [d.heave_force, d.heave_force_amp, d.heave_force_omega,
+                                d.pitch_moment, d.pitch_moment_amp, d.pitch_moment_omega,
+                                d.vertical_current]
+    row[R_HALF_MASS] = 0.5 * (params.buoyancy / 9.81 - params.Z_wdot)
+    row[R_HULL] = d.hull_length
+    row[R_COEF:] = coefficient_vector(params, model.U)
+    return row
 
 
 def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
@@ -59,7 +75,8 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
     """Stack n scenarios. ``params[i]`` may differ per scenario (parametric uncertainty);
     wave phases are drawn from ``rng`` (required when a scenario has waves)."""
     n = len(params)
-    models = [linear_model(p, U) for p in params]
+    rows = np.array([_row(linear_model(p, U), p, u, d)
+                     for p, u, d in zip(params, uncertainties, disturbances)]).reshape(n, ROW_SIZE)
     waves = []
     for d in disturbances:
         if d.waves.Hs > 0 and rng is None:
@@ -70,23 +87,7 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
     for i, w in enumerate(waves):
         for j in range(4):
             wave[j, i, : len(w[j])] = w[j]
-    return PlantBatch(
-        int(kind),
-        np.array([m.A + u.dA_const for m, u in zip(models, uncertainties)]),
-        np.array([u.dA_sin for u in uncertainties]),
-        np.array([u.omega_a for u in uncertainties], dtype=float),
-        np.array([m.B + u.dB for m, u in zip(models, uncertainties)]),
-        np.array([u.N for u in uncertainties]),
-        np.array([u.n_const for u in uncertainties], dtype=float),
-        np.array([u.n_amp for u in uncertainties], dtype=float),
-        np.array([u.omega_n for u in uncertainties], dtype=float),
-        np.array([coefficient_vector(p, U) for p in params]),
-        np.array([[d.heave_force, d.heave_force_amp, d.heave_force_omega, d.pitch_moment,
-                   d.pitch_moment_amp, d.pitch_moment_omega, d.vertical_current]
-                  for d in disturbances], dtype=float).reshape(n, 7),
-        *wave,
-        np.array([0.5 * (p.buoyancy / 9.81 - p.Z_wdot) for p in params]),
-        np.array([d.hull_length for d in disturbances], dtype=float))
+    return PlantBatch(int(kind), rows, wave)
 
 
 def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> PlantBatch:
@@ -96,69 +97,81 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
                        [Disturbance()] * n)
 
 
-@njit(cache=True)
-def external_loads(t, x, p, i):
-    """Heave force and pitch moment from p.loads and the waves, and the vertical current."""
-    L = p.loads[i]
-    z_ext = L[0] + L[1] * math.sin(L[2] * t)
-    m_ext = L[3] + L[4] * math.sin(L[5] * t)
-    if p.wave_amp.shape[1] > 0:
-        zw, mw = wave_loads(t, x[4], x[3], p.wave_amp[i], p.wave_omega[i], p.wave_k[i],
-                            p.wave_phase[i], p.wave_half_mass[i], p.hull_length[i])
+@njit(cache=True, inline="always")
+def external_loads(t, x, row, waves, i):
+    """Heave force and pitch moment from the loads and the waves, and the vertical current."""
+    L = R_LOADS
+    z_ext = row[L]
+    if row[L + 1] != 0.0:
+        z_ext += row[L + 1] * math.sin(row[L + 2] * t)
+    m_ext = row[L + 3]
+    if row[L + 4] != 0.0:
+        m_ext += row[L + 4] * math.sin(row[L + 5] * t)
+    if waves.shape[2] > 0:
+        zw, mw = wave_loads(t, x[4], x[3], waves[0, i], waves[1, i], waves[2, i], waves[3, i],
+                            row[R_HALF_MASS], row[R_HULL])
         z_ext += zw
         m_ext += mw
-    return z_ext, m_ext, L[6]
+    return z_ext, m_ext, row[L + 6]
 
 
-@njit(cache=True)
-def linear_plant_rhs(t, x, u, p, i, dx):
-    """Eq. (5) for scenario i: x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M]
+@njit(cache=True, inline="always")
+def linear_plant_rhs(t, x, u, row, waves, i, dx):
+    """Eq. (5) for one scenario: x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M]
     of the external loads (eq. (3)), the current in z', and x_n' = U. Writes dx (5,)."""
-    sa = math.sin(p.omega_a[i] * t)
-    d = p.n_const[i] + p.n_amp[i] * math.sin(p.omega_n[i] * t)
+    d = row[R_N_CONST]
+    if row[R_N_AMP] != 0.0:
+        d += row[R_N_AMP] * math.sin(row[R_OMEGA_N] * t)
     for r in range(4):
-        acc = p.B[i, r] * u + p.N[i, r] * d
+        acc = row[R_B + r] * u + row[R_N + r] * d
         for c in range(4):
-            acc += (p.A[i, r, c] + p.dA_sin[i, r, c] * sa) * x[c]
+            acc += row[R_A + 4 * r + c] * x[c]
         dx[r] = acc
-    z_ext, m_ext, v_c = external_loads(t, x, p, i)
+    if row[R_DA_SIN_ON] != 0.0:
+        sa = math.sin(row[R_OMEGA_A] * t)
+        for r in range(4):
+            for c in range(4):
+                dx[r] += row[R_DA_SIN + 4 * r + c] * sa * x[c]
+    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
     if z_ext != 0.0 or m_ext != 0.0:
-        c = p.coef[i]
-        r11, r12 = c[C_M] - c[C_ZWD], -c[C_ZQD]
-        r21, r22 = -c[C_MWD], c[C_IYY] - c[C_MQD]
+        o = R_COEF
+        r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
+        r21, r22 = -row[o + C_MWD], row[o + C_IYY] - row[o + C_MQD]
         det = r11 * r22 - r12 * r21
         dx[0] += (r22 * z_ext - r12 * m_ext) / det
         dx[1] += (-r21 * z_ext + r11 * m_ext) / det
     dx[3] += v_c
-    dx[4] = p.coef[i, C_U]
+    dx[4] = row[R_COEF + C_U]
     return dx
 
 
-@njit(cache=True)
-def plant_rhs(t, x, u, p, i, dx):
-    """x' of scenario i of batch p (linear or nonlinear plant), written into dx. Stateless."""
-    if p.kind == PLANT_LINEAR:
-        return linear_plant_rhs(t, x, u, p, i, dx)
-    z_ext, m_ext, v_c = external_loads(t, x, p, i)
-    return nonlinear_rhs(x, u, p.coef[i], z_ext, m_ext, v_c, dx)
+@njit(cache=True, inline="always")
+def plant_rhs(t, x, u, kind, row, waves, i, dx):
+    """x' of one scenario (linear or nonlinear plant), written into dx. Stateless: a function
+    of (t, x, u) and the scenario's parameters (row, waves[:, i])."""
+    if kind == PLANT_LINEAR:
+        return linear_plant_rhs(t, x, u, row, waves, i, dx)
+    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
+    return nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
 @njit(cache=True)
 def rk4_step(t, x, u, dt, p, i, work):
     """Classical fourth-order Runge-Kutta step with u held (zero-order hold): x <- x(t+dt),
     in place; returns x. ``work`` is a (5, N_STATE) scratch array."""
+    row, waves, kind = p.rows[i], p.waves, p.kind
     k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
     n = x.shape[0]
-    plant_rhs(t, x, u, p, i, k1)
+    plant_rhs(t, x, u, kind, row, waves, i, k1)
     for r in range(n):
         xs[r] = x[r] + 0.5 * dt * k1[r]
-    plant_rhs(t + 0.5 * dt, xs, u, p, i, k2)
+    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k2)
     for r in range(n):
         xs[r] = x[r] + 0.5 * dt * k2[r]
-    plant_rhs(t + 0.5 * dt, xs, u, p, i, k3)
+    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k3)
     for r in range(n):
         xs[r] = x[r] + dt * k3[r]
-    plant_rhs(t + dt, xs, u, p, i, k4)
+    plant_rhs(t + dt, xs, u, kind, row, waves, i, k4)
     for r in range(n):
         x[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
     return x
