@@ -77,10 +77,16 @@ def test_hand_derived_main_unit_values():
     assert MAIN(0.0, 0.0) == 0.0 and MAIN(-2, -2) == 2.0 and MAIN(5, 5) == -2.0
 
 
-def test_compiled_equals_plain_python(rng):
-    arrays = MAIN.arrays
-    for x in rng.uniform(-2.5, 2.5, (100, 2)):
-        assert engine.evaluate(arrays, *x) == engine.evaluate.py_func(arrays, *x)
+@pytest.mark.parametrize("defuzz", list(Defuzzifier))
+def test_compiled_equals_plain_python(rng, defuzz):
+    arrays = main_unit(defuzzifier=defuzz).arrays
+    scratch = np.empty(engine.scratch_size(arrays))
+    plain = {name: getattr(engine, name).py_func for name in ("_weighted_centre", "_centroid")}
+    for x in rng.uniform(-2.5, 2.5, (50, 2)):
+        x1, x2 = np.clip(x, -2, 2)
+        py = (plain["_weighted_centre"](arrays, x1, x2) if defuzz == Defuzzifier.WEIGHTED_CENTRE
+              else plain["_centroid"](arrays, x1, x2, scratch))
+        assert engine.evaluate(arrays, *x, scratch) == pytest.approx(py, abs=1e-15)
 
 
 def test_no_rule_fires_gives_fallback():

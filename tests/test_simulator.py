@@ -22,7 +22,7 @@ def test_rk4_fourth_order(model):
     for n in (50, 100, 200):
         x = np.r_[X0, 0.0]
         for k in range(n):
-            rk4_step(k * T / n, x, u, T / n, pb, 0, np.empty((5, 5)))
+            rk4_step(k * T / n, x, u, T / n, pb, 0, *np.empty((5, 5)))
         errors.append(np.abs(x - exact).max())
     ratios = errors[0] / errors[1], errors[1] / errors[2]
     assert all(14 < r < 18 for r in ratios), ratios     # ~16x per halving of dt

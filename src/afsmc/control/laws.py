@@ -125,28 +125,35 @@ def filtered_s_dot(s, dt, tau, state):
     return state[S_DOT]
 
 
+def scratch_size(ap) -> int:
+    """Length of the scratch vector :func:`control_step` needs."""
+    return 4 + max(ap.main.out_mf.shape[0], ap.aux.out_mf.shape[0])
+
+
 @njit(cache=True, inline="always")
-def fuzzy_rate(ap, B2, s, s_dot):
+def fuzzy_rate(ap, B2, s, s_dot, scratch):
     """u_cr' = sign(B2) k3 a3 W1^T Phi1(k1 s, k2 s_dot), a3 = W2^T Phi2(a1 s, a2 s_dot)
     (eq. (29) with the reading R10 of how k3 and a3 combine). sign(B2) makes the law
     independent of the sign the transform gives B2."""
     g = ap.gains
-    y = evaluate(ap.main, g.k1 * s, g.k2 * s_dot)
-    a3 = evaluate(ap.aux, g.a1 * s, g.a2 * s_dot)
+    y = evaluate(ap.main, g.k1 * s, g.k2 * s_dot, scratch)
+    a3 = evaluate(ap.aux, g.a1 * s, g.a2 * s_dot, scratch)
     return math.copysign(1.0, B2) * g.k3 * a3 * y
 
 
-@njit(cache=True)
-def control_step(kind, sa, ap, e, dt, state, info, x1):
+@njit(cache=True, inline="always")
+def control_step(kind, sa, ap, e, dt, state, info, scratch):
     """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
 
-    ``state`` (length STATE_SIZE) is updated in place; ``x1`` is a scratch vector of length 4;
+    ``state`` (length STATE_SIZE) is updated in place; ``scratch`` is a work vector of length
+    ``scratch_size(ap)`` (nothing is allocated);
     ``info`` receives s, u_eq, u_cr, s_dot
     (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
     uses it).
     For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
     integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``).
     """
+    x1 = scratch[:4]
     s = sliding_variable(sa, e, state[INT_Z], x1)
     u_eq = equivalent_control(sa, x1, s)
     s_dot = filtered_s_dot(s, dt, ap.gains.tau_sdot, state)
@@ -154,7 +161,7 @@ def control_step(kind, sa, ap, e, dt, state, info, x1):
         u_cr = robust_control(sa, s)
     else:
         u_cr = state[U_CR]
-        rate = fuzzy_rate(ap, sa.B2, s, s_dot)
+        rate = fuzzy_rate(ap, sa.B2, s, s_dot, scratch[4:])
         u = u_cr + u_eq
         if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
             rate = 0.0                                   # anti-windup: hold the integral

@@ -91,16 +91,33 @@ def _weighted_centre(fis, x1, x2):
     return acc / total
 
 
-@njit(cache=True)
-def _centroid(fis, w):
-    """Mamdani: min implication, max aggregation, centroid over the sampled output universe."""
+def scratch_size(fis) -> int:
+    """Length of the scratch vector :func:`evaluate` needs for ``fis``."""
+    return fis.out_mf.shape[0]
+
+
+@njit(cache=True, inline="always")
+def _centroid(fis, x1, x2, level):
+    """Mamdani: min implication, max aggregation, centroid over the sampled output universe.
+    ``level`` (scratch, one entry per output term) receives each term's activation."""
     no = fis.out_mf.shape[0]
-    level = np.zeros(no)
-    for i in range(w.shape[0]):
-        for j in range(w.shape[1]):
+    for k in range(no):
+        level[k] = 0.0
+    total = 0.0
+    for i in range(fis.in1.shape[0]):
+        m1 = _degree(fis.in1, i, x1)
+        if m1 == 0.0:
+            continue
+        for j in range(fis.in2.shape[0]):
             k = fis.rules[i, j]
-            if k >= 0 and w[i, j] > level[k]:
-                level[k] = w[i, j]
+            if k < 0:
+                continue
+            w = _and(fis, m1, _degree(fis.in2, j, x2))
+            total += w
+            if w > level[k]:
+                level[k] = w
+    if total <= 0.0:
+        return fis.fallback
     num = 0.0
     den = 0.0
     for g in range(fis.grid.shape[0]):
@@ -119,23 +136,22 @@ def _centroid(fis, w):
 
 
 @njit(cache=True, inline="always")
-def evaluate(fis, x1, x2):
+def evaluate(fis, x1, x2, scratch):
     """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
-    where no rule fires gives ``fis.fallback``."""
+    where no rule fires gives ``fis.fallback``. ``scratch``: a vector of at least
+    ``scratch_size(fis)`` entries (used by the centroid only); nothing is allocated."""
     if not (np.isfinite(x1) and np.isfinite(x2)):
         return fis.fallback
     x1 = min(max(x1, fis.lo1), fis.hi1)
     x2 = min(max(x2, fis.lo2), fis.hi2)
     if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
         return _weighted_centre(fis, x1, x2)
-    w = np.empty((fis.in1.shape[0], fis.in2.shape[0]))
-    if firing_strengths(fis, x1, x2, w) <= 0.0:
-        return fis.fallback
-    return _centroid(fis, w)
+    return _centroid(fis, x1, x2, scratch)
 
 
 @njit(cache=True, nogil=True)
 def evaluate_batch(fis, x1, x2, out):
     """:func:`evaluate` over arrays."""
+    scratch = np.empty(fis.out_mf.shape[0])
     for k in range(x1.shape[0]):
-        out[k] = evaluate(fis, x1[k], x2[k])
+        out[k] = evaluate(fis, x1[k], x2[k], scratch)

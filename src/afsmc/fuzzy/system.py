@@ -103,7 +103,8 @@ class FuzzySystem:
     def __call__(self, x1, x2):
         """Evaluate at scalars or at arrays of equal shape (compiled, batched)."""
         if np.ndim(x1) == 0 and np.ndim(x2) == 0:
-            return engine.evaluate(self.arrays, float(x1), float(x2))
+            return engine.evaluate(self.arrays, float(x1), float(x2),
+                                   np.empty(engine.scratch_size(self.arrays)))
         a, b = np.broadcast_arrays(np.asarray(x1, dtype=float), np.asarray(x2, dtype=float))
         out = np.empty(a.size)
         engine.evaluate_batch(self.arrays, np.ascontiguousarray(a).ravel(),

@@ -54,14 +54,16 @@ def pierson_moskowitz_components(Hs: float, Tp: float, K: int, rng: np.random.Ge
 
 
 @njit(cache=True, inline="always")
-def wave_loads(t, x_n, z, amp, omega, k, phase, half_mass, L):
-    """Heave force and pitch moment of the waves at (t, x_n, z) (see module docstring)."""
+def wave_loads(t, x_n, z, waves, i, half_mass, L):
+    """Heave force and pitch moment of the waves at (t, x_n, z) (see module docstring).
+    ``waves[:, i]`` holds the amplitude, omega, k and phase of scenario i's components."""
     f_bow = 0.0
     f_stern = 0.0
-    for i in range(amp.shape[0]):
-        decay = amp[i] * omega[i] * omega[i] * math.exp(-k[i] * max(z, 0.0))
-        f_bow -= decay * math.cos(k[i] * (x_n + 0.25 * L) + omega[i] * t + phase[i])
-        f_stern -= decay * math.cos(k[i] * (x_n - 0.25 * L) + omega[i] * t + phase[i])
+    for c in range(waves.shape[2]):
+        a, w, k, ph = waves[0, i, c], waves[1, i, c], waves[2, i, c], waves[3, i, c]
+        decay = a * w * w * math.exp(-k * max(z, 0.0))
+        f_bow -= decay * math.cos(k * (x_n + 0.25 * L) + w * t + ph)
+        f_stern -= decay * math.cos(k * (x_n - 0.25 * L) + w * t + ph)
     return half_mass * (f_bow + f_stern), -0.25 * L * half_mass * (f_bow - f_stern)
 
 

@@ -5,6 +5,11 @@ every ``ratio`` steps the controller computes u_cmd from the measured error; the
 u_cmd (saturation, rate, lag); metrics and log take the sample; RK4 advances the plant with the
 fin angle held. This is the hot loop; it calls the same compiled plant, sensor, actuator, law and
 metric functions as the rest of the package; there is no second copy of any equation.
+
+The kernel allocates nothing: its vectors live in a workspace the caller passes (rows ``W_*``),
+and it is compiled without numba's reference counting (``_nrt=False``). Reference counting of
+the array arguments of every inlined call cost about 80 ns per call, more than the arithmetic
+(BENCHMARKS.md).
 """
 from __future__ import annotations
 
@@ -25,22 +30,29 @@ LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_c
                "u_eq", "u_cr", "s_dot", "z_meas")
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_S, L_UCMD, L_UFIN, L_UEQ, L_UCR, L_SDOT,
  L_ZMEAS) = range(len(LOG_COLUMNS))
+# workspace rows (one vector each)
+W_X, W_MEAS, W_E, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF = range(13)
 
 
-@njit(cache=True)
+def workspace(ap) -> np.ndarray:
+    """A workspace for :func:`run_one` (one per thread) for the controller arrays ``ap``."""
+    return np.zeros((13, max(ACC_SIZE, N_STATE, laws.STATE_SIZE, laws.scratch_size(ap))))
+
+
+@njit(cache=True, _nrt=False)
 def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, t0, t1, bound, max_pitch, log, metrics):
+            ratio, log_every, t0, t1, bound, max_pitch, log, metrics, work):
     """Simulate scenario i; returns (status, time of divergence or -1, samples logged)."""
-    x = x0.copy()
+    work[:, :] = 0.0
+    x, meas, e, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_E, :4], work[W_CTRL]
+    state, info = work[W_STATE, :laws.STATE_SIZE], work[W_INFO, :laws.INFO_SIZE]
+    k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
+        work[W_K4, :N_STATE]
+    xs, acc, rstate = work[W_XS, :N_STATE], work[W_ACC, :ACC_SIZE], work[W_REF, :2]
+    for r in range(N_STATE):
+        x[r] = x0[r]
     U = plant.rows[i, ROW_SIZE - 1]
-    meas = np.zeros(4)
-    e = np.empty(4)
-    x1 = np.empty(4)
-    state = np.zeros(laws.STATE_SIZE)
-    info = np.zeros(laws.INFO_SIZE)
-    work = np.empty((5, N_STATE))
-    acc = np.empty(ACC_SIZE)
-    rstate = np.array([x0[3], 0.0])
+    rstate[0] = x0[3]
     step = 0.0
     if mission.kind == MISSION_TIME:
         step = mission.zs[-1] + z_offset - x0[3]
@@ -59,30 +71,30 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
         th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
         if k % ratio == 0:
             e[0], e[1], e[2], e[3] = meas[0], meas[1], meas[2] - th_ref, meas[3] - z_ref
-            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info, x1)
+            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info, scratch)
             if not math.isfinite(u_cmd):
                 status, t_div = STATUS_NONFINITE, t
                 break
         delta = fin_update(delta, u_cmd, dt, fin)
         metrics_update(acc, t, dt, z_ref - x[3], info[laws.INFO_S], delta, t0, t1)
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
-            row = log[n_logged]
-            row[L_T] = t
+            j = n_logged
+            log[j, L_T] = t
             for r in range(N_STATE):
-                row[L_W + r] = x[r]
-            row[L_ZREF] = z_ref
-            row[L_THREF] = th_ref
-            row[L_S] = info[laws.INFO_S]
-            row[L_UCMD] = u_cmd
-            row[L_UFIN] = delta
-            row[L_UEQ] = info[laws.INFO_U_EQ]
-            row[L_UCR] = info[laws.INFO_U_CR]
-            row[L_SDOT] = info[laws.INFO_S_DOT]
-            row[L_ZMEAS] = meas[3]
+                log[j, L_W + r] = x[r]
+            log[j, L_ZREF] = z_ref
+            log[j, L_THREF] = th_ref
+            log[j, L_S] = info[laws.INFO_S]
+            log[j, L_UCMD] = u_cmd
+            log[j, L_UFIN] = delta
+            log[j, L_UEQ] = info[laws.INFO_U_EQ]
+            log[j, L_UCR] = info[laws.INFO_U_CR]
+            log[j, L_SDOT] = info[laws.INFO_S_DOT]
+            log[j, L_ZMEAS] = meas[3]
             n_logged += 1
         if k == n_steps:
             break
-        rk4_step(t, x, delta, dt, plant, i, work)
+        rk4_step(t, x, delta, dt, plant, i, k1, k2, k3, k4, xs)
         for r in range(N_STATE):
             if not math.isfinite(x[r]):
                 status = STATUS_NONFINITE
@@ -97,16 +109,17 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
     return status, t_div, n_logged
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def run_batch(lo, hi, plant, kind, sa, ap, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, log_every, t0, t1, bound, max_pitch, logs, metrics, status, t_div,
-              n_logged):
-    """Scenarios lo..hi-1; outputs are written into the arrays given. Releases the GIL, so
-    that threads can run disjoint slices of one batch on several cores."""
+              n_logged, work):
+    """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
+    workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
+    several cores."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, kind, sa, ap, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
-                             max_pitch, logs[i], metrics[i])
+                             max_pitch, logs[i], metrics[i], work)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

@@ -134,7 +134,7 @@ class Mission:
                              float(self.max_accel))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def profile(xs, zs, x):
     """Piecewise-linear interpolation, held beyond the ends; returns (value, slope).
     A repeated abscissa is a jump (the later value holds from there)."""
@@ -151,7 +151,7 @@ def profile(xs, zs, x):
     return zs[j] + slope * (x - xs[j]), slope
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def raw_reference(t, x_n, U, mission):
     """(z_raw, dz_raw/dt) of the mission at time t and position x_n."""
     if mission.kind == MISSION_TIME:
@@ -160,7 +160,7 @@ def raw_reference(t, x_n, U, mission):
     return z - mission.altitude, slope * U
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_update(t, x_n, U, mission, offset, dt, rstate):
     """Advance the generator (rstate = [z_r, v_r]) by dt and return (z_r, v_r)."""
     raw, v_raw = raw_reference(t, x_n, U, mission)

@@ -30,7 +30,7 @@ def metrics_init(acc, step):
     acc[E0] = step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def metrics_update(acc, t, dt, e, s, u, t0, t1):
     """Add the sample (t, e = z_ref - z, s, u); dt is the sample spacing (for the integrals)."""
     if acc[COUNT] > 0.0:

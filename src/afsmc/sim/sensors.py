@@ -57,7 +57,7 @@ class Sensors:
                             np.array(period, dtype=np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mix(z):
     """splitmix64 finaliser (uint64 -> uint64)."""
     z = (z ^ (z >> uint64(30))) * uint64(0xBF58476D1CE4E5B9)
@@ -65,7 +65,7 @@ def _mix(z):
     return z ^ (z >> uint64(31))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def standard_normal(seed, channel, index):
     """N(0, 1) draw number ``index`` of stream (seed, channel), by Box-Muller."""
     key = _mix(uint64(seed) ^ _mix(uint64(channel) * uint64(0x9E3779B97F4A7C15)
@@ -76,7 +76,7 @@ def standard_normal(seed, channel, index):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def measure(x, k, seed, sensors, meas):
     """Update the held measurements ``meas`` (4,) at integration step k."""
     for c in range(4):

@@ -80,11 +80,12 @@ def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
     releases the GIL). Results do not depend on the number of workers."""
     workers = max(1, min(n, workers or os.cpu_count() or 1))
     if workers == 1:
-        cl.run_batch(0, n, *args)
+        cl.run_batch(0, n, *args, cl.workspace(args[3]))
         return
     edges = np.linspace(0, n, workers + 1).astype(int)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(cl.run_batch, int(a), int(b), *args)
+        for f in [pool.submit(cl.run_batch, int(a), int(b), *args,
+                              cl.workspace(args[3]))
                   for a, b in zip(edges[:-1], edges[1:])]:
             f.result()
 
@@ -96,7 +97,7 @@ def _batch(x, n, shape, key):
     if arr.shape != (n, *shape) or not np.all(np.isfinite(arr)):
         raise InputError("<argument>", key, f"finite values of shape {shape} or {(n, *shape)}",
                          f"shape {arr.shape}")
-    return np.ascontiguousarray(arr)
+    return np.array(arr, dtype=float, order="C", copy=True)   # writable: one compiled type
 
 
 def _per_scenario(value, n, default, cls, key):
