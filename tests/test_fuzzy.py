@@ -84,7 +84,8 @@ def test_compiled_equals_plain_python(rng, defuzz):
     plain = {name: getattr(engine, name).py_func for name in ("_weighted_centre", "_centroid")}
     for x in rng.uniform(-2.5, 2.5, (50, 2)):
         x1, x2 = np.clip(x, -2, 2)
-        py = (plain["_weighted_centre"](arrays, x1, x2) if defuzz == Defuzzifier.WEIGHTED_CENTRE
+        py = (plain["_weighted_centre"](arrays, x1, x2, scratch)
+              if defuzz == Defuzzifier.WEIGHTED_CENTRE
               else plain["_centroid"](arrays, x1, x2, scratch))
         assert engine.evaluate(arrays, *x, scratch) == pytest.approx(py, abs=1e-15)
 

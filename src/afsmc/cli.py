@@ -50,6 +50,21 @@ def _cmd_scenarios(args) -> int:
     return 0
 
 
+def _cmd_bench(args) -> int:
+    import json
+
+    from .bench.run import run_all
+    r = run_all(args.scenarios)
+    if args.json:
+        print(json.dumps(r))
+        return 0
+    fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
+        f"{v:,.4g}" if isinstance(v, float) else str(v))
+    for key, value in r.items():
+        print(f"{key:<36}{fmt(value)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="afsmc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -64,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     r.add_argument("--out", default="run", help="output folder (default: run)")
     r.set_defaults(func=_cmd_simulate)
+    b = sub.add_parser("bench", help="measure speed (BENCHMARKS.md)")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--scenarios", type=int, default=10_000,
+                   help="batch size of measurement (d) (default 10,000)")
+    b.set_defaults(func=_cmd_bench)
     ls = sub.add_parser("scenarios", help="list the shipped example scenarios")
     ls.set_defaults(func=_cmd_scenarios)
     return parser

@@ -68,7 +68,7 @@ class _SlidingController:
         e[3] -= z_ref
         new = np.array(state, dtype=float, copy=True)
         info = np.empty(laws.INFO_SIZE)
-        scratch = np.empty(laws.scratch_size(self._ap))  # type: ignore[attr-defined]
+        scratch = np.empty(laws.control_scratch_size(self._ap))  # type: ignore[attr-defined]
         u = laws.control_step(int(self.kind), *self.arrays, e, self.dt, new, info, scratch)
         return u, new, StepInfo(*info)
 

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..design import SMCDesign
-from ..fuzzy.engine import FisArrays, evaluate
+from ..fuzzy.engine import FisArrays, evaluate, scratch_size
 
 KIND_SMC, KIND_AFSMC = 0, 1
 STATE_SIZE = 5
@@ -125,9 +125,9 @@ def filtered_s_dot(s, dt, tau, state):
     return state[S_DOT]
 
 
-def scratch_size(ap) -> int:
+def control_scratch_size(ap) -> int:
     """Length of the scratch vector :func:`control_step` needs."""
-    return 4 + max(ap.main.out_mf.shape[0], ap.aux.out_mf.shape[0])
+    return 4 + max(scratch_size(ap.main), scratch_size(ap.aux))
 
 
 @njit(cache=True, inline="always")
@@ -146,7 +146,7 @@ def control_step(kind, sa, ap, e, dt, state, info, scratch):
     """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
 
     ``state`` (length STATE_SIZE) is updated in place; ``scratch`` is a work vector of length
-    ``scratch_size(ap)`` (nothing is allocated);
+    ``control_scratch_size(ap)`` (nothing is allocated);
     ``info`` receives s, u_eq, u_cr, s_dot
     (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
     uses it).

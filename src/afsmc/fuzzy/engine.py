@@ -33,6 +33,19 @@ class FisArrays(NamedTuple):
     defuzzifier: int       # DEFUZZ_WEIGHTED_CENTRE or DEFUZZ_CENTROID
     grid: np.ndarray       # output universe samples for the centroid
     fallback: float        # output when no rule fires
+    partition1: bool       # input 1 is an ordered partition (see is_partition)
+    partition2: bool
+
+
+def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
+    """True when consecutive terms hand over exactly: the falling edge of term j is the rising
+    edge of term j + 1 (c_j = a_j+1, d_j = b_j+1), the first term starts flat at the universe's
+    lower end and the last ends flat at its upper end. Then at most two adjacent terms are
+    non-zero at any input and their degrees sum to 1 (the breakpoint term sets of eq. (26))."""
+    mf = np.asarray(mf, dtype=float)
+    return bool(mf[0, 0] == mf[0, 1] == lo and mf[-1, 2] == mf[-1, 3] == hi
+                and np.all(mf[:-1, 2] == mf[1:, 0]) and np.all(mf[:-1, 3] == mf[1:, 1])
+                and np.all(mf[:-1, 2] < mf[:-1, 3]))
 
 
 @njit(cache=True, inline="always")
@@ -67,23 +80,40 @@ def firing_strengths(fis, x1, x2, w):
 
 
 @njit(cache=True, inline="always")
-def _weighted_centre(fis, x1, x2):
+def _active(mf, partition, x):
+    """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
+    two adjacent terms around x (found by a scan of the plateau ends); otherwise all terms."""
+    n = mf.shape[0]
+    if not partition:
+        return 0, n
+    j = 0
+    while j < n - 1 and x > mf[j, 2]:
+        if x < mf[j, 3]:
+            return j, 2
+        j += 1
+    return j, 1
+
+
+@njit(cache=True, inline="always")
+def _weighted_centre(fis, x1, x2, m2):
     """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
-    the strength table: only terms with a non-zero degree are visited."""
+    the strength table: only terms with a non-zero degree are visited. ``m2`` (scratch)
+    receives the degrees of input 2."""
+    j0, nj = _active(fis.in2, fis.partition2, x2)
+    for j in range(j0, j0 + nj):
+        m2[j] = _degree(fis.in2, j, x2)
+    i0, ni = _active(fis.in1, fis.partition1, x1)
     acc = 0.0
     total = 0.0
-    for i in range(fis.in1.shape[0]):
+    for i in range(i0, i0 + ni):
         m1 = _degree(fis.in1, i, x1)
         if m1 == 0.0:
             continue
-        for j in range(fis.in2.shape[0]):
+        for j in range(j0, j0 + nj):
             k = fis.rules[i, j]
-            if k < 0:
+            if k < 0 or m2[j] == 0.0:
                 continue
-            m2 = _degree(fis.in2, j, x2)
-            if m2 == 0.0:
-                continue
-            w = _and(fis, m1, m2)
+            w = _and(fis, m1, m2[j])
             total += w
             acc += w * fis.out_centre[k]
     if total <= 0.0:
@@ -93,7 +123,7 @@ def _weighted_centre(fis, x1, x2):
 
 def scratch_size(fis) -> int:
     """Length of the scratch vector :func:`evaluate` needs for ``fis``."""
-    return fis.out_mf.shape[0]
+    return fis.out_mf.shape[0] + fis.in2.shape[0]
 
 
 @njit(cache=True, inline="always")
@@ -145,7 +175,7 @@ def evaluate(fis, x1, x2, scratch):
     x1 = min(max(x1, fis.lo1), fis.hi1)
     x2 = min(max(x2, fis.lo2), fis.hi2)
     if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
-        return _weighted_centre(fis, x1, x2)
+        return _weighted_centre(fis, x1, x2, scratch)
     return _centroid(fis, x1, x2, scratch)
 
 

@@ -93,7 +93,9 @@ class FuzzySystem:
         return engine.FisArrays(
             self.input1.mf, self.input2.mf, *self.input1.universe, *self.input2.universe,
             table, self.output.mf, self.output.centres, int(self.and_method),
-            int(self.defuzzifier), grid, float(self.fallback))
+            int(self.defuzzifier), grid, float(self.fallback),
+            engine.is_partition(self.input1.mf, *self.input1.universe),
+            engine.is_partition(self.input2.mf, *self.input2.universe))
 
     @property
     def arrays(self) -> engine.FisArrays:

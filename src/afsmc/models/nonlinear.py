@@ -47,28 +47,27 @@ def coefficient_vector(params: VehicleParams, U: float) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def nonlinear_rhs(x, ds, rows, i, o, z_ext, m_ext, v_c, dx):
+def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
     """Right-hand side of the nonlinear model above; writes dx (5,). The coefficients are
-    rows[i, o + C_M], rows[i, o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane angle
-    (rad); z_ext, m_ext: external heave force (N) and pitch moment (N m); v_c: vertical
-    current (m/s)."""
-    c = rows
+    c[o + C_M], c[o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane angle (rad);
+    z_ext, m_ext: external heave force (N) and pitch moment (N m); v_c: vertical current
+    (m/s)."""
     w, q, th = x[0], x[1], x[2]
-    U = c[i, o + C_U]
-    m = c[i, o + C_M]
-    zg, xg = c[i, o + C_ZG], c[i, o + C_XG]
+    U = c[o + C_U]
+    m = c[o + C_M]
+    zg, xg = c[o + C_ZG], c[o + C_XG]
     st, ct = math.sin(th), math.cos(th)
-    fw = (m * U * q + m * zg * q * q + c[i, o + C_ZUW] * U * w + c[i, o + C_ZUQ] * U * q
-          + c[i, o + C_ZWW] * w * abs(w) + c[i, o + C_ZQQ] * q * abs(q) + c[i, o + C_ZDS] * U * U * ds
-          + (c[i, o + C_W] - c[i, o + C_B]) * ct + z_ext)
-    fq = (-m * zg * w * q - m * xg * U * q + c[i, o + C_MUW] * U * w + c[i, o + C_MUQ] * U * q
-          + c[i, o + C_MWW] * w * abs(w) + c[i, o + C_MQQ] * q * abs(q) + c[i, o + C_MDS] * U * U * ds
-          - (zg * c[i, o + C_W] - c[i, o + C_ZB] * c[i, o + C_B]) * st
-          - (xg * c[i, o + C_W] - c[i, o + C_XB] * c[i, o + C_B]) * ct + m_ext)
-    r11 = m - c[i, o + C_ZWD]
-    r12 = -(m * xg + c[i, o + C_ZQD])
-    r21 = -(m * xg + c[i, o + C_MWD])
-    r22 = c[i, o + C_IYY] - c[i, o + C_MQD]
+    fw = (m * U * q + m * zg * q * q + c[o + C_ZUW] * U * w + c[o + C_ZUQ] * U * q
+          + c[o + C_ZWW] * w * abs(w) + c[o + C_ZQQ] * q * abs(q) + c[o + C_ZDS] * U * U * ds
+          + (c[o + C_W] - c[o + C_B]) * ct + z_ext)
+    fq = (-m * zg * w * q - m * xg * U * q + c[o + C_MUW] * U * w + c[o + C_MUQ] * U * q
+          + c[o + C_MWW] * w * abs(w) + c[o + C_MQQ] * q * abs(q) + c[o + C_MDS] * U * U * ds
+          - (zg * c[o + C_W] - c[o + C_ZB] * c[o + C_B]) * st
+          - (xg * c[o + C_W] - c[o + C_XB] * c[o + C_B]) * ct + m_ext)
+    r11 = m - c[o + C_ZWD]
+    r12 = -(m * xg + c[o + C_ZQD])
+    r21 = -(m * xg + c[o + C_MWD])
+    r22 = c[o + C_IYY] - c[o + C_MQD]
     det = r11 * r22 - r12 * r21
     dx[0] = (r22 * fw - r12 * fq) / det
     dx[1] = (-r21 * fw + r11 * fq) / det

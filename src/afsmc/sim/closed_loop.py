@@ -36,7 +36,7 @@ W_X, W_MEAS, W_E, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, 
 
 def workspace(ap) -> np.ndarray:
     """A workspace for :func:`run_one` (one per thread) for the controller arrays ``ap``."""
-    return np.zeros((13, max(ACC_SIZE, N_STATE, laws.STATE_SIZE, laws.scratch_size(ap))))
+    return np.zeros((13, max(ACC_SIZE, N_STATE, laws.STATE_SIZE, laws.control_scratch_size(ap))))
 
 
 @njit(cache=True, _nrt=False)

@@ -75,7 +75,10 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
     """Stack n scenarios. ``params[i]`` may differ per scenario (parametric uncertainty);
     wave phases are drawn from ``rng`` (required when a scenario has waves)."""
     n = len(params)
-    rows = np.array([_row(linear_model(p, U), p, u, d)
+    models: dict[int, LinearModel] = {}          # one linear model per distinct parameter set
+    for p in params:
+        models.setdefault(id(p), linear_model(p, U))
+    rows = np.array([_row(models[id(p)], p, u, d)
                      for p, u, d in zip(params, uncertainties, disturbances)]).reshape(n, ROW_SIZE)
     waves = []
     for d in disturbances:
@@ -98,74 +101,75 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
 
 
 @njit(cache=True, inline="always")
-def external_loads(t, x, rows, waves, i):
+def external_loads(t, x, row, waves, i):
     """Heave force and pitch moment from the loads and the waves, and the vertical current."""
     L = R_LOADS
-    z_ext = rows[i, L]
-    if rows[i, L + 1] != 0.0:
-        z_ext += rows[i, L + 1] * math.sin(rows[i, L + 2] * t)
-    m_ext = rows[i, L + 3]
-    if rows[i, L + 4] != 0.0:
-        m_ext += rows[i, L + 4] * math.sin(rows[i, L + 5] * t)
+    z_ext = row[L]
+    if row[L + 1] != 0.0:
+        z_ext += row[L + 1] * math.sin(row[L + 2] * t)
+    m_ext = row[L + 3]
+    if row[L + 4] != 0.0:
+        m_ext += row[L + 4] * math.sin(row[L + 5] * t)
     if waves.shape[2] > 0:
-        zw, mw = wave_loads(t, x[4], x[3], waves, i, rows[i, R_HALF_MASS], rows[i, R_HULL])
+        zw, mw = wave_loads(t, x[4], x[3], waves, i, row[R_HALF_MASS], row[R_HULL])
         z_ext += zw
         m_ext += mw
-    return z_ext, m_ext, rows[i, L + 6]
+    return z_ext, m_ext, row[L + 6]
 
 
 @njit(cache=True, inline="always")
-def linear_plant_rhs(t, x, u, rows, waves, i, dx):
-    """Eq. (5) for scenario i: x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M]
-    of the external loads (eq. (3)), the current in z', and x_n' = U. Writes dx (5,)."""
-    d = rows[i, R_N_CONST]
-    if rows[i, R_N_AMP] != 0.0:
-        d += rows[i, R_N_AMP] * math.sin(rows[i, R_OMEGA_N] * t)
-    sa = math.sin(rows[i, R_OMEGA_A] * t) if rows[i, R_DA_SIN_ON] != 0.0 else 0.0
+def linear_plant_rhs(t, x, u, row, waves, i, dx):
+    """Eq. (5) for one scenario (its parameter row; wave components waves[:, i]):
+    x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
+    (eq. (3)), the current in z', and x_n' = U. Writes dx (5,)."""
+    d = row[R_N_CONST]
+    if row[R_N_AMP] != 0.0:
+        d += row[R_N_AMP] * math.sin(row[R_OMEGA_N] * t)
+    sa = math.sin(row[R_OMEGA_A] * t) if row[R_DA_SIN_ON] != 0.0 else 0.0
     for r in range(4):
-        acc = rows[i, R_B + r] * u + rows[i, R_N + r] * d
+        acc = row[R_B + r] * u + row[R_N + r] * d
         for c in range(4):
-            acc += (rows[i, R_A + 4 * r + c] + rows[i, R_DA_SIN + 4 * r + c] * sa) * x[c]
+            acc += (row[R_A + 4 * r + c] + row[R_DA_SIN + 4 * r + c] * sa) * x[c]
         dx[r] = acc
-    z_ext, m_ext, v_c = external_loads(t, x, rows, waves, i)
+    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
     if z_ext != 0.0 or m_ext != 0.0:
         o = R_COEF
-        r11, r12 = rows[i, o + C_M] - rows[i, o + C_ZWD], -rows[i, o + C_ZQD]
-        r21, r22 = -rows[i, o + C_MWD], rows[i, o + C_IYY] - rows[i, o + C_MQD]
+        r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
+        r21, r22 = -row[o + C_MWD], row[o + C_IYY] - row[o + C_MQD]
         det = r11 * r22 - r12 * r21
         dx[0] += (r22 * z_ext - r12 * m_ext) / det
         dx[1] += (-r21 * z_ext + r11 * m_ext) / det
     dx[3] += v_c
-    dx[4] = rows[i, R_COEF + C_U]
+    dx[4] = row[R_COEF + C_U]
     return dx
 
 
 @njit(cache=True, inline="always")
-def plant_rhs(t, x, u, kind, rows, waves, i, dx):
-    """x' of scenario i (linear or nonlinear plant), written into dx. Stateless: a function
-    of (t, x, u) and the scenario's parameters (rows[i], waves[:, i])."""
+def plant_rhs(t, x, u, kind, row, waves, i, dx):
+    """x' of one scenario (linear or nonlinear plant), written into dx. Stateless: a function
+    of (t, x, u) and the scenario's parameters (row = rows[i], waves[:, i])."""
     if kind == PLANT_LINEAR:
-        return linear_plant_rhs(t, x, u, rows, waves, i, dx)
-    z_ext, m_ext, v_c = external_loads(t, x, rows, waves, i)
-    return nonlinear_rhs(x, u, rows, i, R_COEF, z_ext, m_ext, v_c, dx)
+        return linear_plant_rhs(t, x, u, row, waves, i, dx)
+    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
+    return nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
 @njit(cache=True, inline="always")
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
     """Classical fourth-order Runge-Kutta step with u held (zero-order hold): x <- x(t+dt),
     in place; returns x. k1..k4, xs are scratch vectors of length N_STATE."""
-    rows, waves, kind = p.rows, p.waves, p.kind
+    row, waves, kind = p.rows[i], p.waves, p.kind
     n = x.shape[0]
-    plant_rhs(t, x, u, kind, rows, waves, i, k1)
+    plant_rhs(t, x, u, kind, row, waves, i, k1)
     for r in range(n):
         xs[r] = x[r] + 0.5 * dt * k1[r]
-    plant_rhs(t + 0.5 * dt, xs, u, kind, rows, waves, i, k2)
+    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k2)
     for r in range(n):
         xs[r] = x[r] + 0.5 * dt * k2[r]
-    plant_rhs(t + 0.5 * dt, xs, u, kind, rows, waves, i, k3)
+    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k3)
     for r in range(n):
         xs[r] = x[r] + dt * k3[r]
-    plant_rhs(t + dt, xs, u, kind, rows, waves, i, k4)
+    plant_rhs(t + dt, xs, u, kind, row, waves, i, k4)
     for r in range(n):
         x[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
     return x

@@ -22,6 +22,7 @@ class SensorArrays(NamedTuple):
     sigma: np.ndarray          # (4,)
     bias: np.ndarray           # (4,)
     period_steps: np.ndarray   # (4,) int64
+    perfect: bool              # no noise, no bias, every step: y = x
 
 
 @dataclass(frozen=True)
@@ -52,9 +53,10 @@ class Sensors:
         chans = [self.w, self.q, self.theta, self.z]
         period = [max(1, int(round(1.0 / (s.rate_hz * dt)))) if s.rate_hz > 0 else 1
                   for s in chans]
-        return SensorArrays(np.array([s.noise_std for s in chans], dtype=float),
-                            np.array([s.bias for s in chans], dtype=float),
-                            np.array(period, dtype=np.int64))
+        sigma = np.array([s.noise_std for s in chans], dtype=float)
+        bias = np.array([s.bias for s in chans], dtype=float)
+        perfect = not np.any(sigma) and not np.any(bias) and all(p == 1 for p in period)
+        return SensorArrays(sigma, bias, np.array(period, dtype=np.int64), perfect)
 
 
 @njit(cache=True, inline="always")
@@ -79,6 +81,10 @@ def standard_normal(seed, channel, index):
 @njit(cache=True, inline="always")
 def measure(x, k, seed, sensors, meas):
     """Update the held measurements ``meas`` (4,) at integration step k."""
+    if sensors.perfect:
+        for c in range(4):
+            meas[c] = x[c]
+        return
     for c in range(4):
         if k % sensors.period_steps[c] == 0:
             noise = 0.0

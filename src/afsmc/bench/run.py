@@ -1,0 +1,114 @@
+"""The measurements of ``afsmc bench`` (see BENCHMARKS.md)."""
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import time
+
+import numpy as np
+
+from ..analysis.paper_setup import paper_scenario
+from ..models import Uncertainty, paper_uncertainty
+from ..sim import simulate
+from .reference_loop import run_reference
+
+T_END, DT = 50.0, 1e-3
+STEPS = int(round(T_END / DT))
+
+
+def _best(fn, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def single(repeats: int = 5) -> tuple[float, np.ndarray]:
+    """(a) AFSMC Case 2, one scenario, after warm-up: steps/s, and its z."""
+    sc = paper_scenario()
+    model, ctrl, x0 = sc.design_model(), sc.controller(), np.array(sc.spec.plant.initial.vector())
+    unc = paper_uncertainty()
+    run = lambda log: simulate(model, ctrl, x0, 0.0, unc, t_end=T_END, dt=DT, log=log)  # noqa: E731
+    run(False)
+    seconds = _best(lambda: run(False), repeats)
+    return STEPS / seconds, run(True).series(0)["z"]
+
+
+def reference() -> tuple[float, np.ndarray]:
+    """(b) the same loop by hand in NumPy/Python: steps/s and its z."""
+    sc = paper_scenario()
+    t0 = time.perf_counter()
+    _, z = run_reference(sc.design_model(), sc.controller(), paper_uncertainty(),
+                         sc.spec.plant.initial.vector(), T_END, DT)
+    return STEPS / (time.perf_counter() - t0), z
+
+
+def skfuzzy(inferences: int = 200) -> float | None:
+    """(c) the main unit through scikit-fuzzy, one inference per closed-loop step."""
+    try:
+        from .skfuzzy_unit import build_simulation
+    except ImportError:
+        return None
+    try:
+        sim = build_simulation(paper_scenario().controller().main)
+    except ImportError:
+        return None
+    rng = np.random.default_rng(0)
+    xs = rng.uniform(-2, 2, (inferences, 2))
+    t0 = time.perf_counter()
+    for a, b in xs:
+        sim.input["x1"], sim.input["x2"] = a, b
+        sim.compute()
+    return inferences / (time.perf_counter() - t0)
+
+
+def batch_inputs(n: int, seed: int = 0):
+    """n scenarios: the paper's Delta A and N n(t) each scaled by U(0.5, 1.5), initial state
+    perturbed by N(0, [0.02, 0.02, 0.05, 0.5])."""
+    rng = np.random.default_rng(seed)
+    p = paper_uncertainty()
+    uncs = [Uncertainty(dA_const=p.dA_const * f, dA_sin=p.dA_sin, omega_a=p.omega_a, N=p.N,
+                        n_const=p.n_const * g) for f, g in rng.uniform(0.5, 1.5, (n, 2))]
+    x0 = np.array(paper_scenario().spec.plant.initial.vector()) + rng.normal(
+        0, [0.02, 0.02, 0.05, 0.5], (n, 4))
+    return x0, uncs
+
+
+def batch(n: int, workers: int) -> tuple[float, int]:
+    """(d) n scenarios, metrics only: scenario-steps/s and how many ended OK."""
+    sc = paper_scenario()
+    model, ctrl = sc.design_model(), sc.controller()
+    x0, uncs = batch_inputs(n)
+    simulate(model, ctrl, x0[:2], 0.0, uncs[:2], t_end=0.01, dt=DT, log=False, workers=workers)
+    t0 = time.perf_counter()
+    res = simulate(model, ctrl, x0, 0.0, uncs, t_end=T_END, dt=DT, log=False, workers=workers,
+                   window=(15.0, None))
+    seconds = time.perf_counter() - t0
+    return n * STEPS / seconds, int(res.ok.sum())
+
+
+def run_all(scenarios: int = 10_000) -> dict:
+    a, z_a = single()
+    b, z_b = reference()
+    c = skfuzzy()
+    cores = os.cpu_count() or 1
+    d1, ok1 = batch(scenarios, 1)
+    dn, okn = batch(scenarios, cores)
+    return {
+        "single_steps_per_s": a,
+        "reference_steps_per_s": b,
+        "max_abs_diff": float(np.abs(z_a - z_b).max()),
+        "skfuzzy_steps_per_s": c,
+        "batch_scenario_steps_per_s": dn,
+        "batch_scenario_steps_per_s_1_core": d1,
+        "batch_scenarios": scenarios,
+        "batch_scenarios_ok": okn,
+        "speedup_vs_reference": a / b,
+        "speedup_vs_skfuzzy": (a / c) if c else None,
+        "cores": cores,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
+    }
