@@ -53,7 +53,7 @@ def pierson_moskowitz_components(Hs: float, Tp: float, K: int, rng: np.random.Ge
     return amp, omega, omega**2 / G, phase
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wave_loads(t, x_n, z, waves, i, half_mass, L):
     """Heave force and pitch moment of the waves at (t, x_n, z) (see module docstring).
     ``waves[:, i]`` holds the amplitude, omega, k and phase of scenario i's components."""
