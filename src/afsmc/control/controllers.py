@@ -70,7 +70,7 @@ class _SlidingController:
         info = np.empty(laws.INFO_SIZE)
         scratch = np.empty(laws.control_scratch_size(self._ap))  # type: ignore[attr-defined]
         u = laws.control_step(int(self.kind), *self.arrays, e, self.dt, new, info, scratch)
-        return u, new, StepInfo(*info)
+        return u, new, StepInfo(*map(float, info))
 
 
 class SMC(_SlidingController):

@@ -146,12 +146,11 @@ def control_step(kind, sa, ap, e, dt, state, info, scratch):
     """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
 
     ``state`` (length STATE_SIZE) is updated in place; ``scratch`` is a work vector of length
-    ``control_scratch_size(ap)`` (nothing is allocated);
-    ``info`` receives s, u_eq, u_cr, s_dot
-    (the filtered s_dot is computed for both laws, so that it can be logged; only the AFSMC
-    uses it).
-    For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of the
-    integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``).
+    ``control_scratch_size(ap)`` (nothing is allocated); ``info`` receives s, u_eq, u_cr and
+    s_dot (the filtered s_dot is computed for both laws so that it can be logged; only the
+    AFSMC uses it). For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k)
+    (forward Euler of the integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``);
+    with integral action the depth integral is held likewise.
     """
     x1 = scratch[:4]
     s = sliding_variable(sa, e, state[INT_Z], x1)
