@@ -105,3 +105,45 @@ def test_simulate_command_writes_files(tmp_path, capsys):
     assert (tmp_path / "response.png").stat().st_size > 0
     assert main(["simulate", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml" in capsys.readouterr().err
+
+
+def test_yoyo_with_noise_and_waves_tracks():
+    """The s_dot estimate survives sampled, noisy sensors and waves: the yo-yo is flown."""
+    res = Scenario.load("yoyo_noise_waves").run()
+    ser = res.series(0)
+    assert res.status[0].name == "OK"
+    err = ser["z_ref"] - ser["z"]
+    assert np.sqrt(np.mean(err**2)) < 0.3 and ser["z"].max() > 14.5 and ser["z"].min() < 5.5
+    assert np.abs(ser["u_fin"]).max() <= np.radians(15) + 1e-12
+
+
+def test_seabed_following_keeps_altitude():
+    res = Scenario.load("seabed_following").run()
+    m = res.scenario_metrics(0)
+    assert res.status[0].name == "OK" and m["IAE"] / 250.0 < 0.05    # mean |error| < 5 cm
+
+
+def test_coefficient_pct_changes_the_plant_not_the_design(tmp_path):
+    text = _scenario_text().replace("[fins]", "[uncertainty]\ncoefficient_pct = { M_uw = 10.0 }\n\n[fins]")
+    f = tmp_path / "pct_scenario.toml"
+    f.write_text(text)
+    sc = Scenario.load(f)
+    assert sc.vehicle().M_uw == pytest.approx(24.0 * 1.1)
+    assert sc.design_model().params.M_uw == 24.0
+    f.write_text(text.replace("M_uw = 10.0", "M_xx = 10.0"))
+    with pytest.raises(InputError, match="coefficient_pct.M_xx"):
+        Scenario.load(f).vehicle()
+
+
+def test_anti_windup_holds_the_depth_integral_of_an_smc(tmp_path):
+    """A raw 6 m step (no reference generator) saturates the fin for seconds: the depth integral
+    of an SMC with integral action winds up and the vehicle is lost, unless anti-windup holds it."""
+    text = (_scenario_text().replace('type = "afsmc"', 'type = "smc"')
+            .replace("max_rate = 0.3\nmax_accel = 0.05\n", "").replace("depth = 0.0", "depth = 8.0"))
+    f = tmp_path / "smc_scenario.toml"
+    f.write_text(text)
+    on = Scenario.load(f).run()
+    f.write_text(text.replace("anti_windup = true", "anti_windup = false"))
+    off = Scenario.load(f).run()
+    assert on.status[0].name == "OK" and on.scenario_metrics(0)["settling_time"] < 40
+    assert off.status[0].name.startswith("DIVERGED")

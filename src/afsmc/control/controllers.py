@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,11 +75,12 @@ class _SlidingController:
 
 
 class SMC(_SlidingController):
-    """The robust SMC of eqs. (11)-(14), (30)."""
+    """The robust SMC of eqs. (11)-(14), (30). ``u_limit`` (rad): the anti-windup limit of the
+    depth integral of a design with integral action (inf: off)."""
 
-    def __init__(self, design: SMCDesign, dt: float = 1e-3):
+    def __init__(self, design: SMCDesign, dt: float = 1e-3, u_limit: float = math.inf):
         super().__init__(design, dt, ControllerKind.SMC, main_unit(), aux_unit(),
-                         laws.AfsmcGains())
+                         laws.AfsmcGains(u_limit=u_limit))
 
 
 class AFSMC(_SlidingController):

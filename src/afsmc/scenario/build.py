@@ -69,10 +69,10 @@ class Scenario:
     def controller(self, design: SMCDesign | None = None):
         c = self.spec.controller
         design = design or self.design()
+        limit = math.radians(self.spec.fins.max_deg) if c.anti_windup else math.inf
         if c.type == "smc":
-            return SMC(design, c.period)
+            return SMC(design, c.period, u_limit=limit)
         a = c.afsmc
-        limit = math.radians(self.spec.fins.max_deg) if a.anti_windup else math.inf
         gains = AfsmcGains(a.k1, a.k2, a.k3, a.a1, a.a2, a.tau_sdot, limit)
         return AFSMC(design, c.period, gains)
 

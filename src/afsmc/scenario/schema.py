@@ -64,7 +64,6 @@ class AfsmcSpec(_Strict):
     a1: Positive = 1.0
     a2: Positive = 2.0
     tau_sdot: Positive = 0.02
-    anti_windup: bool = False
 
 
 class ControllerSpec(_Strict):
@@ -79,6 +78,7 @@ class ControllerSpec(_Strict):
     sigma: Positive = 1.5
     r_D2: Positive = 0.8
     period: Positive = 1e-3
+    anti_windup: bool = False
     afsmc: AfsmcSpec = AfsmcSpec()
 
     @model_validator(mode="after")
