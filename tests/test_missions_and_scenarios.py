@@ -71,6 +71,17 @@ def test_real_fins_paper_gains_diverge_remedies_work():
     assert good["max_abs_u"] <= np.radians(15) + 1e-12
 
 
+def test_bad_mission_values_name_the_scenario(tmp_path):
+    text = _scenario_text().replace('type = "constant"\ndepth = 0.0',
+                                    'type = "yoyo"\ntop = 5.0\nbottom = 5.0\n'
+                                    'vertical_speed = 0.3\ncycles = 2')
+    f = tmp_path / "yoyo_scenario.toml"
+    f.write_text(text)
+    with pytest.raises(InputError) as info:
+        Scenario.load(f).mission()
+    assert "yoyo_scenario.toml" in str(info.value) and info.value.key == "mission.yoyo"
+
+
 def _scenario_text():
     return (Scenario.load("nonlinear_step_remedies").folder /
             "nonlinear_step_remedies.toml").read_text()
@@ -83,6 +94,7 @@ def _scenario_text():
     (("duration = 60.0", ""), "duration", "missing"),
     (("type = \"constant\"", "type = \"spiral\""), "mission", "'spiral'"),
     (("poles = [-0.5, -0.6, -0.7, -0.8]", ""), "controller", "keys ["),
+    (("period = 0.001", "period = 0.0015"), "<top level>", "multiple of dt"),
 ])
 def test_bad_scenarios_are_refused_before_running(tmp_path, edit, key, found):
     f = tmp_path / "bad_scenario.toml"

@@ -92,6 +92,14 @@ class Scenario:
                            WaveField(d.waves.Hs, d.waves.Tp, d.waves.components), d.hull_length)
 
     def mission(self) -> Mission:
+        try:
+            return self._mission()
+        except InputError as exc:
+            if exc.source != "<mission>":
+                raise
+            raise InputError(self.source, f"mission.{exc.key}", exc.expected, exc.found) from None
+
+    def _mission(self) -> Mission:
         m = self.spec.mission
         lim = {"max_rate": m.max_rate, "max_accel": m.max_accel}
         if m.type == "constant":

@@ -213,4 +213,8 @@ class ScenarioSpec(_Strict):
             raise ValueError("window must be [t0, t1] with t0 < t1 <= duration")
         if self.uncertainty.paper and self.plant.model != "linear":
             raise ValueError("uncertainty.paper (eq. 5) applies to the linear plant only")
+        ratio = self.controller.period / self.dt
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(f"controller.period ({self.controller.period} s) must be a whole "
+                             f"multiple of dt ({self.dt} s)")
         return self
