@@ -11,7 +11,6 @@ import sys
 
 import numpy as np
 
-from afsmc.scenario import Scenario
 
 SCRIPT = """
 import json, sys

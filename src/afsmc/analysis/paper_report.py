@@ -10,7 +10,6 @@ import numpy as np
 
 from ..fuzzy.paper_units import aux_unit, main_unit
 from ..sim import SimResult
-from ..design import regular_form, augment_with_integral
 from ..scenario import Scenario
 from .paper_setup import CASES, PUBLISHED, paper_scenario
 from .plots import plot_control_surface, plot_membership, plot_responses
@@ -27,8 +26,7 @@ def design_record(scenario: Scenario) -> dict:
     model = scenario.design_model()
     d = scenario.design()
     c = scenario.spec.controller
-    A, B = augment_with_integral(model.A, model.B) if c.integral_action else (model.A, model.B)
-    rf = regular_form(A, B, c.transform)
+    rf = scenario.regular_form()
     return {
         "U": model.U, "parameter_set": model.params.name, "state": ["w", "q", "theta", "z"],
         "A": model.A.tolist(), "B": model.B.tolist(), "M": rf.M.tolist(),

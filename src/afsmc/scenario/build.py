@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..control import AFSMC, SMC, AfsmcGains
-from ..design import SMCDesign, augment_with_integral, regular_form, sliding_surface, smc_design
+from ..design import (RegularForm, SMCDesign, augment_with_integral, regular_form,
+                      sliding_surface, smc_design)
 from ..errors import InputError
 from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
                       no_uncertainty, paper_uncertainty)
@@ -32,9 +33,14 @@ class Scenario:
         return cls(spec, folder, str(name_or_path))
 
     # -- plant -----------------------------------------------------------------------
-    def vehicle(self) -> VehicleParams:
+    def base_vehicle(self) -> VehicleParams:
+        """The parameter set as named (a shipped name, or a .toml path relative to the file)."""
         p = self.spec.plant.parameters
-        base = load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
+        return load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
+
+    def vehicle(self) -> VehicleParams:
+        """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied."""
+        base = self.base_vehicle()
         pct = self.spec.uncertainty.coefficient_pct
         try:
             return base.replace(**{k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()})
@@ -45,9 +51,7 @@ class Scenario:
 
     def design_model(self) -> LinearModel:
         """The nominal linear model the controller is designed on (no coefficient change)."""
-        p = self.spec.plant.parameters
-        base = load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
-        return linear_model(base, self.spec.plant.speed)
+        return linear_model(self.base_vehicle(), self.spec.plant.speed)
 
     def plant(self) -> LinearModel | NonlinearModel:
         params, U = self.vehicle(), self.spec.plant.speed
@@ -55,13 +59,18 @@ class Scenario:
             NonlinearModel(params, U)
 
     # -- controller ------------------------------------------------------------------
-    def design(self) -> SMCDesign:
+    def regular_form(self) -> RegularForm:
+        """Eqs. (6)-(7) for the design model (augmented with the depth integral if asked)."""
         c = self.spec.controller
         model = self.design_model()
         A, B = model.A, model.B
         if c.integral_action:
             A, B = augment_with_integral(A, B)
-        rf = regular_form(A, B, c.transform)
+        return regular_form(A, B, c.transform)
+
+    def design(self) -> SMCDesign:
+        c = self.spec.controller
+        rf = self.regular_form()
         surface = (sliding_surface(rf, C1=np.array(c.C1)) if c.C1 is not None
                    else sliding_surface(rf, poles=c.poles))
         return smc_design(rf, surface, c.K_star, c.Q, c.rho, c.sigma, c.r_D2)
