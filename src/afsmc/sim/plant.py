@@ -77,7 +77,8 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
     n = len(params)
     models: dict[int, LinearModel] = {}          # one linear model per distinct parameter set
     for p in params:
-        models.setdefault(id(p), linear_model(p, U))
+        if id(p) not in models:
+            models[id(p)] = linear_model(p, U)
     rows = np.array([_row(models[id(p)], p, u, d)
                      for p, u, d in zip(params, uncertainties, disturbances)]).reshape(n, ROW_SIZE)
     waves = []
