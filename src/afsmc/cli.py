@@ -66,7 +66,9 @@ def _cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
     parser = argparse.ArgumentParser(prog="afsmc", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"afsmc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("paper", help="reproduce the paper: figures 3-6 and Table 3")
     p.add_argument("--out", default="results", help="output folder (default: results)")
