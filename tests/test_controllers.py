@@ -105,3 +105,17 @@ def test_eq30_smc_law_terms(design):
     u_eq = -(design.L[0] @ xh[:3] + (design.K - design.K_star)[0, 0] * s) / B2
     assert info.u_cr == pytest.approx(u_cr, rel=1e-13) and info.u_eq == pytest.approx(u_eq, rel=1e-13)
     assert u == pytest.approx(u_cr + u_eq, rel=1e-13)
+
+
+def test_afsmc_with_mamdani_units_runs_in_the_kernel(model, design):
+    """The centroid path compiles into the allocation-free kernel and behaves."""
+    from afsmc.fuzzy import AndMethod, Defuzzifier
+    mamdani = AFSMC(design, main=main_unit(AndMethod.MIN, Defuzzifier.CENTROID),
+                    aux=aux_unit(AndMethod.MIN, Defuzzifier.CENTROID))
+    res = simulate(model, mamdani, X0, uncertainty=paper_uncertainty(), t_end=30.0)
+    ser = res.series(0)
+    assert res.status[0].name == "OK" and np.all(np.isfinite(ser["u_cmd"]))
+    assert abs(ser["z"][-1]) < 0.05                      # still reaches the depth
+    # and the noun's step agrees with the kernel's first sample
+    u, _, _ = mamdani.step(X0, 0.0, mamdani.init())
+    assert u == ser["u_cmd"][0]
