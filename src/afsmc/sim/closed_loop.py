@@ -22,7 +22,8 @@ from ..control import laws
 from .actuator import fin_update
 from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
-from .plant import N_STATE, ROW_SIZE, rk4_step
+from ..models.nonlinear import C_U
+from .plant import N_STATE, R_COEF, rk4_step
 from .sensors import measure
 
 STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH = 0, 1, 2, 3
@@ -51,7 +52,7 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
     xs, acc, rstate = work[W_XS, :N_STATE], work[W_ACC, :ACC_SIZE], work[W_REF, :2]
     for r in range(N_STATE):
         x[r] = x0[r]
-    U = plant.rows[i, ROW_SIZE - 1]
+    U = plant.rows[i, R_COEF + C_U]
     rstate[0] = x0[3]
     step = 0.0
     if mission.kind == MISSION_TIME:
