@@ -66,7 +66,7 @@ def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
 
 def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str]) -> Path:
     """Input and output membership functions of a fuzzy unit (Figures 3, 4)."""
-    sets = [fis.input1, fis.output] if fis.input1 == fis.input2 else \
+    sets = [fis.input1, fis.output] if fis.input1 is fis.input2 else \
         [fis.input1, fis.input2, fis.output]
     fig, axes = plt.subplots(len(sets), 1, figsize=(8, 2.8 * len(sets)))
     for ax, terms, label, tag in zip(axes, sets, labels, "abc"):

@@ -81,24 +81,22 @@ class Scenario:
         limit = math.radians(self.spec.fins.max_deg) if c.anti_windup else math.inf
         if c.type == "smc":
             return SMC(design, c.period, u_limit=limit)
-        a = c.afsmc
-        gains = AfsmcGains(a.k1, a.k2, a.k3, a.a1, a.a2, a.tau_sdot, limit)
-        return AFSMC(design, c.period, gains)
+        return AFSMC(design, c.period, AfsmcGains(**c.afsmc.model_dump(), u_limit=limit))
 
     # -- environment -----------------------------------------------------------------
+    # The spec tables use the field names of the core dataclasses: build them by keyword.
     def fins(self) -> Fins:
-        f = self.spec.fins
-        return Fins(f.max_deg, f.rate_deg_s, f.tau)
+        return Fins(**self.spec.fins.model_dump())
 
     def sensors(self) -> Sensors:
         s = self.spec.sensors
-        return Sensors(*(Sensor(ch.noise_std, ch.bias, ch.rate_hz) for ch in (s.w, s.q, s.theta, s.z)))
+        return Sensors(**{ch: Sensor(**getattr(s, ch).model_dump())
+                          for ch in ("w", "q", "theta", "z")})
 
     def disturbance(self) -> Disturbance:
         d = self.spec.disturbance
-        return Disturbance(d.heave_force, d.heave_force_amp, d.heave_force_omega, d.pitch_moment,
-                           d.pitch_moment_amp, d.pitch_moment_omega, d.vertical_current,
-                           WaveField(d.waves.Hs, d.waves.Tp, d.waves.components), d.hull_length)
+        return Disturbance(**d.model_dump(exclude={"waves"}),
+                           waves=WaveField(**d.waves.model_dump()))
 
     def mission(self) -> Mission:
         try:
