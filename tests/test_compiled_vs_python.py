@@ -17,7 +17,7 @@ import json, sys
 import numpy as np
 from afsmc.scenario import Scenario
 sc = Scenario.load(sys.argv[1])
-spec = sc.spec.model_copy(update={"duration": 0.3})
+spec = sc.spec.model_copy(update={"duration": 0.3, "window": None})
 res = Scenario(spec, sc.folder, sc.source).run()
 print(json.dumps(res.log[0, : res.n_logged[0]].tolist()))
 """

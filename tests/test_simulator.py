@@ -51,7 +51,7 @@ def test_zero_order_hold(model, design):
     assert np.all(blocks == blocks[:, :1])             # held between control samples
     assert np.any(np.diff(blocks[:, 0]) != 0)
     with pytest.raises(InputError, match="divisor"):
-        simulate(model, ctrl, X0, t_end=1.0, dt=0.003)
+        simulate(model, ctrl, X0, t_end=0.9, dt=0.003)
 
 
 def test_divergence_is_a_status_not_a_crash(model, design):

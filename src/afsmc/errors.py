@@ -29,3 +29,36 @@ class InputError(ValueError):
 
 class DesignError(ValueError):
     """A design request cannot be met (message says which quantity and why)."""
+
+
+#: Largest input text file read (scenario, parameter set, profile CSV): 16 MiB.
+MAX_INPUT_BYTES = 16 * 1024 * 1024
+
+
+def short_repr(value, limit: int = 120) -> str:
+    """``repr(value)``, shortened to ``limit`` characters for an error message."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
+
+
+def read_text_file(path) -> str:
+    """The text of a user's input file, or an :class:`InputError` that says why it cannot be
+    read: missing, a folder, unreadable, larger than 16 MiB, or not UTF-8 text."""
+    from pathlib import Path
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise InputError(str(path), "<file>", "a file", "a folder")
+        size = path.stat().st_size
+        if size > MAX_INPUT_BYTES:
+            raise InputError(str(path), "<file>", f"a text file of at most {MAX_INPUT_BYTES} "
+                             "bytes", f"{size} bytes")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(str(path), "<file>", "a readable file",
+                         exc.strerror or type(exc).__name__) from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(str(path), "<file>", "UTF-8 text",
+                         f"a byte that is not UTF-8 at offset {exc.start}") from None

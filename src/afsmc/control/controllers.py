@@ -15,6 +15,7 @@ import numpy as np
 from ..design import SMCDesign
 from ..fuzzy import FuzzySystem
 from ..fuzzy.paper_units import aux_unit, main_unit
+from ..errors import InputError
 from . import laws
 
 
@@ -43,8 +44,16 @@ class _SlidingController:
     gains: laws.AfsmcGains
 
     def __post_init__(self):
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"controller sample time dt must be > 0 s, found {self.dt!r}")
+        if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
+            raise InputError("<argument>", "dt", "a controller sample time > 0 s", repr(self.dt))
+        g = self.gains
+        for name in ("k1", "k2", "k3", "a1", "a2", "tau_sdot", "u_limit"):
+            value = getattr(g, name)
+            if not (isinstance(value, (int, float)) and value > 0
+                    and (math.isfinite(value) or name == "u_limit")):
+                raise InputError("<argument>", f"gains.{name}",
+                                 "a number > 0" + (" (inf: off)" if name == "u_limit"
+                                                   else ", finite"), repr(value))
         object.__setattr__(self, "_sa", laws.sliding_arrays(self.design))
         object.__setattr__(self, "_ap",
                            laws.AfsmcArrays(self.main.arrays, self.aux.arrays, self.gains))
@@ -63,15 +72,44 @@ class _SlidingController:
         the references (``theta_ref`` goes with a depth rate: -asin(dz_ref/dt / U)).
 
         Returns ``(u, new_state, info)``; ``state`` is not modified.
+
+        Raises
+        ------
+        InputError
+            if ``x`` is not 4 (or 5: [w, q, theta, z, x_n]) numbers, ``state`` is not a vector
+            of ``STATE_SIZE`` numbers from :meth:`init` / an earlier step, or any input is not
+            finite. A non-finite sample (a sensor dropout) is refused, never absorbed: the
+            controller state stays as it was, so the caller can hold the last command, skip the
+            sample and carry on with the same ``state``.
         """
-        e = np.asarray(x, dtype=float)[:4].copy()
+        e = _finite_vector(x, (4, 5), "x", "measured [w, q, theta, z]")[:4].copy()
+        new = _finite_vector(state, (laws.STATE_SIZE,), "state",
+                             "the controller state from init() or a previous step()").copy()
+        for key, value in (("z_ref", z_ref), ("theta_ref", theta_ref)):
+            if not (isinstance(value, (int, float, np.floating, np.integer))
+                    and math.isfinite(value)):
+                raise InputError("<argument>", key, "a finite number", repr(value))
         e[2] -= theta_ref
         e[3] -= z_ref
-        new = np.array(state, dtype=float, copy=True)
         info = np.empty(laws.INFO_SIZE)
         scratch = np.empty(laws.control_scratch_size(self._ap))  # type: ignore[attr-defined]
         u = laws.control_step(int(self.kind), *self.arrays, e, self.dt, new, info, scratch)
         return u, new, StepInfo(*map(float, info))
+
+
+def _finite_vector(value, lengths: tuple[int, ...], key: str, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("<argument>", key, f"{what}: a vector of numbers",
+                         type(value).__name__) from None
+    if arr.ndim != 1 or arr.shape[0] not in lengths:
+        raise InputError("<argument>", key, f"{what}: a vector of length "
+                         f"{' or '.join(map(str, lengths))}", f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("<argument>", key, f"{what}: finite values",
+                         f"{arr.tolist()} (a sensor dropout? the state is unchanged)")
+    return arr
 
 
 class SMC(_SlidingController):

@@ -15,7 +15,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..design import SMCDesign
 from ..fuzzy.engine import FisArrays, evaluate, scratch_size
@@ -73,7 +73,7 @@ def sliding_arrays(d: SMCDesign) -> SlidingArrays:
                          float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def sliding_variable(sa, e, zeta, x1):
     """x_hat = M [e, zeta] (eq. (6); zeta only with integral action, n = 5) into x1 (the first
     n - 1 components); returns s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
@@ -94,7 +94,7 @@ def sliding_variable(sa, e, zeta, x1):
     return s + x2
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def equivalent_control(sa, x1, s):
     """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
     acc = (sa.K - sa.K_star) * s
@@ -103,14 +103,14 @@ def equivalent_control(sa, x1, s):
     return -acc / sa.B2
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def robust_control(sa, s):
     """u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s   (eq. (14))."""
     v = sa.B2 * sa.P * s
     return -(1.0 + sa.rho / (abs(v) + sa.sigma)) * v / sa.r_D2
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def filtered_s_dot(s, dt, tau, state):
     """s_dot from the measured s: backward difference through a first-order low-pass filter
     of time constant tau (discretised by backward Euler; reading R11). Updates state."""
@@ -130,7 +130,7 @@ def control_scratch_size(ap) -> int:
     return 4 + max(scratch_size(ap.main), scratch_size(ap.aux))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def fuzzy_rate(ap, B2, s, s_dot, scratch):
     """u_cr' = sign(B2) k3 a3 W1^T Phi1(k1 s, k2 s_dot), a3 = W2^T Phi2(a1 s, a2 s_dot)
     (eq. (29) with the reading R10 of how k3 and a3 combine). sign(B2) makes the law
@@ -141,7 +141,7 @@ def fuzzy_rate(ap, B2, s, s_dot, scratch):
     return math.copysign(1.0, B2) * g.k3 * a3 * y
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def control_step(kind, sa, ap, e, dt, state, info, scratch):
     """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
 

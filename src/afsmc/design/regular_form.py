@@ -58,16 +58,22 @@ def paper_transform(B: np.ndarray) -> np.ndarray:
 
     For B = [b_w, b_q, 0, 0] with b = (b_w, b_q)/|(b_w, b_q)|:
     x1_hat = [b_q w - b_w q, theta, -z] and x2_hat = b_w w + b_q q, so B2 = |(b_w, b_q)| > 0.
+    With integral action (B = [b_w, b_q, 0, 0, 0], state [w, q, theta, z, zeta]) the depth
+    integral joins x1_hat with the sign of z: x1_hat = [b_q w - b_w q, theta, -z, -zeta].
     """
     B = np.asarray(B, dtype=float).reshape(-1)
-    if B.shape != (4,) or np.any(B[2:] != 0.0) or not np.any(B[:2]):
-        raise DesignError("paper_transform needs B = [b_w, b_q, 0, 0] with (b_w, b_q) != 0, "
-                          f"found {B}")
+    if B.shape not in ((4,), (5,)) or np.any(B[2:] != 0.0) or not np.any(B[:2]):
+        raise DesignError("paper_transform needs B = [b_w, b_q, 0, 0] (or [b_w, b_q, 0, 0, 0] "
+                          f"with integral action) with (b_w, b_q) != 0, found {B}")
+    n = B.shape[0]
     bw, bq = B[:2] / np.linalg.norm(B[:2])
-    return np.array([[bq, -bw, 0.0, 0.0],
-                     [0.0, 0.0, 1.0, 0.0],
-                     [0.0, 0.0, 0.0, -1.0],
-                     [bw, bq, 0.0, 0.0]])
+    M = np.zeros((n, n))
+    M[0, :2] = bq, -bw
+    M[1, 2] = 1.0
+    for r in range(2, n - 1):        # -z (and -zeta)
+        M[r, r + 1] = -1.0
+    M[n - 1, :2] = bw, bq
+    return M
 
 
 def regular_form(A: np.ndarray, B: np.ndarray, M: np.ndarray | str = "qr") -> RegularForm:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from .membership import trapezoid
 
@@ -48,18 +48,18 @@ def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
                 and np.all(mf[:-1, 2] < mf[:-1, 3]))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def _and(fis, a, b):
     """Rule strength from the two antecedent degrees: product (eq. (27)) or minimum."""
     return a * b if fis.and_method == AND_PRODUCT else min(a, b)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def _degree(mf, j, x):
     return trapezoid(x, mf[j, 0], mf[j, 1], mf[j, 2], mf[j, 3])
 
 
-@njit(cache=True)
+@njit
 def firing_strengths(fis, x1, x2, w):
     """Rule firing strengths into ``w`` (n1, n2) for inputs clipped to the universes.
 
@@ -79,7 +79,7 @@ def firing_strengths(fis, x1, x2, w):
     return total
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def _active(mf, partition, x):
     """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
     two adjacent terms around x (found by a scan of the plateau ends); otherwise all terms."""
@@ -94,7 +94,7 @@ def _active(mf, partition, x):
     return j, 1
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def _weighted_centre(fis, x1, x2, m2):
     """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
     the strength table: only terms with a non-zero degree are visited. ``m2`` (scratch)
@@ -126,7 +126,7 @@ def scratch_size(fis) -> int:
     return fis.out_mf.shape[0] + fis.in2.shape[0]
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def _centroid(fis, x1, x2, level):
     """Mamdani: min implication, max aggregation, centroid over the sampled output universe.
     ``level`` (scratch, one entry per output term) receives each term's activation."""
@@ -165,11 +165,12 @@ def _centroid(fis, x1, x2, level):
     return num / den
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def evaluate(fis, x1, x2, scratch):
     """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
     where no rule fires gives ``fis.fallback``. ``scratch``: a vector of at least
-    ``scratch_size(fis)`` entries (used by the centroid only); nothing is allocated."""
+    ``scratch_size(fis)`` entries (the degrees of input 2, or the centroid's term levels);
+    nothing is allocated."""
     if not (np.isfinite(x1) and np.isfinite(x2)):
         return fis.fallback
     x1 = min(max(x1, fis.lo1), fis.hi1)
@@ -179,9 +180,8 @@ def evaluate(fis, x1, x2, scratch):
     return _centroid(fis, x1, x2, scratch)
 
 
-@njit(cache=True, nogil=True)
-def evaluate_batch(fis, x1, x2, out):
-    """:func:`evaluate` over arrays."""
-    scratch = np.empty(fis.out_mf.shape[0])
+@njit(nogil=True)
+def evaluate_batch(fis, x1, x2, out, scratch):
+    """:func:`evaluate` over arrays; ``scratch`` as for :func:`evaluate`."""
     for k in range(x1.shape[0]):
         out[k] = evaluate(fis, x1[k], x2[k], scratch)

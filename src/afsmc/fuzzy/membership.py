@@ -10,12 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..errors import InputError
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def trapezoid(x, a, b, c, d):
     """Trapezoidal membership (eq. (26)); the triangle is the case b == c. Never divides by 0."""
     if x < a or x > d:
@@ -27,7 +27,7 @@ def trapezoid(x, a, b, c, d):
     return (d - x) / (d - c)
 
 
-@njit(cache=True)
+@njit
 def memberships(x, mf, out):
     """Degrees of x in each term of ``mf`` (n, 4) written into ``out`` (n,)."""
     for j in range(mf.shape[0]):

@@ -110,7 +110,8 @@ class FuzzySystem:
         a, b = np.broadcast_arrays(np.asarray(x1, dtype=float), np.asarray(x2, dtype=float))
         out = np.empty(a.size)
         engine.evaluate_batch(self.arrays, np.ascontiguousarray(a).ravel(),
-                              np.ascontiguousarray(b).ravel(), out)
+                              np.ascontiguousarray(b).ravel(), out,
+                              np.empty(engine.scratch_size(self.arrays)))
         return out.reshape(a.shape)
 
     def strengths(self, x1: float, x2: float) -> np.ndarray:

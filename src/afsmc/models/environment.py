@@ -18,9 +18,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ..errors import InputError
+from ..jit import njit
 
 G = 9.81
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 @dataclass(frozen=True)
@@ -31,6 +36,13 @@ class WaveField:
     Hs: float = 0.0
     Tp: float = 8.0
     components: int = 30
+
+    def __post_init__(self):
+        if not (_finite(self.Hs) and self.Hs >= 0 and _finite(self.Tp) and self.Tp > 0
+                and isinstance(self.components, int) and 1 <= self.components <= 10_000):
+            raise InputError("<argument>", "waves", "Hs >= 0 m, Tp > 0 s (finite), "
+                             "1 <= components <= 10000",
+                             f"Hs={self.Hs!r}, Tp={self.Tp!r}, components={self.components!r}")
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                         np.ndarray]:
@@ -53,7 +65,7 @@ def pierson_moskowitz_components(Hs: float, Tp: float, K: int, rng: np.random.Ge
     return amp, omega, omega**2 / G, phase
 
 
-@njit(cache=True)
+@njit
 def wave_loads(t, x_n, z, waves, i, half_mass, L):
     """Heave force and pitch moment of the waves at (t, x_n, z) (see module docstring).
     ``waves[:, i]`` holds the amplitude, omega, k and phase of scenario i's components."""
@@ -81,3 +93,18 @@ class Disturbance:
     vertical_current: float = 0.0
     waves: WaveField = WaveField()
     hull_length: float = 1.6
+
+    def __post_init__(self):
+        for key in ("heave_force", "heave_force_amp", "heave_force_omega", "pitch_moment",
+                    "pitch_moment_amp", "pitch_moment_omega", "vertical_current",
+                    "hull_length"):
+            if not _finite(getattr(self, key)):
+                raise InputError("<argument>", f"disturbance.{key}", "a finite number",
+                                 repr(getattr(self, key)))
+        if not self.hull_length > 0:
+            raise InputError("<argument>", "disturbance.hull_length", "a length > 0 m",
+                             repr(self.hull_length))
+        if not isinstance(self.waves, WaveField):
+            raise InputError("<argument>", "disturbance.waves", "a WaveField",
+                             type(self.waves).__name__)
+

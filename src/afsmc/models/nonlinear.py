@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..errors import InputError
 from ..params import VehicleParams
@@ -46,7 +46,7 @@ def coefficient_vector(params: VehicleParams, U: float) -> np.ndarray:
     return np.array([getattr(params, f) for f in COEF_FIELDS] + [float(U)])
 
 
-@njit(cache=True)
+@njit
 def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
     """Right-hand side of the nonlinear model above; writes dx (5,). The coefficients are
     c[o + C_M], c[o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane angle (rad);

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, read_text_file
 
 SCHEMA_VERSION = 1
 
@@ -68,9 +68,18 @@ class VehicleParams:
 
     @property
     def R(self) -> np.ndarray:
-        """Rigid-body plus added-mass inertia block R of eq. (3)."""
+        """Rigid-body plus added-mass inertia block R of eq. (3) (x_G = 0)."""
         return np.array([[self.mass - self.Z_wdot, -self.Z_qdot],
                          [-self.M_wdot, self.I_yy - self.M_qdot]])
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """The heave-pitch inertia the nonlinear plant inverts (Fossen 2011, eq. (7.8)-(7.9)
+        in the vertical plane): [[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot),
+        I_yy - M_qdot]]. Equal to :attr:`R` when x_G = 0."""
+        mx = self.mass * self.x_G
+        return np.array([[self.mass - self.Z_wdot, -(mx + self.Z_qdot)],
+                         [-(mx + self.M_wdot), self.I_yy - self.M_qdot]])
 
     def replace(self, **changes: float) -> "VehicleParams":
         """A copy with some coefficients changed, validated like a file."""
@@ -81,6 +90,10 @@ class VehicleParams:
                              "an unknown name")
         data.update(changes)
         return _validated(data, "<argument>")
+
+
+#: The numeric coefficients of a parameter set (the keys ``coefficient_pct`` may change).
+COEFFICIENTS: tuple[str, ...] = tuple(k for ks in _SCHEMA.values() for k in ks)
 
 
 def available_parameter_sets() -> list[str]:
@@ -108,8 +121,8 @@ def _read(name_or_path: str | Path) -> tuple[str, str]:
     if not path.is_file():
         raise InputError(name, "<file>", "a shipped parameter set "
                          f"({', '.join(available_parameter_sets())}) or an existing TOML file",
-                         "no such set or file")
-    return path.read_text(encoding="utf-8"), str(path)
+                         "a folder" if path.is_dir() else "no such set or file")
+    return read_text_file(path), str(path)
 
 
 def _from_raw(raw: dict, source: str) -> VehicleParams:
@@ -154,11 +167,22 @@ def _validated(data: dict, source: str) -> VehicleParams:
             raise InputError(source, keyed[key], _EXPECT[constraint], repr(value))
         data[key] = float(value)
     params = VehicleParams(**data)
-    R = params.R
-    det = float(np.linalg.det(R))
-    scale = float(np.abs(R).max()) ** 2
-    if not abs(det) > 1e-9 * scale:
-        raise InputError(source, "added_mass / rigid_body (matrix R of eq. (3))",
-                         "an invertible R = [[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]",
-                         f"det(R) = {det:.3g} (singular)")
+    for name, matrix, formula in (
+            ("matrix R of eq. (3)", params.R, "[[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]"),
+            ("mass matrix of the nonlinear plant", params.mass_matrix,
+             "[[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot), I_yy - M_qdot]]")):
+        _check_inertia(matrix, source, name, formula)
     return params
+
+
+def _check_inertia(matrix: np.ndarray, source: str, name: str, formula: str) -> None:
+    """A physical inertia matrix is positive definite; a singular one cannot be inverted by
+    the plant (its determinant is compared with the product of its diagonal)."""
+    det = float(np.linalg.det(matrix))
+    diag = float(abs(matrix[0, 0] * matrix[1, 1]))
+    sym_eigs = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
+    if not (det > 1e-9 * diag and np.all(sym_eigs > 0)):
+        why = "singular" if abs(det) <= 1e-9 * diag else "not positive definite"
+        raise InputError(source, f"rigid_body / added_mass ({name})",
+                         f"a positive definite {formula}",
+                         f"{np.round(matrix, 6).tolist()}, det = {det:.3g} ({why})")

@@ -10,7 +10,7 @@ import numpy as np
 from ..control import AFSMC, SMC, AfsmcGains
 from ..design import (RegularForm, SMCDesign, augment_with_integral, regular_form,
                       sliding_surface, smc_design)
-from ..errors import InputError
+from ..errors import DesignError, InputError
 from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
                       no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, load_vehicle_params
@@ -36,7 +36,14 @@ class Scenario:
     def base_vehicle(self) -> VehicleParams:
         """The parameter set as named (a shipped name, or a .toml path relative to the file)."""
         p = self.spec.plant.parameters
-        return load_vehicle_params(p if not p.endswith(".toml") else self.folder / p)
+        where = p if not p.endswith(".toml") else self.folder / p
+        try:
+            return load_vehicle_params(where)
+        except InputError as exc:
+            if exc.key != "<file>" or exc.source != str(where):
+                raise                           # a mistake inside the parameter file: names it
+            raise InputError(self.source, "plant.parameters", exc.expected,
+                             f"{p!r}: {exc.found}") from None
 
     def vehicle(self) -> VehicleParams:
         """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied."""
@@ -44,10 +51,11 @@ class Scenario:
         pct = self.spec.uncertainty.coefficient_pct
         try:
             return base.replace(**{k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()})
-        except (AttributeError, InputError):
-            bad = next(k for k in pct if not hasattr(base, k))
-            raise InputError(self.source, f"uncertainty.coefficient_pct.{bad}",
-                             "a coefficient name of the parameter set", repr(bad)) from None
+        except InputError as exc:
+            name = exc.key.rsplit(".", 1)[-1]
+            key = "uncertainty.coefficient_pct" + (f".{name}" if name in pct else "")
+            raise InputError(self.source, key, f"{exc.expected} (in {exc.key}, after the change)",
+                             exc.found) from None
 
     def design_model(self) -> LinearModel:
         """The nominal linear model the controller is designed on (no coefficient change)."""
@@ -69,11 +77,25 @@ class Scenario:
         return regular_form(A, B, c.transform)
 
     def design(self) -> SMCDesign:
+        """The SMC design of eqs. (6)-(15); an impossible one is refused naming the key."""
         c = self.spec.controller
-        rf = self.regular_form()
-        surface = (sliding_surface(rf, C1=np.array(c.C1)) if c.C1 is not None
-                   else sliding_surface(rf, poles=c.poles))
-        return smc_design(rf, surface, c.K_star, c.Q, c.rho, c.sigma, c.r_D2)
+        try:
+            rf = self.regular_form()
+        except DesignError as exc:
+            raise InputError(self.source, "controller.transform", "a transform that puts the "
+                             "design model in regular form (eqs. 6-7)", str(exc)) from None
+        key = "controller.C1" if c.C1 is not None else "controller.poles"
+        try:
+            surface = (sliding_surface(rf, C1=np.array(c.C1)) if c.C1 is not None
+                       else sliding_surface(rf, poles=c.poles))
+        except (DesignError, ValueError) as exc:
+            raise InputError(self.source, key, "a sliding surface (eq. 9) whose sliding-mode "
+                             "poles are all in the open left half-plane", str(exc)) from None
+        try:
+            return smc_design(rf, surface, c.K_star, c.Q, c.rho, c.sigma, c.r_D2)
+        except DesignError as exc:
+            raise InputError(self.source, "controller", "a feasible SMC design (eqs. 10-15)",
+                             str(exc)) from None
 
     def controller(self, design: SMCDesign | None = None):
         c = self.spec.controller
@@ -126,6 +148,6 @@ class Scenario:
         window = s.window if s.window is not None else (0.0, None)
         return simulate(self.plant(), self.controller(), np.array(s.plant.initial.vector()),
                         0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
-                        sensors=self.sensors(), mission=self.mission(),
-                        rng=np.random.default_rng(s.seed), t_end=s.duration, dt=s.dt, log=log,
-                        window=window, max_pitch_deg=s.max_pitch_deg)
+                        sensors=self.sensors(), mission=self.mission(), seeds=[s.seed],
+                        t_end=s.duration, dt=s.dt, log=log, window=window,
+                        max_pitch_deg=s.max_pitch_deg)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from ..errors import InputError
+from ..errors import InputError, read_text_file, short_repr
 from .schema import ScenarioSpec
 
 
@@ -23,28 +23,40 @@ def scenario_path(name_or_path: str | Path) -> Path:
     if name in shipped_scenarios():
         return Path(str(resources.files("afsmc") / "scenarios" / f"{name}.toml"))
     path = Path(name)
-    if not path.is_file():
+    if not path.exists():
         raise InputError(name, "<file>", "an existing scenario TOML file or a shipped scenario "
                          f"({', '.join(shipped_scenarios())})", "no such file")
     return path
 
 
+def parse_toml(path: Path) -> dict:
+    """The TOML document of a user's file, every failure an InputError naming the file."""
+    text = read_text_file(path)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(str(path), "<file>", "valid TOML", f"a syntax error ({exc})") from None
+    except RecursionError:
+        raise InputError(str(path), "<file>", "TOML nested at most a few hundred levels deep",
+                         "deeper nesting") from None
+
+
 def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
     """Parse and validate; returns the spec and the folder that relative paths refer to."""
     path = scenario_path(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(path), "<file>", "valid TOML", f"a syntax error ({exc})") from None
+    raw = parse_toml(path)
     try:
         return ScenarioSpec.model_validate(raw), path.parent
     except ValidationError as exc:
         raise _input_error(str(path), exc) from None
+    except RecursionError:
+        raise InputError(str(path), "<file>", "values nested at most a few hundred levels deep",
+                         "deeper nesting") from None
 
 
 def _input_error(source: str, exc: ValidationError) -> InputError:
     err = exc.errors()[0]
-    loc = [str(p) for p in err["loc"] if not str(p).endswith("Mission")]
+    loc = [str(p) for p in err["loc"] if not str(p).endswith("Mission") and str(p) != "[key]"]
     key = ".".join(loc) or "<top level>"
     kind = err["type"]
     if kind == "missing":
@@ -53,6 +65,16 @@ def _input_error(source: str, exc: ValidationError) -> InputError:
         return InputError(source, key, "one of the documented keys (docs/scenarios.md)",
                           "an unknown key")
     expected = err["msg"].removeprefix("Value error, ")
+    if expected.startswith("Input should be "):
+        expected = expected.removeprefix("Input should be ")
     value = err.get("input")
-    found = f"a table with keys {sorted(value)}" if isinstance(value, dict) else repr(value)
+    found = (f"a table with keys {short_repr(sorted(value))}" if isinstance(value, dict)
+             else f"{short_repr(value)} ({_toml_type(value)})")
     return InputError(source, key, expected, found)
+
+
+def _toml_type(value) -> str:
+    """The TOML type of a parsed value, for "found ..." in messages."""
+    kinds = ((bool, "a boolean"), (int, "an integer"), (float, "a float"), (str, "a string"),
+             (list, "an array"), (dict, "a table"))
+    return next((name for cls, name in kinds if isinstance(value, cls)), type(value).__name__)

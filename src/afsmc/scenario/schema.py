@@ -1,18 +1,34 @@
 """The scenario file schema (TOML), validated at the edge into frozen pydantic models.
 
 Units: SI and radians, except keys ending in ``_deg`` (degrees) or ``_deg_s`` (deg/s).
-Every table refuses unknown keys. See docs/scenarios.md for the reference.
+Every table refuses unknown keys. Types are strict: a number must be a TOML number (an integer
+is accepted where a float is expected), a boolean a TOML boolean; a string such as ``"1.5"`` or
+``"true"`` is refused, never converted. The only string accepted for a number is ``"inf"`` for
+the fin limits. See docs/scenarios.md for the reference.
 """
 from __future__ import annotations
 
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, StrictBool, StrictStr, ValidationInfo,
+                      field_validator, model_validator)
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+from ..params.vehicle import COEFFICIENTS
+from ..sim.missions import MAX_MISSION_POINTS
+
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
+Negative = Annotated[float, Field(strict=True, lt=0, allow_inf_nan=False)]
+PositiveOrInf = Annotated[float, Field(strict=True, gt=0)]   # nan fails gt
+Int = Annotated[int, Field(strict=True)]
+
+#: Bounds that keep a scenario physical and its arithmetic finite (documented in
+#: docs/scenarios.md): surge speed, wave height and period, seed.
+MAX_SPEED = 20.0
+MAX_HS, MIN_TP, MAX_TP = 30.0, 0.5, 40.0
+MAX_SEED = 2**63 - 1
 
 
 class _Strict(BaseModel):
@@ -44,8 +60,8 @@ class InitialState(_Strict):
 
 class PlantSpec(_Strict):
     model: Literal["linear", "nonlinear"] = "linear"
-    parameters: str = "chen2019"
-    speed: Positive = 1.5
+    parameters: StrictStr = "chen2019"
+    speed: Annotated[float, Field(strict=True, gt=0, le=MAX_SPEED, allow_inf_nan=False)] = 1.5
     initial: InitialState = InitialState()
 
 
@@ -53,8 +69,9 @@ class UncertaintySpec(_Strict):
     """``paper``: Delta A(t), Delta B, N n(t) of eq. (5) as printed (linear plant only).
     ``coefficient_pct``: +-% change of named parameter-set coefficients (any plant)."""
 
-    paper: bool = False
-    coefficient_pct: dict[str, Annotated[float, Field(gt=-100, lt=100)]] = {}
+    paper: StrictBool = False
+    coefficient_pct: dict[Literal[COEFFICIENTS],  # type: ignore[valid-type]
+                          Annotated[float, Field(strict=True, gt=-100, lt=100)]] = {}
 
 
 class AfsmcSpec(_Strict):
@@ -67,19 +84,36 @@ class AfsmcSpec(_Strict):
 
 
 class ControllerSpec(_Strict):
+    """``transform`` is required: the fitted "paper" M (reading R5) or the Householder "qr"."""
+
     type: Literal["smc", "afsmc"]
-    transform: Literal["paper", "qr"] = "paper"
+    transform: Literal["paper", "qr"]
+    integral_action: StrictBool = False
     C1: list[Finite] | None = None
-    poles: list[Finite] | None = None
-    integral_action: bool = False
-    K_star: Annotated[float, Field(lt=0, allow_inf_nan=False)] = -1.0
+    poles: list[Negative] | None = None
+    K_star: Negative = -1.0
     Q: Positive = 2.3
     rho: NonNeg = 1.0
     sigma: Positive = 1.5
     r_D2: Positive = 0.8
     period: Positive = 1e-3
-    anti_windup: bool = False
+    anti_windup: StrictBool = False
     afsmc: AfsmcSpec = AfsmcSpec()
+
+    @field_validator("C1", "poles")
+    @classmethod
+    def _surface_size(cls, v, info: ValidationInfo):
+        if v is None:
+            return v
+        integral = info.data.get("integral_action", False)
+        n = 5 if integral else 4
+        what = "values" if info.field_name == "C1" else "poles"
+        if len(v) != n - 1:
+            raise ValueError(f"{n - 1} {what} for a {n}-state design"
+                             f"{' (with integral action)' if integral else ''}, not {len(v)}")
+        if info.field_name == "poles" and len(set(v)) != len(v):
+            raise ValueError("distinct poles (a single fin places each real pole once)")
+        return v
 
     @model_validator(mode="after")
     def _surface(self):
@@ -89,14 +123,16 @@ class ControllerSpec(_Strict):
 
 
 class FinSpec(_Strict):
-    max_deg: Positive = math.inf
-    rate_deg_s: Positive = math.inf
+    """``max_deg`` and ``rate_deg_s`` accept ``inf`` (TOML) or ``"inf"`` for "no limit"."""
+
+    max_deg: PositiveOrInf = math.inf
+    rate_deg_s: PositiveOrInf = math.inf
     tau: NonNeg = 0.0
 
     @field_validator("max_deg", "rate_deg_s", mode="before")
     @classmethod
     def _inf_allowed(cls, v):
-        return math.inf if isinstance(v, str) and v.lower() in ("inf", "none") else v
+        return math.inf if isinstance(v, str) and v.strip().lower() == "inf" else v
 
 
 class SensorSpec(_Strict):
@@ -115,9 +151,9 @@ class SensorsSpec(_Strict):
 
 
 class WaveSpec(_Strict):
-    Hs: NonNeg = 0.0
-    Tp: Positive = 8.0
-    components: Annotated[int, Field(ge=1, le=500)] = 30
+    Hs: Annotated[float, Field(strict=True, ge=0, le=MAX_HS, allow_inf_nan=False)] = 0.0
+    Tp: Annotated[float, Field(strict=True, ge=MIN_TP, le=MAX_TP, allow_inf_nan=False)] = 8.0
+    components: Annotated[int, Field(strict=True, ge=1, le=500)] = 30
 
 
 class DisturbanceSpec(_Strict):
@@ -133,8 +169,8 @@ class DisturbanceSpec(_Strict):
 
 
 class _Limits(_Strict):
-    max_rate: Positive = math.inf
-    max_accel: Positive = math.inf
+    max_rate: PositiveOrInf = math.inf
+    max_accel: PositiveOrInf = math.inf
 
 
 class ConstantMission(_Limits):
@@ -144,8 +180,8 @@ class ConstantMission(_Limits):
 
 class StepsMission(_Limits):
     type: Literal["steps"]
-    times: list[NonNeg]
-    depths: list[Finite]
+    times: Annotated[list[NonNeg], Field(max_length=MAX_MISSION_POINTS // 2)]
+    depths: Annotated[list[Finite], Field(max_length=MAX_MISSION_POINTS // 2)]
 
     @model_validator(mode="after")
     def _same_length(self):
@@ -175,13 +211,19 @@ class YoyoMission(_Limits):
     top: Finite
     bottom: Finite
     vertical_speed: Positive
-    cycles: Annotated[int, Field(ge=1)]
+    cycles: Annotated[int, Field(strict=True, ge=1, le=MAX_MISSION_POINTS // 2 - 1)]
     t_start: NonNeg = 0.0
+
+    @model_validator(mode="after")
+    def _depths(self):
+        if self.top == self.bottom:
+            raise ValueError("top and bottom must differ")
+        return self
 
 
 class SeabedMission(_Limits):
     type: Literal["seabed"]
-    profile_csv: str
+    profile_csv: StrictStr
     altitude: Positive
     lookahead_s: NonNeg = 2.0
 
@@ -192,13 +234,14 @@ MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMi
 
 class ScenarioSpec(_Strict):
     schema_version: Literal[1]
-    name: str
-    description: str = ""
+    name: StrictStr
+    description: StrictStr = ""
     duration: Positive
     dt: Positive = 1e-3
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
     window: tuple[NonNeg, NonNeg] | None = None
-    max_pitch_deg: Annotated[float, Field(gt=0)] = math.inf
+    log_every: Annotated[int, Field(strict=True, ge=1)] = 1
+    max_pitch_deg: PositiveOrInf = math.inf
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec
@@ -209,6 +252,10 @@ class ScenarioSpec(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
+        steps = self.duration / self.dt
+        if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+            raise ValueError(f"duration ({self.duration} s) must be a whole number (>= 1) of "
+                             f"steps dt ({self.dt} s)")
         if self.window is not None and not self.window[0] < self.window[1] <= self.duration:
             raise ValueError("window must be [t0, t1] with t0 < t1 <= duration")
         if self.uncertainty.paper and self.plant.model != "linear":

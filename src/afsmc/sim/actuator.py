@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from numba import njit
+from ..jit import njit
 
 
 class FinArrays(NamedTuple):
@@ -44,7 +44,7 @@ class Fins:
         return math.isinf(self.max_deg) and math.isinf(self.rate_deg_s) and self.tau == 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def fin_update(delta, command, dt, fin):
     """The fin angle after one step (see module docstring)."""
     c = min(max(command, -fin.max_angle), fin.max_angle)

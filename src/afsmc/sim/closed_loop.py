@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..control import laws
 from .actuator import fin_update
@@ -26,7 +26,9 @@ from ..models.nonlinear import C_U
 from .plant import N_STATE, R_COEF, rk4_step
 from .sensors import measure
 
-STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH = 0, 1, 2, 3
+STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED = 0, 1, 2, 3, 4
+#: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
+STOP_CHECK_EVERY = 1024
 LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_cmd", "u_fin",
                "u_eq", "u_cr", "s_dot", "z_meas")
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_S, L_UCMD, L_UFIN, L_UEQ, L_UCR, L_SDOT,
@@ -40,10 +42,12 @@ def workspace(ap) -> np.ndarray:
     return np.zeros((13, max(ACC_SIZE, N_STATE, laws.STATE_SIZE, laws.control_scratch_size(ap))))
 
 
-@njit(cache=True, _nrt=False)
+@njit(_nrt=False)
 def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, t0, t1, bound, max_pitch, log, metrics, work):
-    """Simulate scenario i; returns (status, time of divergence or -1, samples logged)."""
+            ratio, log_every, t0, t1, bound, max_pitch, log, metrics, stop, work):
+    """Simulate scenario i; returns (status, time of divergence or -1, samples logged).
+    ``stop[0] != 0`` (set by another thread, e.g. on Ctrl-C) ends the run within
+    ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED."""
     work[:, :] = 0.0
     x, meas, e, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_E, :4], work[W_CTRL]
     state, info = work[W_STATE, :laws.STATE_SIZE], work[W_INFO, :laws.INFO_SIZE]
@@ -67,6 +71,9 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
     k = 0
     for k in range(n_steps + 1):
         t = k * dt
+        if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
+            status, t_div = STATUS_INTERRUPTED, t
+            break
         measure(x, k, seed, sensors, meas)
         z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
         th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
@@ -110,17 +117,17 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
     return status, t_div, n_logged
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(nogil=True, _nrt=False)
 def run_batch(lo, hi, plant, kind, sa, ap, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, log_every, t0, t1, bound, max_pitch, logs, metrics, status, t_div,
-              n_logged, work):
+              n_logged, stop, work):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
     workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
     several cores."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, kind, sa, ap, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
-                             max_pitch, logs[i], metrics[i], work)
+                             max_pitch, logs[i], metrics[i], stop, work)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

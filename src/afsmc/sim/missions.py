@@ -14,17 +14,20 @@ theta at w = 0), so that a controller is not asked to hold theta = 0 while divin
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
-from ..errors import InputError
+from ..errors import InputError, read_text_file, short_repr
 
 MISSION_TIME, MISSION_SEABED = 0, 1
+#: Largest number of profile points a mission may have (a yo-yo has 2 per cycle).
+MAX_MISSION_POINTS = 100_000
 
 
 class MissionArrays(NamedTuple):
@@ -55,6 +58,9 @@ class Mission:
         if xs.ndim != 1 or xs.shape != zs.shape or len(xs) < 1:
             raise InputError("<mission>", "points", "matching lists of at least one point",
                              f"{len(xs)} abscissae and {len(zs)} depths")
+        if len(xs) > MAX_MISSION_POINTS:
+            raise InputError("<mission>", "points", f"at most {MAX_MISSION_POINTS} points",
+                             f"{len(xs)}")
         if np.any(np.diff(xs) < 0) or not np.all(np.isfinite(xs)) or not np.all(np.isfinite(zs)):
             raise InputError("<mission>", "points", "finite points with non-decreasing abscissae",
                              repr(xs.tolist()))
@@ -87,8 +93,9 @@ class Mission:
     def yoyo(cls, top: float, bottom: float, vertical_speed: float, cycles: int,
              t_start: float = 0.0, **limits) -> "Mission":
         """Sawtooth between ``top`` and ``bottom`` at ``vertical_speed`` m/s, from top."""
-        if not (vertical_speed > 0 and cycles >= 1 and bottom != top):
-            raise InputError("<mission>", "yoyo", "vertical_speed > 0, cycles >= 1, top != bottom",
+        if not (vertical_speed > 0 and 1 <= cycles < MAX_MISSION_POINTS // 2 and bottom != top):
+            raise InputError("<mission>", "yoyo", "vertical_speed > 0, 1 <= cycles < "
+                             f"{MAX_MISSION_POINTS // 2}, top != bottom",
                              f"{vertical_speed}, {cycles}, {top}, {bottom}")
         leg = abs(bottom - top) / vertical_speed
         xs, zs = [0.0, t_start], [top, top]
@@ -107,24 +114,27 @@ class Mission:
     def seabed_csv(cls, path: str | Path, altitude: float, **kw) -> "Mission":
         """Seabed profile from a CSV with columns x (m) and depth (m, positive down)."""
         path = Path(path)
-        if not path.is_file():
+        if not path.exists():
             raise InputError(str(path), "<file>", "an existing CSV of x, depth", "no such file")
         xs, zs = [], []
-        with path.open(newline="") as fh:
+        with io.StringIO(read_text_file(path), newline="") as fh:
             reader = csv.DictReader(fh)
             if reader.fieldnames is None or not {"x", "depth"} <= set(reader.fieldnames):
                 raise InputError(str(path), "header", "columns 'x' and 'depth'",
                                  repr(reader.fieldnames))
             for line, row in enumerate(reader, start=2):
                 try:
-                    xs.append(float(row["x"]))
-                    zs.append(float(row["depth"]))
+                    x, z = float(row["x"]), float(row["depth"])
                 except (TypeError, ValueError):
-                    raise InputError(str(path), f"line {line}", "two numbers x, depth",
-                                     repr(row)) from None
+                    x = z = math.nan                        # refused below
+                if not (math.isfinite(x) and math.isfinite(z)):
+                    raise InputError(str(path), f"line {line}", "two finite numbers x, depth",
+                                     short_repr(dict(row))) from None
+                xs.append(x)
+                zs.append(z)
         if len(xs) < 2 or np.any(np.diff(xs) <= 0):
-            raise InputError(str(path), "x", "at least two rows with increasing x",
-                             f"{len(xs)} rows")
+            raise InputError(str(path), "x", "at least two rows with strictly increasing x",
+                             f"{len(xs)} rows" if len(xs) < 2 else "x not increasing")
         return cls.seabed(xs, zs, altitude, **kw)
 
     def arrays(self) -> MissionArrays:
@@ -134,7 +144,7 @@ class Mission:
                              float(self.max_accel))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def profile(xs, zs, x):
     """Piecewise-linear interpolation, held beyond the ends; returns (value, slope).
     A repeated abscissa is a jump (the later value holds from there)."""
@@ -143,15 +153,19 @@ def profile(xs, zs, x):
         return zs[0], 0.0
     if x >= xs[n - 1]:
         return zs[n - 1], 0.0
-    j = 0
-    while j + 1 < n and xs[j + 1] <= x:
-        j += 1
+    j, hi = 0, n - 1                     # xs[j] <= x < xs[hi]: bisect to adjacent points
+    while hi - j > 1:
+        mid = (j + hi) // 2
+        if xs[mid] <= x:
+            j = mid
+        else:
+            hi = mid
     dx = xs[j + 1] - xs[j]
     slope = (zs[j + 1] - zs[j]) / dx
     return zs[j] + slope * (x - xs[j]), slope
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def raw_reference(t, x_n, U, mission):
     """(z_raw, dz_raw/dt) of the mission at time t and position x_n."""
     if mission.kind == MISSION_TIME:
@@ -160,7 +174,7 @@ def raw_reference(t, x_n, U, mission):
     return z - mission.altitude, slope * U
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def reference_update(t, x_n, U, mission, offset, dt, rstate):
     """Advance the generator (rstate = [z_r, v_r]) by dt and return (z_r, v_r)."""
     raw, v_raw = raw_reference(t, x_n, U, mission)

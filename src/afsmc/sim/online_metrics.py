@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 (N_WIN, SUM_EZ2, SUM_S2, U_MEAN, U_M2, IAE, ISE, MAX_U, TV_U, U_PREV, LAST_OUT, OVERSHOOT,
  SUM_E, E0, COUNT, ACC_SIZE) = range(16)
@@ -22,7 +22,7 @@ METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_p
                 "steady_state_error", "max_abs_u", "total_variation_u", "window_samples")
 
 
-@njit(cache=True)
+@njit
 def metrics_init(acc, step):
     """Reset the accumulator for a run whose reference changes depth by ``step`` (m)."""
     acc[:] = 0.0
@@ -30,7 +30,7 @@ def metrics_init(acc, step):
     acc[E0] = step
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def metrics_update(acc, t, dt, e, s, u, t0, t1):
     """Add the sample (t, e = z_ref - z, s, u); dt is the sample spacing (for the integrals)."""
     if acc[COUNT] > 0.0:
@@ -58,7 +58,7 @@ def metrics_update(acc, t, dt, e, s, u, t0, t1):
         acc[U_M2] += delta * (u - acc[U_MEAN])
 
 
-@njit(cache=True)
+@njit
 def metrics_finalize(acc, dt, t_last, out):
     """Write the metrics (order of METRIC_NAMES) into out. Empty window: E_* are inf; still
     outside the 2 % band at the last sample t_last: settling time inf."""

@@ -18,7 +18,7 @@ import math
 from typing import NamedTuple, Sequence
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from ..models import LinearModel, Uncertainty, linear_model
 from ..models.environment import Disturbance, wave_loads
@@ -69,11 +69,22 @@ def _row(model: LinearModel, params: VehicleParams, u: Uncertainty, d: Disturban
     return row
 
 
+#: Stream number of the wave phases in a scenario's seed sequence (sensor noise uses the
+#: counter-based generator of :mod:`afsmc.sim.sensors`, keyed by the same seed).
+WAVE_STREAM = 1
+
+
+def wave_generator(seed: int) -> np.random.Generator:
+    """The generator of a scenario's wave phases: a function of its seed alone."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(WAVE_STREAM,)))
+
+
 def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
                 uncertainties: Sequence[Uncertainty], disturbances: Sequence[Disturbance],
-                rng: np.random.Generator | None = None) -> PlantBatch:
+                seeds: Sequence[int] | None = None) -> PlantBatch:
     """Stack n scenarios. ``params[i]`` may differ per scenario (parametric uncertainty);
-    wave phases are drawn from ``rng`` (required when a scenario has waves)."""
+    scenario i's wave phases are drawn from :func:`wave_generator` of ``seeds[i]`` (required
+    when a scenario has waves), so they do not depend on the rest of the batch."""
     n = len(params)
     models: dict[int, LinearModel] = {}          # one linear model per distinct parameter set
     for p in params:
@@ -82,10 +93,11 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
     rows = np.array([_row(models[id(p)], p, u, d)
                      for p, u, d in zip(params, uncertainties, disturbances)]).reshape(n, ROW_SIZE)
     waves = []
-    for d in disturbances:
-        if d.waves.Hs > 0 and rng is None:
-            raise ValueError("waves need a seeded numpy Generator (rng)")
-        waves.append(d.waves.sample(rng) if d.waves.Hs > 0 else (np.zeros(0),) * 4)
+    for i, d in enumerate(disturbances):
+        if d.waves.Hs > 0 and seeds is None:
+            raise ValueError("waves need per-scenario seeds")
+        waves.append(d.waves.sample(wave_generator(seeds[i])) if d.waves.Hs > 0
+                     else (np.zeros(0),) * 4)
     K = max((len(w[0]) for w in waves), default=0)
     wave = np.zeros((4, n, K))
     for i, w in enumerate(waves):
@@ -101,7 +113,7 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
                        [Disturbance()] * n)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def external_loads(t, x, row, waves, i):
     """Heave force and pitch moment from the loads and the waves, and the vertical current."""
     L = R_LOADS
@@ -118,7 +130,7 @@ def external_loads(t, x, row, waves, i):
     return z_ext, m_ext, row[L + 6]
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def linear_plant_rhs(t, x, u, row, waves, i, dx):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i]):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
@@ -145,7 +157,7 @@ def linear_plant_rhs(t, x, u, row, waves, i, dx):
     return dx
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def plant_rhs(t, x, u, kind, row, waves, i, dx):
     """x' of one scenario (linear or nonlinear plant), written into dx. Stateless: a function
     of (t, x, u) and the scenario's parameters (row = rows[i], waves[:, i])."""
@@ -155,7 +167,7 @@ def plant_rhs(t, x, u, kind, row, waves, i, dx):
     return nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
     """Classical fourth-order Runge-Kutta step with u held (zero-order hold): x <- x(t+dt),
     in place; returns x. k1..k4, xs are scratch vectors of length N_STATE."""

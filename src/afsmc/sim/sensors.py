@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, uint64
+from numba import uint64
+
+from ..jit import njit
 
 CHANNELS = ("w", "q", "theta", "z")
 
@@ -35,7 +37,8 @@ class Sensor:
     rate_hz: float = 0.0
 
     def __post_init__(self):
-        if not (self.noise_std >= 0 and math.isfinite(self.bias) and self.rate_hz >= 0):
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0 and math.isfinite(self.bias)
+                and math.isfinite(self.rate_hz) and self.rate_hz >= 0):
             raise ValueError(f"sensor needs noise_std >= 0, finite bias, rate_hz >= 0; found "
                              f"{self.noise_std}, {self.bias}, {self.rate_hz}")
 
@@ -51,15 +54,23 @@ class Sensors:
 
     def arrays(self, dt: float) -> SensorArrays:
         chans = [self.w, self.q, self.theta, self.z]
-        period = [max(1, int(round(1.0 / (s.rate_hz * dt)))) if s.rate_hz > 0 else 1
-                  for s in chans]
+        period = [_period_steps(s.rate_hz, dt) for s in chans]
         sigma = np.array([s.noise_std for s in chans], dtype=float)
         bias = np.array([s.bias for s in chans], dtype=float)
         perfect = not np.any(sigma) and not np.any(bias) and all(p == 1 for p in period)
         return SensorArrays(sigma, bias, np.array(period, dtype=np.int64), perfect)
 
 
-@njit(cache=True, inline="always")
+def _period_steps(rate_hz: float, dt: float) -> int:
+    """Integration steps per sample (1: every step). A rate slower than one sample in 2**62
+    steps is one sample at t = 0, held."""
+    if rate_hz <= 0:
+        return 1
+    steps = 1.0 / (rate_hz * dt)
+    return int(round(steps)) if 1.0 <= steps < 2.0**62 else (1 if steps < 1.0 else 2**62)
+
+
+@njit(inline="always")
 def _mix(z):
     """splitmix64 finaliser (uint64 -> uint64)."""
     z = (z ^ (z >> uint64(30))) * uint64(0xBF58476D1CE4E5B9)
@@ -67,7 +78,7 @@ def _mix(z):
     return z ^ (z >> uint64(31))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def standard_normal(seed, channel, index):
     """N(0, 1) draw number ``index`` of stream (seed, channel), by Box-Muller."""
     key = _mix(uint64(seed) ^ _mix(uint64(channel) * uint64(0x9E3779B97F4A7C15)
@@ -78,7 +89,7 @@ def standard_normal(seed, channel, index):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def measure(x, k, seed, sensors, meas):
     """Update the held measurements ``meas`` (4,) at integration step k."""
     if sensors.perfect:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import enum
 import math
 import os
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -29,10 +29,15 @@ class RunStatus(str, enum.Enum):
     DIVERGED_NONFINITE = "diverged (non-finite state or control)"
     DIVERGED_BOUND = "diverged (state beyond the divergence bound)"
     DIVERGED_PITCH = "diverged (pitch beyond the attitude limit: control lost)"
+    INTERRUPTED = "interrupted"
 
 
 _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_NONFINITE,
-           cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH}
+           cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH,
+           cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED}
+
+#: Share of the available memory a log may take before :func:`simulate` refuses to start.
+LOG_MEMORY_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -76,18 +81,85 @@ class SimResult:
 
 
 def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
-    """Run the compiled kernel over contiguous slices of the batch, one thread each (the kernel
-    releases the GIL). Results do not depend on the number of workers."""
+    """Run the compiled kernel over contiguous slices of the batch, one daemon thread each (the
+    kernel releases the GIL). Results do not depend on the number of workers. The calling
+    thread only waits, so Ctrl-C reaches it at once: it raises the kernel's stop flag, the
+    threads end within a few thousand steps, and KeyboardInterrupt propagates."""
     workers = max(1, min(n, workers or os.cpu_count() or 1))
-    if workers == 1:
-        cl.run_batch(0, n, *args, cl.workspace(args[3]))
-        return
     edges = np.linspace(0, n, workers + 1).astype(int)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(cl.run_batch, int(a), int(b), *args,
-                              cl.workspace(args[3]))
-                  for a, b in zip(edges[:-1], edges[1:])]:
-            f.result()
+    stop = np.zeros(1, dtype=np.int64)
+    errors: list[BaseException] = []
+
+    def work(lo: int, hi: int) -> None:
+        try:
+            cl.run_batch(lo, hi, *args, stop, cl.workspace(args[3]))
+        except BaseException as exc:    # noqa: BLE001 - re-raised in the calling thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(int(a), int(b)), daemon=True)
+               for a, b in zip(edges[:-1], edges[1:])]
+    for t in threads:
+        t.start()
+    try:
+        for t in threads:
+            while t.is_alive():
+                t.join(0.05)
+    except KeyboardInterrupt:
+        stop[0] = 1
+        for t in threads:
+            t.join(1.0)
+        raise
+    if errors:
+        raise errors[0]
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (MemAvailable on Linux)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 4 * 2**30
+
+
+def log_bytes(n: int, n_steps: int, log_every: int) -> int:
+    """Memory of a log of n scenarios over n_steps steps, every log_every-th sample."""
+    return n * (n_steps // log_every + 1) * len(cl.LOG_COLUMNS) * 8
+
+
+def _check_log_memory(n: int, n_steps: int, log_every: int) -> None:
+    need, avail = log_bytes(n, n_steps, log_every), available_memory()
+    if need > LOG_MEMORY_SHARE * avail:
+        rows = n_steps // log_every + 1
+        raise InputError("<argument>", "log", f"a log that fits in memory (at most "
+                         f"{LOG_MEMORY_SHARE * avail / 2**30:.2f} GiB of the "
+                         f"{avail / 2**30:.2f} GiB available)",
+                         f"{n} scenario(s) x {rows:,} samples x {len(cl.LOG_COLUMNS)} columns = "
+                         f"{need / 2**30:,.2f} GiB; use log=False (metrics only) or a larger "
+                         "log_every (keep every k-th sample)")
+
+
+def scenario_seeds(seeds, rng, n: int, needed: bool) -> np.ndarray:
+    """(n,) uint64 seeds: given, drawn from ``rng``, or zeros when nothing is random."""
+    if seeds is not None:
+        arr = np.asarray(seeds)
+        if arr.shape != (n,) or arr.dtype.kind not in "iu" or np.any(arr < 0) or \
+                np.any(arr > np.iinfo(np.uint64).max):
+            raise InputError("<argument>", "seeds", f"{n} integers in [0, 2**64)",
+                             f"{arr.dtype} array of shape {arr.shape}")
+        return arr.astype(np.uint64)
+    if rng is not None:
+        return rng.integers(0, 2**63 - 1, n, dtype=np.int64).astype(np.uint64)
+    if needed:
+        raise InputError("<argument>", "seeds / rng", "per-scenario seeds or a seeded "
+                         "numpy.random.Generator (sensor noise or waves are random)", "neither")
+    return np.zeros(n, dtype=np.uint64)
 
 
 def _batch(x, n, shape, key):
@@ -115,7 +187,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
              disturbance: Disturbance | Sequence[Disturbance] | None = None,
              params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
              sensors: Sensors | None = None, mission: Mission | None = None,
-             rng: np.random.Generator | None = None, t_end: float = 50.0, dt: float = 1e-3,
+             rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
+             t_end: float = 50.0, dt: float = 1e-3,
              log: bool = True, log_every: int = 1,
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
              max_pitch_deg: float = math.inf, workers: int | None = None) -> SimResult:
@@ -131,15 +204,33 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     params : n VehicleParams, per-scenario coefficients (parametric uncertainty); default: the
              model's
     fins, sensors, mission : actuator, measurement and reference (defaults: ideal, perfect, 0)
-    rng : numpy Generator, required for sensor noise and waves (draws the scenario seeds and
-          the wave phases)
-    t_end, dt : duration and RK4 step (s); the controller period must be a multiple of dt
+    seeds : n integers, one per scenario: every random draw of scenario i (sensor noise, wave
+            phases) comes from seeds[i] alone, so a scenario re-run alone with its seed gives
+            the same numbers whatever the batch, its order or the number of workers
+    rng : numpy Generator, an alternative to ``seeds``: draws the n scenario seeds.
+          One of the two is required for sensor noise and waves
+    t_end, dt : duration and RK4 step (s); t_end a whole number (>= 1) of steps, the controller
+                period a whole number of steps
     log, log_every : store every ``log_every``-th sample (False: metrics only, O(n) memory)
     window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
     bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
     max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
     workers : threads (cores) for the batch; None: all cores
+
+    Raises
+    ------
+    InputError
+        for inputs of the wrong shape or non-finite values, and for a log that would not fit
+        in memory (the message gives the size and the way out: ``log=False``, ``log_every``).
+    KeyboardInterrupt
+        on Ctrl-C, within a few milliseconds of simulated work per thread.
     """
+    if not isinstance(controller, _SlidingController):
+        raise InputError("<argument>", "controller", "an afsmc controller (SMC or AFSMC)",
+                         type(controller).__name__)
+    if not isinstance(model, (LinearModel, NonlinearModel)):
+        raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
+                         type(model).__name__)
     x0a = np.asarray(x0, dtype=float)
     n = 1 if x0a.ndim == 1 else x0a.shape[0]
     if x0a.shape[-1] == 4:
@@ -153,25 +244,31 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     mission = mission or Mission.constant(0.0)
     for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound),
                      ("max_pitch_deg", max_pitch_deg)):
-        if not (val > 0 and (math.isfinite(val) or key == "max_pitch_deg")):
+        if not (isinstance(val, (int, float)) and val > 0
+                and (math.isfinite(val) or key == "max_pitch_deg")):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
+    steps = t_end / dt
+    if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+        raise InputError("<argument>", "t_end", f"a whole number (>= 1) of steps dt = {dt} s",
+                         repr(t_end))
     ratio = round(controller.dt / dt)
     if ratio < 1 or abs(ratio * dt - controller.dt) > 1e-9 * controller.dt:
         raise InputError("<argument>", "dt", f"a divisor of the controller period "
                          f"{controller.dt} s", repr(dt))
     if not (isinstance(log_every, int) and log_every >= 1):
         raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
+    n_steps = int(round(t_end / dt))
+    if log:
+        _check_log_memory(n, n_steps, log_every)
     sens = sensors.arrays(dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
-    if noisy and rng is None:
-        raise InputError("<argument>", "rng", "a seeded numpy.random.Generator (sensor noise "
-                         "or waves are random)", "None")
-    seeds = (rng.integers(0, 2**63 - 1, n, dtype=np.int64).astype(np.uint64) if rng is not None
-             else np.zeros(n, dtype=np.uint64))
+    seed_arr = scenario_seeds(seeds, rng, n, noisy)
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
-    plant = plant_batch(kind, prm, model.U, uncs, dists, rng)
-    n_steps = int(round(t_end / dt))
+    plant = plant_batch(kind, prm, model.U, uncs, dists, seed_arr)
     t0, t1 = float(window[0]), float(t_end if window[1] is None else window[1])
+    if not (0.0 <= t0 < t1 <= t_end + 1e-9 * t_end):
+        raise InputError("<argument>", "window", f"(t0, t1) with 0 <= t0 < t1 <= t_end = {t_end}",
+                         repr(window))
     n_rows = n_steps // log_every + 1 if log else 0
     logs = np.full((n, n_rows, len(cl.LOG_COLUMNS)), np.nan)
     metrics = np.empty((n, len(METRIC_NAMES)))
@@ -179,7 +276,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     t_div = np.empty(n)
     n_logged = np.empty(n, dtype=np.int64)
     sa, ap = controller.arrays
-    args = (plant, int(controller.kind), sa, ap, fins.arrays, sens, seeds, mission.arrays(), zr,
+    args = (plant, int(controller.kind), sa, ap, fins.arrays, sens, seed_arr, mission.arrays(), zr,
             x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound),
             math.radians(max_pitch_deg), logs, metrics, status, t_div, n_logged)
     _run_threaded(n, workers, args)

@@ -1,0 +1,196 @@
+"""How afsmc's numba functions are compiled and where their machine code is kept.
+
+Every compiled function of the package is declared with :func:`njit` from this module (never
+``numba.njit(cache=True)`` directly), so that one place decides three things numba's own
+on-disk cache gets wrong for a package like this one:
+
+* **Staleness.** numba re-validates a cached function against its *own* source file only; a
+  kernel that inlines a function from another file keeps running the old code after that file
+  changes. Here the cache folder is keyed on a hash of *every* source file of the package (and
+  on the numba and Python versions and ``NUMBA_BOUNDSCHECK``): any edit, upgrade or
+  bounds-checked run gets a fresh folder and a full recompile, never stale machine code.
+* **Corruption.** A cache entry that cannot be read (truncated, garbage, from an incompatible
+  build) is discarded and the function recompiled, with a one-line notice, instead of failing
+  every command until someone deletes the file by hand.
+* **Read-only installs.** The cache lives under ``AFSMC_CACHE_DIR`` if set, else
+  ``$NUMBA_CACHE_DIR/afsmc``, else ``$XDG_CACHE_HOME/afsmc`` (``~/.cache/afsmc``), else a
+  per-user folder in the system's temporary directory; the first of these that can be written
+  is used. When none can, functions are compiled in memory for each process, with a notice.
+
+Folders of other source hashes that have not been used for 30 days are removed.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+from numba.core import caching
+from numba.core.dispatcher import Dispatcher
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+_STALE_AFTER_S = 30 * 24 * 3600
+_noticed: set[str] = set()
+
+
+def notice(message: str) -> None:
+    """Print a one-line notice on stderr, once per process and message."""
+    if message not in _noticed:
+        _noticed.add(message)
+        print(f"afsmc: {message}", file=sys.stderr)
+
+
+def source_key() -> str:
+    """Hash of every ``.py`` file of the package, the numba and Python versions and the
+    bounds-check setting: the name of this build's cache folder."""
+    h = hashlib.blake2b(digest_size=10)
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
+        h.update(path.read_bytes())
+    h.update(f"{numba.__version__}|{sys.version}|{numba.config.BOUNDSCHECK}".encode())
+    return h.hexdigest()
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError:
+        return False
+
+
+def _candidate_roots() -> list[Path]:
+    roots = []
+    if os.environ.get("AFSMC_CACHE_DIR"):
+        roots.append(Path(os.environ["AFSMC_CACHE_DIR"]))
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "afsmc")
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    roots.append(Path(xdg) / "afsmc" if xdg else Path.home() / ".cache" / "afsmc")
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    roots.append(Path(tempfile.gettempdir()) / f"afsmc-cache-{uid}")
+    return roots
+
+
+def _prune(root: Path, keep: Path) -> None:
+    """Remove cache folders of other builds unused for 30 days (best effort)."""
+    now = time.time()
+    try:
+        for child in root.iterdir():
+            if child != keep and child.is_dir() and now - child.stat().st_mtime > _STALE_AFTER_S:
+                shutil.rmtree(child, ignore_errors=True)
+    except OSError:
+        pass
+
+
+def _resolve_cache_dir() -> Path | None:
+    key = source_key()
+    tried = []
+    for root in _candidate_roots():
+        folder = root / key
+        tried.append(str(root))
+        if _writable(folder):
+            try:
+                os.utime(folder)
+            except OSError:
+                pass
+            _prune(root, folder)
+            return folder
+    notice(f"no writable cache folder (tried {', '.join(tried)}); compiled kernels are not kept "
+           "between runs (set AFSMC_CACHE_DIR to a writable folder)")
+    return None
+
+
+CACHE_DIR: Path | None = _resolve_cache_dir()
+
+
+class _SourceHashLocator(caching._CacheLocator):
+    """Cache files of ``afsmc/<sub>/<file>.py`` go to ``CACHE_DIR/<sub>``; their freshness
+    stamp is the folder's source hash itself (the folder changes when any source changes)."""
+
+    def __init__(self, py_func, py_file):
+        self._lineno = py_func.__code__.co_firstlineno
+        try:
+            sub = Path(py_file).resolve().parent.relative_to(PACKAGE_DIR)
+        except ValueError:                                  # a function outside the package
+            sub = Path("_other") / self.get_suitable_cache_subpath(py_file)
+        self._path = CACHE_DIR / sub                       # type: ignore[operator]
+
+    def get_cache_path(self):
+        return str(self._path)
+
+    def get_source_stamp(self):
+        return CACHE_DIR.name                              # type: ignore[union-attr]
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if CACHE_DIR is None:
+            return None
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+class _Impl(caching.CompileResultCacheImpl):
+    _locator_classes = [_SourceHashLocator]
+
+
+class RecoveringCache(caching.FunctionCache):
+    """numba's function cache, located by :class:`_SourceHashLocator`, that treats an
+    unreadable entry as a miss (and removes it) and a failed write as "not cached"."""
+
+    _impl_class = _Impl
+
+    def load_overload(self, sig, target_context):
+        try:
+            return super().load_overload(sig, target_context)
+        except Exception as exc:        # noqa: BLE001 - any unreadable entry is a cache miss
+            notice(f"discarded an unreadable compiled-kernel cache entry ({type(exc).__name__} "
+                   f"in {self.cache_path}); recompiling")
+            try:
+                os.unlink(self._cache_file._index_path)
+            except OSError:
+                pass
+            return None
+
+    def save_overload(self, sig, data):
+        try:
+            super().save_overload(sig, data)
+        except Exception as exc:        # noqa: BLE001 - caching is an optimisation only
+            notice(f"could not write the compiled-kernel cache ({type(exc).__name__}: {exc}); "
+                   "continuing without it")
+
+
+def _attach_cache(dispatcher: Dispatcher) -> None:
+    try:
+        dispatcher._cache = RecoveringCache(dispatcher.py_func)
+    except RuntimeError:                # no locator: no writable folder; compile in memory
+        pass
+
+
+def njit(*args, **options):
+    """``numba.njit`` with the package's cache (see the module docstring). Same options as
+    numba's, except ``cache``, which this module decides."""
+    options.pop("cache", None)
+
+    def decorate(fn):
+        compiled = numba.njit(**options)(fn)
+        if isinstance(compiled, Dispatcher):            # not under NUMBA_DISABLE_JIT
+            _attach_cache(compiled)
+        return compiled
+
+    if args and callable(args[0]):
+        return decorate(args[0])
+    return decorate
