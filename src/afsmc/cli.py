@@ -1,94 +1,164 @@
-"""The ``afsmc`` command. User mistakes end with a one-paragraph message and status 2."""
+"""The ``afsmc`` command.
+
+Exit status: 0 done; 1 ``simulate`` finished but the vehicle diverged (its files are written);
+2 a user mistake (bad file, key, value or --out), with a one-paragraph message naming the
+file, the key, what was expected and what was found; 3 an internal error (a short message,
+the traceback with AFSMC_TRACEBACK=1); 130 interrupted (Ctrl-C; nothing half-written).
+"""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import textwrap
 from pathlib import Path
 
 from .errors import DesignError, InputError
 
+EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+DESCRIPTION = """\
+Depth control of underactuated AUVs around the adaptive fuzzy sliding mode controller of
+Chen et al. (2019): reproduce the paper, run scenario files, print designs, measure speed."""
+
+EPILOG = """\
+exit status: 0 done; 1 simulate: the vehicle diverged (outputs written); 2 bad input;
+3 internal error (AFSMC_TRACEBACK=1 shows the traceback); 130 interrupted.
+docs: README.md, docs/scenarios.md (scenario files), docs/paper-reading.md."""
+
+
+def _print_written(out: Path, names) -> None:
+    print("wrote:")
+    for name in names:
+        print(f"  {out / name}")
+
 
 def _cmd_paper(args) -> int:
     from .analysis.paper_report import format_table, run_paper
-    rows, paths = run_paper(Path(args.out))
+    from .outputs import output_folder
+    out = Path(args.out)
+    with output_folder(out, "paper", args.overwrite, need_bytes=5 * 2**20) as tmp:
+        rows, paths = run_paper(tmp)
     print("Table 3 (E_z m^2, E_u, E_s; window t in [15, 50] s, see docs/paper-reading.md)")
     print(format_table(rows))
-    print("\nwrote:")
-    for p in paths:
-        print(f"  {p}")
-    return 0
+    print()
+    _print_written(out, [p.name for p in paths])
+    return EXIT_OK
 
 
 def _cmd_design(args) -> int:
-    import json
-
     from .analysis.paper_report import design_record
+    from .outputs import dumps_json
     from .scenario import Scenario
-    print(json.dumps(design_record(Scenario.load(args.scenario)), indent=2))
-    return 0
+    print(dumps_json(design_record(Scenario.load(args.scenario))))
+    return EXIT_OK
 
 
 def _cmd_simulate(args) -> int:
     from .analysis.run_report import write_run
+    from .outputs import output_folder
     from .scenario import Scenario
+    from .sim.simulate import log_bytes
     scenario = Scenario.load(args.scenario)
-    result = scenario.run()
-    paths = write_run(scenario, result, Path(args.out))
+    scenario.check()
+    spec = scenario.spec
+    n_steps = int(round(spec.duration / spec.dt))
+    csv_bytes = log_bytes(1, n_steps, spec.log_every) * 3 // 2      # ~12 text bytes a number
+    out = Path(args.out)
+    with output_folder(out, "simulate", args.overwrite, need_bytes=csv_bytes + 2**20) as tmp:
+        result = scenario.run()
+        paths = write_run(scenario, result, tmp)
     m = result.scenario_metrics(0)
-    print(f"{scenario.spec.name}: {result.message(0)}")
+    print(f"{spec.name}: {result.message(0)}")
     print("  " + "  ".join(f"{k} = {m[k]:.4g}" for k in ("E_z", "IAE", "settling_time",
                                                           "overshoot_pct", "max_abs_u")))
-    print("wrote:")
-    for p in paths:
-        print(f"  {p}")
-    return 0
+    _print_written(out, [p.name for p in paths])
+    return EXIT_OK if result.ok[0] else EXIT_DIVERGED
 
 
 def _cmd_scenarios(args) -> int:
     from .scenario import shipped_scenarios
     print("\n".join(shipped_scenarios()))
-    return 0
+    return EXIT_OK
 
 
 def _cmd_bench(args) -> int:
     import json
 
     from .bench.run import run_all
+    if args.scenarios < 1:
+        raise InputError("--scenarios", "--scenarios", "an integer >= 1", str(args.scenarios))
     r = run_all(args.scenarios)
     if args.json:
         print(json.dumps(r))
-        return 0
+        return EXIT_OK
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
         print(f"{key:<36}{fmt(value)}")
-    return 0
+    return EXIT_OK
+
+
+def _add(sub, name: str, help_: str, description: str, func):
+    p = sub.add_parser(name, help=help_, description=textwrap.fill(description, 92),
+                       epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.set_defaults(func=func)
+    return p
+
+
+def _out_options(p, default: str) -> None:
+    p.add_argument("--out", default=default,
+                   help=f"output folder (default: {default}); written completely or not at all")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace --out even if it holds something afsmc did not write "
+                        "(a previous output of the same command is always replaced)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
-    parser = argparse.ArgumentParser(prog="afsmc", description=__doc__)
+    parser = argparse.ArgumentParser(prog="afsmc", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"afsmc {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("paper", help="reproduce the paper: figures 3-6 and Table 3")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.set_defaults(func=_cmd_paper)
-    d = sub.add_parser("design", help="print a scenario's design (M, blocks, C1, K, L, P, poles)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = _add(sub, "paper", "reproduce the paper: Figures 3-6, Table 3, design.json",
+             "Reproduce Chen et al. (2019) from the shipped paper scenarios: Figures 3-6, the "
+             "control surface, Table 3 beside the paper's values (table3.csv, table3.json), the "
+             "full design (design.json) and real_fins.png.", _cmd_paper)
+    _out_options(p, "results")
+    d = _add(sub, "design", "print a scenario's design as JSON (M, blocks, C1, K, L, P, poles)",
+             "Print the design of a scenario (model matrices, transform M, regular-form blocks, "
+             "C1, K, H, L, P, Riccati residual, sliding and open-loop poles) as JSON.",
+             _cmd_design)
     d.add_argument("scenario", nargs="?", default="paper_case2_afsmc_uncertain",
-                   help="scenario file or shipped scenario name")
-    d.set_defaults(func=_cmd_design)
-    r = sub.add_parser("simulate", help="run a scenario file: timeseries.csv, metrics.json, figure")
+                   help="scenario file or shipped scenario name "
+                        "(default: paper_case2_afsmc_uncertain)")
+    r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
+             "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
+             "and response.png. Exit status 1 when the vehicle diverged (files still written).",
+             _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
-    r.add_argument("--out", default="run", help="output folder (default: run)")
-    r.set_defaults(func=_cmd_simulate)
-    b = sub.add_parser("bench", help="measure speed (BENCHMARKS.md)")
+    _out_options(r, "run")
+    b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",
+             "Measure the compiled single run, the hand-written NumPy loop, a scikit-fuzzy unit "
+             "(if installed: pip install '.[bench]') and the batch on 1 and all cores.",
+             _cmd_bench)
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--scenarios", type=int, default=10_000,
                    help="batch size of measurement (d) (default 10,000)")
-    b.set_defaults(func=_cmd_bench)
-    ls = sub.add_parser("scenarios", help="list the shipped example scenarios")
-    ls.set_defaults(func=_cmd_scenarios)
+    _add(sub, "scenarios", "list the shipped example scenarios",
+         "List the example scenarios shipped with the package (use a name wherever a "
+         "scenario file is expected).", _cmd_scenarios)
     return parser
+
+
+def _silence_stdout() -> None:
+    """After a closed pipe (``afsmc design | head``), send what is left to /dev/null."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,7 +167,29 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (InputError, DesignError) as exc:
         print(f"afsmc: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USER
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_OK
+    except KeyboardInterrupt:
+        print("afsmc: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        print("afsmc: error: out of memory (shorten the run, or log fewer samples with "
+              "log_every in the scenario file)", file=sys.stderr)
+        return EXIT_USER
+    except OSError as exc:
+        where = f" {exc.filename}:" if exc.filename else ""
+        print(f"afsmc: error:{where} {exc.strerror or exc} (nothing was written)",
+              file=sys.stderr)
+        return EXIT_USER
+    except Exception as exc:                       # noqa: BLE001 - the last line of defence
+        if os.environ.get("AFSMC_TRACEBACK"):
+            raise
+        print(f"afsmc: internal error: {type(exc).__name__}: {exc}\n"
+              "This is a bug in afsmc, or an input it does not check yet: please report it "
+              "with the command line. AFSMC_TRACEBACK=1 shows the traceback.", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ class InputError(ValueError):
     source : str
         The file (or ``"<argument>"`` for a value passed in code).
     key : str
-        The dotted key inside the file, e.g. ``"rigid_body.mass"``.
+        The dotted key inside the file, e.g. ``"rigid_body.mass"`` ("" when the source is a
+        command-line option such as ``--out DIR``).
     expected : str
         What was allowed.
     found : str
@@ -24,7 +25,8 @@ class InputError(ValueError):
 
     def __init__(self, source: str, key: str, expected: str, found: str):
         self.source, self.key, self.expected, self.found = source, key, expected, found
-        super().__init__(f"{source}: key '{key}': expected {expected}, found {found}")
+        where = f"{source}: key '{key}'" if key else source
+        super().__init__(f"{where}: expected {expected}, found {found}")
 
 
 class DesignError(ValueError):

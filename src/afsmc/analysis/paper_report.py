@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ..fuzzy.paper_units import aux_unit, main_unit
+from ..outputs import write_json
 from ..sim import SimResult
 from ..scenario import Scenario
 from .paper_setup import CASES, PUBLISHED, paper_scenario
@@ -81,7 +81,7 @@ def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
             w.writerow({k: (" ".join(map(str, v)) if isinstance(v, list) else
                             ("" if row.get(k) is None else v)) for k, v in
                         ((k, row.get(k)) for k in keys)})
-    json_path.write_text(json.dumps(rows, indent=2))
+    write_json(json_path, rows)
     return csv_path, json_path
 
 
@@ -105,9 +105,7 @@ def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
     results = {(c, m): paper_scenario(c, m).run() for _, c, m in CASES}
     rows = table3_rows(results)
     paths = list(write_table3(rows, out))
-    design_path = out / "design.json"
-    design_path.write_text(json.dumps(design_record(paper_scenario()), indent=2))
-    paths.append(design_path)
+    paths.append(write_json(out / "design.json", design_record(paper_scenario())))
     paths.append(plot_responses([("SMC, nominal model", results[("smc", "nominal")]),
                                  ("SMC, uncertain model", results[("smc", "uncertain")])],
                                 out / "fig5.png", "Figure 5: SMC (eq. 30), nominal and uncertain"))

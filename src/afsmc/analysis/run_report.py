@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
 from .plots import plot_responses
@@ -25,16 +25,17 @@ def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
         w = csv.writer(fh)
         w.writerow(TIMESERIES_COLUMNS)
         cols = np.column_stack([ser[c] for c in TIMESERIES_COLUMNS])
-        w.writerows(np.round(cols, 12).tolist())
-    metrics = {k: (v if math.isfinite(v) else None) for k, v in result.scenario_metrics(0).items()}
+        w.writerows([format_number(v) for v in row] for row in cols.tolist())
+    metrics = result.scenario_metrics(0)
     info = {"scenario": scenario.spec.name, "status": result.status[0].name.lower(),
             "message": result.message(0),
-            "t_diverged": (float(result.t_diverged[0]) if math.isfinite(result.t_diverged[0])
-                           else None),
+            "t_diverged": float(result.t_diverged[0]),
             "window": list(result.window), "metrics": metrics,
-            "units": "E_z m^2, E_u rad^2, E_s (units of s)^2, times s, overshoot %, u rad"}
-    mj = out / "metrics.json"
-    mj.write_text(json.dumps(info, indent=2))
+            "undefined": sorted(k for k, v in metrics.items() if not math.isfinite(v)),
+            "units": "E_z m^2, E_u rad^2, E_s (units of s)^2, times s, overshoot %, u rad",
+            "notes": "null: not defined for this run (t_diverged: the run did not diverge; "
+                     "settling_time: never inside the 2 % band; E_*: empty window)"}
+    mj = write_json(out / "metrics.json", info)
     fig = plot_responses([(scenario.spec.name, result)], out / "response.png",
                          scenario.spec.description or scenario.spec.name)
     return [ts, mj, fig]

@@ -15,6 +15,7 @@ from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linea
                       no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
+from ..sim.simulate import check_log_memory
 from .load import load_scenario
 from .schema import ScenarioSpec
 
@@ -142,12 +143,33 @@ class Scenario:
         return Mission.seabed_csv(self.folder / m.profile_csv, m.altitude,
                                   lookahead_s=m.lookahead_s, **lim)
 
-    def run(self, log: bool = True) -> SimResult:
+    def check(self) -> None:
+        """Build every part of the run (plant, design, controller, fins, sensors, disturbance,
+        mission) and check that its log fits in memory, so that a mistake is reported before
+        anything runs or is written. Raises InputError naming this file and the key."""
+        self.plant()
+        self.controller()
+        self.fins()
+        self.sensors()
+        self.disturbance()
+        self.mission()
+        self._check_log()
+
+    def _check_log(self) -> None:
         s = self.spec
+        check_log_memory(1, int(round(s.duration / s.dt)), s.log_every, self.source,
+                         "duration / log_every", "shorten the duration or set log_every = k "
+                         "in the file (keep every k-th sample)")
+
+    def run(self, log: bool = True) -> SimResult:
+        """Simulate the scenario; every random draw comes from ``seed`` alone."""
+        s = self.spec
+        if log:
+            self._check_log()
         unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
         window = s.window if s.window is not None else (0.0, None)
         return simulate(self.plant(), self.controller(), np.array(s.plant.initial.vector()),
                         0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
                         sensors=self.sensors(), mission=self.mission(), seeds=[s.seed],
-                        t_end=s.duration, dt=s.dt, log=log, window=window,
-                        max_pitch_deg=s.max_pitch_deg)
+                        t_end=s.duration, dt=s.dt, log=log, log_every=s.log_every,
+                        window=window, max_pitch_deg=s.max_pitch_deg)

@@ -133,16 +133,18 @@ def log_bytes(n: int, n_steps: int, log_every: int) -> int:
     return n * (n_steps // log_every + 1) * len(cl.LOG_COLUMNS) * 8
 
 
-def _check_log_memory(n: int, n_steps: int, log_every: int) -> None:
+def check_log_memory(n: int, n_steps: int, log_every: int, source: str = "<argument>",
+                     key: str = "log", remedy: str = "use log=False (metrics only) or a "
+                     "larger log_every (keep every k-th sample)") -> None:
+    """Refuse (InputError) a log larger than LOG_MEMORY_SHARE of the available memory."""
     need, avail = log_bytes(n, n_steps, log_every), available_memory()
     if need > LOG_MEMORY_SHARE * avail:
         rows = n_steps // log_every + 1
-        raise InputError("<argument>", "log", f"a log that fits in memory (at most "
+        raise InputError(source, key, f"a log that fits in memory (at most "
                          f"{LOG_MEMORY_SHARE * avail / 2**30:.2f} GiB of the "
                          f"{avail / 2**30:.2f} GiB available)",
                          f"{n} scenario(s) x {rows:,} samples x {len(cl.LOG_COLUMNS)} columns = "
-                         f"{need / 2**30:,.2f} GiB; use log=False (metrics only) or a larger "
-                         "log_every (keep every k-th sample)")
+                         f"{need / 2**30:,.2f} GiB; {remedy}")
 
 
 def scenario_seeds(seeds, rng, n: int, needed: bool) -> np.ndarray:
@@ -259,7 +261,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
         raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
     n_steps = int(round(t_end / dt))
     if log:
-        _check_log_memory(n, n_steps, log_every)
+        check_log_memory(n, n_steps, log_every)
     sens = sensors.arrays(dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
     seed_arr = scenario_seeds(seeds, rng, n, noisy)
