@@ -27,8 +27,10 @@ def test_paper_finding_table3_Ez(paper_runs):
         assert published / 10 <= ours <= published * 10, (key, ours, published)
 
 
-def test_smc_nominal_reaches_depth_in_about_15_s(paper_runs):
-    """Figure 5 (text): "about 15 s from the initial state to the desired depth"."""
+def test_fitted_transform_selection_criterion_settling_near_15_s(paper_runs):
+    """NOT an independent reproduction: the "paper" transform M (reading R5) was *selected*
+    as the candidate whose sliding poles give the ~15 s of Figure 5's text ("about 15 s from
+    the initial state to the desired depth"). This test guards that fitted choice."""
     m = paper_runs[("smc", "nominal")].scenario_metrics(0)
     assert 10.0 < m["settling_time"] < 16.0
     # and the uncertain model keeps "a large steady-state error"

@@ -28,6 +28,87 @@ def test_rk4_fourth_order(model):
     assert all(14 < r < 18 for r in ratios), ratios     # ~16x per halving of dt
 
 
+def test_rk4_fourth_order_with_time_varying_forcing(model):
+    """x' = A x + N n_amp sin(w t): a wrong stage time (t instead of t + dt/2, ...) passes a
+    constant-input test but drops the order here. Exact solution: the linear system augmented
+    with the oscillator [sin(w t), cos(w t)], through expm."""
+    w, amp = 3.0, 2.0
+    N = np.array([0.3, -1.0, 0.0, 0.0])
+    pb = linear_batch(model, [Uncertainty(N=N, n_amp=amp, omega_n=w)])
+    T = 2.0
+    Aa = np.zeros((6, 6))
+    Aa[:4, :4], Aa[:4, 4] = model.A, N * amp
+    Aa[4, 5], Aa[5, 4] = w, -w                      # d/dt [sin, cos] = [w cos, -w sin]
+    exact = (expm(Aa * T) @ np.r_[X0, 0.0, 1.0])[:4]
+    errors = []
+    for n in (40, 80, 160):
+        x = np.r_[X0, 0.0]
+        for k in range(n):
+            rk4_step(k * T / n, x, 0.0, T / n, pb, 0, *np.empty((5, 5)))
+        errors.append(np.abs(x[:4] - exact).max())
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(13 < r < 19 for r in ratios), (errors, ratios)
+
+
+def test_waves_belong_to_the_scenario_seed():
+    """Scenario i of a batch with waves and noisy sensors gives the same numbers as scenario i
+    run alone with its seed, whatever the batch size or order."""
+    from afsmc.scenario import Scenario
+    sc = Scenario.load("yoyo_noise_waves")
+    model, ctrl = sc.plant(), sc.controller()
+    kw = dict(disturbance=sc.disturbance(), fins=sc.fins(), sensors=sc.sensors(),
+              mission=sc.mission(), t_end=20.0, dt=sc.spec.dt, log=True, log_every=100)
+    x0 = np.array(sc.spec.plant.initial.vector())
+    seeds = [11, 22, 33, 44, 55]
+    batch = simulate(model, ctrl, np.tile(x0, (5, 1)), seeds=seeds, **kw)
+    alone = simulate(model, ctrl, x0, seeds=[33], **kw)
+    reordered = simulate(model, ctrl, np.tile(x0, (2, 1)), seeds=[33, 11], **kw)
+    assert np.array_equal(batch.log[2], alone.log[0])
+    assert np.array_equal(batch.log[2], reordered.log[0])
+    assert np.array_equal(batch.log[0], reordered.log[1])
+    assert not np.array_equal(batch.log[0], batch.log[1])          # seeds do differ
+
+
+def test_a_log_that_would_not_fit_is_refused_before_running(model, design):
+    with pytest.raises(InputError) as info:
+        simulate(model, SMC(design), X0, t_end=1e9, dt=1e-3)
+    assert "GiB" in info.value.found and "log=False" in info.value.found
+    res = simulate(model, SMC(design), X0, t_end=1.0, log_every=100)
+    assert res.n_logged[0] == 11
+
+
+def test_kernel_stop_flag_ends_a_run_as_interrupted(model, design):
+    """The flag Ctrl-C raises: the kernel ends within STOP_CHECK_EVERY steps."""
+    from afsmc.sim import closed_loop as cl
+    import threading
+    ctrl = SMC(design)
+    done = {}
+
+    def run():
+        done["res"] = simulate(model, ctrl, X0, t_end=1e5, log=False)
+
+    real = cl.run_batch
+    calls = {}
+
+    def spy(*args):
+        calls["stop"] = args[-2]
+        return real(*args)
+
+    cl.run_batch = spy
+    try:
+        t = threading.Thread(target=run)
+        t.start()
+        while "stop" not in calls:
+            t.join(0.01)
+        calls["stop"][0] = 1
+        t.join(30)
+    finally:
+        cl.run_batch = real
+    assert not t.is_alive()
+    res = done["res"]
+    assert res.status[0] is RunStatus.INTERRUPTED and res.t_diverged[0] < 1e5
+
+
 def test_batch_equals_single_runs_and_workers(model, design):
     rng = np.random.default_rng(7)
     x0 = X0 + rng.normal(scale=0.1, size=(6, 4))
@@ -111,3 +192,16 @@ def test_bad_simulation_inputs(model, design):
         simulate(model, SMC(design), X0, t_end=-1.0)
     with pytest.raises(InputError, match="uncertainty"):
         simulate(model, SMC(design), np.tile(X0, (3, 1)), uncertainty=[no_uncertainty()] * 2)
+    with pytest.raises(InputError, match="t_end"):
+        simulate(model, SMC(design), X0, t_end=1e-4, dt=1e-3)          # shorter than dt
+    with pytest.raises(InputError, match="x0"):
+        simulate(model, SMC(design), [0.0, np.nan, 0.0, 1.0])
+    with pytest.raises(InputError, match="window"):
+        simulate(model, SMC(design), X0, t_end=1.0, window=(2.0, 3.0))
+    with pytest.raises(InputError, match="seeds"):
+        simulate(model, SMC(design), X0, t_end=1.0, seeds=[1, 2])
+    with pytest.raises(InputError, match="controller"):
+        simulate(model, object(), X0, t_end=1.0)
+    from afsmc.models import Disturbance
+    with pytest.raises(InputError, match="heave_force"):
+        Disturbance(heave_force=np.nan)

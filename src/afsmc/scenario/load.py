@@ -8,7 +8,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import InputError, read_text_file, short_repr
-from .schema import ScenarioSpec
+from .schema import MISSION_TYPES, ScenarioSpec
 
 
 def shipped_scenarios() -> list[str]:
@@ -56,7 +56,13 @@ def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
 
 def _input_error(source: str, exc: ValidationError) -> InputError:
     err = exc.errors()[0]
-    loc = [str(p) for p in err["loc"] if not str(p).endswith("Mission") and str(p) != "[key]"]
+    loc = []
+    for part in map(str, err["loc"]):
+        # drop pydantic's markers: dict keys' "[key]" and the mission union's tag
+        if part == "[key]" or part.endswith("Mission") or (loc == ["mission"] and
+                                                           part in MISSION_TYPES):
+            continue
+        loc.append(part)
     key = ".".join(loc) or "<top level>"
     kind = err["type"]
     if kind == "missing":

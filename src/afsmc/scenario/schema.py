@@ -228,6 +228,7 @@ class SeabedMission(_Limits):
     lookahead_s: NonNeg = 2.0
 
 
+MISSION_TYPES = ("constant", "steps", "ramp", "yoyo", "seabed")
 MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMission,
                               SeabedMission], Field(discriminator="type")]
 

@@ -1,0 +1,190 @@
+"""Bad input is refused at the edge with file, key, expected and found; never a traceback,
+never silently accepted (hardening issue, items 3, 5, 8 and 10)."""
+import math
+
+import numpy as np
+import pytest
+
+from afsmc.control import AFSMC, SMC, AfsmcGains
+from afsmc.errors import InputError
+from afsmc.fuzzy import FuzzySystem, TermSet
+from afsmc.params import load_vehicle_params
+from afsmc.scenario import Scenario
+
+BASE = (Scenario.load("nonlinear_step_remedies").folder / "nonlinear_step_remedies.toml").read_text()
+PAPER = (Scenario.load("paper_case2_afsmc_uncertain").folder /
+         "paper_case2_afsmc_uncertain.toml").read_text()
+
+
+def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
+    f = tmp_path / name
+    f.write_text(text) if isinstance(text, str) else f.write_bytes(text)
+    with pytest.raises(InputError) as info:
+        sc = Scenario.load(f)
+        if build:
+            sc.check()
+    assert name in str(info.value) or name in info.value.source
+    return info.value
+
+
+@pytest.mark.parametrize("edit, key, found", [
+    (("duration = 60.0", 'duration = "60"'), "duration", "a string"),
+    (("anti_windup = true", 'anti_windup = "true"'), "controller.anti_windup", "a string"),
+    (("anti_windup = true", "anti_windup = 1"), "controller.anti_windup", "an integer"),
+    (("k3 = 0.5", "k3 = true"), "controller.afsmc.k3", "a boolean"),
+    (("seed = 1", "seed = 1.0"), "seed", "a float"),
+    (("seed = 1", "seed = -1"), "seed", "-1"),
+    (("duration = 60.0", "duration = nan"), "duration", "nan"),
+    (("speed = 1.5", "speed = inf"), "plant.speed", "inf"),
+    (("speed = 1.5", "speed = 1e300"), "plant.speed", "1e+300"),
+    (("transform = \"qr\"\n", ""), "controller.transform", "missing"),
+    (("poles = [-0.5, -0.6, -0.7, -0.8]", "poles = [-0.5, -0.6, -0.7]"), "controller.poles",
+     "4 poles for a 5-state design"),
+    (("poles = [-0.5, -0.6, -0.7, -0.8]", "poles = [-0.5, -0.5, -0.7, -0.8]"),
+     "controller.poles", "distinct"),
+    (("poles = [-0.5, -0.6, -0.7, -0.8]", "poles = [-0.5, 0.6, -0.7, -0.8]"),
+     "controller.poles", "0.6"),
+    (("dt = 0.001", "dt = 100.0"), "<top level>", "whole number"),
+    (("duration = 60.0", "duration = 60.0005"), "<top level>", "whole number"),
+    (("rate_deg_s = 30.0", "rate_deg_s = nan"), "fins.rate_deg_s", "nan"),
+    (("[mission]", "[disturbance.waves]\nHs = -1.0\n\n[mission]"), "disturbance.waves.Hs",
+     "-1.0"),
+    (("[mission]", "[disturbance.waves]\ncomponents = 1000000\n\n[mission]"),
+     "disturbance.waves.components", "1000000"),
+])
+def test_scenario_values_refused(tmp_path, edit, key, found):
+    err = _refused(tmp_path, BASE.replace(*edit))
+    assert err.key.startswith(key), str(err)
+    assert found in str(err), str(err)
+
+
+def test_c1_of_the_wrong_length_names_the_key(tmp_path):
+    err = _refused(tmp_path, PAPER.replace("C1 = [1.02, -1.0, -1.46]", "C1 = [1.02, -1.0]"))
+    assert err.key == "controller.C1" and "3 values for a 4-state design" in str(err)
+
+
+def test_unstable_surface_from_c1_names_the_key(tmp_path):
+    err = _refused(tmp_path, PAPER.replace('transform = "paper"', 'transform = "qr"'),
+                   build=True)
+    assert err.key == "controller.C1" and "left half-plane" in str(err)
+
+
+def test_coefficient_pct_keys_and_results(tmp_path):
+    add = lambda table: BASE.replace("[fins]", f"[uncertainty]\ncoefficient_pct = {table}\n\n[fins]")  # noqa: E731
+    err = _refused(tmp_path, add('{ name = 10.0 }'))
+    assert err.key == "uncertainty.coefficient_pct.name"
+    err = _refused(tmp_path, add('{ M_uw = "10" }'))
+    assert err.key == "uncertainty.coefficient_pct.M_uw"
+    # a large but legal change is applied, not refused
+    f = tmp_path / "pct.toml"
+    f.write_text(add('{ mass = -99.0 }'))
+    sc = Scenario.load(f)
+    assert sc.vehicle().mass == pytest.approx(0.3048)
+
+
+def test_integral_action_works_with_the_paper_transform(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(BASE.replace('transform = "qr"', 'transform = "paper"'))
+    d = Scenario.load(f).design()
+    assert d.M.shape == (5, 5) and np.all(d.sliding_poles.real < 0)
+    assert np.abs(d.M @ d.M.T - np.eye(5)).max() < 1e-14
+
+
+def test_fins_inf_as_documented(tmp_path):
+    for value in ('"inf"', "inf"):
+        f = tmp_path / "s.toml"
+        f.write_text(BASE.replace("max_deg = 15.0", f"max_deg = {value}"))
+        assert math.isinf(Scenario.load(f).fins().max_deg)
+    _refused(tmp_path, BASE.replace("max_deg = 15.0", 'max_deg = "none"'))
+
+
+def test_unreadable_scenario_files(tmp_path):
+    assert "UTF-8" in str(_refused(tmp_path, b"name = \"\xff\xfe\"\n"))
+    deep = "x = " + "[" * 3000 + "]" * 3000 + "\n"
+    assert "nest" in str(_refused(tmp_path, deep))
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(InputError, match="folder"):
+        Scenario.load(tmp_path / "folder.toml")
+    err = _refused(tmp_path, BASE.replace('name = "nonlinear_step_remedies"',
+                                          'name = "' + "x" * 100_000 + '"').replace(
+        "duration = 60.0", 'duration = "' + "y" * 100_000 + '"'))
+    assert len(str(err)) < 1000                              # huge values are shortened
+
+
+def test_missing_parameter_set_names_the_scenario_key(tmp_path):
+    err = _refused(tmp_path, BASE.replace('"prestero2001"', '"nowhere.toml"'), build=True)
+    assert err.key == "plant.parameters" and "nowhere.toml" in err.found
+
+
+def test_yoyo_cycles_and_mission_size_are_bounded(tmp_path):
+    text = BASE.replace('type = "constant"\ndepth = 0.0',
+                        'type = "yoyo"\ntop = 5.0\nbottom = 15.0\nvertical_speed = 0.3\n'
+                        'cycles = 100000000')
+    assert _refused(tmp_path, text).key == "mission.cycles"
+
+
+def test_a_log_too_large_for_memory_names_the_file(tmp_path):
+    err = _refused(tmp_path, BASE.replace("duration = 60.0", "duration = 1e9"), build=True)
+    assert "GiB" in err.found and "log_every" in err.found
+
+
+def test_parameter_sets_that_validate_also_simulate(tmp_path):
+    """x_G = 0.8325 m makes the nonlinear mass matrix singular for prestero2001."""
+    from importlib import resources
+    text = (resources.files("afsmc.params") / "data" / "prestero2001.toml").read_text()
+    f = tmp_path / "v.toml"
+    f.write_text(text.replace("x_G = 0.0 ", "x_G = 0.8325 "))
+    with pytest.raises(InputError) as info:
+        load_vehicle_params(f)
+    assert "mass matrix of the nonlinear plant" in info.value.key
+    assert "singular" in info.value.found or "not positive definite" in info.value.found
+    f.write_bytes(text.encode().replace(b"REMUS", b"REMUS \xff"))
+    with pytest.raises(InputError, match="UTF-8"):
+        load_vehicle_params(f)
+
+
+def test_controller_step_checks_its_inputs(design):
+    ctrl = AFSMC(design)
+    state = ctrl.init()
+    x = np.array([0.02, 0.04, 0.1, 2.0])
+    with pytest.raises(InputError, match="state"):
+        ctrl.step(x, 0.0, state[:3])                  # would be written past its end
+    with pytest.raises(InputError, match="x"):
+        ctrl.step(x[:3], 0.0, state)
+    with pytest.raises(InputError, match="z_ref"):
+        ctrl.step(x, math.nan, state)
+    with pytest.raises(InputError, match="gains.k3"):
+        AFSMC(design, gains=AfsmcGains(k3=math.nan))
+    with pytest.raises(InputError, match="dt"):
+        SMC(design, dt=0.0)
+
+
+def test_a_nan_sample_does_not_poison_the_controller(design):
+    """Refused, state untouched: skipping the bad sample gives exactly the run without it."""
+    ctrl = AFSMC(design)
+    xs = [np.array([0.02, 0.04, 0.1, 2.0 - 0.01 * k]) for k in range(20)]
+    clean, state = [], ctrl.init()
+    for x in xs:
+        u, state, _ = ctrl.step(x, 0.0, state)
+        clean.append(u)
+    dropped, state = [], ctrl.init()
+    for k, x in enumerate(xs):
+        if k == 7:
+            before = state.copy()
+            with pytest.raises(InputError, match="finite"):
+                ctrl.step(np.array([np.nan, 0.0, 0.1, 2.0]), 0.0, state)
+            assert np.array_equal(state, before) and np.all(np.isfinite(state))
+        u, state, _ = ctrl.step(x, 0.0, state)
+        dropped.append(u)
+    assert dropped == clean
+
+
+def test_evaluate_batch_with_more_input2_terms_than_outputs():
+    """The batch path's scratch holds the input-2 degrees too (it was sized by the outputs)."""
+    t1 = TermSet.from_breakpoints(("A", "B"), (-1, -1, 1, 1))
+    t2 = TermSet.from_breakpoints(tuple("abcdefg"), np.linspace(-1, 1, 9))
+    out = TermSet.from_triangles(("Y",), ((0, 1, 2),))
+    fis = FuzzySystem(t1, t2, out, [["Y"] * 7, ["Y"] * 7])
+    x1, x2 = np.linspace(-1, 1, 50), np.linspace(1, -1, 50)
+    batch = fis(x1, x2)
+    assert np.array_equal(batch, [fis(a, b) for a, b in zip(x1, x2)])

@@ -1,0 +1,70 @@
+"""The compiled-kernel cache cannot run stale or broken code (hardening issue, item 7).
+
+Each subprocess compiles only the small fuzzy evaluation (a few seconds), into a cache folder
+of its own."""
+import os
+import shutil
+import subprocess
+import sys
+
+from afsmc import jit
+
+SNIPPET = ("from afsmc.fuzzy.paper_units import main_unit; from afsmc import jit; "
+           "print(repr(main_unit()(0.1, 0.2)), jit.CACHE_DIR)")
+
+
+def _run(env_extra, cwd, prelude=""):
+    env = {k: v for k, v in os.environ.items() if k not in ("AFSMC_CACHE_DIR", "NUMBA_CACHE_DIR")}
+    env.update(env_extra)
+    proc = subprocess.run([sys.executable, "-c", prelude + SNIPPET], capture_output=True,
+                          text=True, env=env, cwd=cwd)
+    assert proc.returncode == 0, proc.stderr
+    value, folder = proc.stdout.split()
+    return float(value), folder, proc.stderr
+
+
+def test_cache_folder_is_keyed_on_every_source_file(tmp_path, monkeypatch):
+    copy = tmp_path / "afsmc"
+    shutil.copytree(jit.PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(jit, "PACKAGE_DIR", copy)
+    key = jit.source_key()
+    assert key == jit.source_key()
+    helper = copy / "fuzzy" / "membership.py"          # inlined into every kernel
+    helper.write_text(helper.read_text() + "\n# an edit\n")
+    assert jit.source_key() != key
+
+
+def test_cache_is_reused_and_a_corrupt_one_is_recompiled(tmp_path):
+    env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
+    y, folder, err = _run(env, tmp_path)
+    assert folder.startswith(str(tmp_path / "cache")) and not err
+    files = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
+    assert files
+    for p in files:
+        p.write_bytes(b"not a pickle")
+    y2, _, err2 = _run(env, tmp_path)
+    assert y2 == y and "discarded an unreadable compiled-kernel cache entry" in err2
+    y3, _, err3 = _run(env, tmp_path)                # healed: no notice the next time
+    assert y3 == y and not err3
+
+
+def test_no_writable_cache_location_still_runs(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    nowhere = str(blocker / "sub")                   # below a regular file: never writable
+    env = {"AFSMC_CACHE_DIR": nowhere, "XDG_CACHE_HOME": nowhere, "HOME": nowhere}
+    # the system temporary folder is the last resort; as root every folder is writable, so
+    # the test points it below the file too
+    prelude = f"import tempfile; tempfile.gettempdir = lambda: {nowhere!r}; "
+    y, folder, err = _run(env, tmp_path, prelude)
+    assert folder == "None" and "no writable cache folder" in err
+    assert y == _run({"AFSMC_CACHE_DIR": str(tmp_path / "c")}, tmp_path)[0]
+
+
+def test_bounds_checking_gets_its_own_cache_folder(tmp_path):
+    env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
+    code = "from afsmc import jit; print(jit.CACHE_DIR)"
+    folders = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=dict(os.environ, **env, NUMBA_BOUNDSCHECK=b),
+                              check=True).stdout.strip() for b in ("0", "1")]
+    assert folders[0] != folders[1]

@@ -1,0 +1,144 @@
+"""Output folders are complete or untouched; JSON/CSV parse strictly; the CLI's statuses,
+help, closed pipes and Ctrl-C (hardening issue, items 1, 2, 9, 11)."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from afsmc import outputs
+from afsmc.cli import EXIT_DIVERGED, EXIT_INTERNAL, EXIT_OK, EXIT_USER, build_parser, main
+from afsmc.scenario import Scenario
+
+CLI = [sys.executable, "-m", "afsmc.cli"]
+
+
+def _strict_json(path):
+    def refuse(token):
+        raise ValueError(f"{path}: non-standard JSON token {token}")
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def _no_partials(folder):
+    return not [p for p in folder.iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+def test_simulate_outputs_replace_only_their_own_kind(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(out)]) == EXIT_OK
+    first = _strict_json(out / "metrics.json")
+    assert first["status"] == "ok" and (out / outputs.MARKER).exists()
+    # a previous output of the same command is replaced
+    assert main(["simulate", "paper_case1_smc_uncertain", "--out", str(out)]) == EXIT_OK
+    assert _strict_json(out / "metrics.json")["scenario"] == "paper_case1_smc_uncertain"
+    # ... but not by another command, nor an unrelated folder, unless --overwrite
+    assert main(["paper", "--out", str(out)]) == EXIT_USER
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(mine)]) == EXIT_USER
+    assert (mine / "notes.txt").read_text() == "keep me"
+    err = capsys.readouterr().err
+    assert "--overwrite" in err and "did not write" in err
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(mine),
+                 "--overwrite"]) == EXIT_OK
+    assert not (mine / "notes.txt").exists() and (mine / "timeseries.csv").exists()
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(a_file)]) == EXIT_USER
+    assert _no_partials(tmp_path)
+
+
+def test_a_failure_while_writing_leaves_the_previous_output_intact(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(out)]) == EXIT_OK
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def broken_plot(*args, **kwargs):
+        raise RuntimeError("plotting failed")
+
+    monkeypatch.setattr("afsmc.analysis.run_report.plot_responses", broken_plot)
+    assert main(["simulate", "paper_case1_smc_uncertain", "--out", str(out)]) == EXIT_INTERNAL
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _no_partials(tmp_path)
+
+
+def test_bad_scenario_is_refused_before_out_is_touched(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("schema_version = 1\n")
+    out = tmp_path / "run"
+    assert main(["simulate", str(bad), "--out", str(out)]) == EXIT_USER
+    assert not out.exists() and _no_partials(tmp_path)
+
+
+def test_diverged_run_exits_1_and_writes_valid_files(tmp_path):
+    out = tmp_path / "run"
+    assert main(["simulate", "nonlinear_step_paper_gains", "--out", str(out)]) == EXIT_DIVERGED
+    info = _strict_json(out / "metrics.json")
+    assert info["status"] == "diverged_pitch" and info["t_diverged"] > 0
+    assert info["metrics"]["E_z"] is None and "E_z" in info["undefined"]
+    with (out / "timeseries.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    assert all(cell not in ("inf", "-inf", "nan") for row in rows[1:] for cell in row)
+    assert float(rows[-1][0]) < info["t_diverged"]
+
+
+def test_numbers_in_files():
+    assert outputs.format_number(1e300) == "1e+300"
+    assert outputs.format_number(-0.0) == "0" and outputs.format_number(float("inf")) == ""
+    assert outputs.dumps_json({"a": float("-inf"), "b": [float("nan"), 1.5]}) == \
+        json.dumps({"a": None, "b": [None, 1.5]}, indent=2)
+
+
+def test_every_command_has_a_description():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert set(sub.choices) == {"paper", "design", "simulate", "bench", "scenarios"}
+    for name, p in sub.choices.items():
+        assert p.description and len(p.description) > 40, name
+    top = parser.format_help()
+    for name in sub.choices:
+        assert name in top
+
+
+def test_closed_pipe_is_not_a_traceback():
+    proc = subprocess.run(" ".join(CLI) + " design | head -1", shell=True,
+                          capture_output=True, text=True)
+    assert proc.stdout.strip() == "{"
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+
+
+def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
+    text = (Scenario.load("paper_case1_smc_nominal").folder /
+            "paper_case1_smc_nominal.toml").read_text()
+    long = (text.replace("duration = 50.0", "duration = 200000.0")
+            .replace("window = [15.0, 50.0]", "log_every = 10000"))
+    scen = tmp_path / "long.toml"
+    scen.write_text(long)
+    proc = subprocess.Popen(CLI + ["simulate", str(scen), "--out", str(tmp_path / "run")],
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    deadline = time.time() + 120
+    while not any(".partial-" in p.name for p in tmp_path.iterdir()):   # the run has started
+        assert proc.poll() is None and time.time() < deadline, proc.stderr.read()
+        time.sleep(0.05)
+    time.sleep(0.5)
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=30)
+    elapsed = time.time() - t0
+    err = proc.stderr.read()
+    assert rc == 130 and "interrupted" in err and "Traceback" not in err
+    assert elapsed < 5.0                  # the full run would take minutes; measured: < 1 s
+    assert not (tmp_path / "run").exists() and _no_partials(tmp_path)
+
+
+@pytest.mark.parametrize("args", [["simulate"], ["nosuch"], ["simulate", "nosuch"],
+                                  ["design", "nosuch.toml"], ["bench", "--scenarios", "0"]])
+def test_cli_mistakes_are_messages(args, tmp_path):
+    proc = subprocess.run(CLI + args, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip()
