@@ -16,6 +16,8 @@ from pathlib import Path
 from .errors import DesignError, InputError
 
 EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: A run longer than this many integration steps gets a notice of its duration first.
+LONG_RUN_STEPS = 500_000_000
 
 DESCRIPTION = """\
 Depth control of underactuated AUVs around the adaptive fuzzy sliding mode controller of
@@ -64,6 +66,9 @@ def _cmd_simulate(args) -> int:
     spec = scenario.spec
     n_steps = int(round(spec.duration / spec.dt))
     csv_bytes = log_bytes(1, n_steps, spec.log_every) * 3 // 2      # ~12 text bytes a number
+    if n_steps > LONG_RUN_STEPS:
+        print(f"afsmc: {n_steps:,} steps: this run takes about "
+              f"{n_steps / 3e6 / 60:,.0f} min or more; Ctrl-C stops it", file=sys.stderr)
     out = Path(args.out)
     with output_folder(out, "simulate", args.overwrite, need_bytes=csv_bytes + 2**20) as tmp:
         result = scenario.run()
@@ -86,11 +91,12 @@ def _cmd_bench(args) -> int:
     import json
 
     from .bench.run import run_all
+    from .outputs import json_safe
     if args.scenarios < 1:
         raise InputError("--scenarios", "--scenarios", "an integer >= 1", str(args.scenarios))
     r = run_all(args.scenarios)
     if args.json:
-        print(json.dumps(r))
+        print(json.dumps(json_safe(r), allow_nan=False))
         return EXIT_OK
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))

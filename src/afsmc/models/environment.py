@@ -3,7 +3,8 @@
 Wave model (documented in docs/models.md): a Pierson-Moskowitz spectrum
 S(omega) = 5/16 Hs^2 omega_p^4 omega^-5 exp(-5/4 (omega_p/omega)^4), omega_p = 2 pi / Tp,
 discretised into K components between 0.5 omega_p and 3 omega_p, amplitude
-a_i = sqrt(2 S(omega_i) d_omega), random phase (from the caller's numpy Generator), deep-water
+a_i = sqrt(2 S(omega_i) d_omega), random phase (from the scenario's
+seed, afsmc.sim.plant.wave_generator), deep-water
 wave number k_i = omega_i^2 / g, head seas (waves travel towards -x_n). The vertical orbital
 acceleration at depth z and horizontal position xi is
 a_z = -sum_i a_i omega_i^2 exp(-k_i z) cos(k_i xi + omega_i t + phi_i)

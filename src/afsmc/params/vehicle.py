@@ -39,6 +39,8 @@ class VehicleParams:
     """Vertical-plane parameters of an AUV (SI units, radians). Immutable.
 
     Names follow Prestero (2001): ``Z_ww`` is Z_w|w|, ``Z_uu_ds`` is Z_uu_delta_s, etc.
+    Constructed directly, it is validated like a file (finite values of the right sign,
+    positive definite inertia), with ``"<argument>"`` as the source in messages.
     """
 
     name: str
@@ -65,6 +67,12 @@ class VehicleParams:
     M_qq: float
     Z_uu_ds: float
     M_uu_ds: float
+
+    def __post_init__(self):
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        _check(data, "<argument>")
+        for key in COEFFICIENTS:
+            object.__setattr__(self, key, data[key])
 
     @property
     def R(self) -> np.ndarray:
@@ -155,6 +163,13 @@ def _from_raw(raw: dict, source: str) -> VehicleParams:
 
 
 def _validated(data: dict, source: str) -> VehicleParams:
+    _check(data, source)                 # first with the file's name in the messages
+    return VehicleParams(**data)
+
+
+def _check(data: dict, source: str) -> None:
+    """Every coefficient finite and of its sign; both inertia matrices positive definite.
+    Converts the coefficients in ``data`` to float."""
     keyed = {k: f"{t}.{k}" for t, ks in _SCHEMA.items() for k in ks}
     for key, constraint in ((k, c) for ks in _SCHEMA.values() for k, c in ks.items()):
         value = data[key]
@@ -166,13 +181,14 @@ def _validated(data: dict, source: str) -> VehicleParams:
         if not ok:
             raise InputError(source, keyed[key], _EXPECT[constraint], repr(value))
         data[key] = float(value)
-    params = VehicleParams(**data)
+    m, xg = data["mass"], data["x_G"]
+    R = np.array([[m - data["Z_wdot"], -data["Z_qdot"]], [-data["M_wdot"], data["I_yy"] - data["M_qdot"]]])
+    mass_matrix = R - m * xg * np.array([[0.0, 1.0], [1.0, 0.0]])
     for name, matrix, formula in (
-            ("matrix R of eq. (3)", params.R, "[[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]"),
-            ("mass matrix of the nonlinear plant", params.mass_matrix,
+            ("matrix R of eq. (3)", R, "[[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]"),
+            ("mass matrix of the nonlinear plant", mass_matrix,
              "[[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot), I_yy - M_qdot]]")):
         _check_inertia(matrix, source, name, formula)
-    return params
 
 
 def _check_inertia(matrix: np.ndarray, source: str, name: str, formula: str) -> None:

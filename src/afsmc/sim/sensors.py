@@ -3,8 +3,8 @@
 Channel c of scenario i is sampled every ``period_steps[c]`` integration steps and held in
 between: y = x_c + bias_c + sigma_c n, n ~ N(0, 1). The normal draws come from a counter-based
 generator keyed by (scenario seed, channel, sample index): the same seed gives the same noise
-whatever the batch size, order or number of threads. Scenario seeds are drawn from the caller's
-``numpy.random.Generator``.
+whatever the batch size, order or number of threads. The seeds are the scenarios' own
+(``simulate(..., seeds=...)``), or drawn from the caller's ``numpy.random.Generator``.
 """
 from __future__ import annotations
 
