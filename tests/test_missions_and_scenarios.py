@@ -79,7 +79,8 @@ def test_bad_mission_values_name_the_scenario(tmp_path):
     f.write_text(text)
     with pytest.raises(InputError) as info:
         Scenario.load(f).mission()
-    assert "yoyo_scenario.toml" in str(info.value) and info.value.key == "mission.yoyo"
+    assert "yoyo_scenario.toml" in str(info.value) and info.value.key == "mission"
+    assert "top and bottom must differ" in str(info.value)
 
 
 def _scenario_text():
