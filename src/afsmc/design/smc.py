@@ -82,12 +82,12 @@ def smc_design(rf: RegularForm, surface: SlidingSurface, K_star=-1.0, Q=2.3, rho
     m = rf.B2.shape[0]
     Ks = np.atleast_2d(np.asarray(K_star, dtype=float)).reshape(m, m)
     Qm = np.atleast_2d(np.asarray(Q, dtype=float)).reshape(m, m)
-    if np.any(np.linalg.eigvals(Ks).real >= 0):
+    if not (np.all(np.isfinite(Ks)) and np.all(np.linalg.eigvals(Ks).real < 0)):
         raise DesignError(f"smc_design: K* = {Ks.tolist()} must be Hurwitz (eq. (12))")
-    if np.any(np.linalg.eigvalsh((Qm + Qm.T) / 2) <= 0):
+    if not (np.all(np.isfinite(Qm)) and np.all(np.linalg.eigvalsh((Qm + Qm.T) / 2) > 0)):
         raise DesignError(f"smc_design: Q = {Qm.tolist()} must be positive definite (eq. (15))")
-    if not rho >= 0 or not sigma > 0 or not r_D2 > 0:
-        raise DesignError(f"smc_design: need rho >= 0, sigma > 0, r_D2 > 0; found "
+    if not (0 <= rho < np.inf and 0 < sigma < np.inf and 0 < r_D2 < np.inf):
+        raise DesignError(f"smc_design: need finite rho >= 0, sigma > 0, r_D2 > 0; found "
                           f"rho={rho}, sigma={sigma}, r_D2={r_D2}")
     if abs(np.linalg.det(rf.B2)) < 1e-12:
         raise DesignError("smc_design: B2 is singular, the equivalent control (12) is undefined")

@@ -53,7 +53,11 @@ def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
             raise DesignError("sliding_surface: (A11, A12) is not controllable, "
                               "the sliding-mode poles cannot be placed")
         C1 = place_poles(rf.A11, rf.A12, requested).gain_matrix
-    C1 = np.asarray(C1, dtype=float).reshape(m, k)
+    C1 = np.asarray(C1, dtype=float)
+    if C1.size != m * k or not np.all(np.isfinite(C1)):
+        raise DesignError(f"sliding_surface: C1 must be {m * k} finite numbers for this regular "
+                          f"form, found {C1.ravel().tolist()}")
+    C1 = C1.reshape(m, k)
     achieved = np.sort_complex(np.linalg.eigvals(rf.A11 - rf.A12 @ C1))
     _refuse_unstable(achieved, f"achieved (C1 = {C1.ravel().tolist()})")
     err = 0.0 if requested is None else float(np.abs(achieved - requested).max())
@@ -62,7 +66,7 @@ def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
 
 
 def _refuse_unstable(poles: np.ndarray, which: str) -> None:
-    if np.any(poles.real >= 0):
+    if not np.all(poles.real < 0):                     # also refuses NaN
         raise DesignError(f"sliding_surface: {which} sliding-mode poles "
                           f"{np.round(poles, 4).tolist()} are not all in the open left "
                           "half-plane; the sliding mode would not converge")
