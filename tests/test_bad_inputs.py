@@ -44,7 +44,14 @@ def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
      "controller.poles", "distinct"),
     (("poles = [-0.5, -0.6, -0.7, -0.8]", "poles = [-0.5, 0.6, -0.7, -0.8]"),
      "controller.poles", "0.6"),
-    (("dt = 0.001", "dt = 100.0"), "<top level>", "whole number"),
+    (("dt = 0.001", "dt = 0.7"), "<top level>", "whole number"),
+    (("dt = 0.001", "dt = 100.0"), "dt", "less than or equal to 1"),
+    (("speed = 1.5", "speed = 1e-300"), "plant.speed", "greater than or equal to 0.05"),
+    (("z = 2.0", "z = 2e4"), "plant.initial.z", "20000.0"),
+    (("k3 = 0.5", "k3 = 1e308"), "controller.afsmc.k3", "1e+308"),
+    (("name = \"nonlinear_step_remedies\"", "name = \"\""), "name", "at least 1 character"),
+    (("schema_version = 1", "schema_version = 1.0"), "schema_version", "a float"),
+    (("schema_version = 1", "schema_version = true"), "schema_version", "a boolean"),
     (("duration = 60.0", "duration = 60.0005"), "<top level>", "whole number"),
     (("rate_deg_s = 30.0", "rate_deg_s = nan"), "fins.rate_deg_s", "nan"),
     (("[mission]", "[disturbance.waves]\nHs = -1.0\n\n[mission]"), "disturbance.waves.Hs",
@@ -75,11 +82,15 @@ def test_coefficient_pct_keys_and_results(tmp_path):
     assert err.key == "uncertainty.coefficient_pct.name"
     err = _refused(tmp_path, add('{ M_uw = "10" }'))
     assert err.key == "uncertainty.coefficient_pct.M_uw"
-    # a large but legal change is applied, not refused
+    # the changed set is validated like a file: a lighter hull must weigh less too
+    err = _refused(tmp_path, add('{ mass = -10.0 }'), build=True)
+    assert "m g" in str(err) and "after the change" in str(err)
     f = tmp_path / "pct.toml"
-    f.write_text(add('{ mass = -99.0 }'))
-    sc = Scenario.load(f)
-    assert sc.vehicle().mass == pytest.approx(0.3048)
+    f.write_text(add('{ mass = -10.0, weight = -10.0 }'))
+    assert Scenario.load(f).vehicle().mass == pytest.approx(30.48 * 0.9)
+    # a percentage of a coefficient that is 0 (x_G here) would silently change nothing
+    assert _refused(tmp_path, add('{ x_G = 50.0 }'), build=True).key == \
+        "uncertainty.coefficient_pct.x_G"
 
 
 def test_integral_action_works_with_the_paper_transform(tmp_path):
@@ -124,7 +135,7 @@ def test_yoyo_cycles_and_mission_size_are_bounded(tmp_path):
 
 
 def test_a_log_too_large_for_memory_names_the_file(tmp_path):
-    err = _refused(tmp_path, BASE.replace("duration = 60.0", "duration = 1e9"), build=True)
+    err = _refused(tmp_path, BASE.replace("duration = 60.0", "duration = 1e7"), build=True)
     assert "GiB" in err.found and "log_every" in err.found
 
 

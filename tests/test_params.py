@@ -88,6 +88,14 @@ def test_unknown_key_and_bad_toml_and_missing_file(tmp_path):
 
 
 def test_replace_validates():
-    assert GOOD.replace(mass=31.0).mass == 31.0
+    assert GOOD.replace(mass=31.0, weight=31.0 * 9.81).mass == 31.0
     with pytest.raises(InputError):
         GOOD.replace(I_yy=math.inf)
+    with pytest.raises(InputError, match="rigid_body.weight"):      # W = m g
+        GOOD.replace(mass=31.0)
+    with pytest.raises(InputError, match="Z_uu_ds"):                 # no fin authority
+        GOOD.replace(Z_uu_ds=0.0, M_uu_ds=0.0)
+    with pytest.raises(InputError, match="magnitude"):
+        GOOD.replace(M_qq=-1e300)
+    with pytest.raises(InputError, match="name"):
+        GOOD.replace(name=5)

@@ -60,7 +60,7 @@ def read_text_file(path) -> str:
         raise InputError(str(path), "<file>", "a readable file",
                          exc.strerror or type(exc).__name__) from None
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8-sig")             # a byte-order mark, as spreadsheets write
     except UnicodeDecodeError as exc:
         raise InputError(str(path), "<file>", "UTF-8 text",
                          f"a byte that is not UTF-8 at offset {exc.start}") from None

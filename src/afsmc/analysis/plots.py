@@ -44,7 +44,7 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
         axes[2].set_ylim(-2.0 * fin_peak, 2.0 * fin_peak)   # commanded may be off scale
     axes[0].legend(fontsize=8)
     axes[2].legend(fontsize=7)
-    fig.suptitle(title)
+    fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

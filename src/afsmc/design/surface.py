@@ -48,6 +48,9 @@ def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
         if requested.shape != (k,):
             raise DesignError(f"sliding_surface: need {k} poles, found {requested.shape[0]}")
         _refuse_unstable(requested, "requested")
+        if m == 1 and len(np.unique(requested)) < k:
+            raise DesignError(f"sliding_surface: poles {requested.tolist()} repeat a value; with "
+                              "a single input each pole can be placed once")
         ctrb = np.hstack([np.linalg.matrix_power(rf.A11, i) @ rf.A12 for i in range(k)])
         if np.linalg.matrix_rank(ctrb) < k:
             raise DesignError("sliding_surface: (A11, A12) is not controllable, "

@@ -30,6 +30,11 @@ _SCHEMA: dict[str, dict[str, str]] = {
                           "M_qq": "nonpositive"},
     "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
 }
+#: Largest magnitude of any coefficient (SI units): far beyond any vehicle, short of overflow.
+MAX_MAGNITUDE = 1e9
+#: Standard gravity, m/s^2; the weight must be m g within WEIGHT_TOLERANCE (g varies by 0.5 %).
+G = 9.81
+WEIGHT_TOLERANCE = 0.01
 _EXPECT = {"positive": "a finite number > 0", "nonpositive": "a finite number <= 0 "
            "(hydrodynamic added mass / damping opposes motion)", "any": "a finite number"}
 
@@ -180,8 +185,20 @@ def _check(data: dict, source: str) -> None:
             ok = value <= 0
         if not ok:
             raise InputError(source, keyed[key], _EXPECT[constraint], repr(value))
+        if abs(value) > MAX_MAGNITUDE:
+            raise InputError(source, keyed[key], f"a magnitude <= {MAX_MAGNITUDE:g} (SI units)",
+                             repr(value))
         data[key] = float(value)
+    for meta in ("name", "source"):
+        if not isinstance(data.get(meta), str):
+            raise InputError(source, meta, "a string", repr(data.get(meta)))
     m, xg = data["mass"], data["x_G"]
+    if abs(data["weight"] - m * G) > WEIGHT_TOLERANCE * data["weight"]:
+        raise InputError(source, "rigid_body.weight", f"the weight of the mass, m g = {m * G:.6g}"
+                         f" N (g = {G}, within {WEIGHT_TOLERANCE:.0%})", repr(data["weight"]))
+    if data["Z_uu_ds"] == 0.0 and data["M_uu_ds"] == 0.0:
+        raise InputError(source, "fins.Z_uu_ds / fins.M_uu_ds", "a stern plane that acts: at "
+                         "least one of them non-zero", "both 0.0")
     R = np.array([[m - data["Z_wdot"], -data["Z_qdot"]], [-data["M_wdot"], data["I_yy"] - data["M_qdot"]]])
     mass_matrix = R - m * xg * np.array([[0.0, 1.0], [1.0, 0.0]])
     for name, matrix, formula in (

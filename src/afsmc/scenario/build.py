@@ -13,7 +13,7 @@ from ..design import (RegularForm, SMCDesign, augment_with_integral, regular_for
 from ..errors import DesignError, InputError
 from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
                       no_uncertainty, paper_uncertainty)
-from ..params import VehicleParams, load_vehicle_params
+from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
 from .load import load_scenario
@@ -37,7 +37,7 @@ class Scenario:
     def base_vehicle(self) -> VehicleParams:
         """The parameter set as named (a shipped name, or a .toml path relative to the file)."""
         p = self.spec.plant.parameters
-        where = p if not p.endswith(".toml") else self.folder / p
+        where = p if p in available_parameter_sets() else self.folder / p
         try:
             return load_vehicle_params(where)
         except InputError as exc:
@@ -50,6 +50,11 @@ class Scenario:
         """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied."""
         base = self.base_vehicle()
         pct = self.spec.uncertainty.coefficient_pct
+        for name in pct:
+            if getattr(base, name) == 0.0 and pct[name] != 0.0:
+                raise InputError(self.source, f"uncertainty.coefficient_pct.{name}",
+                                 f"a coefficient that is not 0 in '{base.name}' (a percentage of "
+                                 "0 changes nothing)", f"{name} = 0.0")
         try:
             return base.replace(**{k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()})
         except InputError as exc:
@@ -125,6 +130,9 @@ class Scenario:
         try:
             return self._mission()
         except InputError as exc:
+            if exc.key == "<file>":                        # the profile CSV cannot be read
+                raise InputError(self.source, "mission.profile_csv", exc.expected,
+                                 f"{exc.found} ({exc.source})") from None
             if exc.source != "<mission>":
                 raise
             raise InputError(self.source, f"mission.{exc.key}", exc.expected, exc.found) from None

@@ -4,31 +4,57 @@ Units: SI and radians, except keys ending in ``_deg`` (degrees) or ``_deg_s`` (d
 Every table refuses unknown keys. Types are strict: a number must be a TOML number (an integer
 is accepted where a float is expected), a boolean a TOML boolean; a string such as ``"1.5"`` or
 ``"true"`` is refused, never converted. The only string accepted for a number is ``"inf"`` for
-the fin limits. See docs/scenarios.md for the reference.
+the fin limits. Every number has a physical range (below, and docs/scenarios.md): a value
+outside it (1e308 N, a 1e-300 s step) is a mistake, refused before anything runs.
 """
 from __future__ import annotations
 
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, StrictStr, ValidationInfo,
-                      field_validator, model_validator)
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, StrictStr,
+                      ValidationInfo, field_validator, model_validator)
 
 from ..params.vehicle import COEFFICIENTS
 from ..sim.missions import MAX_MISSION_POINTS
 
-Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
-Positive = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
-Negative = Annotated[float, Field(strict=True, lt=0, allow_inf_nan=False)]
-PositiveOrInf = Annotated[float, Field(strict=True, gt=0)]   # nan fails gt
-Int = Annotated[int, Field(strict=True)]
 
-#: Bounds that keep a scenario physical and its arithmetic finite (documented in
-#: docs/scenarios.md): surge speed, wave height and period, seed.
-MAX_SPEED = 20.0
-MAX_HS, MIN_TP, MAX_TP = 30.0, 0.5, 40.0
+def _range(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+           hi_open: bool = False, inf: bool = False):
+    """A strict float in [lo, hi] (open ends as asked); ``inf``: +inf allowed too, meaning
+    "no limit". NaN never passes."""
+    bounds = {("gt" if lo_open else "ge"): lo} if lo is not None else {}
+    if inf:
+        def upper(v: float) -> float:
+            if hi is not None and not (v == math.inf or (v < hi if hi_open else v <= hi)):
+                raise ValueError(f"a number {'<' if hi_open else '<='} {hi:g}, or inf")
+            return v
+        return Annotated[float, Field(strict=True, **bounds), AfterValidator(upper)]
+    if hi is not None:
+        bounds["lt" if hi_open else "le"] = hi
+    return Annotated[float, Field(strict=True, allow_inf_nan=False, **bounds)]
+
+
+#: The ranges (documented in docs/scenarios.md). Magnitudes: forces in N, moments in N m.
+MAX_SPEED, MIN_SPEED = 20.0, 0.05          # m/s
+MAX_HS, MIN_TP, MAX_TP = 30.0, 0.5, 40.0   # m, s
+MAX_DEPTH = 1e4                            # m (the simulator's divergence bound)
+MAX_TIME = 1e8                             # s (about three years)
+MIN_DT, MAX_DT = 1e-6, 1.0                 # s
+MAX_GAIN = 1e6
+MAX_LOAD = 1e6                             # N, N m
+MAX_OMEGA = 1e3                            # rad/s
 MAX_SEED = 2**63 - 1
+
+Depth = _range(-MAX_DEPTH, MAX_DEPTH)
+Time = _range(0.0, MAX_TIME)
+Gain = _range(0.0, MAX_GAIN, lo_open=True)
+NonNegGain = _range(0.0, MAX_GAIN)
+NegativeGain = _range(-MAX_GAIN, 0.0, hi_open=True)
+Load = _range(-MAX_LOAD, MAX_LOAD)
+Omega = _range(0.0, MAX_OMEGA)
+Name = Annotated[str, Field(strict=True, min_length=1, max_length=200)]
+Text = Annotated[str, Field(strict=True, max_length=4000)]
 
 
 class _Strict(BaseModel):
@@ -38,12 +64,12 @@ class _Strict(BaseModel):
 class InitialState(_Strict):
     """Initial [w, q, theta, z]; pitch and pitch rate in radians or in degrees (one of each)."""
 
-    w: Finite = 0.0
-    q: Finite | None = None
-    q_deg_s: Finite | None = None
-    theta: Finite | None = None
-    theta_deg: Finite | None = None
-    z: Finite = 0.0
+    w: _range(-10.0, 10.0) = 0.0                       # m/s
+    q: _range(-10.0, 10.0) | None = None               # rad/s
+    q_deg_s: _range(-573.0, 573.0) | None = None
+    theta: _range(-math.pi, math.pi) | None = None
+    theta_deg: _range(-180.0, 180.0) | None = None
+    z: Depth = 0.0
 
     @model_validator(mode="after")
     def _one_unit(self):
@@ -60,8 +86,8 @@ class InitialState(_Strict):
 
 class PlantSpec(_Strict):
     model: Literal["linear", "nonlinear"] = "linear"
-    parameters: StrictStr = "chen2019"
-    speed: Annotated[float, Field(strict=True, gt=0, le=MAX_SPEED, allow_inf_nan=False)] = 1.5
+    parameters: Annotated[str, Field(strict=True, min_length=1, max_length=4000)] = "chen2019"
+    speed: _range(MIN_SPEED, MAX_SPEED) = 1.5
     initial: InitialState = InitialState()
 
 
@@ -75,12 +101,12 @@ class UncertaintySpec(_Strict):
 
 
 class AfsmcSpec(_Strict):
-    k1: Positive = 1.5
-    k2: Positive = 1.0
-    k3: Positive = 30.0
-    a1: Positive = 1.0
-    a2: Positive = 2.0
-    tau_sdot: Positive = 0.02
+    k1: Gain = 1.5
+    k2: Gain = 1.0
+    k3: Gain = 30.0
+    a1: Gain = 1.0
+    a2: Gain = 2.0
+    tau_sdot: _range(0.0, 1e3, lo_open=True) = 0.02
 
 
 class ControllerSpec(_Strict):
@@ -89,14 +115,14 @@ class ControllerSpec(_Strict):
     type: Literal["smc", "afsmc"]
     transform: Literal["paper", "qr"]
     integral_action: StrictBool = False
-    C1: list[Finite] | None = None
-    poles: list[Negative] | None = None
-    K_star: Negative = -1.0
-    Q: Positive = 2.3
-    rho: NonNeg = 1.0
-    sigma: Positive = 1.5
-    r_D2: Positive = 0.8
-    period: Positive = 1e-3
+    C1: list[_range(-MAX_GAIN, MAX_GAIN)] | None = None
+    poles: list[NegativeGain] | None = None
+    K_star: NegativeGain = -1.0
+    Q: Gain = 2.3
+    rho: NonNegGain = 1.0
+    sigma: Gain = 1.5
+    r_D2: Gain = 0.8
+    period: _range(MIN_DT, MAX_TIME) = 1e-3
     anti_windup: StrictBool = False
     afsmc: AfsmcSpec = AfsmcSpec()
 
@@ -125,9 +151,9 @@ class ControllerSpec(_Strict):
 class FinSpec(_Strict):
     """``max_deg`` and ``rate_deg_s`` accept ``inf`` (TOML) or ``"inf"`` for "no limit"."""
 
-    max_deg: PositiveOrInf = math.inf
-    rate_deg_s: PositiveOrInf = math.inf
-    tau: NonNeg = 0.0
+    max_deg: _range(0.0, 90.0, lo_open=True, inf=True) = math.inf
+    rate_deg_s: _range(0.0, 1e6, lo_open=True, inf=True) = math.inf
+    tau: _range(0.0, 1e3) = 0.0
 
     @field_validator("max_deg", "rate_deg_s", mode="before")
     @classmethod
@@ -136,9 +162,9 @@ class FinSpec(_Strict):
 
 
 class SensorSpec(_Strict):
-    noise_std: NonNeg = 0.0
-    bias: Finite = 0.0
-    rate_hz: NonNeg = 0.0
+    noise_std: _range(0.0, 1e3) = 0.0
+    bias: _range(-1e3, 1e3) = 0.0
+    rate_hz: _range(0.0, 1e6) = 0.0
 
 
 class SensorsSpec(_Strict):
@@ -151,37 +177,37 @@ class SensorsSpec(_Strict):
 
 
 class WaveSpec(_Strict):
-    Hs: Annotated[float, Field(strict=True, ge=0, le=MAX_HS, allow_inf_nan=False)] = 0.0
-    Tp: Annotated[float, Field(strict=True, ge=MIN_TP, le=MAX_TP, allow_inf_nan=False)] = 8.0
+    Hs: _range(0.0, MAX_HS) = 0.0
+    Tp: _range(MIN_TP, MAX_TP) = 8.0
     components: Annotated[int, Field(strict=True, ge=1, le=500)] = 30
 
 
 class DisturbanceSpec(_Strict):
-    heave_force: Finite = 0.0
-    heave_force_amp: Finite = 0.0
-    heave_force_omega: NonNeg = 0.0
-    pitch_moment: Finite = 0.0
-    pitch_moment_amp: Finite = 0.0
-    pitch_moment_omega: NonNeg = 0.0
-    vertical_current: Finite = 0.0
-    hull_length: Positive = 1.6
+    heave_force: Load = 0.0
+    heave_force_amp: Load = 0.0
+    heave_force_omega: Omega = 0.0
+    pitch_moment: Load = 0.0
+    pitch_moment_amp: Load = 0.0
+    pitch_moment_omega: Omega = 0.0
+    vertical_current: _range(-10.0, 10.0) = 0.0
+    hull_length: _range(0.0, 100.0, lo_open=True) = 1.6
     waves: WaveSpec = WaveSpec()
 
 
 class _Limits(_Strict):
-    max_rate: PositiveOrInf = math.inf
-    max_accel: PositiveOrInf = math.inf
+    max_rate: _range(0.0, 100.0, lo_open=True, inf=True) = math.inf
+    max_accel: _range(0.0, 100.0, lo_open=True, inf=True) = math.inf
 
 
 class ConstantMission(_Limits):
     type: Literal["constant"]
-    depth: Finite
+    depth: Depth
 
 
 class StepsMission(_Limits):
     type: Literal["steps"]
-    times: Annotated[list[NonNeg], Field(max_length=MAX_MISSION_POINTS // 2)]
-    depths: Annotated[list[Finite], Field(max_length=MAX_MISSION_POINTS // 2)]
+    times: Annotated[list[Time], Field(max_length=MAX_MISSION_POINTS // 2)]
+    depths: Annotated[list[Depth], Field(max_length=MAX_MISSION_POINTS // 2)]
 
     @model_validator(mode="after")
     def _same_length(self):
@@ -194,10 +220,10 @@ class StepsMission(_Limits):
 
 class RampMission(_Limits):
     type: Literal["ramp"]
-    z0: Finite
-    z1: Finite
-    t0: NonNeg
-    t1: NonNeg
+    z0: Depth
+    z1: Depth
+    t0: Time
+    t1: Time
 
     @model_validator(mode="after")
     def _order(self):
@@ -208,11 +234,11 @@ class RampMission(_Limits):
 
 class YoyoMission(_Limits):
     type: Literal["yoyo"]
-    top: Finite
-    bottom: Finite
-    vertical_speed: Positive
+    top: Depth
+    bottom: Depth
+    vertical_speed: _range(0.0, 10.0, lo_open=True)
     cycles: Annotated[int, Field(strict=True, ge=1, le=MAX_MISSION_POINTS // 2 - 1)]
-    t_start: NonNeg = 0.0
+    t_start: Time = 0.0
 
     @model_validator(mode="after")
     def _depths(self):
@@ -223,9 +249,9 @@ class YoyoMission(_Limits):
 
 class SeabedMission(_Limits):
     type: Literal["seabed"]
-    profile_csv: StrictStr
-    altitude: Positive
-    lookahead_s: NonNeg = 2.0
+    profile_csv: Annotated[str, Field(strict=True, min_length=1, max_length=4000)]
+    altitude: _range(0.0, MAX_DEPTH, lo_open=True)
+    lookahead_s: _range(0.0, 1e3) = 2.0
 
 
 MISSION_TYPES = ("constant", "steps", "ramp", "yoyo", "seabed")
@@ -234,15 +260,15 @@ MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMi
 
 
 class ScenarioSpec(_Strict):
-    schema_version: Literal[1]
-    name: StrictStr
-    description: StrictStr = ""
-    duration: Positive
-    dt: Positive = 1e-3
+    schema_version: Annotated[int, Field(strict=True, ge=1, le=1)]
+    name: Name
+    description: Text = ""
+    duration: _range(0.0, MAX_TIME, lo_open=True)
+    dt: _range(MIN_DT, MAX_DT) = 1e-3
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
-    window: tuple[NonNeg, NonNeg] | None = None
+    window: tuple[Time, Time] | None = None
     log_every: Annotated[int, Field(strict=True, ge=1)] = 1
-    max_pitch_deg: PositiveOrInf = math.inf
+    max_pitch_deg: _range(0.0, 180.0, lo_open=True, inf=True) = math.inf
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec
@@ -257,12 +283,26 @@ class ScenarioSpec(_Strict):
         if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
             raise ValueError(f"duration ({self.duration} s) must be a whole number (>= 1) of "
                              f"steps dt ({self.dt} s)")
-        if self.window is not None and not self.window[0] < self.window[1] <= self.duration:
-            raise ValueError("window must be [t0, t1] with t0 < t1 <= duration")
+        if self.window is not None and not (self.window[0] + self.dt <= self.window[1]
+                                            <= self.duration):
+            raise ValueError("window must be [t0, t1] with t0 + dt <= t1 <= duration")
         if self.uncertainty.paper and self.plant.model != "linear":
             raise ValueError("uncertainty.paper (eq. 5) applies to the linear plant only")
         ratio = self.controller.period / self.dt
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ValueError(f"controller.period ({self.controller.period} s) must be a whole "
                              f"multiple of dt ({self.dt} s)")
+        if self.controller.period > self.duration:
+            raise ValueError(f"controller.period ({self.controller.period} s) must not exceed "
+                             f"the duration ({self.duration} s)")
+        for ch in ("w", "q", "theta", "z"):
+            if getattr(self.sensors, ch).rate_hz * self.dt > 1.0 + 1e-9:
+                raise ValueError(f"sensors.{ch}.rate_hz must not exceed the integration rate "
+                                 f"1/dt = {1 / self.dt:g} Hz (0 means every step)")
+        m = self.mission
+        starts = {"steps": lambda: max(m.times), "ramp": lambda: m.t0,
+                  "yoyo": lambda: m.t_start}.get(m.type)
+        if starts is not None and starts() > self.duration:
+            raise ValueError(f"the mission ({m.type}) starts or steps at {starts()} s, after the "
+                             f"end of the run (duration {self.duration} s)")
         return self

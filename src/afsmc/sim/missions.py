@@ -93,7 +93,8 @@ class Mission:
     def yoyo(cls, top: float, bottom: float, vertical_speed: float, cycles: int,
              t_start: float = 0.0, **limits) -> "Mission":
         """Sawtooth between ``top`` and ``bottom`` at ``vertical_speed`` m/s, from top."""
-        if not (vertical_speed > 0 and 1 <= cycles < MAX_MISSION_POINTS // 2 and bottom != top):
+        if not (isinstance(cycles, int) and vertical_speed > 0
+                and 1 <= cycles < MAX_MISSION_POINTS // 2 and bottom != top):
             raise InputError("<mission>", "yoyo", "vertical_speed > 0, 1 <= cycles < "
                              f"{MAX_MISSION_POINTS // 2}, top != bottom",
                              f"{vertical_speed}, {cycles}, {top}, {bottom}")

@@ -38,6 +38,8 @@ _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_N
 
 #: Share of the available memory a log may take before :func:`simulate` refuses to start.
 LOG_MEMORY_SHARE = 0.5
+#: Most integration steps one call may take (about a month of CPU time per scenario).
+MAX_STEPS = 1e13
 
 
 @dataclass(frozen=True)
@@ -114,18 +116,31 @@ def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
 
 
 def available_memory() -> int:
-    """Bytes of memory available to a new allocation (MemAvailable on Linux)."""
+    """Bytes of memory available to a new allocation: MemAvailable on Linux (else the free
+    physical pages), and no more than the process's address-space limit leaves."""
+    avail = None
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+                    avail = int(line.split()[1]) * 1024
     except (OSError, ValueError, IndexError):
         pass
+    if avail is None:
+        try:
+            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            avail = 4 * 2**30
     try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return 4 * 2**30
+        import resource
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/statm") as fh:
+                used = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+            avail = min(avail, max(0, soft - used))
+    except (ImportError, OSError, ValueError):
+        pass
+    return avail
 
 
 def log_bytes(n: int, n_steps: int, log_every: int) -> int:
@@ -250,6 +265,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
                 and (math.isfinite(val) or key == "max_pitch_deg")):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
     steps = t_end / dt
+    if not steps <= MAX_STEPS:
+        raise InputError("<argument>", "t_end", f"at most {MAX_STEPS:.0e} steps of dt = {dt} s",
+                         repr(t_end))
     if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
         raise InputError("<argument>", "t_end", f"a whole number (>= 1) of steps dt = {dt} s",
                          repr(t_end))
