@@ -82,12 +82,14 @@ def test_coefficient_pct_keys_and_results(tmp_path):
     assert err.key == "uncertainty.coefficient_pct.name"
     err = _refused(tmp_path, add('{ M_uw = "10" }'))
     assert err.key == "uncertainty.coefficient_pct.M_uw"
-    # the changed set is validated like a file: a lighter hull must weigh less too
-    err = _refused(tmp_path, add('{ mass = -10.0 }'), build=True)
-    assert "m g" in str(err) and "after the change" in str(err)
+    # the changed set is validated like a file (W = m g): the weight follows the mass unless
+    # it is given too, and then it must agree
     f = tmp_path / "pct.toml"
-    f.write_text(add('{ mass = -10.0, weight = -10.0 }'))
-    assert Scenario.load(f).vehicle().mass == pytest.approx(30.48 * 0.9)
+    f.write_text(add('{ mass = -10.0 }'))
+    v = Scenario.load(f).vehicle()
+    assert v.mass == pytest.approx(30.48 * 0.9) and v.weight == pytest.approx(299.0 * 0.9)
+    err = _refused(tmp_path, add('{ mass = -10.0, weight = 5.0 }'), build=True)
+    assert "m g" in str(err) and "after the change" in str(err)
     # a percentage of a coefficient that is 0 (x_G here) would silently change nothing
     assert _refused(tmp_path, add('{ x_G = 50.0 }'), build=True).key == \
         "uncertainty.coefficient_pct.x_G"

@@ -37,7 +37,7 @@ def test_cache_folder_is_keyed_on_every_source_file(tmp_path, monkeypatch):
 def test_cache_is_reused_and_a_corrupt_one_is_recompiled(tmp_path):
     env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
     y, folder, err = _run(env, tmp_path)
-    assert folder.startswith(str(tmp_path / "cache")) and not err
+    assert folder.startswith(str(tmp_path / "cache")) and "afsmc:" not in err
     files = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert files
     for p in files:
@@ -45,7 +45,7 @@ def test_cache_is_reused_and_a_corrupt_one_is_recompiled(tmp_path):
     y2, _, err2 = _run(env, tmp_path)
     assert y2 == y and "discarded an unreadable compiled-kernel cache entry" in err2
     y3, _, err3 = _run(env, tmp_path)                # healed: no notice the next time
-    assert y3 == y and not err3
+    assert y3 == y and "afsmc:" not in err3
 
 
 def test_no_writable_cache_location_still_runs(tmp_path):
@@ -68,3 +68,19 @@ def test_bounds_checking_gets_its_own_cache_folder(tmp_path):
                               env=dict(os.environ, **env, NUMBA_BOUNDSCHECK=b),
                               check=True).stdout.strip() for b in ("0", "1")]
     assert folders[0] != folders[1]
+
+
+def test_pruning_touches_only_stale_cache_folders(tmp_path, monkeypatch):
+    import time
+    root = tmp_path / "root"
+    mine = root / "my_thesis"                                 # the user's: never touched
+    stale = root / ("0" * 20)                                 # an old build's cache
+    fresh = root / ("1" * 20)
+    for folder in (mine, stale, fresh):
+        (folder / "sim").mkdir(parents=True)
+        (folder / "sim" / "k.nbi").write_bytes(b"")
+    old = time.time() - 40 * 24 * 3600
+    for folder in (mine, stale):
+        os.utime(folder, (old, old))
+    jit._prune(root, keep=root / "current")
+    assert mine.exists() and fresh.exists() and not stale.exists()

@@ -67,6 +67,55 @@ def test_a_failure_while_writing_leaves_the_previous_output_intact(tmp_path, mon
     assert _no_partials(tmp_path)
 
 
+def test_output_folder_permissions_and_links(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    with outputs.output_folder(out, "test") as tmp:
+        (tmp / "a.txt").write_text("1")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (out.stat().st_mode & 0o777) == 0o777 & ~umask          # not mkdtemp's 0700
+    # --out through a symlink to the current folder is the current folder: refused
+    real = tmp_path / "real"
+    (real / "proj").mkdir(parents=True)
+    (tmp_path / "link").symlink_to(real)
+    monkeypatch.chdir(real / "proj")
+    for target in (tmp_path / "link" / "proj", tmp_path / "link"):
+        with pytest.raises(outputs.InputError, match="current"):
+            outputs.check_target(target, "test", overwrite=True)
+    with pytest.raises(outputs.InputError, match="symbolic link"):       # a link elsewhere
+        outputs.check_target(_linked_dir(tmp_path), "test", overwrite=True)
+
+
+def _linked_dir(tmp_path):
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (target / "f").write_text("x")
+    link = tmp_path / "out_link"
+    link.symlink_to(target)
+    return link
+
+
+def test_an_interrupted_swap_restores_the_previous_output(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    with outputs.output_folder(out, "test") as tmp:
+        (tmp / "v.txt").write_text("old")
+    real_replace = os.replace
+    calls = []
+
+    def flaky(src, dst):
+        calls.append((src, dst))
+        if len(calls) == 2:                   # the rename of the new folder into place
+            raise KeyboardInterrupt
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.output_folder(out, "test") as tmp:
+            (tmp / "v.txt").write_text("new")
+    monkeypatch.setattr(outputs.os, "replace", real_replace)
+    assert (out / "v.txt").read_text() == "old" and _no_partials(tmp_path)
+
+
 def test_bad_scenario_is_refused_before_out_is_touched(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("schema_version = 1\n")
@@ -105,11 +154,15 @@ def test_every_command_has_a_description():
         assert name in top
 
 
-def test_closed_pipe_is_not_a_traceback():
-    proc = subprocess.run(" ".join(CLI) + " design | head -1", shell=True,
-                          capture_output=True, text=True)
-    assert proc.stdout.strip() == "{"
-    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+@pytest.mark.parametrize("command", ["design", "scenarios"])
+def test_closed_pipe_is_not_a_traceback(command):
+    """Buffered stdout (PYTHONUNBUFFERED unset): the closed pipe shows at the final flush."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.run(" ".join(CLI) + f" {command} | true; echo \"rc=${{PIPESTATUS[0]}}\"",
+                          shell=True, executable="/bin/bash", capture_output=True, text=True,
+                          env=env)
+    assert "rc=0" in proc.stdout, proc
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
 
 
 def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):

@@ -139,8 +139,12 @@ TABLE3_REGRESSION = {
 @pytest.mark.parametrize("case", list(TABLE3_REGRESSION))
 def test_table3_regression(case):
     m = run_case(*case).scenario_metrics(0)
-    ours = (m["E_z"], m["E_u"], m["E_s"])
-    assert ours == pytest.approx(TABLE3_REGRESSION[case], rel=1e-6)
+    ez, eu, es = TABLE3_REGRESSION[case]
+    assert m["E_z"] == pytest.approx(ez, rel=1e-6)
+    assert m["E_u"] == pytest.approx(eu, rel=1e-6)
+    # E_s of the AFSMC (4e-11) is a sum of squares of s at round-off level; the CPU's use of
+    # fused multiply-adds may move it in the 6th digit, so it also gets an absolute 1e-15
+    assert m["E_s"] == pytest.approx(es, rel=1e-6, abs=1e-15)
 
 
 def test_s_dot_filter_step_response():

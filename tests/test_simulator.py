@@ -78,17 +78,19 @@ def test_a_log_that_would_not_fit_is_refused_before_running(model, design):
 
 
 def test_kernel_stop_flag_ends_a_run_as_interrupted(model, design):
-    """The flag Ctrl-C raises: the kernel ends within STOP_CHECK_EVERY steps."""
+    """The flag Ctrl-C raises, raised while the kernel is deep in its loop (after 0.5 s of
+    running): the run must end within a second, as INTERRUPTED, well before its end."""
     from afsmc.sim import closed_loop as cl
     import threading
+    import time
     ctrl = SMC(design)
-    done = {}
+    simulate(model, ctrl, X0, t_end=0.01, log=False, workers=1)        # compiled beforehand
+    done, calls = {}, {}
 
     def run():
-        done["res"] = simulate(model, ctrl, X0, t_end=1e5, log=False)
+        done["res"] = simulate(model, ctrl, X0, t_end=1e5, log=False, workers=1)
 
     real = cl.run_batch
-    calls = {}
 
     def spy(*args):
         calls["stop"] = args[-2]
@@ -96,17 +98,23 @@ def test_kernel_stop_flag_ends_a_run_as_interrupted(model, design):
 
     cl.run_batch = spy
     try:
-        t = threading.Thread(target=run)
+        t = threading.Thread(target=run, daemon=True)
         t.start()
+        deadline = time.time() + 30
         while "stop" not in calls:
+            assert t.is_alive() and time.time() < deadline
             t.join(0.01)
+        time.sleep(0.5)
+        assert t.is_alive()                                  # still running: 1e8 steps
+        t0 = time.time()
         calls["stop"][0] = 1
-        t.join(30)
+        t.join(10)
+        elapsed = time.time() - t0
     finally:
         cl.run_batch = real
-    assert not t.is_alive()
+    assert not t.is_alive() and elapsed < 1.0, elapsed
     res = done["res"]
-    assert res.status[0] is RunStatus.INTERRUPTED and res.t_diverged[0] < 1e5
+    assert res.status[0] is RunStatus.INTERRUPTED and 0.4 < res.t_diverged[0] < 1e5
 
 
 def test_batch_equals_single_runs_and_workers(model, design):

@@ -65,7 +65,7 @@ def _cmd_simulate(args) -> int:
     scenario.check()
     spec = scenario.spec
     n_steps = int(round(spec.duration / spec.dt))
-    csv_bytes = log_bytes(1, n_steps, spec.log_every) * 3 // 2      # ~12 text bytes a number
+    csv_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2      # <= 20 text bytes a number
     if n_steps > LONG_RUN_STEPS:
         print(f"afsmc: {n_steps:,} steps: this run takes about "
               f"{n_steps / 3e6 / 60:,.0f} min or more; Ctrl-C stops it", file=sys.stderr)
@@ -93,7 +93,7 @@ def _cmd_bench(args) -> int:
     from .bench.run import run_all
     from .outputs import json_safe
     if args.scenarios < 1:
-        raise InputError("--scenarios", "--scenarios", "an integer >= 1", str(args.scenarios))
+        raise InputError("--scenarios", "", "an integer >= 1", str(args.scenarios))
     r = run_all(args.scenarios)
     if args.json:
         print(json.dumps(json_safe(r), allow_nan=False))
@@ -170,7 +170,9 @@ def _silence_stdout() -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()              # a closed pipe shows here, not at interpreter exit
+        return status
     except (InputError, DesignError) as exc:
         print(f"afsmc: error: {exc}", file=sys.stderr)
         return EXIT_USER
@@ -178,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         _silence_stdout()
         return EXIT_OK
     except KeyboardInterrupt:
-        print("afsmc: interrupted; nothing was written", file=sys.stderr)
+        print("afsmc: interrupted (an output folder is left as it was, or complete: never "
+              "half-written)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except MemoryError:
         print("afsmc: error: out of memory (shorten the run, or log fewer samples with "

@@ -17,13 +17,22 @@ on-disk cache gets wrong for a package like this one:
   per-user folder in the system's temporary directory; the first of these that can be written
   is used. When none can, functions are compiled in memory for each process, with a notice.
 
-Folders of other source hashes that have not been used for 30 days are removed.
+Inside the cache root, folders named like a source key (20 hex digits) that hold numba cache
+files and have not been used for 30 days are removed; nothing else in the root is touched.
+The temporary-folder fallback is created private (mode 0700) and refused if it is a symlink,
+belongs to another user or is writable by others. numba's ``NUMBA_CACHE_LOCATOR_CLASSES``, if
+set, is ignored here (with a notice): the package's locator must decide.
+
+This module uses numba's caching internals (``numba.core.caching``: tested with numba 0.68);
+if a numba release changes them, compilation goes on without the disk cache, with a notice.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -35,6 +44,7 @@ from numba.core.dispatcher import Dispatcher
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 _STALE_AFTER_S = 30 * 24 * 3600
+_KEY_NAME = re.compile(r"[0-9a-f]{20}")
 _noticed: set[str] = set()
 
 
@@ -65,25 +75,43 @@ def _writable(folder: Path) -> bool:
         return False
 
 
-def _candidate_roots() -> list[Path]:
+def _private(root: Path) -> bool:
+    """A shared-temp-folder root must be ours alone: a real folder, owned by this user, not
+    writable by group or others (cache files are unpickled: a planted one would run code)."""
+    try:
+        root.mkdir(mode=0o700, exist_ok=True)
+        st = os.lstat(root)
+    except OSError:
+        return False
+    return (stat.S_ISDIR(st.st_mode) and not stat.S_ISLNK(st.st_mode)
+            and (not hasattr(os, "getuid") or st.st_uid == os.getuid())
+            and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH))
+
+
+def _candidate_roots() -> list[tuple[Path, bool]]:
+    """(root, shared) in order of preference; ``shared``: in the system's temporary folder."""
     roots = []
     if os.environ.get("AFSMC_CACHE_DIR"):
-        roots.append(Path(os.environ["AFSMC_CACHE_DIR"]))
+        roots.append((Path(os.environ["AFSMC_CACHE_DIR"]), False))
     if os.environ.get("NUMBA_CACHE_DIR"):
-        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "afsmc")
+        roots.append((Path(os.environ["NUMBA_CACHE_DIR"]) / "afsmc", False))
     xdg = os.environ.get("XDG_CACHE_HOME")
-    roots.append(Path(xdg) / "afsmc" if xdg else Path.home() / ".cache" / "afsmc")
+    roots.append((Path(xdg) / "afsmc" if xdg else Path.home() / ".cache" / "afsmc", False))
     uid = os.getuid() if hasattr(os, "getuid") else "user"
-    roots.append(Path(tempfile.gettempdir()) / f"afsmc-cache-{uid}")
+    roots.append((Path(tempfile.gettempdir()) / f"afsmc-cache-{uid}", True))
     return roots
 
 
 def _prune(root: Path, keep: Path) -> None:
-    """Remove cache folders of other builds unused for 30 days (best effort)."""
+    """Remove this package's cache folders of other builds unused for 30 days (best effort):
+    only folders named like a source key that hold numba cache files."""
     now = time.time()
     try:
         for child in root.iterdir():
-            if child != keep and child.is_dir() and now - child.stat().st_mtime > _STALE_AFTER_S:
+            if (child != keep and _KEY_NAME.fullmatch(child.name) and child.is_dir()
+                    and not child.is_symlink()
+                    and now - child.stat().st_mtime > _STALE_AFTER_S
+                    and next(child.rglob("*.nbi"), None) is not None):
                 shutil.rmtree(child, ignore_errors=True)
     except OSError:
         pass
@@ -92,9 +120,11 @@ def _prune(root: Path, keep: Path) -> None:
 def _resolve_cache_dir() -> Path | None:
     key = source_key()
     tried = []
-    for root in _candidate_roots():
+    for root, shared in _candidate_roots():
         folder = root / key
         tried.append(str(root))
+        if shared and not _private(root):
+            continue
         if _writable(folder):
             try:
                 os.utime(folder)
@@ -108,9 +138,23 @@ def _resolve_cache_dir() -> Path | None:
 
 
 CACHE_DIR: Path | None = _resolve_cache_dir()
+if CACHE_DIR is not None and numba.config.CACHE_LOCATOR_CLASSES:
+    notice("NUMBA_CACHE_LOCATOR_CLASSES is set; afsmc compiles without its disk cache (its "
+           "cache must be keyed on the package's sources)")
+    CACHE_DIR = None
 
 
-class _SourceHashLocator(caching._CacheLocator):
+try:
+    _LocatorBase, _ImplBase, _CacheBase = (caching._CacheLocator,
+                                           caching.CompileResultCacheImpl, caching.FunctionCache)
+except AttributeError:                  # a numba whose caching internals moved
+    notice(f"numba {numba.__version__}'s cache internals are not the ones afsmc knows; "
+           "compiling without the disk cache")
+    CACHE_DIR = None
+    _LocatorBase = _ImplBase = _CacheBase = object
+
+
+class _SourceHashLocator(_LocatorBase):
     """Cache files of ``afsmc/<sub>/<file>.py`` go to ``CACHE_DIR/<sub>``; their freshness
     stamp is the folder's source hash itself (the folder changes when any source changes)."""
 
@@ -143,11 +187,11 @@ class _SourceHashLocator(caching._CacheLocator):
         return self
 
 
-class _Impl(caching.CompileResultCacheImpl):
+class _Impl(_ImplBase):
     _locator_classes = [_SourceHashLocator]
 
 
-class RecoveringCache(caching.FunctionCache):
+class RecoveringCache(_CacheBase):
     """numba's function cache, located by :class:`_SourceHashLocator`, that treats an
     unreadable entry as a miss (and removes it) and a failed write as "not cached"."""
 
@@ -174,10 +218,15 @@ class RecoveringCache(caching.FunctionCache):
 
 
 def _attach_cache(dispatcher: Dispatcher) -> None:
+    if CACHE_DIR is None:
+        return
     try:
         dispatcher._cache = RecoveringCache(dispatcher.py_func)
     except RuntimeError:                # no locator: no writable folder; compile in memory
         pass
+    except (AttributeError, TypeError) as exc:         # numba's internals changed
+        notice(f"cannot attach the disk cache ({type(exc).__name__}: {exc}); compiling "
+               "without it")
 
 
 def njit(*args, **options):

@@ -10,9 +10,11 @@ on them) writes through :func:`output_folder`:
    parents) and a disk with less free space than the output needs are refused too.
 2. The files are written into a hidden temporary folder beside ``--out``.
 3. Only when everything is written is that folder renamed into place (the previous output, if
-   any, is moved aside first and then deleted). An error, Ctrl-C or a full disk removes the
-   temporary folder; a SIGKILL leaves it beside ``--out`` (hidden, named ``.NAME.partial-*``),
-   never mixed into ``--out``.
+   any, is moved aside first, put back if the swap fails or is interrupted, and deleted once
+   the new one is in place). An error, Ctrl-C or a full disk removes the temporary folder and
+   leaves ``--out`` as it was; a SIGKILL can leave a hidden ``.NAME.partial-*`` (or, during the
+   swap, ``.NAME.old-*``) folder beside ``--out``, never a mix inside it. Such leftovers older
+   than a day are removed by the next run that writes beside them.
 
 JSON is written with :func:`write_json`: non-finite numbers become ``null`` (the data say why,
 e.g. a status), so the files parse with any strict JSON parser.
@@ -44,6 +46,8 @@ def json_safe(obj):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [json_safe(v) for v in obj]
+    if hasattr(obj, "tolist") and getattr(obj, "ndim", 0) > 0:           # numpy array
+        return json_safe(obj.tolist())
     if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):   # numpy scalar
         obj = obj.item()
     if isinstance(obj, float) and not math.isfinite(obj):
@@ -80,13 +84,18 @@ def check_target(out: Path, command: str, overwrite: bool, need_bytes: int = 0) 
     key = ""
     opt = f"--out {out}"
     target = Path(os.path.abspath(out))
+    resolved = target.resolve()              # through symlinks, for the checks that follow
     cwd = Path.cwd().resolve()
-    if target == cwd or target in cwd.parents or target == Path(target.anchor):
+    if resolved == cwd or resolved in cwd.parents or resolved == Path(resolved.anchor):
         raise InputError(opt, key, "a folder other than the current one or its parents",
                          "the current folder" if target == cwd else "a parent of it")
     if target.exists() and not target.is_dir():
         raise InputError(opt, key, f"a folder (new, or a previous output of afsmc "
                          f"{command})", "an existing file")
+    if target.is_dir() and (os.path.ismount(target) or target.is_symlink()):
+        raise InputError(opt, key, "a folder that can be replaced by renaming (write into a "
+                         "subfolder of it)", "a mount point" if os.path.ismount(target)
+                         else "a symbolic link")
     if target.is_dir() and any(target.iterdir()):
         previous = _marker_command(target)
         if previous != command and not overwrite:
@@ -115,7 +124,11 @@ def output_folder(out: Path, command: str, overwrite: bool = False,
     """Check ``out`` now, yield a temporary folder to write into, and move it into place when
     the block completes (see the module docstring). On any exception nothing is changed."""
     target = check_target(Path(out), command, overwrite, need_bytes)
+    _remove_leftovers(target)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)                # mkdtemp makes it private (0700)
     try:
         yield tmp
         write_json(tmp / MARKER, {"command": command, "afsmc": __version__,
@@ -126,17 +139,35 @@ def output_folder(out: Path, command: str, overwrite: bool = False,
         raise
 
 
+def _remove_leftovers(target: Path, older_than_s: float = 86400.0) -> None:
+    """Delete ``.NAME.partial-*`` / ``.NAME.old-*`` folders a killed run left beside target."""
+    now = time.time()
+    for pattern in (f".{target.name}.partial-*", f".{target.name}.old-*"):
+        for p in target.parent.glob(pattern):
+            try:
+                if p.is_dir() and not p.is_symlink() and now - p.stat().st_mtime > older_than_s:
+                    shutil.rmtree(p, ignore_errors=True)
+            except OSError:
+                pass
+
+
 def _move_into_place(tmp: Path, target: Path) -> None:
-    old = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        os.replace(target, old / target.name)
+    """Rename tmp to target; a previous target is moved aside, restored if the swap fails or
+    is interrupted, and deleted only once the new one is in place."""
+    if not target.exists():
+        os.replace(tmp, target)
+        return
+    aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+    old = aside / target.name
+    os.replace(target, old)
     try:
         os.replace(tmp, target)
-    except OSError:
-        if old is not None:                         # put the previous output back
-            os.replace(old / target.name, target)
+    except BaseException:
+        try:
+            os.replace(old, target)
+        except OSError as exc:
+            raise OSError(exc.errno, f"could not put the previous output back; it is in "
+                          f"{old}") from exc
+        shutil.rmtree(aside, ignore_errors=True)
         raise
-    finally:
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+    shutil.rmtree(aside, ignore_errors=True)

@@ -12,6 +12,7 @@ from ..scenario import Scenario
 from ..sim import SimResult
 from .plots import plot_responses
 
+CSV_CHUNK = 100_000
 TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "s", "u_cmd", "u_fin", "x",
                       "theta_ref", "u_eq", "u_cr", "s_dot", "z_meas")
 
@@ -24,8 +25,10 @@ def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
     with ts.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(TIMESERIES_COLUMNS)
-        cols = np.column_stack([ser[c] for c in TIMESERIES_COLUMNS])
-        w.writerows([format_number(v) for v in row] for row in cols.tolist())
+        n = len(ser["t"])
+        for lo in range(0, n, CSV_CHUNK):       # chunks: a long log is never all Python floats
+            cols = np.column_stack([ser[c][lo:lo + CSV_CHUNK] for c in TIMESERIES_COLUMNS])
+            w.writerows([format_number(v) for v in row] for row in cols.tolist())
     metrics = result.scenario_metrics(0)
     info = {"scenario": scenario.spec.name, "status": result.status[0].name.lower(),
             "message": result.message(0),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,12 +45,13 @@ class _SlidingController:
     gains: laws.AfsmcGains
 
     def __post_init__(self):
-        if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
+        if not (isinstance(self.dt, numbers.Real) and not isinstance(self.dt, bool)
+                and np.isfinite(self.dt) and self.dt > 0):
             raise InputError("<argument>", "dt", "a controller sample time > 0 s", repr(self.dt))
         g = self.gains
         for name in ("k1", "k2", "k3", "a1", "a2", "tau_sdot", "u_limit"):
             value = getattr(g, name)
-            if not (isinstance(value, (int, float)) and value > 0
+            if not (isinstance(value, numbers.Real) and not isinstance(value, bool) and value > 0
                     and (math.isfinite(value) or name == "u_limit")):
                 raise InputError("<argument>", f"gains.{name}",
                                  "a number > 0" + (" (inf: off)" if name == "u_limit"
@@ -86,7 +88,7 @@ class _SlidingController:
         new = _finite_vector(state, (laws.STATE_SIZE,), "state",
                              "the controller state from init() or a previous step()").copy()
         for key, value in (("z_ref", z_ref), ("theta_ref", theta_ref)):
-            if not (isinstance(value, (int, float, np.floating, np.integer))
+            if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
                     and math.isfinite(value)):
                 raise InputError("<argument>", key, "a finite number", repr(value))
         e[2] -= theta_ref

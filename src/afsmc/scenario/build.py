@@ -55,8 +55,11 @@ class Scenario:
                 raise InputError(self.source, f"uncertainty.coefficient_pct.{name}",
                                  f"a coefficient that is not 0 in '{base.name}' (a percentage of "
                                  "0 changes nothing)", f"{name} = 0.0")
+        changes = {k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()}
+        if "mass" in pct and "weight" not in pct:        # W = m g: the weight follows the mass
+            changes["weight"] = base.weight * (1 + pct["mass"] / 100)
         try:
-            return base.replace(**{k: getattr(base, k) * (1 + v / 100) for k, v in pct.items()})
+            return base.replace(**changes)
         except InputError as exc:
             name = exc.key.rsplit(".", 1)[-1]
             key = "uncertainty.coefficient_pct" + (f".{name}" if name in pct else "")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 import os
 import threading
 from dataclasses import dataclass
@@ -100,16 +101,17 @@ def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
 
     threads = [threading.Thread(target=work, args=(int(a), int(b)), daemon=True)
                for a, b in zip(edges[:-1], edges[1:])]
-    for t in threads:
-        t.start()
     try:
+        for t in threads:
+            t.start()
         for t in threads:
             while t.is_alive():
                 t.join(0.05)
     except KeyboardInterrupt:
         stop[0] = 1
         for t in threads:
-            t.join(1.0)
+            if t.is_alive():
+                t.join(1.0)
         raise
     if errors:
         raise errors[0]
@@ -261,7 +263,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     mission = mission or Mission.constant(0.0)
     for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound),
                      ("max_pitch_deg", max_pitch_deg)):
-        if not (isinstance(val, (int, float)) and val > 0
+        if not (isinstance(val, numbers.Real) and not isinstance(val, bool) and val > 0
                 and (math.isfinite(val) or key == "max_pitch_deg")):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
     steps = t_end / dt
@@ -275,7 +277,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     if ratio < 1 or abs(ratio * dt - controller.dt) > 1e-9 * controller.dt:
         raise InputError("<argument>", "dt", f"a divisor of the controller period "
                          f"{controller.dt} s", repr(dt))
-    if not (isinstance(log_every, int) and log_every >= 1):
+    if not (isinstance(log_every, numbers.Integral) and not isinstance(log_every, bool)
+            and log_every >= 1):
         raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
     n_steps = int(round(t_end / dt))
     if log:
@@ -285,7 +288,10 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     seed_arr = scenario_seeds(seeds, rng, n, noisy)
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
     plant = plant_batch(kind, prm, model.U, uncs, dists, seed_arr)
-    t0, t1 = float(window[0]), float(t_end if window[1] is None else window[1])
+    try:
+        t0, t1 = float(window[0]), float(t_end if window[1] is None else window[1])
+    except (TypeError, ValueError, IndexError):
+        t0 = t1 = math.nan
     if not (0.0 <= t0 < t1 <= t_end + 1e-9 * t_end):
         raise InputError("<argument>", "window", f"(t0, t1) with 0 <= t0 < t1 <= t_end = {t_end}",
                          repr(window))
