@@ -296,9 +296,11 @@ class ScenarioSpec(_Strict):
             raise ValueError(f"controller.period ({self.controller.period} s) must not exceed "
                              f"the duration ({self.duration} s)")
         for ch in ("w", "q", "theta", "z"):
-            if getattr(self.sensors, ch).rate_hz * self.dt > 1.0 + 1e-9:
-                raise ValueError(f"sensors.{ch}.rate_hz must not exceed the integration rate "
-                                 f"1/dt = {1 / self.dt:g} Hz (0 means every step)")
+            rate = getattr(self.sensors, ch).rate_hz
+            if rate * self.dt > 1.0 + 1e-9 or 0 < rate * self.duration < 1.0:
+                raise ValueError(f"sensors.{ch}.rate_hz must be 0 (every step) or between one "
+                                 f"sample per run (1/duration = {1 / self.duration:g} Hz) and "
+                                 f"the integration rate (1/dt = {1 / self.dt:g} Hz)")
         m = self.mission
         starts = {"steps": lambda: max(m.times), "ramp": lambda: m.t0,
                   "yoyo": lambda: m.t_start}.get(m.type)
