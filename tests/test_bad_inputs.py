@@ -44,7 +44,7 @@ def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
      "controller.poles", "distinct"),
     (("poles = [-0.5, -0.6, -0.7, -0.8]", "poles = [-0.5, 0.6, -0.7, -0.8]"),
      "controller.poles", "0.6"),
-    (("dt = 0.001", "dt = 0.7"), "<top level>", "whole number"),
+    (("dt = 0.001", "dt = 0.7"), "duration", "whole number"),
     (("dt = 0.001", "dt = 100.0"), "dt", "less than or equal to 1"),
     (("speed = 1.5", "speed = 1e-300"), "plant.speed", "greater than or equal to 0.05"),
     (("z = 2.0", "z = 2e4"), "plant.initial.z", "20000.0"),
@@ -52,7 +52,7 @@ def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
     (("name = \"nonlinear_step_remedies\"", "name = \"\""), "name", "at least 1 character"),
     (("schema_version = 1", "schema_version = 1.0"), "schema_version", "a float"),
     (("schema_version = 1", "schema_version = true"), "schema_version", "a boolean"),
-    (("duration = 60.0", "duration = 60.0005"), "<top level>", "whole number"),
+    (("duration = 60.0", "duration = 60.0005"), "duration", "whole number"),
     (("rate_deg_s = 30.0", "rate_deg_s = nan"), "fins.rate_deg_s", "nan"),
     (("[mission]", "[disturbance.waves]\nHs = -1.0\n\n[mission]"), "disturbance.waves.Hs",
      "-1.0"),
@@ -201,3 +201,16 @@ def test_evaluate_batch_with_more_input2_terms_than_outputs():
     x1, x2 = np.linspace(-1, 1, 50), np.linspace(1, -1, 50)
     batch = fis(x1, x2)
     assert np.array_equal(batch, [fis(a, b) for a, b in zip(x1, x2)])
+
+
+@pytest.mark.parametrize("edit, key", [
+    (('type = "constant"\ndepth = 0.0', 'type = "steps"\ntimes = [0.0, 90.0]\ndepths = [0.0, 1.0]'),
+     "mission.times"),
+    (("[fins]", "[sensors.z]\nrate_hz = 1e-6\n\n[fins]"), "sensors.z.rate_hz"),
+    (("[fins]", "[sensors.z]\nrate_hz = 5000.0\n\n[fins]"), "sensors.z.rate_hz"),
+    (("window = [30.0, 60.0]", "window = [30.0, 30.0005]"), "window"),
+    (("period = 0.001", "period = 61.0"), "controller.period"),
+])
+def test_checks_across_tables_name_the_key(tmp_path, edit, key):
+    err = _refused(tmp_path, BASE.replace(*edit))
+    assert err.key == key, str(err)

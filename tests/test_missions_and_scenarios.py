@@ -95,7 +95,7 @@ def _scenario_text():
     (("duration = 60.0", ""), "duration", "missing"),
     (("type = \"constant\"", "type = \"spiral\""), "mission", "'spiral'"),
     (("poles = [-0.5, -0.6, -0.7, -0.8]", ""), "controller", "keys ["),
-    (("period = 0.001", "period = 0.0015"), "<top level>", "multiple of dt"),
+    (("period = 0.001", "period = 0.0015"), "controller.period", "multiple of dt"),
 ])
 def test_bad_scenarios_are_refused_before_running(tmp_path, edit, key, found):
     f = tmp_path / "bad_scenario.toml"

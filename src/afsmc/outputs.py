@@ -81,6 +81,14 @@ def _marker_command(folder: Path) -> str | None:
 def check_target(out: Path, command: str, overwrite: bool, need_bytes: int = 0) -> Path:
     """Refuse an ``--out`` that cannot receive this command's output (module docstring);
     returns the resolved target. Creates missing parent folders."""
+    try:
+        return _check_target(out, command, overwrite, need_bytes)
+    except OSError as exc:                  # e.g. a parent folder we may not even look into
+        raise InputError(f"--out {out}", "", "a location where a folder can be written",
+                         f"{exc.filename or out}: {exc.strerror or type(exc).__name__}") from None
+
+
+def _check_target(out: Path, command: str, overwrite: bool, need_bytes: int) -> Path:
     key = ""
     opt = f"--out {out}"
     target = Path(os.path.abspath(out))

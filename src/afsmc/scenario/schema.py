@@ -13,7 +13,8 @@ import math
 from typing import Annotated, Literal, Union
 
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, StrictStr,
-                      ValidationInfo, field_validator, model_validator)
+                      ValidationError, ValidationInfo, field_validator, model_validator)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..params.vehicle import COEFFICIENTS
 from ..sim.missions import MAX_MISSION_POINTS
@@ -55,6 +56,13 @@ Load = _range(-MAX_LOAD, MAX_LOAD)
 Omega = _range(0.0, MAX_OMEGA)
 Name = Annotated[str, Field(strict=True, min_length=1, max_length=200)]
 Text = Annotated[str, Field(strict=True, max_length=4000)]
+
+
+def _refuse(key: str, message: str, value):
+    """Raise a validation error located at the dotted ``key`` (for checks across tables)."""
+    raise ValidationError.from_exception_data("ScenarioSpec", [InitErrorDetails(
+        type=PydanticCustomError("value_error", "{message}", {"message": message}),
+        loc=tuple(key.split(".")), input=value)])
 
 
 class _Strict(BaseModel):
@@ -281,30 +289,30 @@ class ScenarioSpec(_Strict):
     def _consistent(self):
         steps = self.duration / self.dt
         if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
-            raise ValueError(f"duration ({self.duration} s) must be a whole number (>= 1) of "
-                             f"steps dt ({self.dt} s)")
+            _refuse("duration", f"a whole number (>= 1) of steps dt = {self.dt} s", self.duration)
         if self.window is not None and not (self.window[0] + self.dt <= self.window[1]
                                             <= self.duration):
-            raise ValueError("window must be [t0, t1] with t0 + dt <= t1 <= duration")
+            _refuse("window", f"[t0, t1] with t0 + dt <= t1 <= duration ({self.duration} s)",
+                    list(self.window))
         if self.uncertainty.paper and self.plant.model != "linear":
-            raise ValueError("uncertainty.paper (eq. 5) applies to the linear plant only")
-        ratio = self.controller.period / self.dt
+            _refuse("uncertainty.paper", "false with the nonlinear plant (eq. 5 is the linear "
+                    "plant's uncertainty)", True)
+        c = self.controller
+        ratio = c.period / self.dt
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ValueError(f"controller.period ({self.controller.period} s) must be a whole "
-                             f"multiple of dt ({self.dt} s)")
-        if self.controller.period > self.duration:
-            raise ValueError(f"controller.period ({self.controller.period} s) must not exceed "
-                             f"the duration ({self.duration} s)")
+            _refuse("controller.period", f"a whole multiple of dt ({self.dt} s)", c.period)
+        if c.period > self.duration:
+            _refuse("controller.period", f"at most the duration ({self.duration} s)", c.period)
         for ch in ("w", "q", "theta", "z"):
             rate = getattr(self.sensors, ch).rate_hz
             if rate * self.dt > 1.0 + 1e-9 or 0 < rate * self.duration < 1.0:
-                raise ValueError(f"sensors.{ch}.rate_hz must be 0 (every step) or between one "
-                                 f"sample per run (1/duration = {1 / self.duration:g} Hz) and "
-                                 f"the integration rate (1/dt = {1 / self.dt:g} Hz)")
+                _refuse(f"sensors.{ch}.rate_hz", f"0 (every step) or between one sample per "
+                        f"run (1/duration = {1 / self.duration:g} Hz) and the integration rate "
+                        f"(1/dt = {1 / self.dt:g} Hz)", rate)
         m = self.mission
-        starts = {"steps": lambda: max(m.times), "ramp": lambda: m.t0,
-                  "yoyo": lambda: m.t_start}.get(m.type)
-        if starts is not None and starts() > self.duration:
-            raise ValueError(f"the mission ({m.type}) starts or steps at {starts()} s, after the "
-                             f"end of the run (duration {self.duration} s)")
+        first = {"steps": ("times", lambda: max(m.times)), "ramp": ("t0", lambda: m.t0),
+                 "yoyo": ("t_start", lambda: m.t_start)}.get(m.type)
+        if first is not None and first[1]() > self.duration:
+            _refuse(f"mission.{first[0]}", f"times within the run (<= duration, "
+                    f"{self.duration} s)", getattr(m, first[0]))
         return self
