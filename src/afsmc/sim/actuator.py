@@ -9,9 +9,11 @@ The fin angle is held over the RK4 step. Angles in radians inside; degrees only 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from ..errors import InputError
 from ..jit import njit
 
 
@@ -30,9 +32,13 @@ class Fins:
     tau: float = 0.0
 
     def __post_init__(self):
-        if not self.max_deg > 0 or not self.rate_deg_s > 0 or not self.tau >= 0:
-            raise ValueError(f"fins need max_deg > 0, rate_deg_s > 0, tau >= 0; found "
-                             f"{self.max_deg}, {self.rate_deg_s}, {self.tau}")
+        real = all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+                   for v in (self.max_deg, self.rate_deg_s, self.tau))
+        if not (real and self.max_deg > 0 and self.rate_deg_s > 0
+                and math.isfinite(self.tau) and self.tau >= 0):
+            raise InputError("<argument>", "fins", "max_deg > 0, rate_deg_s > 0 (inf: no "
+                             "limit), finite tau >= 0 s",
+                             f"{self.max_deg!r}, {self.rate_deg_s!r}, {self.tau!r}")
 
     @property
     def arrays(self) -> FinArrays:

@@ -9,12 +9,14 @@ whatever the batch size, order or number of threads. The seeds are the scenarios
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 from numba import uint64
 
+from ..errors import InputError
 from ..jit import njit
 
 CHANNELS = ("w", "q", "theta", "z")
@@ -37,10 +39,12 @@ class Sensor:
     rate_hz: float = 0.0
 
     def __post_init__(self):
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0 and math.isfinite(self.bias)
-                and math.isfinite(self.rate_hz) and self.rate_hz >= 0):
-            raise ValueError(f"sensor needs noise_std >= 0, finite bias, rate_hz >= 0; found "
-                             f"{self.noise_std}, {self.bias}, {self.rate_hz}")
+        values = (self.noise_std, self.bias, self.rate_hz)
+        if not (all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+                    and math.isfinite(v) for v in values)
+                and self.noise_std >= 0 and self.rate_hz >= 0):
+            raise InputError("<argument>", "sensor", "finite noise_std >= 0, bias, rate_hz >= 0",
+                             f"{self.noise_std!r}, {self.bias!r}, {self.rate_hz!r}")
 
 
 @dataclass(frozen=True)
