@@ -96,7 +96,10 @@ def _candidate_roots() -> list[tuple[Path, bool]]:
     if os.environ.get("NUMBA_CACHE_DIR"):
         roots.append((Path(os.environ["NUMBA_CACHE_DIR"]) / "afsmc", False))
     xdg = os.environ.get("XDG_CACHE_HOME")
-    roots.append((Path(xdg) / "afsmc" if xdg else Path.home() / ".cache" / "afsmc", False))
+    try:
+        roots.append((Path(xdg) / "afsmc" if xdg else Path.home() / ".cache" / "afsmc", False))
+    except (RuntimeError, KeyError):                 # no home folder known
+        pass
     uid = os.getuid() if hasattr(os, "getuid") else "user"
     roots.append((Path(tempfile.gettempdir()) / f"afsmc-cache-{uid}", True))
     return roots

@@ -96,7 +96,7 @@ def _check_target(out: Path, command: str, overwrite: bool, need_bytes: int) -> 
     cwd = Path.cwd().resolve()
     if resolved == cwd or resolved in cwd.parents or resolved == Path(resolved.anchor):
         raise InputError(opt, key, "a folder other than the current one or its parents",
-                         "the current folder" if target == cwd else "a parent of it")
+                         "the current folder" if resolved == cwd else "a parent of it")
     if target.exists() and not target.is_dir():
         raise InputError(opt, key, f"a folder (new, or a previous output of afsmc "
                          f"{command})", "an existing file")
