@@ -154,6 +154,9 @@ def test_parameter_sets_that_validate_also_simulate(tmp_path):
     f.write_bytes(text.encode().replace(b"REMUS", b"REMUS \xff"))
     with pytest.raises(InputError, match="UTF-8"):
         load_vehicle_params(f)
+    f.write_text("x = " + "[" * 3000 + "]" * 3000 + "\n")       # the scenario reader's guard
+    with pytest.raises(InputError, match="nested"):
+        load_vehicle_params(f)
 
 
 def test_controller_step_checks_its_inputs(design):

@@ -64,3 +64,16 @@ def read_text_file(path) -> str:
     except UnicodeDecodeError as exc:
         raise InputError(str(path), "<file>", "UTF-8 text",
                          f"a byte that is not UTF-8 at offset {exc.start}") from None
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """The TOML document in ``text``, or an InputError naming ``source``: a syntax error, or
+    nesting deeper than the parser's recursion allows."""
+    import tomllib
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, "<file>", "valid TOML", f"a syntax error ({exc})") from None
+    except RecursionError:
+        raise InputError(source, "<file>", "TOML nested at most a few hundred levels deep",
+                         "deeper nesting") from None

@@ -8,14 +8,13 @@ what was expected and what was found.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, read_text_file
+from ..errors import InputError, parse_toml, read_text_file
 
 SCHEMA_VERSION = 1
 
@@ -82,17 +81,14 @@ class VehicleParams:
     @property
     def R(self) -> np.ndarray:
         """Rigid-body plus added-mass inertia block R of eq. (3) (x_G = 0)."""
-        return np.array([[self.mass - self.Z_wdot, -self.Z_qdot],
-                         [-self.M_wdot, self.I_yy - self.M_qdot]])
+        return _inertia(vars(self), x_G=0.0)
 
     @property
     def mass_matrix(self) -> np.ndarray:
         """The heave-pitch inertia the nonlinear plant inverts (Fossen 2011, eq. (7.8)-(7.9)
         in the vertical plane): [[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot),
         I_yy - M_qdot]]. Equal to :attr:`R` when x_G = 0."""
-        mx = self.mass * self.x_G
-        return np.array([[self.mass - self.Z_wdot, -(mx + self.Z_qdot)],
-                         [-(mx + self.M_wdot), self.I_yy - self.M_qdot]])
+        return _inertia(vars(self), x_G=self.x_G)
 
     def replace(self, **changes: float) -> "VehicleParams":
         """A copy with some coefficients changed, validated like a file."""
@@ -118,11 +114,7 @@ def available_parameter_sets() -> list[str]:
 def load_vehicle_params(name_or_path: str | Path) -> VehicleParams:
     """Load a shipped parameter set by name (``"chen2019"``) or a TOML file by path."""
     text, source = _read(name_or_path)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(source, "<file>", "valid TOML", f"a syntax error ({exc})") from None
-    return _from_raw(raw, source)
+    return _from_raw(parse_toml(text, source), source)
 
 
 def _read(name_or_path: str | Path) -> tuple[str, str]:
@@ -199,13 +191,20 @@ def _check(data: dict, source: str) -> None:
     if data["Z_uu_ds"] == 0.0 and data["M_uu_ds"] == 0.0:
         raise InputError(source, "fins.Z_uu_ds / fins.M_uu_ds", "a stern plane that acts: at "
                          "least one of them non-zero", "both 0.0")
-    R = np.array([[m - data["Z_wdot"], -data["Z_qdot"]], [-data["M_wdot"], data["I_yy"] - data["M_qdot"]]])
-    mass_matrix = R - m * xg * np.array([[0.0, 1.0], [1.0, 0.0]])
     for name, matrix, formula in (
-            ("matrix R of eq. (3)", R, "[[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]"),
-            ("mass matrix of the nonlinear plant", mass_matrix,
+            ("matrix R of eq. (3)", _inertia(data, 0.0),
+             "[[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]]"),
+            ("mass matrix of the nonlinear plant", _inertia(data, xg),
              "[[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot), I_yy - M_qdot]]")):
         _check_inertia(matrix, source, name, formula)
+
+
+def _inertia(c, x_G: float) -> np.ndarray:
+    """[[m - Z_wdot, -(m x_G + Z_qdot)], [-(m x_G + M_wdot), I_yy - M_qdot]] from the
+    coefficients ``c`` (a mapping): R of eq. (3) at x_G = 0, the nonlinear plant's otherwise."""
+    mx = c["mass"] * x_G
+    return np.array([[c["mass"] - c["Z_wdot"], -(mx + c["Z_qdot"])],
+                     [-(mx + c["M_wdot"]), c["I_yy"] - c["M_qdot"]]])
 
 
 def _check_inertia(matrix: np.ndarray, source: str, name: str, formula: str) -> None:

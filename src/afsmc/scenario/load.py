@@ -1,13 +1,12 @@
 """Reading scenario files: TOML -> :class:`ScenarioSpec`, every mistake an InputError."""
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 
 from pydantic import ValidationError
 
-from ..errors import InputError, read_text_file, short_repr
+from ..errors import InputError, parse_toml, read_text_file, short_repr
 from .schema import MISSION_TYPES, ScenarioSpec
 
 
@@ -29,22 +28,10 @@ def scenario_path(name_or_path: str | Path) -> Path:
     return path
 
 
-def parse_toml(path: Path) -> dict:
-    """The TOML document of a user's file, every failure an InputError naming the file."""
-    text = read_text_file(path)
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(path), "<file>", "valid TOML", f"a syntax error ({exc})") from None
-    except RecursionError:
-        raise InputError(str(path), "<file>", "TOML nested at most a few hundred levels deep",
-                         "deeper nesting") from None
-
-
 def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
     """Parse and validate; returns the spec and the folder that relative paths refer to."""
     path = scenario_path(name_or_path)
-    raw = parse_toml(path)
+    raw = parse_toml(read_text_file(path), str(path))
     try:
         return ScenarioSpec.model_validate(raw), path.parent
     except ValidationError as exc:
