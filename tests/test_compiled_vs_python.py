@@ -40,4 +40,5 @@ def test_compiled_equals_plain_python_sea_case():
     """Nonlinear plant, fins, noisy sampled sensors, waves, yo-yo reference."""
     a, b = _run("yoyo_noise_waves", True), _run("yoyo_noise_waves", False)
     assert np.abs(a - b).max() < 1e-12
-    assert np.any(a[:, -1] != a[:, 4])           # z_meas differs from z: noise was on
+    from afsmc.sim.closed_loop import L_Z, L_ZMEAS
+    assert np.any(a[:, L_ZMEAS] != a[:, L_Z])     # z_meas differs from z: noise was on

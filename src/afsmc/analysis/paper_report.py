@@ -11,6 +11,7 @@ from ..fuzzy.paper_units import aux_unit, main_unit
 from ..outputs import write_json
 from ..sim import SimResult
 from ..scenario import Scenario
+from ..scenario.controller_specs import SLIDING_TYPES
 from .paper_setup import CASES, PUBLISHED, paper_scenario
 from .plots import plot_control_surface, plot_membership, plot_responses
 
@@ -22,8 +23,14 @@ def _pairs(z) -> list[list[float]]:
 
 
 def design_record(scenario: Scenario) -> dict:
-    """Everything design.json holds: model, transform, blocks, gains, diagnostics."""
+    """Everything design.json holds: model, transform, blocks, gains, diagnostics. For a
+    controller that is not a sliding-mode one: the model and the controller's gains."""
     model = scenario.design_model()
+    if scenario.spec.controller.type not in SLIDING_TYPES:
+        return {"U": model.U, "parameter_set": model.params.name,
+                "state": ["w", "q", "theta", "z"], "A": model.A.tolist(), "B": model.B.tolist(),
+                "open_loop_poles": _pairs(np.sort_complex(np.linalg.eigvals(model.A))),
+                "controller": scenario.controller().describe()}
     d = scenario.design()
     c = scenario.spec.controller
     rf = scenario.regular_form()

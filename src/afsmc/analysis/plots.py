@@ -16,15 +16,17 @@ from ..sim import SimResult  # noqa: E402
 
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
     """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
-    A run that diverged is drawn up to its divergence and marked."""
+    A run that diverged is drawn up to its divergence and marked. When a controller has no
+    sliding variable, the middle panel shows the pitch angle instead."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     fin_peak = 0.0
+    sliding = all("s" in res.info_names for _, res in runs)
     for label, res in runs:
         ser = res.series(0)
         if res.status[0].value != "ok":
             label = f"{label} ({res.message(0)})"
         axes[0].plot(ser["t"], ser["z"], label=label)
-        axes[1].plot(ser["t"], ser["s"], label=label)
+        axes[1].plot(ser["t"], ser["s"] if sliding else np.degrees(ser["theta"]), label=label)
         line, = axes[2].plot(ser["t"], ser["u_fin"], label=label)
         fin_peak = max(fin_peak, float(np.abs(ser["u_fin"]).max(initial=0.0)))
         if np.any(ser["u_cmd"] != ser["u_fin"]):
@@ -34,7 +36,7 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     ser = runs[0][1].series(0)
     axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
     axes[0].set_ylabel("depth z (m)")
-    axes[1].set_ylabel("sliding surface s")
+    axes[1].set_ylabel("sliding surface s" if sliding else "pitch theta (deg)")
     axes[2].set_ylabel("fin angle delta_s (rad)")
     axes[2].set_xlabel("time (s)")
     for ax, tag in zip(axes, "abc"):

@@ -13,8 +13,9 @@ from ..sim import SimResult
 from .plots import plot_responses
 
 CSV_CHUNK = 100_000
-TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "s", "u_cmd", "u_fin", "x",
-                      "theta_ref", "u_eq", "u_cr", "s_dot", "z_meas")
+#: The plant's and the reference's columns; the controller's internals follow, by name.
+TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "u_cmd", "u_fin", "x", "theta_ref",
+                      "z_meas")
 
 
 def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
@@ -22,12 +23,13 @@ def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     ser = result.series(0)
     ts = out / "timeseries.csv"
+    columns = TIMESERIES_COLUMNS + tuple(result.info_names)
     with ts.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(TIMESERIES_COLUMNS)
+        w.writerow(columns)
         n = len(ser["t"])
         for lo in range(0, n, CSV_CHUNK):       # chunks: a long log is never all Python floats
-            cols = np.column_stack([ser[c][lo:lo + CSV_CHUNK] for c in TIMESERIES_COLUMNS])
+            cols = np.column_stack([ser[c][lo:lo + CSV_CHUNK] for c in columns])
             w.writerows([format_number(v) for v in row] for row in cols.tolist())
     metrics = result.scenario_metrics(0)
     info = {"scenario": scenario.spec.name, "status": result.status[0].name.lower(),

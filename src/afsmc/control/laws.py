@@ -1,4 +1,6 @@
-"""The control laws of eqs. (11)-(14), (29)-(31) as compiled functions on arrays.
+"""The pieces the sliding-mode laws share (eqs. (6), (9), (12), (14), (29)), compiled, on arrays.
+
+Used by :mod:`.smc`, :mod:`.afsmc`, :mod:`.bl_smc` and :mod:`.stsmc`.
 
 Single input (the depth plane has one stern-plane angle): s, K, K*, B2, P are scalars here;
 the design functions keep the general matrix form. The controller sees the error state
@@ -20,7 +22,6 @@ from ..jit import njit
 from ..design import SMCDesign
 from ..fuzzy.engine import FisArrays, evaluate, scratch_size
 
-KIND_SMC, KIND_AFSMC = 0, 1
 STATE_SIZE = 5
 U_CR, S_PREV, S_DOT, STARTED, INT_Z = 0, 1, 2, 3, 4
 INFO_SIZE = 4
@@ -125,9 +126,13 @@ def filtered_s_dot(s, dt, tau, state):
     return state[S_DOT]
 
 
-def control_scratch_size(ap) -> int:
-    """Length of the scratch vector :func:`control_step` needs."""
-    return 4 + max(scratch_size(ap.main), scratch_size(ap.aux))
+#: scratch[:4] holds the error state e, scratch[4:8] x1_hat; the fuzzy units use the rest.
+SCRATCH_E, SCRATCH_X1, SCRATCH_FREE = 0, 4, 8
+
+
+def fuzzy_scratch_size(main: FisArrays, aux: FisArrays) -> int:
+    """Length of the scratch vector the AFSMC's step needs."""
+    return SCRATCH_FREE + max(scratch_size(main), scratch_size(aux))
 
 
 @njit(inline="always")
@@ -142,35 +147,39 @@ def fuzzy_rate(ap, B2, s, s_dot, scratch):
 
 
 @njit(inline="always")
-def control_step(kind, sa, ap, e, dt, state, info, scratch):
-    """One control update: returns u = u_cr + u_eq (eq. (11)); SMC: eq. (30), AFSMC: eq. (31).
-
-    ``state`` (length STATE_SIZE) is updated in place; ``scratch`` is a work vector of length
-    ``control_scratch_size(ap)`` (nothing is allocated); ``info`` receives s, u_eq, u_cr and
-    s_dot (the filtered s_dot is computed for both laws so that it can be logged; only the
-    AFSMC uses it). For the AFSMC, u uses u_cr(k) and u_cr(k+1) = u_cr(k) + dt u_cr'(k)
-    (forward Euler of the integral in eq. (29)), held while saturated (``AfsmcGains.u_limit``);
-    with integral action the depth integral is held likewise.
-    """
-    x1 = scratch[:4]
+def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state, scratch):
+    """The error state e = y - [0, 0, theta_ref, z_ref] (into scratch[:4]), the sliding
+    variable s (eqs. (6), (9)), the equivalent control u_eq (eq. (12)) and the filtered s_dot
+    (reading R11; updates ``state``). Returns (s, u_eq, s_dot); x1_hat is left in
+    scratch[4:8]."""
+    e = scratch[SCRATCH_E:SCRATCH_E + 4]
+    e[0] = y[0]
+    e[1] = y[1]
+    e[2] = y[2] - theta_ref
+    e[3] = y[3] - z_ref
+    x1 = scratch[SCRATCH_X1:SCRATCH_X1 + 4]
     s = sliding_variable(sa, e, state[INT_Z], x1)
     u_eq = equivalent_control(sa, x1, s)
-    s_dot = filtered_s_dot(s, dt, ap.gains.tau_sdot, state)
-    if kind == KIND_SMC:
-        u_cr = robust_control(sa, s)
-    else:
-        u_cr = state[U_CR]
-        rate = fuzzy_rate(ap, sa.B2, s, s_dot, scratch[4:])
-        u = u_cr + u_eq
-        if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
-            rate = 0.0                                   # anti-windup: hold the integral
-        state[U_CR] = u_cr + dt * rate
-    if sa.M.shape[0] == 5:
-        u = u_cr + u_eq
-        if not (abs(u) >= ap.gains.u_limit):             # anti-windup for the depth integral
-            state[INT_Z] += dt * e[3]
+    s_dot = filtered_s_dot(s, dt, tau, state)
+    return s, u_eq, s_dot
+
+
+@njit(inline="always")
+def integrate_depth_error(sa, u, u_limit, dt, e_z, state):
+    """With integral action (n = 5): zeta <- zeta + dt (z - z_ref), held while |u| >= u_limit
+    (anti-windup by conditional integration)."""
+    if sa.M.shape[0] == 5 and not (abs(u) >= u_limit):
+        state[INT_Z] += dt * e_z
+
+
+@njit(inline="always")
+def log_sliding(info, s, u_eq, u_cr, s_dot):
+    """info = [s, u_eq, u_cr, s_dot] (the names in SLIDING_INFO)."""
     info[INFO_S] = s
     info[INFO_U_EQ] = u_eq
     info[INFO_U_CR] = u_cr
     info[INFO_S_DOT] = s_dot
-    return u_cr + u_eq
+
+
+#: The logged internals of every sliding-mode law.
+SLIDING_INFO = ("s", "u_eq", "u_cr", "s_dot")

@@ -1,8 +1,14 @@
 """Layer 2: pure design functions. Each returns its diagnostics (poles, residuals)."""
+from .adrc import ADRCDesign, adrc_design
 from .integral import augment_with_integral
+from .lqr import LQRDesign, lqr_design
+from .pid import PIDDesign, pid_design
 from .regular_form import RegularForm, paper_transform, qr_transform, regular_form
 from .smc import SMCDesign, smc_design, solve_riccati
+from .super_twisting import SuperTwistingGains, super_twisting_gains
 from .surface import SlidingSurface, sliding_surface
 
-__all__ = ["augment_with_integral", "RegularForm", "paper_transform", "qr_transform", "regular_form", "SlidingSurface",
-           "sliding_surface", "SMCDesign", "smc_design", "solve_riccati"]
+__all__ = ["ADRCDesign", "adrc_design", "augment_with_integral", "LQRDesign", "lqr_design",
+           "PIDDesign", "pid_design", "RegularForm", "paper_transform", "qr_transform",
+           "regular_form", "SlidingSurface", "sliding_surface", "SMCDesign", "smc_design",
+           "solve_riccati", "SuperTwistingGains", "super_twisting_gains"]

@@ -7,16 +7,24 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control import AFSMC, SMC, AfsmcGains
-from ..design import (RegularForm, SMCDesign, augment_with_integral, regular_form,
-                      sliding_surface, smc_design)
-from ..errors import DesignError, InputError
+from pydantic import TypeAdapter
+
+from ..control import Controller
+from ..design import RegularForm, SMCDesign
+from ..errors import InputError
 from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
                       no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
+from .controller_specs import CONTROLLER_TYPES, SLIDING_TYPES, ControllerSpec, _SlidingBase
 from .load import load_scenario
+
+#: The sliding surface a comparison flies a sliding-mode law on when the scenario's own
+#: controller is not a sliding-mode one: the re-designed surface of
+#: nonlinear_step_remedies.toml (integral action, poles -0.5 ... -0.8, Householder transform).
+SLIDING_PRESET = {"transform": "qr", "integral_action": True,
+                  "poles": [-0.5, -0.6, -0.7, -0.8]}
 from .schema import ScenarioSpec
 
 
@@ -76,43 +84,54 @@ class Scenario:
             NonlinearModel(params, U)
 
     # -- controller ------------------------------------------------------------------
-    def regular_form(self) -> RegularForm:
-        """Eqs. (6)-(7) for the design model (augmented with the depth integral if asked)."""
+    def _sliding_spec(self):
         c = self.spec.controller
-        model = self.design_model()
-        A, B = model.A, model.B
-        if c.integral_action:
-            A, B = augment_with_integral(A, B)
-        return regular_form(A, B, c.transform)
+        if not isinstance(c, _SlidingBase):
+            raise InputError(self.source, "controller.type", "a sliding-mode controller (" +
+                             ", ".join(SLIDING_TYPES) + ") for a sliding-mode design", c.type)
+        return c
+
+    def regular_form(self) -> RegularForm:
+        """Eqs. (6)-(7) for the design model (augmented with the depth integral if asked);
+        sliding-mode controllers only."""
+        return self._sliding_spec().regular_form(self.design_model())
 
     def design(self) -> SMCDesign:
-        """The SMC design of eqs. (6)-(15); an impossible one is refused naming the key."""
-        c = self.spec.controller
-        try:
-            rf = self.regular_form()
-        except DesignError as exc:
-            raise InputError(self.source, "controller.transform", "a transform that puts the "
-                             "design model in regular form (eqs. 6-7)", str(exc)) from None
-        key = "controller.C1" if c.C1 is not None else "controller.poles"
-        try:
-            surface = (sliding_surface(rf, C1=np.array(c.C1)) if c.C1 is not None
-                       else sliding_surface(rf, poles=c.poles))
-        except (DesignError, ValueError) as exc:
-            raise InputError(self.source, key, "a sliding surface (eq. 9) whose sliding-mode "
-                             "poles are all in the open left half-plane", str(exc)) from None
-        try:
-            return smc_design(rf, surface, c.K_star, c.Q, c.rho, c.sigma, c.r_D2)
-        except DesignError as exc:
-            raise InputError(self.source, "controller", "a feasible SMC design (eqs. 10-15)",
-                             str(exc)) from None
+        """The SMC design of eqs. (6)-(15) of a sliding-mode ``[controller]``; an impossible
+        one is refused naming the key."""
+        return self._sliding_spec().design(self.design_model(), self.source, "controller")
 
-    def controller(self, design: SMCDesign | None = None):
-        c = self.spec.controller
-        design = design or self.design()
-        limit = math.radians(self.spec.fins.max_deg) if c.anti_windup else math.inf
-        if c.type == "smc":
-            return SMC(design, c.period, u_limit=limit)
-        return AFSMC(design, c.period, AfsmcGains(**c.afsmc.model_dump(), u_limit=limit))
+    def controller(self) -> Controller:
+        """The controller of the ``[controller]`` table."""
+        return self.spec.controller.build(self, "controller")
+
+    def controller_named(self, name: str) -> tuple[Controller, str]:
+        """The controller of type ``name`` for a comparison, and where its gains come from:
+        ``[controllers.NAME]`` if the file has it, else ``[controller]`` if that is of this
+        type, else the type's preset (sliding-mode types on the ``[controller]`` surface
+        when that is a sliding-mode one; period and anti_windup from ``[controller]``)."""
+        if name not in CONTROLLER_TYPES:
+            raise InputError("--controllers", "", "names from " + ", ".join(CONTROLLER_TYPES),
+                             repr(name))
+        if name in self.spec.controllers:
+            return (self.spec.controllers[name].build(self, f"controllers.{name}"),
+                    f"[controllers.{name}]")
+        base = self.spec.controller
+        if base.type == name:
+            return self.controller(), "[controller]"
+        common = {"type": name, "period": base.period, "anti_windup": base.anti_windup}
+        if name in SLIDING_TYPES:
+            if isinstance(base, _SlidingBase):
+                keys, where = {**base.surface_keys(), **common}, \
+                    "[controller] surface, type defaults"
+            else:
+                keys, where = {**SLIDING_PRESET, **common}, "sliding-mode preset"
+        else:
+            keys, where = common, "preset"
+            if name == "pid":
+                where = "preset fossen_remus100"
+        spec = TypeAdapter(ControllerSpec).validate_python(keys)
+        return spec.build(self, f"controllers.{name}"), where
 
     # -- environment -----------------------------------------------------------------
     # The spec tables use the field names of the core dataclasses: build them by keyword.

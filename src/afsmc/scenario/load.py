@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import InputError, parse_toml, read_text_file, short_repr
+from .controller_specs import CONTROLLER_TYPES
 from .schema import MISSION_TYPES, ScenarioSpec
 
 
@@ -49,6 +50,9 @@ def _input_error(source: str, exc: ValidationError) -> InputError:
         if part == "[key]" or part.endswith("Mission") or (loc == ["mission"] and
                                                            part in MISSION_TYPES):
             continue
+        if part in CONTROLLER_TYPES and (loc == ["controller"] or (
+                len(loc) == 2 and loc[0] == "controllers")):
+            continue                           # the controller union's tag
         loc.append(part)
     key = ".".join(loc) or "<top level>"
     kind = err["type"]

@@ -18,44 +18,10 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..params.vehicle import COEFFICIENTS
 from ..sim.missions import MAX_MISSION_POINTS
-
-
-def _range(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
-           hi_open: bool = False, inf: bool = False):
-    """A strict float in [lo, hi] (open ends as asked); ``inf``: +inf allowed too, meaning
-    "no limit". NaN never passes."""
-    bounds = {("gt" if lo_open else "ge"): lo} if lo is not None else {}
-    if inf:
-        def upper(v: float) -> float:
-            if hi is not None and not (v == math.inf or (v < hi if hi_open else v <= hi)):
-                raise ValueError(f"a number {'<' if hi_open else '<='} {hi:g}, or inf")
-            return v
-        return Annotated[float, Field(strict=True, **bounds), AfterValidator(upper)]
-    if hi is not None:
-        bounds["lt" if hi_open else "le"] = hi
-    return Annotated[float, Field(strict=True, allow_inf_nan=False, **bounds)]
-
-
-#: The ranges (documented in docs/scenarios.md). Magnitudes: forces in N, moments in N m.
-MAX_SPEED, MIN_SPEED = 20.0, 0.05          # m/s
-MAX_HS, MIN_TP, MAX_TP = 30.0, 0.5, 40.0   # m, s
-MAX_DEPTH = 1e4                            # m (the simulator's divergence bound)
-MAX_TIME = 1e8                             # s (about three years)
-MIN_DT, MAX_DT = 1e-6, 1.0                 # s
-MAX_GAIN = 1e6
-MAX_LOAD = 1e6                             # N, N m
-MAX_OMEGA = 1e3                            # rad/s
-MAX_SEED = 2**63 - 1
-
-Depth = _range(-MAX_DEPTH, MAX_DEPTH)
-Time = _range(0.0, MAX_TIME)
-Gain = _range(0.0, MAX_GAIN, lo_open=True)
-NonNegGain = _range(0.0, MAX_GAIN)
-NegativeGain = _range(-MAX_GAIN, 0.0, hi_open=True)
-Load = _range(-MAX_LOAD, MAX_LOAD)
-Omega = _range(0.0, MAX_OMEGA)
-Name = Annotated[str, Field(strict=True, min_length=1, max_length=200)]
-Text = Annotated[str, Field(strict=True, max_length=4000)]
+from .controller_specs import CONTROLLER_TYPES, SLIDING_TYPES, SURFACE_KEYS, ControllerSpec
+from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_LOAD, MAX_OMEGA, MAX_SEED, MAX_SPEED,
+                     MAX_TIME, MAX_TP, MIN_DT, MIN_SPEED, MIN_TP, Depth, Gain, Load, Name,
+                     NegativeGain, NonNegGain, Omega, Text, Time, _range)
 
 
 def _refuse(key: str, message: str, value):
@@ -106,54 +72,6 @@ class UncertaintySpec(_Strict):
     paper: StrictBool = False
     coefficient_pct: dict[Literal[COEFFICIENTS],  # type: ignore[valid-type]
                           Annotated[float, Field(strict=True, gt=-100, lt=100)]] = {}
-
-
-class AfsmcSpec(_Strict):
-    k1: Gain = 1.5
-    k2: Gain = 1.0
-    k3: Gain = 30.0
-    a1: Gain = 1.0
-    a2: Gain = 2.0
-    tau_sdot: _range(0.0, 1e3, lo_open=True) = 0.02
-
-
-class ControllerSpec(_Strict):
-    """``transform`` is required: the fitted "paper" M (reading R5) or the Householder "qr"."""
-
-    type: Literal["smc", "afsmc"]
-    transform: Literal["paper", "qr"]
-    integral_action: StrictBool = False
-    C1: list[_range(-MAX_GAIN, MAX_GAIN)] | None = None
-    poles: list[NegativeGain] | None = None
-    K_star: NegativeGain = -1.0
-    Q: Gain = 2.3
-    rho: NonNegGain = 1.0
-    sigma: Gain = 1.5
-    r_D2: Gain = 0.8
-    period: _range(MIN_DT, MAX_TIME) = 1e-3
-    anti_windup: StrictBool = False
-    afsmc: AfsmcSpec = AfsmcSpec()
-
-    @field_validator("C1", "poles")
-    @classmethod
-    def _surface_size(cls, v, info: ValidationInfo):
-        if v is None:
-            return v
-        integral = info.data.get("integral_action", False)
-        n = 5 if integral else 4
-        what = "values" if info.field_name == "C1" else "poles"
-        if len(v) != n - 1:
-            raise ValueError(f"{n - 1} {what} for a {n}-state design"
-                             f"{' (with integral action)' if integral else ''}, not {len(v)}")
-        if info.field_name == "poles" and len(set(v)) != len(v):
-            raise ValueError("distinct poles (a single fin places each real pole once)")
-        return v
-
-    @model_validator(mode="after")
-    def _surface(self):
-        if (self.C1 is None) == (self.poles is None):
-            raise ValueError("give exactly one of C1 and poles (real sliding-mode poles)")
-        return self
 
 
 class FinSpec(_Strict):
@@ -280,10 +198,41 @@ class ScenarioSpec(_Strict):
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec
+    controllers: dict[Literal[CONTROLLER_TYPES], ControllerSpec] = {}  # type: ignore[valid-type]
     fins: FinSpec = FinSpec()
     sensors: SensorsSpec = SensorsSpec()
     disturbance: DisturbanceSpec = DisturbanceSpec()
     mission: MissionSpec = ConstantMission(type="constant", depth=0.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _controller_types(cls, data):
+        """In ``[controllers.NAME]`` the type is NAME: filled in when absent, refused when
+        another type is given. Every entry takes ``period`` and ``anti_windup`` from
+        ``[controller]`` unless it gives them (one sample period for a comparison); a
+        sliding-mode entry that gives neither C1 nor poles takes the whole surface (transform,
+        C1 or poles, K_star, ...) from a sliding-mode ``[controller]``."""
+        table = data.get("controllers") if isinstance(data, dict) else None
+        base = data.get("controller") if isinstance(data, dict) else None
+        base_sliding = isinstance(base, dict) and base.get("type") in SLIDING_TYPES
+        if isinstance(table, dict):
+            filled = {}
+            for name, entry in table.items():
+                if isinstance(entry, dict):
+                    given = entry.get("type", name)
+                    if given != name:
+                        _refuse(f"controllers.{name}.type", f"'{name}' (the table's name) or "
+                                "nothing", given)
+                    entry = {**entry, "type": name}
+                    keys = ("period", "anti_windup")
+                    if name in SLIDING_TYPES and base_sliding and \
+                            "C1" not in entry and "poles" not in entry:
+                        keys = SURFACE_KEYS
+                    if isinstance(base, dict):
+                        entry = {**{k: base[k] for k in keys if k in base}, **entry}
+                filled[name] = entry
+            data = {**data, "controllers": filled}
+        return data
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -297,12 +246,14 @@ class ScenarioSpec(_Strict):
         if self.uncertainty.paper and self.plant.model != "linear":
             _refuse("uncertainty.paper", "false with the nonlinear plant (eq. 5 is the linear "
                     "plant's uncertainty)", True)
-        c = self.controller
-        ratio = c.period / self.dt
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            _refuse("controller.period", f"a whole multiple of dt ({self.dt} s)", c.period)
-        if c.period > self.duration:
-            _refuse("controller.period", f"at most the duration ({self.duration} s)", c.period)
+        tables = [("controller", self.controller)] + [
+            (f"controllers.{name}", c) for name, c in self.controllers.items()]
+        for key, c in tables:
+            ratio = c.period / self.dt
+            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                _refuse(f"{key}.period", f"a whole multiple of dt ({self.dt} s)", c.period)
+            if c.period > self.duration:
+                _refuse(f"{key}.period", f"at most the duration ({self.duration} s)", c.period)
         for ch in ("w", "q", "theta", "z"):
             rate = getattr(self.sensors, ch).rate_hz
             if rate * self.dt > 1.0 + 1e-9 or 0 < rate * self.duration < 1.0:

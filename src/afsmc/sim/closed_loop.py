@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ..jit import njit
+from ..jit import njit, notice
 
-from ..control import laws
+from ..control.contract import INFO_SIZE, law_step
 from .actuator import fin_update
 from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
@@ -29,28 +29,36 @@ from .sensors import measure
 STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED = 0, 1, 2, 3, 4
 #: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
 STOP_CHECK_EVERY = 1024
-LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "s", "u_cmd", "u_fin",
-               "u_eq", "u_cr", "s_dot", "z_meas")
-(L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_S, L_UCMD, L_UFIN, L_UEQ, L_UCR, L_SDOT,
- L_ZMEAS) = range(len(LOG_COLUMNS))
+#: Logged columns; ``info0..3`` are the controller's internals (their names: the controller's
+#: ``info_names``, applied by :meth:`afsmc.sim.SimResult.series`).
+LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "u_cmd", "u_fin",
+               "z_meas") + tuple(f"info{k}" for k in range(INFO_SIZE))
+(L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_UCMD, L_UFIN, L_ZMEAS,
+ L_INFO) = range(len(LOG_COLUMNS) - INFO_SIZE + 1)
 # workspace rows (one vector each)
-W_X, W_MEAS, W_E, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF = range(13)
+W_X, W_MEAS, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF = range(12)
+N_ROWS = 12
 
 
-def workspace(ap) -> np.ndarray:
-    """A workspace for :func:`run_one` (one per thread) for the controller arrays ``ap``."""
-    return np.zeros((13, max(ACC_SIZE, N_STATE, laws.STATE_SIZE, laws.control_scratch_size(ap))))
+def workspace(controller) -> np.ndarray:
+    """A workspace for :func:`run_one` (one per thread) for ``controller``."""
+    width = max(ACC_SIZE, N_STATE, INFO_SIZE, controller.state_size, controller.scratch_size)
+    return np.zeros((N_ROWS, width))
 
 
-@njit(_nrt=False)
-def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
+@njit(inline="always")
+def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
             ratio, log_every, t0, t1, bound, max_pitch, log, metrics, stop, work):
-    """Simulate scenario i; returns (status, time of divergence or -1, samples logged).
+    """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
+    resolved from their type: :func:`afsmc.control.contract.law_step`) starting from its state
+    ``state0``; returns (status, time of divergence or -1, samples logged).
     ``stop[0] != 0`` (set by another thread, e.g. on Ctrl-C) ends the run within
     ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED."""
     work[:, :] = 0.0
-    x, meas, e, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_E, :4], work[W_CTRL]
-    state, info = work[W_STATE, :laws.STATE_SIZE], work[W_INFO, :laws.INFO_SIZE]
+    x, meas, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL]
+    state, info = work[W_STATE, :state0.shape[0]], work[W_INFO, :INFO_SIZE]
+    for r in range(state0.shape[0]):
+        state[r] = state0[r]
     k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
         work[W_K4, :N_STATE]
     xs, acc, rstate = work[W_XS, :N_STATE], work[W_ACC, :ACC_SIZE], work[W_REF, :2]
@@ -78,13 +86,12 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
         z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
         th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
         if k % ratio == 0:
-            e[0], e[1], e[2], e[3] = meas[0], meas[1], meas[2] - th_ref, meas[3] - z_ref
-            u_cmd = laws.control_step(kind, sa, ap, e, dt_c, state, info, scratch)
+            u_cmd = law_step(cp, meas, z_ref, th_ref, dt_c, state, info, scratch)
             if not math.isfinite(u_cmd):
                 status, t_div = STATUS_NONFINITE, t
                 break
         delta = fin_update(delta, u_cmd, dt, fin)
-        metrics_update(acc, t, dt, z_ref - x[3], info[laws.INFO_S], delta, t0, t1)
+        metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, t0, t1)
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
             j = n_logged
             log[j, L_T] = t
@@ -92,13 +99,11 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
                 log[j, L_W + r] = x[r]
             log[j, L_ZREF] = z_ref
             log[j, L_THREF] = th_ref
-            log[j, L_S] = info[laws.INFO_S]
             log[j, L_UCMD] = u_cmd
             log[j, L_UFIN] = delta
-            log[j, L_UEQ] = info[laws.INFO_U_EQ]
-            log[j, L_UCR] = info[laws.INFO_U_CR]
-            log[j, L_SDOT] = info[laws.INFO_S_DOT]
             log[j, L_ZMEAS] = meas[3]
+            for r in range(INFO_SIZE):
+                log[j, L_INFO + r] = info[r]
             n_logged += 1
         if k == n_steps:
             break
@@ -118,16 +123,40 @@ def run_one(i, plant, kind, sa, ap, fin, sensors, seed, mission, z_offset, x0, n
 
 
 @njit(nogil=True, _nrt=False)
-def run_batch(lo, hi, plant, kind, sa, ap, fin, sensors, seeds, mission, z_offset, x0, n_steps,
+def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, log_every, t0, t1, bound, max_pitch, logs, metrics, status, t_div,
               n_logged, stop, work):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
     workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
-    several cores."""
+    several cores. Compiled once per (controller parameter type, plant batch type)."""
     for i in range(lo, hi):
-        st, td, nl = run_one(i, plant, kind, sa, ap, fin, sensors, seeds[i], mission,
+        st, td, nl = run_one(i, plant, cp, state0, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
                              max_pitch, logs[i], metrics[i], stop, work)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl
+
+
+_uncached_kernel = None
+
+
+def kernel_for(controller):
+    """The batch kernel for ``controller``: :func:`run_batch`, disk-cached with the package,
+    when the controller's law is part of afsmc; else (a law in the user's own module, whose
+    edits the package's cache key cannot see) the same kernel compiled in memory only."""
+    law = controller.law
+    module = getattr(getattr(law, "py_func", law), "__module__", "") or ""
+    if module == "afsmc" or module.startswith("afsmc."):
+        return run_batch
+    global _uncached_kernel
+    if _uncached_kernel is None:
+        from numba.core.dispatcher import Dispatcher
+        if isinstance(run_batch, Dispatcher):
+            import numba
+            _uncached_kernel = numba.njit(nogil=True, _nrt=False)(run_batch.py_func)
+            notice(f"a controller law from {module or 'outside afsmc'} is compiled in memory "
+                   "for each process (the disk cache covers afsmc's own laws)")
+        else:
+            _uncached_kernel = run_batch
+    return _uncached_kernel

@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..control.controllers import _SlidingController
+from ..control.contract import INFO_SIZE, Controller
 from ..errors import InputError
 from ..models import Disturbance, LinearModel, NonlinearModel, Uncertainty, no_uncertainty
 from ..params import VehicleParams
@@ -55,6 +55,8 @@ class SimResult:
     log : ndarray or None  (n, samples, len(LOG_COLUMNS)); rows past ``n_logged`` are unused
     n_logged : ndarray     logged samples per scenario (fewer if it diverged)
     window : (t0, t1)      window of E_z, E_u, E_s
+    controller : str       the controller's name (``Controller.name``)
+    info_names : tuple of str   names of the controller's logged internals (``series`` keys)
     """
 
     status: tuple[RunStatus, ...]
@@ -63,6 +65,8 @@ class SimResult:
     log: np.ndarray | None
     n_logged: np.ndarray
     window: tuple[float, float]
+    controller: str = ""
+    info_names: tuple[str, ...] = ()
 
     @property
     def ok(self) -> np.ndarray:
@@ -73,17 +77,22 @@ class SimResult:
         return st.value if st is RunStatus.OK else f"{st.value} at t = {self.t_diverged[i]:.4f} s"
 
     def series(self, i: int = 0) -> dict[str, np.ndarray]:
-        """Logged columns of scenario i, up to divergence if it diverged."""
+        """Logged columns of scenario i, up to divergence if it diverged: the plant's and the
+        reference's (``cl.LOG_COLUMNS``) and the controller's internals by their names."""
         if self.log is None:
             raise ValueError("this run was simulated with log=False")
         rows = self.log[i, : self.n_logged[i]]
-        return {name: rows[:, k] for k, name in enumerate(cl.LOG_COLUMNS)}
+        out = {name: rows[:, k] for k, name in enumerate(cl.LOG_COLUMNS[:cl.L_INFO])}
+        for k, name in enumerate(self.info_names):
+            out[name] = rows[:, cl.L_INFO + k]
+        return out
 
     def scenario_metrics(self, i: int = 0) -> dict[str, float]:
         return {k: float(v[i]) for k, v in self.metrics.items()}
 
 
-def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
+def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
+                  args: tuple) -> None:
     """Run the compiled kernel over contiguous slices of the batch, one daemon thread each (the
     kernel releases the GIL). Results do not depend on the number of workers. The calling
     thread only waits, so Ctrl-C reaches it at once: it raises the kernel's stop flag, the
@@ -95,7 +104,7 @@ def _run_threaded(n: int, workers: int | None, args: tuple) -> None:
 
     def work(lo: int, hi: int) -> None:
         try:
-            cl.run_batch(lo, hi, *args, stop, cl.workspace(args[3]))
+            kernel(lo, hi, *args, stop, cl.workspace(controller))
         except BaseException as exc:    # noqa: BLE001 - re-raised in the calling thread
             errors.append(exc)
 
@@ -201,7 +210,7 @@ def _per_scenario(value, n, default, cls, key):
     return items
 
 
-def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController, x0,
+def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              z_ref=0.0, uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, *,
              disturbance: Disturbance | Sequence[Disturbance] | None = None,
              params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
@@ -244,9 +253,12 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     KeyboardInterrupt
         on Ctrl-C, within a few milliseconds of simulated work per thread.
     """
-    if not isinstance(controller, _SlidingController):
-        raise InputError("<argument>", "controller", "an afsmc controller (SMC or AFSMC)",
-                         type(controller).__name__)
+    if not isinstance(controller, Controller):
+        raise InputError("<argument>", "controller", "an afsmc.control.Controller (SMC, AFSMC, "
+                         "PID, LQR, ...)", type(controller).__name__)
+    if len(controller.info_names) > INFO_SIZE:
+        raise InputError("<argument>", "controller.info_names", f"at most {INFO_SIZE} names",
+                         repr(controller.info_names))
     if not isinstance(model, (LinearModel, NonlinearModel)):
         raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
                          type(model).__name__)
@@ -301,12 +313,18 @@ def simulate(model: LinearModel | NonlinearModel, controller: _SlidingController
     status = np.empty(n, dtype=np.int64)
     t_div = np.empty(n)
     n_logged = np.empty(n, dtype=np.int64)
-    sa, ap = controller.arrays
-    args = (plant, int(controller.kind), sa, ap, fins.arrays, sens, seed_arr, mission.arrays(), zr,
+    state0 = np.ascontiguousarray(controller.init(), dtype=float)
+    if state0.shape != (controller.state_size,):
+        raise InputError("<argument>", "controller.init()", f"{controller.state_size} numbers",
+                         f"shape {state0.shape}")
+    args = (plant, controller.params, state0, fins.arrays, sens, seed_arr, mission.arrays(), zr,
             x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound),
             math.radians(max_pitch_deg), logs, metrics, status, t_div, n_logged)
-    _run_threaded(n, workers, args)
+    _run_threaded(n, workers, cl.kernel_for(controller), controller, args)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
-    return SimResult(st, t_div, {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)},
-                     logs if log else None, n_logged, (t0, t1))
+    metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}
+    if not controller.sliding_variable:
+        metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
+    return SimResult(st, t_div, metric_arrays, logs if log else None, n_logged, (t0, t1),
+                     controller.name, tuple(controller.info_names))

@@ -1,0 +1,231 @@
+"""The controller contract: every depth law is one compiled step of one shape, and a noun.
+
+The compiled step of a law (a numba function, registered for its parameter type with
+:func:`register_law`)::
+
+    u = step(p, y, z_ref, theta_ref, dt, state, info, scratch)
+
+p          the law's parameters: a NamedTuple of floats and arrays, one class per law
+y          the measured state [w, q, theta, z] (4,), SI units and radians
+z_ref      depth reference (m, positive down); theta_ref: pitch reference (rad) that goes
+           with the reference's depth rate, -asin(z_ref' / U) (0 for a constant depth)
+dt         the controller period (s): the step is called once per period
+state      the law's state vector (``state_size`` floats), updated in place
+info       ``INFO_SIZE`` floats: the law's logged internals (names in ``info_names``)
+scratch    a work vector of ``scratch_size`` floats (the law allocates nothing)
+u          the fin command (rad), before the fins' saturation, rate limit and lag
+
+The simulator's kernel calls :func:`law_step`, which numba resolves at compile time from the
+*type* of ``p`` to the registered step: the kernel is specialised per controller (no integer
+dispatch) and a new law never touches it. The Python noun (a :class:`Controller`) gives the
+same step to a user's own loop: ``state = ctrl.init()``, ``u, state, info = ctrl.step(...)``.
+
+Adding a controller: docs/adding-a-controller.md.
+"""
+from __future__ import annotations
+
+import abc
+import math
+import numbers
+from typing import Callable, ClassVar, NamedTuple
+
+import numpy as np
+from numba.extending import overload
+
+from ..errors import InputError
+
+#: Logged internals per law (unused slots are 0 and not reported).
+INFO_SIZE = 4
+
+_LAWS: dict[type, Callable] = {}
+
+
+def register_law(params_type: type):
+    """Register the compiled ``step`` of the law whose parameters are ``params_type`` (a
+    NamedTuple class used by no other law). Use as a decorator above ``@njit``."""
+    if not (isinstance(params_type, type) and issubclass(params_type, tuple)
+            and hasattr(params_type, "_fields")):
+        raise TypeError(f"register_law needs a NamedTuple class, not {params_type!r}")
+
+    def decorate(step):
+        if params_type in _LAWS and _LAWS[params_type] is not step:
+            raise ValueError(f"{params_type.__name__} already has a law "
+                             f"({_LAWS[params_type]!r})")
+        _LAWS[params_type] = step
+        return step
+    return decorate
+
+
+def registered_law(params) -> Callable:
+    """The compiled step registered for the type of ``params``."""
+    try:
+        return _LAWS[type(params)]
+    except KeyError:
+        raise TypeError(f"no law is registered for {type(params).__name__}") from None
+
+
+def law_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """One update of the law registered for ``type(p)`` (see the module docstring).
+
+    In compiled code, numba replaces this call by the registered step at compile time; in
+    Python (and under NUMBA_DISABLE_JIT) it looks the step up and calls it."""
+    return registered_law(p)(p, y, z_ref, theta_ref, dt, state, info, scratch)
+
+
+@overload(law_step, inline="always")
+def _law_step_typed(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    impl = _LAWS.get(getattr(p, "instance_class", None))
+    if impl is None:
+        return None
+
+    def call(p, y, z_ref, theta_ref, dt, state, info, scratch):
+        return impl(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    return call
+
+
+class StepInfo:
+    """The logged internals of one control update, by name (``info.s``, ``info["s"]``)."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, names: tuple[str, ...], values) -> None:
+        object.__setattr__(self, "_values", dict(zip(names, map(float, values))))
+
+    def __getattr__(self, name: str) -> float:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __getitem__(self, name: str) -> float:
+        return self._values[name]
+
+    def __setattr__(self, name, value):
+        raise AttributeError("StepInfo is read-only")
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self._values)
+
+    def __repr__(self) -> str:
+        return "StepInfo(" + ", ".join(f"{k}={v:.6g}" for k, v in self._values.items()) + ")"
+
+
+class Controller(abc.ABC):
+    """A depth controller: a compiled law and its parameters, with explicit state.
+
+    Subclasses set the class attributes ``name`` (the scenario file's ``controller.type``),
+    ``info_names`` (at most ``INFO_SIZE`` names of the logged internals) and
+    ``sliding_variable`` (True when ``info[0]`` is a sliding variable s, which E_s of
+    eq. (32) measures), and provide ``dt``, ``params`` (the law's NamedTuple), ``state_size``
+    and ``scratch_size``. ``init`` and ``step`` are the same for every law.
+    """
+
+    name: ClassVar[str]
+    info_names: ClassVar[tuple[str, ...]]
+    sliding_variable: ClassVar[bool] = False
+
+    @property
+    @abc.abstractmethod
+    def dt(self) -> float:
+        """Controller period (s)."""
+
+    @property
+    @abc.abstractmethod
+    def params(self) -> NamedTuple:
+        """The law's parameters for compiled code (a registered NamedTuple)."""
+
+    @property
+    @abc.abstractmethod
+    def state_size(self) -> int:
+        """Length of the state vector."""
+
+    @property
+    def scratch_size(self) -> int:
+        """Length of the work vector the compiled step needs."""
+        return 8
+
+    @property
+    def law(self) -> Callable:
+        """The compiled step (see the module docstring)."""
+        return registered_law(self.params)
+
+    def init(self) -> np.ndarray:
+        """The initial state (zeros unless a law says otherwise: every law starts its
+        filters and observers from its first measurement)."""
+        return np.zeros(self.state_size)
+
+    def step(self, x, z_ref: float, state: np.ndarray, theta_ref: float = 0.0):
+        """One control update from the measured state x = [w, q, theta, z] (SI, radians) and
+        the references (``theta_ref`` goes with a depth rate: -asin(dz_ref/dt / U)).
+
+        Returns ``(u, new_state, info)``: the fin command (rad, before the fins), the new
+        state and a :class:`StepInfo`; ``state`` is not modified.
+
+        Raises
+        ------
+        InputError
+            if ``x`` is not 4 (or 5: [w, q, theta, z, x_n]) numbers, ``state`` is not a vector
+            of ``state_size`` numbers from :meth:`init` / an earlier step, or any input is not
+            finite. A non-finite sample (a sensor dropout) is refused, never absorbed: the
+            controller state stays as it was, so the caller can hold the last command, skip the
+            sample and carry on with the same ``state``.
+        """
+        y = finite_vector(x, (4, 5), "x", "measured [w, q, theta, z]")[:4].copy()
+        new = finite_vector(state, (self.state_size,), "state",
+                            "the controller state from init() or a previous step()").copy()
+        for key, value in (("z_ref", z_ref), ("theta_ref", theta_ref)):
+            if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
+                    and math.isfinite(value)):
+                raise InputError("<argument>", key, "a finite number", repr(value))
+        info = np.zeros(INFO_SIZE)
+        scratch = np.zeros(self.scratch_size)
+        u = law_step(self.params, y, float(z_ref), float(theta_ref), float(self.dt), new, info,
+                     scratch)
+        return float(u), new, StepInfo(self.info_names, info[:len(self.info_names)])
+
+    def describe(self) -> dict:
+        """Name, period and the parameters as plain numbers (for reports)."""
+        return {"type": self.name, "period": self.dt, **self.gains_record()}
+
+    def gains_record(self) -> dict:
+        """The law's gains as plain numbers (subclasses override with their own names)."""
+        return {}
+
+
+def check_period(dt) -> float:
+    """A controller period: a finite number > 0 (s)."""
+    if not (isinstance(dt, numbers.Real) and not isinstance(dt, bool) and math.isfinite(dt)
+            and dt > 0):
+        raise InputError("<argument>", "dt", "a controller sample time > 0 s", repr(dt))
+    return float(dt)
+
+
+def check_gain(value, key: str, *, positive: bool = True, allow_inf: bool = False,
+               allow_zero: bool = False) -> float:
+    """A gain: a real number, finite unless ``allow_inf``, > 0 (>= 0 with ``allow_zero``)."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isnan(value)
+    if ok and not allow_inf:
+        ok = math.isfinite(value)
+    if ok and positive:
+        ok = value >= 0 if allow_zero else value > 0
+    if not ok:
+        what = ("a number >= 0" if allow_zero else "a number > 0") if positive else "a number"
+        raise InputError("<argument>", key, what + (" (inf: off)" if allow_inf else ", finite"),
+                         repr(value))
+    return float(value)
+
+
+def finite_vector(value, lengths: tuple[int, ...], key: str, what: str) -> np.ndarray:
+    """``value`` as a finite float vector of one of ``lengths``, else an InputError."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("<argument>", key, f"{what}: a vector of numbers",
+                         type(value).__name__) from None
+    if arr.ndim != 1 or arr.shape[0] not in lengths:
+        raise InputError("<argument>", key, f"{what}: a vector of length "
+                         f"{' or '.join(map(str, lengths))}", f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("<argument>", key, f"{what}: finite values",
+                         f"{arr.tolist()} (a sensor dropout? the state is unchanged)")
+    return arr

@@ -1,0 +1,96 @@
+"""LQR and LQI depth control: u = -K e with the gains of :func:`afsmc.design.lqr_design`.
+
+e = [w, q, theta - theta_ref, z - z_ref] (LQR) or the same with zeta = int (z - z_ref) dt
+(LQI). zeta is integrated by forward Euler at the controller period and held while
+|u| >= u_limit (anti-windup by conditional integration, as the sliding-mode laws).
+Logged: e_z = z - z_ref, zeta, and the integral's share -K_zeta zeta of u (LQI).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..design.lqr import LQRDesign
+from ..errors import InputError
+from ..jit import njit
+from .contract import Controller, check_gain, check_period, register_law
+
+ZETA = 0
+
+
+class LqrParams(NamedTuple):
+    K: np.ndarray          # (4,) or (5,)
+    u_limit: float
+
+
+@register_law(LqrParams)
+@njit(inline="always")
+def lqr_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """u = -K [w, q, theta - theta_ref, z - z_ref(, zeta)]."""
+    e_z = y[3] - z_ref
+    u = -(p.K[0] * y[0] + p.K[1] * y[1] + p.K[2] * (y[2] - theta_ref) + p.K[3] * e_z)
+    u_int = 0.0
+    if p.K.shape[0] == 5:
+        u_int = -p.K[4] * state[ZETA]
+        u += u_int
+        if not (abs(u) >= p.u_limit):
+            state[ZETA] += dt * e_z
+    info[0] = e_z
+    info[1] = state[ZETA]
+    info[2] = u_int
+    return u
+
+
+class _StateFeedback(Controller):
+    info_names = ("e_z", "zeta", "u_int")
+    integral: bool
+
+    def __init__(self, design: LQRDesign, dt: float = 1e-3, u_limit: float = math.inf):
+        if not isinstance(design, LQRDesign) or design.integral_action != self.integral:
+            raise InputError("<argument>", "design", "an LQRDesign (afsmc.design.lqr_design) "
+                             f"with integral_action={self.integral}",
+                             type(design).__name__ if not isinstance(design, LQRDesign) else
+                             f"integral_action={design.integral_action}")
+        u_limit = check_gain(u_limit, "u_limit", allow_inf=True)
+        object.__setattr__(self, "design", design)
+        object.__setattr__(self, "period", check_period(dt))
+        object.__setattr__(self, "u_limit", u_limit)
+        object.__setattr__(self, "_params",
+                           LqrParams(np.ascontiguousarray(design.K, dtype=float), u_limit))
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    @property
+    def dt(self) -> float:
+        return self.period
+
+    @property
+    def params(self) -> LqrParams:
+        return self._params
+
+    @property
+    def state_size(self) -> int:
+        return 1
+
+    def gains_record(self) -> dict:
+        d = self.design
+        return {"K": d.K.tolist(), "Q_diag": np.diag(d.Q).tolist(), "R": d.R,
+                "poles": [str(complex(p)) for p in d.poles], "integral_action": d.integral_action,
+                "u_limit": self.u_limit}
+
+
+class LQR(_StateFeedback):
+    """State feedback u = -K e from an LQR design (no integral action)."""
+
+    name = "lqr"
+    integral = False
+
+
+class LQI(_StateFeedback):
+    """LQR with integral action on depth (a design with ``integral_action=True``)."""
+
+    name = "lqi"
+    integral = True

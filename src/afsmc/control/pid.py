@@ -1,0 +1,110 @@
+"""The successive-loop PID depth autopilot of Fossen's handbook (equations (PID-1)-(PID-3) and
+the gains: :mod:`afsmc.design.pid`).
+
+Discrete form at the controller period h: the integrals by forward Euler, the pitch-rate filter
+q_f <- q_f + h / (T_f + h) (q - q_f) (backward Euler; T_f = 0: q_f = q), the reference filter
+z_d <- z_ref + (z_d - z_ref) exp(-w_ref h) (exact for a held z_ref; w_ref = 0: z_d = z_ref),
+started at the first measured depth. Anti-windup on both integrators by conditional
+integration: the depth integral is held while theta_d is at theta_max and the error pushes it
+further; the pitch integral while |delta| >= u_limit and the error pushes delta further.
+Logged: theta_d, z_d and the two integrals.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from ..design.pid import PIDDesign
+from ..errors import InputError
+from ..jit import njit
+from .contract import Controller, check_gain, check_period, register_law
+
+INT_Z, INT_TH, Q_F, Z_D, STARTED = range(5)
+
+
+class PidParams(NamedTuple):
+    Kp_z: float
+    inv_T_z: float        # 1 / T_z (0: no outer integral)
+    theta_max: float
+    Kp_theta: float
+    Kd_theta: float
+    Ki_theta: float
+    T_f: float
+    w_ref: float
+    u_limit: float
+
+
+@register_law(PidParams)
+@njit(inline="always")
+def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """(PID-1), (PID-2) with the filters and the anti-windup of the module docstring."""
+    if state[STARTED] == 0.0:
+        state[STARTED] = 1.0
+        state[Z_D] = y[3] if p.w_ref > 0.0 else z_ref
+        state[Q_F] = y[1]
+    else:
+        if p.w_ref > 0.0:
+            state[Z_D] = z_ref + (state[Z_D] - z_ref) * math.exp(-p.w_ref * dt)
+        else:
+            state[Z_D] = z_ref
+        if p.T_f > 0.0:
+            state[Q_F] += dt / (p.T_f + dt) * (y[1] - state[Q_F])
+        else:
+            state[Q_F] = y[1]
+    e_z = y[3] - state[Z_D]
+    raw = p.Kp_z * (e_z + p.inv_T_z * state[INT_Z])
+    theta_d = min(max(raw, -p.theta_max), p.theta_max)
+    if not (abs(raw) >= p.theta_max and e_z * raw > 0.0):
+        state[INT_Z] += dt * e_z
+    e_th = y[2] - theta_d
+    u = -p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
+    if not (abs(u) >= p.u_limit and -p.Ki_theta * e_th * u > 0.0):
+        state[INT_TH] += dt * e_th
+    info[0] = theta_d
+    info[1] = state[Z_D]
+    info[2] = state[INT_Z]
+    info[3] = state[INT_TH]
+    return u
+
+
+class PID(Controller):
+    """Fossen's successive-loop depth PID with the gains of a :class:`PIDDesign`."""
+
+    name = "pid"
+    info_names = ("theta_d", "z_d", "int_z", "int_theta")
+
+    def __init__(self, design: PIDDesign, dt: float = 1e-3, u_limit: float = math.inf):
+        if not isinstance(design, PIDDesign):
+            raise InputError("<argument>", "design", "a PIDDesign (afsmc.design.pid_design)",
+                             type(design).__name__)
+        u_limit = check_gain(u_limit, "u_limit", allow_inf=True)
+        object.__setattr__(self, "design", design)
+        object.__setattr__(self, "period", check_period(dt))
+        object.__setattr__(self, "u_limit", u_limit)
+        d = design
+        object.__setattr__(self, "_params", PidParams(
+            d.Kp_z, 0.0 if math.isinf(d.T_z) else 1.0 / d.T_z, d.theta_max, d.Kp_theta,
+            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit))
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    @property
+    def dt(self) -> float:
+        return self.period
+
+    @property
+    def params(self) -> PidParams:
+        return self._params
+
+    @property
+    def state_size(self) -> int:
+        return 5
+
+    def gains_record(self) -> dict:
+        d = self.design
+        return {"Kp_z": d.Kp_z, "T_z": d.T_z, "theta_max_deg": math.degrees(d.theta_max),
+                "Kp_theta": d.Kp_theta, "Kd_theta": d.Kd_theta, "Ki_theta": d.Ki_theta,
+                "w_theta": d.w_theta, "zeta": d.zeta, "T_f": d.T_f, "w_ref": d.w_ref,
+                "inner_poles": [str(complex(p)) for p in d.inner_poles],
+                "u_limit": self.u_limit}

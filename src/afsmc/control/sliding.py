@@ -1,0 +1,54 @@
+"""The Python side the sliding-mode nouns share: a design (eqs. (6)-(15)), a period, the
+anti-windup limit and the s_dot filter (reading R11)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..design import SMCDesign
+from ..errors import InputError
+from . import laws
+from .contract import Controller, check_gain, check_period
+
+
+@dataclass(frozen=True, eq=False)
+class SlidingModeController(Controller):
+    """Base of SMC, AFSMC, BoundaryLayerSMC and SuperTwistingSMC.
+
+    ``u_limit`` (rad): anti-windup limit of the integrators (the depth integral of a design
+    with integral action, the AFSMC's u_cr, the super-twisting term); inf: off.
+    ``tau_sdot`` (s): time constant of the filtered s_dot that is logged (the AFSMC's fuzzy
+    units use it; reading R11)."""
+
+    design: SMCDesign
+    period: float = 1e-3
+    u_limit: float = math.inf
+    tau_sdot: float = 0.02
+    sliding: laws.SlidingArrays = field(init=False, repr=False, compare=False)
+
+    info_names = laws.SLIDING_INFO
+    sliding_variable = True
+
+    def __post_init__(self):
+        if not isinstance(self.design, SMCDesign):
+            raise InputError("<argument>", "design", "an SMCDesign (afsmc.design.smc_design)",
+                             type(self.design).__name__)
+        object.__setattr__(self, "period", check_period(self.period))
+        object.__setattr__(self, "u_limit", check_gain(self.u_limit, "u_limit", allow_inf=True))
+        object.__setattr__(self, "tau_sdot", check_gain(self.tau_sdot, "tau_sdot"))
+        object.__setattr__(self, "sliding", laws.sliding_arrays(self.design))
+
+    @property
+    def dt(self) -> float:
+        return self.period
+
+    @property
+    def state_size(self) -> int:
+        return laws.STATE_SIZE
+
+    def gains_record(self) -> dict:
+        d = self.design
+        return {"C1": d.C1.ravel().tolist(), "sliding_poles": [complex(p).real if
+                abs(complex(p).imag) < 1e-12 else str(p) for p in d.sliding_poles],
+                "K_star": d.K_star.ravel().tolist(), "rho": d.rho, "sigma": d.sigma,
+                "r_D2": d.r_D2, "integral_action": d.M.shape[0] == 5, "u_limit": self.u_limit}

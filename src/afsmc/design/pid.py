@@ -1,0 +1,117 @@
+"""The successive-loop PID depth autopilot (Fossen, *Handbook of Marine Craft Hydrodynamics
+and Motion Control*, 2nd ed., Wiley 2021, ch. 16; his MSS ``SIMremus100`` example).
+
+Outer loop, depth to pitch command (NED: z down, theta nose up; deeper needs nose down):
+
+    theta_d = sat( Kp_z [ (z - z_d) + (1 / T_z) int (z - z_d) dt ],  theta_max )      (PID-1)
+
+Inner loop, pitch to stern plane, derivative on the measured pitch rate:
+
+    delta = -Kp_theta (theta - theta_d) - Kd_theta q_f - Ki_theta int (theta - theta_d) dt  (PID-2)
+
+with q_f the pitch rate through a first-order filter of time constant T_f (0: none) and z_d the
+reference through a first-order low-pass filter of frequency w_ref (0: none).
+
+Inner-loop gains by pole placement (Fossen's PID pole-placement rule for a mass-damper-spring,
+Kp = m w_n^2 - k, Kd = 2 zeta w_n m - d, Ki = (w_n / 10) Kp) on the pitch channel of the linear
+model of eq. (4), q' = a_q q + a_theta theta + b delta (the heave coupling a_w w is neglected),
+i.e. divided through by m55 and by the fin's pitch authority b:
+
+    Kp_theta = (w_n^2 + a_theta) / b,   Kd_theta = (2 zeta w_n + a_q) / b,
+    Ki_theta = ki_ratio w_n Kp_theta                                                   (PID-3)
+
+The signs of b (the parameter set's M_uu_ds) carry into the gains, so a positive fin angle
+always acts the way the parameter set says.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DesignError
+from ..models import LinearModel
+
+
+@dataclass(frozen=True)
+class PIDDesign:
+    """Result of :func:`pid_design` (SI units, radians).
+
+    Attributes
+    ----------
+    Kp_z : float (rad/m), T_z : float (s), theta_max : float (rad)   outer loop (PID-1)
+    Kp_theta, Kd_theta (s), Ki_theta (1/s) : float   inner loop (PID-2), fin rad per pitch rad
+    w_theta, zeta, ki_ratio : float   the inner loop's design values (PID-3)
+    T_f : float (s)      derivative (pitch-rate) filter; w_ref : float (rad/s) reference filter
+    a_q, a_theta, b : float   the pitch channel used (from the linear model)
+    inner_poles : ndarray     poles of the inner loop on that channel (3: PID)
+    """
+
+    Kp_z: float
+    T_z: float
+    theta_max: float
+    Kp_theta: float
+    Kd_theta: float
+    Ki_theta: float
+    w_theta: float
+    zeta: float
+    ki_ratio: float
+    T_f: float
+    w_ref: float
+    a_q: float
+    a_theta: float
+    b: float
+    inner_poles: np.ndarray
+
+
+def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
+               w_theta: float, zeta: float, ki_ratio: float = 0.1, T_f: float = 0.0,
+               w_ref: float = 0.0) -> PIDDesign:
+    """Gains of (PID-1)-(PID-3) for ``model`` (see the module docstring).
+
+    ``T_z = inf`` turns the outer integral off, ``ki_ratio = 0`` the inner one.
+    Raises DesignError for gains that are not finite and positive, or a pitch channel with no
+    fin authority."""
+    for key, value, inf_ok, zero_ok in (("Kp_z", Kp_z, False, False), ("T_z", T_z, True, False),
+                                        ("theta_max", theta_max, False, False),
+                                        ("w_theta", w_theta, False, False),
+                                        ("zeta", zeta, False, False),
+                                        ("ki_ratio", ki_ratio, False, True),
+                                        ("T_f", T_f, False, True), ("w_ref", w_ref, False, True)):
+        ok = not math.isnan(value) and (inf_ok or math.isfinite(value)) and \
+            (value >= 0 if zero_ok else value > 0)
+        if not ok:
+            raise DesignError(f"pid_design: {key} must be {'>= 0' if zero_ok else '> 0'}"
+                              f"{'' if inf_ok else ' and finite'}, found {value}")
+    if theta_max > math.pi / 2:
+        raise DesignError(f"pid_design: theta_max must be at most pi/2 rad, found {theta_max}")
+    A, B = np.asarray(model.A), np.asarray(model.B)
+    a_q, a_theta, b = float(A[1, 1]), float(A[1, 2]), float(B[1])
+    if not (math.isfinite(b) and abs(b) > 1e-12):
+        raise DesignError(f"pid_design: the fin has no pitch authority (B[q] = {b})")
+    Kp = (w_theta**2 + a_theta) / b
+    Kd = (2.0 * zeta * w_theta + a_q) / b
+    Ki = ki_ratio * w_theta * Kp
+    # inner loop on the pitch channel: states [theta, q, int(theta - theta_d)]
+    Acl = np.array([[0.0, 1.0, 0.0],
+                    [a_theta - b * Kp, a_q - b * Kd, -b * Ki],
+                    [1.0, 0.0, 0.0]])
+    poles = np.sort_complex(np.linalg.eigvals(Acl))
+    poles.setflags(write=False)
+    return PIDDesign(float(Kp_z), float(T_z), float(theta_max), float(Kp), float(Kd), float(Ki),
+                     float(w_theta), float(zeta), float(ki_ratio), float(T_f), float(w_ref),
+                     a_q, a_theta, b, poles)
+
+
+#: Named gain sets (angles in degrees in the ``*_deg`` keys). ``fossen_remus100``: the values
+#: Fossen publishes for REMUS 100 (handbook ch. 16 and MSS ``SIMremus100``; ../baselines.md):
+#: Kp_z = 0.1, T_z = 100 s, theta_max = 30 deg, inner loop w_n = 0.8 rad/s, zeta = 0.8,
+#: Ki = Kp w_n / 10, reference filter 0.05 rad/s. ``tuned``: tuned for this package's plants
+#: (docs/controllers.md says how).
+PID_PRESETS: dict[str, dict[str, float]] = {
+    "fossen_remus100": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
+                        "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.05},
+    "tuned": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
+              "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.0},
+}

@@ -1,0 +1,67 @@
+"""Gains of the super-twisting algorithm (Levant 1993) and their sufficient condition.
+
+On the sliding variable of eq. (9), s' = phi(t) + v_st, with the super-twisting input
+v_st = -k1 |s|^(1/2) sign(s) + v, v' = -k2 sign(s). When |phi'(t)| <= L, s = s' = 0 is reached
+in finite time if (Levant, Int. J. Control 58 (1993) 1247-1263, with Gamma_m = Gamma_M = 1):
+
+    k2 > L   and   k1^2 >= 4 L (k2 + L) / (k2 - L)                                  (ST-1)
+
+The often quoted choice k1 = 1.5 sqrt(L), k2 = 1.1 L (Levant, Automatica 34 (1998) 379-384)
+works well in practice but does not satisfy (ST-1); it is accepted only when asked for
+(``require_condition=False``). Here phi is the matched disturbance as seen by s: a disturbance
+equivalent to a fin angle d(t) gives phi = B2 d, so L = |B2| L_fin with |d'| <= L_fin (rad/s).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import DesignError
+
+
+@dataclass(frozen=True)
+class SuperTwistingGains:
+    """Result of :func:`super_twisting_gains`.
+
+    Attributes
+    ----------
+    k1, k2 : float        the gains (in the units of s: k1 s^(1/2)/s, k2 1/s^2)
+    L : float             bound on |phi'| in units of s per s^2 (= |B2| L_fin)
+    L_fin : float         the same bound as the rate of the equivalent fin angle (rad/s)
+    condition_st1 : bool  whether (ST-1) holds
+    k1_min : float        the smallest k1 (ST-1) allows for this k2 (inf if k2 <= L)
+    """
+
+    k1: float
+    k2: float
+    L: float
+    L_fin: float
+    condition_st1: bool
+    k1_min: float
+
+
+def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
+                         k2: float | None = None, require_condition: bool = True
+                         ) -> SuperTwistingGains:
+    """Gains for the disturbance-rate bound ``L_fin`` (rad/s of equivalent fin angle).
+
+    Defaults: k2 = 4 L and k1 = 1.05 x the smallest value (ST-1) allows. Raises DesignError
+    when (ST-1) fails and ``require_condition`` is set, naming the smallest k1."""
+    if not (math.isfinite(B2) and B2 != 0.0):
+        raise DesignError(f"super_twisting_gains: B2 must be finite and not 0, found {B2}")
+    if not (math.isfinite(L_fin) and L_fin > 0):
+        raise DesignError(f"super_twisting_gains: L_fin must be finite and > 0, found {L_fin}")
+    L = abs(B2) * L_fin
+    k2 = 4.0 * L if k2 is None else float(k2)
+    k1_min = math.sqrt(4.0 * L * (k2 + L) / (k2 - L)) if k2 > L else math.inf
+    k1 = 1.05 * k1_min if k1 is None else float(k1)
+    if not (math.isfinite(k1) and k1 > 0 and math.isfinite(k2) and k2 > 0):
+        raise DesignError(f"super_twisting_gains: k1 and k2 must be finite and > 0 (k1 = {k1}, "
+                          f"k2 = {k2}; k2 must exceed L = {L:.6g})")
+    ok = k2 > L and k1 >= k1_min
+    if require_condition and not ok:
+        raise DesignError(f"super_twisting_gains: k1 = {k1:.6g}, k2 = {k2:.6g} do not satisfy "
+                          f"Levant's condition k2 > L = {L:.6g}, k1 >= {k1_min:.6g} (L = |B2| "
+                          f"L_fin = {abs(B2):.6g} x {L_fin:.6g}); raise the gains, or set "
+                          "require_condition = false to fly them unproven")
+    return SuperTwistingGains(k1, k2, L, float(L_fin), ok, k1_min)

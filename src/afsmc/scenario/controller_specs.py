@@ -1,0 +1,283 @@
+"""The ``[controller]`` table of a scenario file, one class per controller type, and how each
+builds its :class:`afsmc.control.Controller`.
+
+Every table shares ``period`` (s, a whole multiple of the scenario's dt) and ``anti_windup``
+(hold the controller's integrators while the fin command is at the fin limit). Each type adds
+its own keys; unknown keys are refused. Adding a controller: one class here (with ``build``),
+one entry in ``ControllerSpec`` below (docs/adding-a-controller.md).
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Annotated, Literal, Union
+
+import numpy as np
+from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationInfo, field_validator,
+                      model_validator)
+
+from ..control import (ADRC, AFSMC, LQI, LQR, PID, SMC, AfsmcGains, BoundaryLayerSMC,
+                       Controller, SuperTwistingSMC)
+from ..design import (SMCDesign, adrc_design, augment_with_integral, lqr_design, pid_design,
+                      regular_form, sliding_surface, smc_design, super_twisting_gains)
+from ..design.adrc import ADRC_DEFAULTS
+from ..design.lqr import bryson_weights
+from ..design.pid import PID_PRESETS
+from ..errors import DesignError, InputError
+from ..models import LinearModel
+from .ranges import MAX_GAIN, MAX_TIME, MIN_DT, Gain, NegativeGain, NonNegGain, _range
+
+if TYPE_CHECKING:
+    from .build import Scenario
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class _ControllerBase(_Strict):
+    period: _range(MIN_DT, MAX_TIME) = 1e-3
+    anti_windup: StrictBool = False
+
+    def u_limit(self, scenario: "Scenario") -> float:
+        """The anti-windup limit: the fin limit (rad) when ``anti_windup``, else inf."""
+        return math.radians(scenario.spec.fins.max_deg) if self.anti_windup else math.inf
+
+    def build(self, scenario: "Scenario", key: str) -> Controller:  # pragma: no cover
+        raise NotImplementedError
+
+
+def _design_error(source: str, key: str, expected: str, exc: Exception) -> InputError:
+    return InputError(source, key, expected, str(exc))
+
+
+# -- the sliding-mode family ---------------------------------------------------------------
+class _SlidingBase(_ControllerBase):
+    """``transform`` is required: the fitted "paper" M (reading R5) or the Householder "qr"."""
+
+    transform: Literal["paper", "qr"]
+    integral_action: StrictBool = False
+    C1: list[_range(-MAX_GAIN, MAX_GAIN)] | None = None
+    poles: list[NegativeGain] | None = None
+    K_star: NegativeGain = -1.0
+    Q: Gain = 2.3
+    rho: NonNegGain = 1.0
+    sigma: Gain = 1.5
+    r_D2: Gain = 0.8
+
+    @field_validator("C1", "poles")
+    @classmethod
+    def _surface_size(cls, v, info: ValidationInfo):
+        if v is None:
+            return v
+        integral = info.data.get("integral_action", False)
+        n = 5 if integral else 4
+        what = "values" if info.field_name == "C1" else "poles"
+        if len(v) != n - 1:
+            raise ValueError(f"{n - 1} {what} for a {n}-state design"
+                             f"{' (with integral action)' if integral else ''}, not {len(v)}")
+        if info.field_name == "poles" and len(set(v)) != len(v):
+            raise ValueError("distinct poles (a single fin places each real pole once)")
+        return v
+
+    @model_validator(mode="after")
+    def _surface(self):
+        if (self.C1 is None) == (self.poles is None):
+            raise ValueError("give exactly one of C1 and poles (real sliding-mode poles)")
+        return self
+
+    def regular_form(self, model: LinearModel):
+        """Eqs. (6)-(7) for the design model (augmented with the depth integral if asked)."""
+        A, B = model.A, model.B
+        if self.integral_action:
+            A, B = augment_with_integral(A, B)
+        return regular_form(A, B, self.transform)
+
+    def design(self, model: LinearModel, source: str, key: str) -> SMCDesign:
+        """The SMC design of eqs. (6)-(15); an impossible one is refused naming the key."""
+        try:
+            rf = self.regular_form(model)
+        except DesignError as exc:
+            raise _design_error(source, f"{key}.transform", "a transform that puts the design "
+                                "model in regular form (eqs. 6-7)", exc) from None
+        where = f"{key}.C1" if self.C1 is not None else f"{key}.poles"
+        try:
+            surface = (sliding_surface(rf, C1=np.array(self.C1)) if self.C1 is not None
+                       else sliding_surface(rf, poles=self.poles))
+        except (DesignError, ValueError) as exc:
+            raise _design_error(source, where, "a sliding surface (eq. 9) whose sliding-mode "
+                                "poles are all in the open left half-plane", exc) from None
+        try:
+            return smc_design(rf, surface, self.K_star, self.Q, self.rho, self.sigma, self.r_D2)
+        except DesignError as exc:
+            raise _design_error(source, key, "a feasible SMC design (eqs. 10-15)", exc) from None
+
+    def surface_keys(self) -> dict:
+        """The keys every sliding-mode type shares (to fly another law on this surface)."""
+        return {k: getattr(self, k) for k in _SlidingBase.model_fields}
+
+
+class AfsmcSpec(_Strict):
+    k1: Gain = 1.5
+    k2: Gain = 1.0
+    k3: Gain = 30.0
+    a1: Gain = 1.0
+    a2: Gain = 2.0
+    tau_sdot: _range(0.0, 1e3, lo_open=True) = 0.02
+
+
+class SmcControllerSpec(_SlidingBase):
+    type: Literal["smc"]
+
+    def build(self, scenario, key):
+        d = self.design(scenario.design_model(), scenario.source, key)
+        return SMC(d, self.period, u_limit=self.u_limit(scenario))
+
+
+class AfsmcControllerSpec(_SlidingBase):
+    type: Literal["afsmc"]
+    afsmc: AfsmcSpec = AfsmcSpec()
+
+    def build(self, scenario, key):
+        d = self.design(scenario.design_model(), scenario.source, key)
+        return AFSMC(d, self.period, AfsmcGains(**self.afsmc.model_dump(),
+                                                u_limit=self.u_limit(scenario)))
+
+
+class BlSmcControllerSpec(_SlidingBase):
+    """``phi``: width of the boundary layer, in the units of s."""
+
+    type: Literal["bl_smc"]
+    phi: Gain = 0.05
+
+    def build(self, scenario, key):
+        d = self.design(scenario.design_model(), scenario.source, key)
+        return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(scenario))
+
+
+class StsmcControllerSpec(_SlidingBase):
+    """``L_fin`` (rad/s): bound on the rate of the matched disturbance, as a fin angle;
+    ``k1``, ``k2``: gains (default: from L_fin, afsmc.design.super_twisting);
+    ``require_condition``: refuse gains that do not satisfy Levant's condition (ST-1)."""
+
+    type: Literal["stsmc"]
+    L_fin: Gain = 0.05
+    k1: Gain | None = None
+    k2: Gain | None = None
+    require_condition: StrictBool = True
+
+    def build(self, scenario, key):
+        d = self.design(scenario.design_model(), scenario.source, key)
+        try:
+            g = super_twisting_gains(float(d.B2[0, 0]), self.L_fin, self.k1, self.k2,
+                                     self.require_condition)
+        except DesignError as exc:
+            raise _design_error(scenario.source, f"{key}.k1", "super-twisting gains that "
+                                "satisfy condition ST-1 (docs/controllers.md)", exc) from None
+        return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario))
+
+
+# -- the other families --------------------------------------------------------------------
+PidPreset = Literal[tuple(PID_PRESETS)]  # type: ignore[valid-type]
+
+
+class PidControllerSpec(_ControllerBase):
+    """Fossen's successive-loop PID. ``preset`` gives every gain; a key given here overrides
+    it. ``T_z = inf``: no depth integral; ``ki_ratio = 0``: no pitch integral."""
+
+    type: Literal["pid"]
+    preset: PidPreset = "fossen_remus100"
+    Kp_z: Gain | None = None
+    T_z: _range(0.0, MAX_TIME, lo_open=True, inf=True) | None = None
+    theta_max_deg: _range(0.0, 90.0, lo_open=True) | None = None
+    w_theta: Gain | None = None
+    zeta: Gain | None = None
+    ki_ratio: NonNegGain | None = None
+    T_f: _range(0.0, 1e3) | None = None
+    w_ref: _range(0.0, 1e3) | None = None
+
+    def gains(self) -> dict[str, float]:
+        """The preset with the keys given here applied."""
+        given = {k: v for k, v in self.model_dump(exclude={"type", "preset", "period",
+                                                           "anti_windup"}).items()
+                 if v is not None}
+        return {**PID_PRESETS[self.preset], **given}
+
+    def build(self, scenario, key):
+        g = self.gains()
+        try:
+            d = pid_design(scenario.design_model(), Kp_z=g["Kp_z"], T_z=g["T_z"],
+                           theta_max=math.radians(g["theta_max_deg"]), w_theta=g["w_theta"],
+                           zeta=g["zeta"], ki_ratio=g["ki_ratio"], T_f=g["T_f"],
+                           w_ref=g["w_ref"])
+        except DesignError as exc:
+            raise _design_error(scenario.source, key, "a PID design (docs/controllers.md)",
+                                exc) from None
+        return PID(d, self.period, u_limit=self.u_limit(scenario))
+
+
+class LqrControllerSpec(_ControllerBase):
+    """``Q``: 4 diagonal weights of [w, q, theta, z] (5 for lqi: the last weighs the depth
+    integral); ``R``: weight of the fin angle. Defaults: Bryson's rule (afsmc.design.lqr)."""
+
+    type: Literal["lqr", "lqi"]
+    Q: list[NonNegGain] | None = None
+    R: Gain | None = None
+
+    @field_validator("Q")
+    @classmethod
+    def _q_size(cls, v, info: ValidationInfo):
+        kind = info.data.get("type", "lqr")
+        n = 5 if kind == "lqi" else 4
+        if v is not None and len(v) != n:
+            raise ValueError(f"{n} weights for {kind} ([w, q, theta, z"
+                             f"{', int (z - z_ref)' if n == 5 else ''}]), not {len(v)}")
+        return v
+
+    def weights(self) -> tuple[list[float], float]:
+        Q, R = bryson_weights(self.type == "lqi")
+        return (list(self.Q) if self.Q is not None else Q), (self.R if self.R is not None else R)
+
+    def build(self, scenario, key):
+        Q, R = self.weights()
+        try:
+            d = lqr_design(scenario.design_model(), Q, R, integral_action=self.type == "lqi")
+        except DesignError as exc:
+            raise _design_error(scenario.source, f"{key}.Q", "weights with a stabilising "
+                                "Riccati solution (eq. LQ-1)", exc) from None
+        cls = LQI if self.type == "lqi" else LQR
+        return cls(d, self.period, u_limit=self.u_limit(scenario))
+
+
+class AdrcControllerSpec(_ControllerBase):
+    """Bandwidths in rad/s (afsmc.design.adrc); ``b_theta_scale`` scales the model's fin
+    authority the observer assumes."""
+
+    type: Literal["adrc"]
+    w_cz: Gain = ADRC_DEFAULTS["w_cz"]
+    w_oz: Gain = ADRC_DEFAULTS["w_oz"]
+    w_c: Gain = ADRC_DEFAULTS["w_c"]
+    w_o: Gain = ADRC_DEFAULTS["w_o"]
+    theta_max_deg: _range(0.0, 90.0, lo_open=True) = ADRC_DEFAULTS["theta_max_deg"]
+    b_theta_scale: _range(0.01, 100.0) = ADRC_DEFAULTS["b_theta_scale"]
+
+    def build(self, scenario, key):
+        try:
+            d = adrc_design(scenario.design_model(), w_cz=self.w_cz, w_oz=self.w_oz,
+                            w_c=self.w_c, w_o=self.w_o,
+                            theta_max=math.radians(self.theta_max_deg), period=self.period,
+                            b_theta_scale=self.b_theta_scale)
+        except DesignError as exc:
+            raise _design_error(scenario.source, key, "an ADRC design (docs/controllers.md)",
+                                exc) from None
+        return ADRC(d, u_limit=self.u_limit(scenario))
+
+
+ControllerSpec = Annotated[Union[SmcControllerSpec, AfsmcControllerSpec, BlSmcControllerSpec,
+                                 StsmcControllerSpec, PidControllerSpec, LqrControllerSpec,
+                                 AdrcControllerSpec], Field(discriminator="type")]
+#: Every controller type a scenario file may name, in the order of docs/controllers.md.
+CONTROLLER_TYPES = ("afsmc", "smc", "bl_smc", "stsmc", "pid", "lqr", "lqi", "adrc")
+SLIDING_TYPES = ("afsmc", "smc", "bl_smc", "stsmc")
+#: The keys a sliding-mode entry of ``[controllers]`` inherits from ``[controller]``.
+SURFACE_KEYS = ("transform", "integral_action", "C1", "poles", "K_star", "Q", "rho", "sigma",
+                "r_D2", "period", "anti_windup")
