@@ -152,6 +152,7 @@ def test_anti_windup_holds_the_depth_integral_of_an_smc(tmp_path):
     """A raw 6 m step (no reference generator) saturates the fin for seconds: the depth integral
     of an SMC with integral action winds up and the vehicle is lost, unless anti-windup holds it."""
     text = (_scenario_text().replace('type = "afsmc"', 'type = "smc"')
+            .replace("[controller.afsmc]\nk3 = 0.5\n", "")       # the AFSMC's table: refused
             .replace("max_rate = 0.3\nmax_accel = 0.05\n", "").replace("depth = 0.0", "depth = 8.0"))
     f = tmp_path / "smc_scenario.toml"
     f.write_text(text)

@@ -16,17 +16,21 @@ from pathlib import Path
 from .errors import DesignError, InputError
 
 EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: What ``afsmc compare`` flies when --controllers is not given.
+DEFAULT_COMPARED = ("afsmc", "smc", "pid", "lqi", "bl_smc", "stsmc", "adrc")
 #: A run longer than this many integration steps gets a notice of its duration first.
 LONG_RUN_STEPS = 500_000_000
 
 DESCRIPTION = """\
 Depth control of underactuated AUVs around the adaptive fuzzy sliding mode controller of
-Chen et al. (2019): reproduce the paper, run scenario files, print designs, measure speed."""
+Chen et al. (2019): reproduce the paper, run scenario files, compare controllers, print
+designs, measure speed."""
 
 EPILOG = """\
 exit status: 0 done; 1 simulate: the vehicle diverged (outputs written); 2 bad input;
 3 internal error (AFSMC_TRACEBACK=1 shows the traceback); 130 interrupted.
-docs: README.md, docs/scenarios.md (scenario files), docs/paper-reading.md."""
+docs: README.md, docs/scenarios.md (scenario files), docs/controllers.md, docs/metrics.md,
+docs/paper-reading.md."""
 
 
 def _print_written(out: Path, names) -> None:
@@ -79,6 +83,42 @@ def _cmd_simulate(args) -> int:
                                                           "overshoot_pct", "max_abs_u")))
     _print_written(out, [p.name for p in paths])
     return EXIT_OK if result.ok[0] else EXIT_DIVERGED
+
+
+def _cmd_compare(args) -> int:
+    from .analysis.compare import (build_controllers, check_memory, parse_controllers,
+                                   run_comparison, write_comparison)
+    from .outputs import output_folder
+    from .scenario import Scenario
+    from .sim.simulate import log_bytes
+    names = parse_controllers(args.controllers)
+    scenario = Scenario.load(args.scenario)
+    scenario.check()
+    built = build_controllers(scenario, names)          # every design before any run
+    check_memory(scenario, len(built))
+    spec = scenario.spec
+    need = log_bytes(1, int(round(spec.duration / spec.dt)), spec.log_every) // 4 + 4 * 2**20
+    out = Path(args.out)
+    with output_folder(out, "compare", args.overwrite, need_bytes=need) as tmp:
+        rows = run_comparison(scenario, built)
+        paths = write_comparison(scenario, rows, tmp)
+    shown = ("IAE", "rms_depth_error", "settling_time", "rms_fin", "chattering_index")
+    print(f"{spec.name}: {len(rows)} controllers, seed {spec.seed} for all "
+          "(same noise and waves)")
+    print(f"  {'controller':<11}{'gains from':<38}" + "".join(f"{k:>18}" for k in shown))
+    for r in rows:
+        if not r.result.ok[0]:
+            print(f"  {r.name:<11}{r.gains_from:<38}  {r.result.message(0)}")
+            continue
+        cells = []
+        for k in shown:
+            v = r.metrics[k]
+            if isinstance(v, list):
+                v = None if any(x is None for x in v) else max(v)
+            cells.append("n/a" if v is None else f"{v:.4g}")
+        print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells))
+    _print_written(out, [p.name for p in paths])
+    return EXIT_OK
 
 
 def _cmd_scenarios(args) -> int:
@@ -145,6 +185,22 @@ def build_parser() -> argparse.ArgumentParser:
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     _out_options(r, "run")
+    c = _add(sub, "compare", "every controller on one scenario: comparison.csv/.json/.md, "
+             "figures",
+             "Fly several controllers on the same scenario file with the same noise and wave "
+             "realisation (the scenario's seed) and write comparison.csv, comparison.json, "
+             "comparison.md (one row per controller: status, IAE, ISE, RMS depth error, "
+             "settling time and overshoot per step, fin RMS, peak, rate, total variation, "
+             "time at the limit, chattering index, E_z, E_u, E_s; docs/metrics.md), "
+             "overlay.png and metrics.png. Gains: the file's [controllers.NAME] table, else "
+             "its [controller] if of that type, else the type's preset (docs/controllers.md). "
+             "A controller that diverges is a row with its status, not an error.",
+             _cmd_compare)
+    c.add_argument("scenario", help="scenario TOML file or shipped scenario name")
+    c.add_argument("--controllers", default=",".join(DEFAULT_COMPARED),
+                   help="comma-separated names from afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, "
+                        f"adrc (default: {','.join(DEFAULT_COMPARED)})")
+    _out_options(c, "comparison")
     b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",
              "Measure the compiled single run, the hand-written NumPy loop, a scikit-fuzzy unit "
              "(if installed: pip install '.[bench]') and the batch on 1 and all cores.",

@@ -99,3 +99,74 @@ def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Seque
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
+    """Depth (with the reference), pitch and fin angle of several runs of one scenario; a run
+    that diverged is drawn up to its divergence and marked."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    for label, res in runs:
+        ser = res.series(0)
+        if res.status[0].value != "ok":
+            label = f"{label} ({res.message(0)})"
+        axes[0].plot(ser["t"], ser["z"], lw=1.0, label=label)
+        axes[1].plot(ser["t"], np.degrees(ser["theta"]), lw=1.0, label=label)
+        axes[2].plot(ser["t"], np.degrees(ser["u_fin"]), lw=0.8, label=label)
+    if runs:
+        ser = runs[0][1].series(0)
+        axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("depth z (m, down)")
+    axes[1].set_ylabel("pitch theta (deg)")
+    axes[2].set_ylabel("fin angle (deg)")
+    axes[2].set_xlabel("time (s)")
+    for ax, tag in zip(axes, "abc"):
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"({tag})", loc="left", fontsize=9)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _bar_value(value) -> float | None:
+    """The number a metric contributes to the bar chart: |value|, the worst step for
+    per-step metrics; None when not applicable (or a step did not settle)."""
+    if isinstance(value, list):
+        if not value or any(v is None for v in value):
+            return None
+        value = max(value)
+    return None if value is None or not np.isfinite(value) else abs(float(value))
+
+
+def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -> Path:
+    """Each metric divided by the largest (worst) value among the controllers, one group of
+    bars per metric (1: the worst, 0: none; lower is better); a metric not applicable to a
+    controller, or a step that did not settle, is left out of its bars."""
+    names = list(rows[0][1]) if rows else []
+    fig, ax = plt.subplots(figsize=(12, 5.5))
+    width = 0.8 / max(1, len(rows))
+    for j, (label, metrics) in enumerate(rows):
+        xs, hs = [], []
+        for k, name in enumerate(names):
+            vals = [_bar_value(m[name]) for _, m in rows]
+            known = [v for v in vals if v is not None]
+            v = _bar_value(metrics[name])
+            if v is None or not known or max(known) == 0.0:
+                continue
+            xs.append(k + (j - (len(rows) - 1) / 2) * width)
+            hs.append(v / max(known))
+        ax.bar(xs, hs, width=width, label=label)
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("value / largest value")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=7, ncol=min(4, max(1, len(rows))))
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

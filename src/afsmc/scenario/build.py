@@ -191,14 +191,16 @@ class Scenario:
                          "duration / log_every", "shorten the duration or set log_every = k "
                          "in the file (keep every k-th sample)")
 
-    def run(self, log: bool = True) -> SimResult:
-        """Simulate the scenario; every random draw comes from ``seed`` alone."""
+    def run(self, log: bool = True, controller: Controller | None = None) -> SimResult:
+        """Simulate the scenario under its ``[controller]`` (or ``controller``); every random
+        draw comes from ``seed`` alone, so two controllers see the same noise and waves."""
         s = self.spec
         if log:
             self._check_log()
         unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
         window = s.window if s.window is not None else (0.0, None)
-        return simulate(self.plant(), self.controller(), np.array(s.plant.initial.vector()),
+        controller = controller if controller is not None else self.controller()
+        return simulate(self.plant(), controller, np.array(s.plant.initial.vector()),
                         0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
                         sensors=self.sensors(), mission=self.mission(), seeds=[s.seed],
                         t_end=s.duration, dt=s.dt, log=log, log_every=s.log_every,

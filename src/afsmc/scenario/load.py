@@ -45,14 +45,16 @@ def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
 def _input_error(source: str, exc: ValidationError) -> InputError:
     err = exc.errors()[0]
     loc = []
+    tag_dropped = False
     for part in map(str, err["loc"]):
         # drop pydantic's markers: dict keys' "[key]" and the mission union's tag
         if part == "[key]" or part.endswith("Mission") or (loc == ["mission"] and
                                                            part in MISSION_TYPES):
             continue
-        if part in CONTROLLER_TYPES and (loc == ["controller"] or (
+        if part in CONTROLLER_TYPES and not tag_dropped and (loc == ["controller"] or (
                 len(loc) == 2 and loc[0] == "controllers")):
-            continue                           # the controller union's tag
+            tag_dropped = True                 # the controller union's tag (once: the
+            continue                           # AFSMC's [controller.afsmc] follows it)
         loc.append(part)
     key = ".".join(loc) or "<top level>"
     kind = err["type"]

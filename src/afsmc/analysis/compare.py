@@ -1,0 +1,138 @@
+"""``afsmc compare``: every controller on one scenario and one noise and wave realisation.
+
+The scenario's seed feeds every run (common random numbers: the sensor noise of step k and the
+wave phases are functions of the seed alone), so the rows differ by the controller only.
+Files: comparison.csv, comparison.json, comparison.md (one row per controller), overlay.png
+(depth, pitch and fin angle of every controller) and metrics.png (each metric divided by
+the largest value among the controllers).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from ..control import Controller
+from ..outputs import format_number, write_json
+from ..scenario import Scenario
+from ..sim import SimResult
+from ..sim.simulate import check_log_memory
+from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    name: str
+    controller: Controller
+    gains_from: str
+    result: SimResult
+    metrics: dict
+    notes: dict
+
+
+def parse_controllers(text: str) -> list[str]:
+    """``"afsmc,smc,pid"`` -> ["afsmc", "smc", "pid"] (names checked when built)."""
+    from ..errors import InputError
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise InputError("--controllers", "", "a comma-separated list of controller names",
+                         repr(text))
+    if len(set(names)) != len(names):
+        raise InputError("--controllers", "", "each controller once", repr(text))
+    return names
+
+
+def build_controllers(scenario: Scenario, names: Sequence[str]) -> list[tuple[str, Controller, str]]:
+    """Each named controller and where its gains come from (all built before any run)."""
+    return [(name, *scenario.controller_named(name)) for name in names]
+
+
+def check_memory(scenario: Scenario, n: int) -> None:
+    s = scenario.spec
+    check_log_memory(n, int(round(s.duration / s.dt)), s.log_every, scenario.source,
+                     "duration / log_every", "shorten the duration, compare fewer controllers "
+                     "or set log_every = k in the file")
+
+
+def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:
+    """Run every controller of ``built`` on ``scenario`` (same seed for all)."""
+    spec = scenario.spec
+    fin_max = math.radians(spec.fins.max_deg)
+    steps = mission_steps(spec.mission, spec.plant.initial.z, spec.duration)
+    rows = []
+    for name, ctrl, where in built:
+        res = scenario.run(controller=ctrl)
+        metrics, notes = run_metrics(res, 0, fin_max=fin_max, steps=steps)
+        rows.append(ComparisonRow(name, ctrl, where, res, metrics, notes))
+    return rows
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, list):
+        return " / ".join("not settled" if v is None else format_number(v) for v in value)
+    if isinstance(value, float):
+        return format_number(value)
+    return str(value)
+
+
+def _short(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, list):
+        return ", ".join("not settled" if v is None else f"{v:.3g}" for v in value)
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -> list[Path]:
+    """comparison.csv / .json / .md and the two figures."""
+    from .plots import plot_metric_bars, plot_overlay
+    out.mkdir(parents=True, exist_ok=True)
+    header = ["controller", "gains_from", "status", "t_diverged", *METRIC_NAMES]
+    csv_path = out / "comparison.csv"
+    with csv_path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            t_div = r.result.t_diverged[0]
+            w.writerow([r.name, r.gains_from, r.result.status[0].name.lower(),
+                        "" if math.isinf(t_div) else format_number(float(t_div)),
+                        *(_cell(r.metrics[k]) for k in METRIC_NAMES)])
+    spec = scenario.spec
+    record = {
+        "scenario": spec.name, "source": scenario.source, "seed": spec.seed,
+        "common_random_numbers": "every controller ran with the scenario's seed: the same "
+                                 "sensor noise and wave realisation",
+        "window": list(rows[0].result.window) if rows else None,
+        "units": dict(METRICS),
+        "controllers": [{
+            "name": r.name, "gains_from": r.gains_from, "gains": r.controller.describe(),
+            "status": r.result.status[0].name.lower(), "message": r.result.message(0),
+            "t_diverged": None if math.isinf(r.result.t_diverged[0])
+            else float(r.result.t_diverged[0]),
+            "metrics": r.metrics, "notes": r.notes} for r in rows],
+        "definitions": "docs/metrics.md",
+    }
+    json_path = write_json(out / "comparison.json", record)
+    md_path = out / "comparison.md"
+    cols = ["controller", "gains from", "status", *METRIC_NAMES]
+    lines = [f"# {spec.name}: controller comparison", "",
+             f"Scenario `{scenario.source}`, seed {spec.seed} for every controller (same noise "
+             f"and waves). Metrics: docs/metrics.md; units: " +
+             ", ".join(f"{k} {u}" for k, u in METRICS) + ".", "",
+             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join([r.name, r.gains_from, r.result.message(0),
+                                        *(_short(r.metrics[k]) for k in METRIC_NAMES)]) + " |")
+    notes = sorted({f"{r.name}: {k}: {v}" for r in rows for k, v in r.notes.items()})
+    if notes:
+        lines += ["", "Notes:", *(f"- {n}" for n in notes)]
+    md_path.write_text("\n".join(lines) + "\n")
+    figs = [plot_overlay([(r.name, r.result) for r in rows], out / "overlay.png",
+                         f"{spec.name}: depth, pitch and fin angle"),
+            plot_metric_bars([(r.name, r.metrics) for r in rows], out / "metrics.png",
+                             f"{spec.name}: each metric / the largest value (lower is better)")]
+    return [csv_path, json_path, md_path, *figs]
+

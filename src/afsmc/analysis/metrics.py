@@ -1,0 +1,148 @@
+"""The metrics of a controller comparison, each defined once (docs/metrics.md).
+
+Computed from a logged run (:class:`afsmc.sim.SimResult` with its log) and the kernel's online
+metrics; a metric that does not apply to a run is ``None`` with the reason in ``notes``
+(settling on a yo-yo, time at the fin limit with unlimited fins, E_s without a sliding
+variable), never inf. A diverged run has only its status and time of divergence: numbers
+over a run cut short are not comparable with the others.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..sim import SimResult
+
+#: Fin-angle power above this frequency counts as chattering (Hz).
+CHATTER_HZ = 1.0
+#: Settling band: 2 % of the step.
+SETTLING_BAND = 0.02
+
+#: Every metric of a comparison row, in table order, with its unit.
+METRICS = (
+    ("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"), ("steady_state_error", "m"),
+    ("settling_time", "s"), ("overshoot_pct", "%"), ("rms_fin", "rad"), ("peak_fin", "rad"),
+    ("rms_fin_rate", "rad/s"), ("fin_total_variation", "rad"), ("fin_limit_pct", "%"),
+    ("chattering_index", "-"), ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"),
+)
+METRIC_NAMES = tuple(name for name, _ in METRICS)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One depth step of a mission: from ``t0`` (s) to ``t1``, ``z_from`` -> ``z_to`` (m)."""
+
+    t0: float
+    t1: float
+    z_from: float
+    z_to: float
+
+
+def mission_steps(mission_spec, z0: float, duration: float) -> list[Step] | None:
+    """The steps of a ``constant`` or ``steps`` mission (the first from the initial depth
+    ``z0``); None for missions without steps (ramp, yo-yo, seabed)."""
+    kind = mission_spec.type
+    if kind == "constant":
+        return [Step(0.0, duration, z0, mission_spec.depth)]
+    if kind != "steps":
+        return None
+    out, z_prev = [], z0
+    times = list(mission_spec.times)
+    for j, (t, z) in enumerate(zip(times, mission_spec.depths)):
+        t_next = times[j + 1] if j + 1 < len(times) else duration
+        if t_next > t:
+            out.append(Step(float(t), float(t_next), z_prev, float(z)))
+        z_prev = float(z)
+    return out
+
+
+def step_response(t: np.ndarray, z: np.ndarray, step: Step) -> tuple[float | None, float | None]:
+    """(settling time, overshoot %) of one step: the settling time is the last time, after
+    ``step.t0``, that |z - z_to| exceeds 2 % of |z_to - z_from| within the step (plus one
+    sample), None if z is still outside the band at the step's end; the overshoot is the
+    largest excursion past z_to in the step's direction, in % of the step (>= 0)."""
+    size = step.z_to - step.z_from
+    sel = (t >= step.t0) & (t <= step.t1)
+    ts, zs = t[sel], z[sel]
+    if len(ts) < 2:
+        return None, None
+    err = zs - step.z_to
+    outside = np.abs(err) > SETTLING_BAND * abs(size)
+    if outside[-1]:
+        settling = None
+    elif not outside.any():
+        settling = 0.0
+    else:
+        last = int(np.flatnonzero(outside)[-1])
+        settling = float(ts[last + 1] - step.t0)
+    overshoot = max(0.0, float(np.max(err * math.copysign(1.0, size))) / abs(size) * 100.0)
+    return settling, overshoot
+
+
+def chattering_index(u: np.ndarray, dt: float, cutoff_hz: float = CHATTER_HZ) -> float | None:
+    """Fraction of the fin angle's power (mean removed) above ``cutoff_hz``: sum of |U_k|^2
+    over f_k > cutoff over the sum over f_k > 0 (one-sided periodogram of the logged
+    samples). None when the log's Nyquist frequency is not above the cut-off; 0 for a
+    constant fin."""
+    if len(u) < 4 or 0.5 / dt <= cutoff_hz:
+        return None
+    power = np.abs(np.fft.rfft(u - u.mean()))**2
+    f = np.fft.rfftfreq(len(u), dt)
+    total = float(power[1:].sum())
+    if total <= 0.0:
+        return 0.0
+    return float(power[f > cutoff_hz].sum()) / total
+
+
+def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
+                steps: Sequence[Step] | None = None) -> tuple[dict, dict]:
+    """(metrics, notes) of scenario ``i`` of a logged ``result``; ``fin_max``: the fin limit
+    (rad; inf: none); ``steps``: the mission's steps (None: not a step mission).
+
+    ``metrics`` maps each of METRIC_NAMES to a number, None, or (settling time and overshoot)
+    a list with one entry per step; ``notes`` says why a value is None."""
+    notes: dict[str, str] = {}
+    if result.status[i].value != "ok":
+        return {k: None for k in METRIC_NAMES}, {"all": f"not compared: {result.message(i)}"}
+    ser = result.series(i)
+    m = result.scenario_metrics(i)
+    t, z, u = ser["t"], ser["z"], ser["u_fin"]
+    dt_log = float(t[1] - t[0]) if len(t) > 1 else math.nan
+    out: dict = {"IAE": m["IAE"], "ISE": m["ISE"], "rms_depth_error": math.sqrt(m["E_z"]),
+                 "steady_state_error": m["steady_state_error"]}
+    if steps is None:
+        out["settling_time"] = out["overshoot_pct"] = None
+        notes["settling_time"] = notes["overshoot_pct"] = "not applicable: the mission has " \
+            "no depth steps (ramp, yo-yo or seabed)"
+    else:
+        resp = [step_response(t, z, s) if s.z_to != s.z_from else (None, None) for s in steps]
+        out["settling_time"] = [r[0] for r in resp]
+        out["overshoot_pct"] = [r[1] for r in resp]
+        if any(s.z_to == s.z_from for s in steps):
+            notes["settling_time"] = "null for a step of zero size"
+        if any(r[0] is None for r, s in zip(resp, steps) if s.z_to != s.z_from):
+            notes["settling_time"] = "null: not settled within the step (2 % band)"
+    out["rms_fin"] = float(np.sqrt(np.mean(u**2)))
+    out["peak_fin"] = m["max_abs_u"]                    # online, every integration step
+    out["rms_fin_rate"] = float(np.sqrt(np.mean((np.diff(u) / dt_log)**2))) if len(u) > 1 \
+        else None
+    out["fin_total_variation"] = m["total_variation_u"]  # online, every integration step
+    if math.isinf(fin_max):
+        out["fin_limit_pct"] = None
+        notes["fin_limit_pct"] = "not applicable: the fins have no angle limit"
+    else:
+        out["fin_limit_pct"] = float(np.mean(np.abs(u) >= fin_max * (1 - 1e-9)) * 100.0)
+    out["chattering_index"] = chattering_index(u, dt_log)
+    if out["chattering_index"] is None:
+        notes["chattering_index"] = f"not applicable: the log's Nyquist frequency is not above " \
+            f"{CHATTER_HZ:g} Hz (lower log_every)"
+    out["E_z"], out["E_u"] = m["E_z"], m["E_u"]
+    if "s" in result.info_names:
+        out["E_s"] = m["E_s"]
+    else:
+        out["E_s"] = None
+        notes["E_s"] = "not applicable: the controller has no sliding variable"
+    return {k: out[k] for k in METRIC_NAMES}, notes

@@ -1,0 +1,142 @@
+"""The controller contract: every law through the same kernel, fins and user loop."""
+import json
+import math
+import os
+import subprocess
+import sys
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+from afsmc.control import Controller, register_law
+from afsmc.control.contract import INFO_SIZE
+from afsmc.jit import njit
+from afsmc.models import NonlinearModel, linear_model
+from afsmc.params import load_vehicle_params
+from afsmc.scenario import Scenario
+from afsmc.scenario.controller_specs import CONTROLLER_TYPES
+from afsmc.sim import Fins, simulate
+
+
+def _scenario(duration=20.0, **update):
+    sc = Scenario.load("nonlinear_step_remedies")
+    spec = sc.spec.model_copy(update={"duration": duration, "window": None, **update})
+    return Scenario(spec, sc.folder, sc.source)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Every controller type on the nonlinear step with +-15 deg, 30 deg/s fins."""
+    sc = _scenario()
+    out = {}
+    for name in CONTROLLER_TYPES:
+        ctrl, _ = sc.controller_named(name)
+        out[name] = (ctrl, sc.run(controller=ctrl))
+    return sc, out
+
+
+def test_every_controller_flies_the_step_and_never_leaves_the_fin_limits(runs):
+    sc, out = runs
+    limit = math.radians(sc.spec.fins.max_deg)
+    for name, (ctrl, res) in out.items():
+        assert res.ok[0], (name, res.message(0))
+        ser = res.series(0)
+        assert ctrl.name == name and res.controller == name
+        assert np.abs(ser["u_fin"]).max() <= limit * (1 + 1e-12), name
+        assert np.all(np.isfinite(ser["u_cmd"])), name
+        assert abs(ser["z"][-1] - 0.0) < 0.5, (name, ser["z"][-1])     # 2 m -> 0 m
+        assert set(ctrl.info_names) <= set(ser) and len(ctrl.info_names) <= INFO_SIZE
+
+
+def test_user_loop_step_reproduces_the_simulator_command(runs):
+    """Replaying the logged measurements through ctrl.step() gives the logged u_cmd: the
+    noun and the kernel run the same compiled law (perfect sensors, period = dt)."""
+    sc, out = runs
+    for name, (ctrl, res) in out.items():
+        ser = res.series(0)
+        state = ctrl.init()
+        for k in range(0, 3000):
+            x = [ser["w"][k], ser["q"][k], ser["theta"][k], ser["z"][k]]
+            u, state, info = ctrl.step(x, ser["z_ref"][k], state, ser["theta_ref"][k])
+            assert u == pytest.approx(ser["u_cmd"][k], abs=1e-12), (name, k)
+        assert info.as_dict().keys() == set(ctrl.info_names)
+
+
+@pytest.mark.parametrize("params", ["chen2019", "prestero2001"])
+def test_stern_plane_sign(params):
+    """A positive fin angle pitches the vehicle the way the parameter set's M_uu_ds says (and
+    a nose-down pitch takes it deeper): checked on the nonlinear plant with a user-defined
+    constant-fin controller, which also exercises the contract from outside the package."""
+    p = load_vehicle_params(params)
+    res = simulate(NonlinearModel(p, 1.5), ConstantFin(0.05), [0, 0, 0, 10.0], 10.0,
+                   t_end=2.0, dt=1e-3)
+    ser = res.series(0)
+    assert res.controller == "constant_fin" and np.all(ser["u_fin"] == 0.05)
+    q_sign = np.sign(ser["q"][200])                                  # 0.2 s in
+    assert q_sign == np.sign(p.M_uu_ds) and q_sign == np.sign(linear_model(p, 1.5).B[1])
+    if p.M_uu_ds < 0:
+        assert ser["theta"][-1] < 0 and ser["z"][-1] > 10.0          # nose down, deeper
+
+
+class ConstantParams(NamedTuple):
+    u: float
+
+
+@register_law(ConstantParams)
+@njit(inline="always")
+def constant_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    info[0] = y[2]
+    return p.u
+
+
+class ConstantFin(Controller):
+    name = "constant_fin"
+    info_names = ("theta_seen",)
+
+    def __init__(self, u):
+        self._u = u
+
+    dt = 1e-3
+    state_size = 0
+
+    @property
+    def params(self):
+        return ConstantParams(self._u)
+
+
+def test_controller_type_is_refused_with_a_clear_error():
+    from afsmc.errors import InputError
+    with pytest.raises(InputError, match="afsmc.control.Controller"):
+        simulate(linear_model(load_vehicle_params("chen2019")), object(), [0, 0, 0, 1])
+
+
+SCRIPT = """
+import json, sys
+from afsmc.scenario import Scenario
+sc = Scenario.load(sys.argv[1])
+spec = sc.spec.model_copy(update={"duration": 0.3, "window": None})
+sc = Scenario(spec, sc.folder, sc.source)
+out = {}
+for name in sys.argv[2].split(","):
+    ctrl, _ = sc.controller_named(name)
+    res = sc.run(controller=ctrl)
+    out[name] = res.log[0, : res.n_logged[0]].tolist()
+print(json.dumps(out))
+"""
+
+
+def test_every_compiled_law_equals_its_plain_python_run():
+    """NUMBA_DISABLE_JIT=1 runs the very code a reader reads; each law agrees to 1e-12 on the
+    noisy, wavy yo-yo (nonlinear plant, fins, sampled sensors)."""
+    names = ",".join(CONTROLLER_TYPES)
+    logs = {}
+    for jit in (True, False):
+        env = dict(os.environ, NUMBA_DISABLE_JIT="0" if jit else "1")
+        out = subprocess.run([sys.executable, "-c", SCRIPT, "yoyo_noise_waves", names],
+                             env=env, capture_output=True, text=True, check=True).stdout
+        logs[jit] = json.loads(out)
+    for name in CONTROLLER_TYPES:
+        a, b = np.array(logs[True][name]), np.array(logs[False][name])
+        assert a.shape == b.shape and a.shape[0] == 301, name
+        assert np.abs(a - b).max() < 1e-12, name
