@@ -85,15 +85,15 @@ def step_response(t: np.ndarray, z: np.ndarray, step: Step) -> tuple[float | Non
 def chattering_index(u: np.ndarray, dt: float, cutoff_hz: float = CHATTER_HZ) -> float | None:
     """Fraction of the fin angle's power (mean removed) above ``cutoff_hz``: sum of |U_k|^2
     over f_k > cutoff over the sum over f_k > 0 (one-sided periodogram of the logged
-    samples). None when the log's Nyquist frequency is not above the cut-off; 0 for a
-    constant fin."""
+    samples). None when the log's Nyquist frequency is not above the cut-off; 0 for a fin
+    that is constant to within 1e-12 of its magnitude (rounding has no spectrum to judge)."""
     if len(u) < 4 or 0.5 / dt <= cutoff_hz:
         return None
     power = np.abs(np.fft.rfft(u - u.mean()))**2
     f = np.fft.rfftfreq(len(u), dt)
     total = float(power[1:].sum())
-    if total <= 0.0:
-        return 0.0
+    if total <= len(u)**2 * (1e-12 * float(np.abs(u).max()))**2:
+        return 0.0                      # constant to rounding: no motion to speak of
     return float(power[f > cutoff_hz].sum()) / total
 
 

@@ -106,5 +106,6 @@ class PID(Controller):
         return {"Kp_z": d.Kp_z, "T_z": d.T_z, "theta_max_deg": math.degrees(d.theta_max),
                 "Kp_theta": d.Kp_theta, "Kd_theta": d.Kd_theta, "Ki_theta": d.Ki_theta,
                 "w_theta": d.w_theta, "zeta": d.zeta, "T_f": d.T_f, "w_ref": d.w_ref,
+                "method": d.method, "inner_stable": d.inner_stable,
                 "inner_poles": [str(complex(p)) for p in d.inner_poles],
                 "u_limit": self.u_limit}

@@ -12,13 +12,30 @@ Inner loop, pitch to stern plane, derivative on the measured pitch rate:
 with q_f the pitch rate through a first-order filter of time constant T_f (0: none) and z_d the
 reference through a first-order low-pass filter of frequency w_ref (0: none).
 
-Inner-loop gains by pole placement (Fossen's PID pole-placement rule for a mass-damper-spring,
-Kp = m w_n^2 - k, Kd = 2 zeta w_n m - d, Ki = (w_n / 10) Kp) on the pitch channel of the linear
-model of eq. (4), q' = a_q q + a_theta theta + b delta (the heave coupling a_w w is neglected),
-i.e. divided through by m55 and by the fin's pitch authority b:
+Inner-loop gains, two methods (``method``):
 
-    Kp_theta = (w_n^2 + a_theta) / b,   Kd_theta = (2 zeta w_n + a_q) / b,
-    Ki_theta = ki_ratio w_n Kp_theta                                                   (PID-3)
+* ``"pitch_channel"``: Fossen's PID pole-placement rule for a mass-damper-spring
+  (Kp = m w_n^2 - k, Kd = 2 zeta w_n m - d, Ki = (w_n / 10) Kp) on the pitch channel of the
+  linear model of eq. (4), q' = a_q q + a_theta theta + b delta, divided through by m55 and by
+  the fin's pitch authority b; the heave coupling a_w w is neglected:
+
+      Kp_theta = (w_n^2 + a_theta) / b,   Kd_theta = (2 zeta w_n + a_q) / b,
+      Ki_theta = ki_ratio w_n Kp_theta                                               (PID-3)
+
+* ``"heave_pitch"``: the same targets placed exactly on the coupled heave-pitch dynamics
+  [w, q, theta, int (theta - theta_d)] of eq. (4): the closed-loop characteristic polynomial
+  is affine in (Kp, Kd, Ki) (a rank-one feedback), so the four equations
+
+      det(sI - A_cl) = (s^2 + 2 zeta w_n s + w_n^2)(s + ki_ratio w_n)(s + p4)          (PID-4)
+
+  are linear in (Kp, Kd, Ki, p4): the dominant pair and the integral pole are placed, the
+  fourth pole p4 falls where it must (reported). Without the integral (ki_ratio = 0), the
+  pair is placed and the third pole reported.
+
+On REMUS-class vehicles the neglected Munk moment (M_uw > 0) matters: (PID-3) at
+w_n = 0.8 rad/s leaves the heave-pitch loop of chen2019 unstable at 1.5 m/s (poles
+0.24 +- 0.56j), which (PID-4) avoids (docs/controllers.md). Both methods report the poles on the
+heave-pitch model (``inner_poles``) and whether they are stable.
 
 The signs of b (the parameter set's M_uu_ds) carry into the gains, so a positive fin angle
 always acts the way the parameter set says.
@@ -44,8 +61,11 @@ class PIDDesign:
     Kp_theta, Kd_theta (s), Ki_theta (1/s) : float   inner loop (PID-2), fin rad per pitch rad
     w_theta, zeta, ki_ratio : float   the inner loop's design values (PID-3)
     T_f : float (s)      derivative (pitch-rate) filter; w_ref : float (rad/s) reference filter
-    a_q, a_theta, b : float   the pitch channel used (from the linear model)
-    inner_poles : ndarray     poles of the inner loop on that channel (3: PID)
+    a_q, a_theta, b : float   the pitch channel (from the linear model)
+    method : str              "pitch_channel" (PID-3) or "heave_pitch" (PID-4)
+    inner_poles : ndarray     poles of the inner loop on the heave-pitch dynamics
+                              [w, q, theta(, int)] of eq. (4), sorted
+    inner_stable : bool       all of them in the open left half-plane
     """
 
     Kp_z: float
@@ -62,17 +82,19 @@ class PIDDesign:
     a_q: float
     a_theta: float
     b: float
+    method: str
     inner_poles: np.ndarray
+    inner_stable: bool
 
 
 def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
                w_theta: float, zeta: float, ki_ratio: float = 0.1, T_f: float = 0.0,
-               w_ref: float = 0.0) -> PIDDesign:
-    """Gains of (PID-1)-(PID-3) for ``model`` (see the module docstring).
+               w_ref: float = 0.0, method: str = "heave_pitch") -> PIDDesign:
+    """Gains of (PID-1)-(PID-4) for ``model`` (see the module docstring).
 
     ``T_z = inf`` turns the outer integral off, ``ki_ratio = 0`` the inner one.
-    Raises DesignError for gains that are not finite and positive, or a pitch channel with no
-    fin authority."""
+    Raises DesignError for gains that are not finite and positive, an unknown method, or a
+    pitch channel with no fin authority."""
     for key, value, inf_ok, zero_ok in (("Kp_z", Kp_z, False, False), ("T_z", T_z, True, False),
                                         ("theta_max", theta_max, False, False),
                                         ("w_theta", w_theta, False, False),
@@ -86,32 +108,85 @@ def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
                               f"{'' if inf_ok else ' and finite'}, found {value}")
     if theta_max > math.pi / 2:
         raise DesignError(f"pid_design: theta_max must be at most pi/2 rad, found {theta_max}")
+    if method not in PID_METHODS:
+        raise DesignError(f"pid_design: method must be one of {PID_METHODS}, found {method!r}")
     A, B = np.asarray(model.A), np.asarray(model.B)
     a_q, a_theta, b = float(A[1, 1]), float(A[1, 2]), float(B[1])
     if not (math.isfinite(b) and abs(b) > 1e-12):
         raise DesignError(f"pid_design: the fin has no pitch authority (B[q] = {b})")
-    Kp = (w_theta**2 + a_theta) / b
-    Kd = (2.0 * zeta * w_theta + a_q) / b
-    Ki = ki_ratio * w_theta * Kp
-    # inner loop on the pitch channel: states [theta, q, int(theta - theta_d)]
-    Acl = np.array([[0.0, 1.0, 0.0],
-                    [a_theta - b * Kp, a_q - b * Kd, -b * Ki],
-                    [1.0, 0.0, 0.0]])
-    poles = np.sort_complex(np.linalg.eigvals(Acl))
+    if method == "pitch_channel":
+        Kp = (w_theta**2 + a_theta) / b
+        Kd = (2.0 * zeta * w_theta + a_q) / b
+        Ki = ki_ratio * w_theta * Kp
+    else:
+        Kp, Kd, Ki = _place_heave_pitch(A, B, w_theta, zeta, ki_ratio)
+    poles = np.sort_complex(np.linalg.eigvals(_inner_loop(A, B, Kp, Kd, Ki, ki_ratio > 0)))
     poles.setflags(write=False)
     return PIDDesign(float(Kp_z), float(T_z), float(theta_max), float(Kp), float(Kd), float(Ki),
                      float(w_theta), float(zeta), float(ki_ratio), float(T_f), float(w_ref),
-                     a_q, a_theta, b, poles)
+                     a_q, a_theta, b, method, poles, bool(np.all(poles.real < 0)))
+
+
+PID_METHODS = ("pitch_channel", "heave_pitch")
+
+
+def _heave_pitch(A, B, integral: bool) -> tuple[np.ndarray, np.ndarray]:
+    """[w, q, theta(, int (theta - theta_d))] of eq. (4) and its fin column (z does not feed
+    back: its column of A is zero)."""
+    n = 4 if integral else 3
+    A4 = np.zeros((n, n))
+    A4[:3, :3] = A[:3, :3]
+    if integral:
+        A4[3, 2] = 1.0
+    B4 = np.zeros(n)
+    B4[:3] = B[:3]
+    return A4, B4
+
+
+def _feedback(n: int, Kp: float, Kd: float, Ki: float) -> np.ndarray:
+    """delta = -k x on [w, q, theta(, int)]: k = [0, Kd, Kp(, Ki)]."""
+    return np.array([0.0, Kd, Kp, Ki][:n])
+
+
+def _inner_loop(A, B, Kp, Kd, Ki, integral: bool) -> np.ndarray:
+    A4, B4 = _heave_pitch(A, B, integral)
+    return A4 - np.outer(B4, _feedback(len(B4), Kp, Kd, Ki))
+
+
+def _place_heave_pitch(A, B, w, zeta, ki_ratio) -> tuple[float, float, float]:
+    """Solve (PID-4) for (Kp, Kd, Ki) (module docstring)."""
+    integral = ki_ratio > 0
+    A4, B4 = _heave_pitch(A, B, integral)
+    n = len(B4)
+    a = np.poly(A4)
+    unit = {"Kp": (1.0, 0.0, 0.0), "Kd": (0.0, 1.0, 0.0), "Ki": (0.0, 0.0, 1.0)}
+    names = ["Kp", "Kd"] + (["Ki"] if integral else [])
+    cols = [np.poly(A4 - np.outer(B4, _feedback(n, *unit[k]))) - a for k in names]
+    E = np.array([1.0, 2.0 * zeta * w, w * w])
+    if integral:
+        E = np.convolve(E, [1.0, ki_ratio * w])
+    # desired = E(s) (s + p): coefficients E[1:] + p E[:-1] ... ; unknowns gains and p
+    M = np.column_stack([c[1:] for c in cols] + [-E])
+    rhs = np.r_[E[1:], 0.0] - a[1:]
+    try:
+        sol = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        raise DesignError("pid_design: the heave-pitch poles cannot be placed with a pitch "
+                          "PID on this model") from None
+    Kp, Kd = float(sol[0]), float(sol[1])
+    Ki = float(sol[2]) if integral else 0.0
+    return Kp, Kd, Ki
 
 
 #: Named gain sets (angles in degrees in the ``*_deg`` keys). ``fossen_remus100``: the values
 #: Fossen publishes for REMUS 100 (handbook ch. 16 and MSS ``SIMremus100``; ../baselines.md):
 #: Kp_z = 0.1, T_z = 100 s, theta_max = 30 deg, inner loop w_n = 0.8 rad/s, zeta = 0.8,
-#: Ki = Kp w_n / 10, reference filter 0.05 rad/s. ``tuned``: tuned for this package's plants
-#: (docs/controllers.md says how).
-PID_PRESETS: dict[str, dict[str, float]] = {
+#: Ki = Kp w_n / 10 by his rule (PID-3), reference filter 0.05 rad/s. ``tuned``: tuned for this
+#: package's plants (docs/controllers.md says how and on what).
+PID_PRESETS: dict[str, dict] = {
     "fossen_remus100": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
-                        "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.05},
+                        "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.05,
+                        "method": "pitch_channel"},
     "tuned": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
-              "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.0},
+              "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.0, "method": "heave_pitch"},
 }

@@ -21,7 +21,7 @@ from ..design import (SMCDesign, adrc_design, augment_with_integral, lqr_design,
                       regular_form, sliding_surface, smc_design, super_twisting_gains)
 from ..design.adrc import ADRC_DEFAULTS
 from ..design.lqr import bryson_weights
-from ..design.pid import PID_PRESETS
+from ..design.pid import PID_METHODS, PID_PRESETS
 from ..errors import DesignError, InputError
 from ..models import LinearModel
 from .ranges import MAX_GAIN, MAX_TIME, MIN_DT, Gain, NegativeGain, NonNegGain, _range
@@ -194,6 +194,7 @@ class PidControllerSpec(_ControllerBase):
     ki_ratio: NonNegGain | None = None
     T_f: _range(0.0, 1e3) | None = None
     w_ref: _range(0.0, 1e3) | None = None
+    method: Literal[PID_METHODS] | None = None  # type: ignore[valid-type]
 
     def gains(self) -> dict[str, float]:
         """The preset with the keys given here applied."""
@@ -208,7 +209,7 @@ class PidControllerSpec(_ControllerBase):
             d = pid_design(scenario.design_model(), Kp_z=g["Kp_z"], T_z=g["T_z"],
                            theta_max=math.radians(g["theta_max_deg"]), w_theta=g["w_theta"],
                            zeta=g["zeta"], ki_ratio=g["ki_ratio"], T_f=g["T_f"],
-                           w_ref=g["w_ref"])
+                           w_ref=g["w_ref"], method=g["method"])
         except DesignError as exc:
             raise _design_error(scenario.source, key, "a PID design (docs/controllers.md)",
                                 exc) from None
