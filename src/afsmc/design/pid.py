@@ -181,12 +181,13 @@ def _place_heave_pitch(A, B, w, zeta, ki_ratio) -> tuple[float, float, float]:
 #: Named gain sets (angles in degrees in the ``*_deg`` keys). ``fossen_remus100``: the values
 #: Fossen publishes for REMUS 100 (handbook ch. 16 and MSS ``SIMremus100``; ../baselines.md):
 #: Kp_z = 0.1, T_z = 100 s, theta_max = 30 deg, inner loop w_n = 0.8 rad/s, zeta = 0.8,
-#: Ki = Kp w_n / 10 by his rule (PID-3), reference filter 0.05 rad/s. ``tuned``: tuned for this
-#: package's plants (docs/controllers.md says how and on what).
+#: Ki = Kp w_n / 10 by his rule (PID-3), reference filter 0.05 rad/s. ``tuned``: the best IAE
+#: of a grid over (Kp_z, T_z, w_theta) with (PID-4) on nonlinear_step_remedies
+#: (tools/tune_pid_preset.py; docs/controllers.md). Fitted to that scenario, not general.
 PID_PRESETS: dict[str, dict] = {
     "fossen_remus100": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
                         "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.05,
                         "method": "pitch_channel"},
-    "tuned": {"Kp_z": 0.1, "T_z": 100.0, "theta_max_deg": 30.0, "w_theta": 0.8,
+    "tuned": {"Kp_z": 0.4, "T_z": 5.0, "theta_max_deg": 30.0, "w_theta": 1.6,
               "zeta": 0.8, "ki_ratio": 0.1, "T_f": 0.0, "w_ref": 0.0, "method": "heave_pitch"},
 }

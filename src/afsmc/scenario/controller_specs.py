@@ -147,7 +147,7 @@ class BlSmcControllerSpec(_SlidingBase):
     """``phi``: width of the boundary layer, in the units of s."""
 
     type: Literal["bl_smc"]
-    phi: Gain = 0.05
+    phi: Gain = 0.2
 
     def build(self, scenario, key):
         d = self.design(scenario.design_model(), scenario.source, key)
