@@ -26,7 +26,8 @@ def test_boundary_layer_lowers_the_chattering_of_a_switching_smc(tmp_path):
     src = Scenario.load("paper_case1_smc_uncertain")
     f = tmp_path / "noisy.toml"
     f.write_text(Path(src.folder / "paper_case1_smc_uncertain.toml").read_text()
-                 .replace("duration = 50.0", "duration = 30.0\nseed = 3") + NOISY)
+                 .replace("duration = 50.0", "duration = 30.0\nseed = 3")
+                 .replace("window = [15.0, 50.0]", "window = [15.0, 30.0]") + NOISY)
     sc = Scenario.load(f)
     out = {}
     for name in ("smc", "bl_smc"):

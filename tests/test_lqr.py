@@ -40,7 +40,7 @@ def test_design_refuses_bad_weights():
         lqr_design(model, [1, -1, 1, 1], 1.0)
     with pytest.raises(DesignError, match="R must be"):
         lqr_design(model, [1, 1, 1, 1], 0.0)
-    with pytest.raises(DesignError, match="stabilising"):      # depth unweighted: z drifts
+    with pytest.raises(DesignError, match="stabilising|not stable"):   # z unweighted: drifts
         lqr_design(model, [0, 0, 0, 0], 1.0)
     with pytest.raises(InputError, match="integral_action=True"):
         LQI(lqr_design(model, [1, 1, 1, 1], 1.0))

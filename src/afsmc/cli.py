@@ -141,7 +141,14 @@ def _cmd_bench(args) -> int:
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
+        if key == "controllers":
+            continue
         print(f"{key:<36}{fmt(value)}")
+    print("per controller (nonlinear_step_remedies, 60 s, side by side, best of 3):")
+    print(f"  {'controller':<12}{'steps/s':>14}{'CPU steps/s':>14}{'CPU/step vs afsmc':>20}")
+    for name, v in r["controllers"].items():
+        print(f"  {name:<12}{v['steps_per_s']:>14,.0f}{v['cpu_steps_per_s']:>14,.0f}"
+              f"{v['cpu_per_step_vs_afsmc']:>20.3f}")
     return EXIT_OK
 
 

@@ -1,6 +1,7 @@
 """The measurements of ``afsmc bench`` (see BENCHMARKS.md)."""
 from __future__ import annotations
 
+import math
 import os
 import platform
 import resource
@@ -90,6 +91,33 @@ def batch(n: int, workers: int) -> tuple[float, int]:
     return n * STEPS / seconds, int(res.ok.sum())
 
 
+def per_controller(rounds: int = 3) -> dict[str, dict[str, float]]:
+    """(e) Every controller type on nonlinear_step_remedies (nonlinear plant, real fins, 60 s,
+    metrics only), measured side by side: ``rounds`` round-robin passes over all controllers,
+    the best of each. Steps/s of wall time and of process CPU time, and the CPU time per step
+    relative to the AFSMC's (< 1: cheaper)."""
+    from ..scenario import Scenario
+    from ..scenario.controller_specs import CONTROLLER_TYPES
+    sc = Scenario.load("nonlinear_step_remedies")
+    short = Scenario(sc.spec.model_copy(update={"duration": 0.01, "window": None}), sc.folder,
+                     sc.source)
+    steps = int(round(sc.spec.duration / sc.spec.dt))
+    ctrls = {name: sc.controller_named(name)[0] for name in CONTROLLER_TYPES}
+    for c in ctrls.values():
+        short.run(log=False, controller=c)                  # compile outside the timing
+    best = {name: (math.inf, math.inf) for name in ctrls}
+    for _ in range(rounds):
+        for name, c in ctrls.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            sc.run(log=False, controller=c)
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
+    ref_cpu = best["afsmc"][1]
+    return {name: {"steps_per_s": steps / wall, "cpu_steps_per_s": steps / cpu,
+                   "cpu_per_step_vs_afsmc": cpu / ref_cpu}
+            for name, (wall, cpu) in best.items()}
+
+
 def run_all(scenarios: int = 10_000) -> dict:
     a, z_a = single()
     b, z_b = reference()
@@ -109,6 +137,7 @@ def run_all(scenarios: int = 10_000) -> dict:
         "speedup_vs_reference": a / b,
         "speedup_vs_skfuzzy": (a / c) if c else None,
         "cores": cores,
+        "controllers": per_controller(),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
     }

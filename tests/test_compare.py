@@ -1,0 +1,101 @@
+"""``afsmc compare``: one scenario, several controllers, the same noise; its files."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from afsmc.analysis.compare import build_controllers, run_comparison
+from afsmc.cli import main
+from afsmc.scenario import Scenario
+
+SHORT = """schema_version = 1
+name = "short_noisy_step"
+duration = 8.0
+seed = 11
+
+[plant]
+model = "nonlinear"
+parameters = "prestero2001"
+initial = { z = 1.0 }
+
+[controller]
+type = "afsmc"
+transform = "qr"
+integral_action = true
+poles = [-0.5, -0.6, -0.7, -0.8]
+period = 0.01
+anti_windup = true
+
+[controller.afsmc]
+k3 = 0.5
+
+[controllers.pid]
+preset = "tuned"
+
+[fins]
+max_deg = 15.0
+rate_deg_s = 30.0
+
+[sensors]
+z = { noise_std = 0.02 }
+theta = { noise_std = 0.003 }
+
+[mission]
+type = "steps"
+times = [0.0, 4.0]
+depths = [0.0, 0.5]
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory):
+    f = tmp_path_factory.mktemp("cmp") / "short.toml"
+    f.write_text(SHORT)
+    return f
+
+
+def test_every_controller_sees_the_same_noise(scenario_file):
+    sc = Scenario.load(scenario_file)
+    rows = run_comparison(sc, build_controllers(sc, ["afsmc", "pid", "lqi"]))
+    noise = [r.result.series(0)["z_meas"] - r.result.series(0)["z"] for r in rows]
+    assert np.abs(noise[0]).max() > 0.01                          # there is noise
+    for other in noise[1:]:
+        assert np.array_equal(other, noise[0])                    # common random numbers
+    assert [r.gains_from for r in rows] == ["[controller]", "[controllers.pid]", "preset"]
+    for r in rows:
+        assert len(r.metrics["settling_time"]) == 2               # two mission steps
+        assert r.metrics["E_s"] is None or r.name == "afsmc"
+
+
+def test_compare_writes_its_files(scenario_file, tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", str(scenario_file), "--controllers", "afsmc,pid,lqi",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "pid" in text and "[controllers.pid]" in text
+    names = {p.name for p in out.iterdir()}
+    assert {"comparison.csv", "comparison.json", "comparison.md", "overlay.png",
+            "metrics.png"} <= names
+    with (out / "comparison.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["controller"] for r in rows] == ["afsmc", "pid", "lqi"]
+    assert rows[1]["E_s"] == "n/a" and rows[0]["E_s"] != "n/a"
+    record = json.loads((out / "comparison.json").read_text(),
+                        parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+    assert record["seed"] == 11 and len(record["controllers"]) == 3
+    assert record["controllers"][1]["gains"]["type"] == "pid"
+    assert "E_s" in record["controllers"][1]["notes"]
+    md = (out / "comparison.md").read_text()
+    assert md.count("\n| ") == 4                                  # header + 3 rows
+
+
+@pytest.mark.parametrize("arg, message", [("afsmc,nope", "names from"),
+                                          ("afsmc,afsmc", "each controller once"),
+                                          (",", "comma-separated")])
+def test_bad_controller_lists_are_refused_before_anything_is_written(scenario_file, tmp_path,
+                                                                     capsys, arg, message):
+    out = tmp_path / "never"
+    assert main(["compare", str(scenario_file), "--controllers", arg, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
