@@ -51,3 +51,22 @@ def test_design_refuses_what_cannot_work():
         adrc_design(model, **{**ok, "w_c": math.nan})
     ctrl = ADRC(adrc_design(model, **ok))
     assert ctrl.dt == 0.01 and ctrl.state_size == 6
+
+
+def test_both_observers_settle_on_the_disturbance_that_holds_the_vehicle_still():
+    """A constant pitch acceleration of 0.05 rad/s^2 (N n in eq. 5) on the linear plant. At
+    rest theta'' = 0 and z' = 0, so the discrete observers must end at f_theta = -b_theta delta
+    and f_z = -b_z theta = U theta; a wrong observer update would not."""
+    from afsmc.models import Uncertainty
+    from afsmc.sim import simulate
+    model = linear_model(load_vehicle_params("chen2019"), 1.5)
+    ctrl = ADRC(adrc_design(model, w_cz=0.3, w_oz=1.2, w_c=1.5, w_o=6.0, theta_max=0.5,
+                            period=0.01))
+    push = Uncertainty(N=[0.0, 1.0, 0.0, 0.0], n_const=0.05)
+    res = simulate(model, ctrl, [0, 0, 0, 0.0], 1.0, push, t_end=80.0, dt=1e-3)
+    ser = res.series(0)
+    assert res.ok[0] and abs(ser["z"][-1] - 1.0) < 1e-4
+    f_theta, f_z = ser["f_theta"][-1], ser["f_z"][-1]
+    assert abs(f_theta) > 0.01                            # the push is felt
+    assert f_theta == pytest.approx(-model.B[1] * ser["u_fin"][-1], rel=1e-4)
+    assert f_z == pytest.approx(1.5 * ser["theta"][-1], rel=1e-3, abs=1e-7)

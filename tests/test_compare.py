@@ -60,12 +60,12 @@ def test_every_controller_sees_the_same_noise(scenario_file):
     rows = run_comparison(sc, build_controllers(sc, ["afsmc", "pid", "lqi"]))
     noise = [r.result.series(0)["z_meas"] - r.result.series(0)["z"] for r in rows]
     assert np.abs(noise[0]).max() > 0.01                          # there is noise
-    for other in noise[1:]:
-        assert np.array_equal(other, noise[0])                    # common random numbers
+    for other in noise[1:]:                    # common random numbers ((z + n) - z: rounding)
+        assert np.abs(other - noise[0]).max() < 1e-12
     assert [r.gains_from for r in rows] == ["[controller]", "[controllers.pid]", "preset"]
     for r in rows:
         assert len(r.metrics["settling_time"]) == 2               # two mission steps
-        assert r.metrics["E_s"] is None or r.name == "afsmc"
+        assert (r.metrics["E_s"] is None) == (r.name != "afsmc")  # only the AFSMC has an s
 
 
 def test_compare_writes_its_files(scenario_file, tmp_path, capsys):

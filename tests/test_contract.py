@@ -16,7 +16,7 @@ from afsmc.models import NonlinearModel, linear_model
 from afsmc.params import load_vehicle_params
 from afsmc.scenario import Scenario
 from afsmc.scenario.controller_specs import CONTROLLER_TYPES
-from afsmc.sim import Fins, simulate
+from afsmc.sim import simulate
 
 
 def _scenario(duration=20.0, **update):
@@ -45,7 +45,8 @@ def test_every_controller_flies_the_step_and_never_leaves_the_fin_limits(runs):
         assert ctrl.name == name and res.controller == name
         assert np.abs(ser["u_fin"]).max() <= limit * (1 + 1e-12), name
         assert np.all(np.isfinite(ser["u_cmd"])), name
-        assert abs(ser["z"][-1] - 0.0) < 1.0, (name, ser["z"][-1])     # 2 m -> 0 m in 60 s
+        # 2 m -> 0 m in 60 s; LQR has no integral: it keeps the buoyancy offset (test_lqr)
+        assert abs(ser["z"][-1]) < (0.3 if name == "lqr" else 0.05), (name, ser["z"][-1])
         assert set(ctrl.info_names) <= set(ser) and len(ctrl.info_names) <= INFO_SIZE
 
 

@@ -14,7 +14,9 @@ from afsmc.params import load_vehicle_params
 
 control = pytest.importorskip("control")
 
-#: ../shared/baselines.md, "Successive-loop PID depth autopilot (REMUS 100)", transcribed.
+#: Fossen, Handbook of Marine Craft Hydrodynamics and Motion Control (2021), ch. 16, and MSS
+#: SIMremus100, as collected for this project ("Successive-loop PID depth autopilot (REMUS
+#: 100)"), transcribed literally: a typo in the preset fails here.
 FOSSEN_PUBLISHED = {"Kp_z": 0.1, "T_z": 100.0, "w_theta": 0.8, "zeta": 0.8, "ki_ratio": 0.1,
                     "theta_max_deg": 30.0, "w_ref": 0.05}
 
@@ -96,3 +98,15 @@ def test_design_refuses_bad_values():
         pid_design(model, Kp_z=1, T_z=10, theta_max=0.5, w_theta=1, zeta=0.8, method="x")
     with pytest.raises(DesignError, match="theta_max"):
         pid_design(model, Kp_z=1, T_z=10, theta_max=2.0, w_theta=1, zeta=0.8)
+
+
+def test_pitch_integral_is_held_while_the_fin_is_at_its_limit():
+    model = linear_model(load_vehicle_params("chen2019"), 1.5)
+    d = pid_design(model, Kp_z=0.1, T_z=10.0, theta_max=math.radians(20), w_theta=1.0,
+                   zeta=0.8)
+    limited, free = PID(d, 0.01, u_limit=math.radians(15)), PID(d, 0.01)
+    for ctrl, held in ((limited, True), (free, False)):
+        state = ctrl.init()
+        u, state, _ = ctrl.step([0, 0, 0.5, 5.0], 5.01, state)    # nose up 0.5 rad, 1 cm high
+        assert abs(u) > math.radians(15)
+        assert (state[1] == 0.0) == held and (state[0] == 0.0) == held

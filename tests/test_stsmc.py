@@ -54,3 +54,16 @@ def test_gains_that_fail_the_condition_are_refused_unless_asked():
     g = super_twisting_gains(-1.6, 0.05, k1=1.5 * math.sqrt(L), k2=1.1 * L,
                              require_condition=False)
     assert not g.condition_st1
+
+
+def test_super_twisting_term_is_held_at_the_fin_limit():
+    sc = Scenario.load("paper_case1_smc_nominal")
+    d = sc.design()
+    ctrl = SuperTwistingSMC(d, super_twisting_gains(float(d.B2[0, 0]), 0.05), 0.01,
+                            u_limit=math.radians(15))
+    state = ctrl.init()
+    u, state, _ = ctrl.step([0, 0, 0, 20.0], 0.0, state)            # far off: saturated
+    assert abs(u) >= math.radians(15) and state[0] == 0.0
+    free = SuperTwistingSMC(d, ctrl.gains, 0.01)                    # no limit: integrates
+    _, state, _ = free.step([0, 0, 0, 20.0], 0.0, free.init())
+    assert state[0] != 0.0

@@ -64,6 +64,8 @@ def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:
     for name, ctrl, where in built:
         res = scenario.run(controller=ctrl)
         metrics, notes = run_metrics(res, 0, fin_max=fin_max, steps=steps)
+        for k, warning in enumerate(ctrl.design_warnings()):
+            notes[f"design{'' if k == 0 else k}"] = warning
         rows.append(ComparisonRow(name, ctrl, where, res, metrics, notes))
     return rows
 

@@ -140,7 +140,7 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
         notes["chattering_index"] = f"not applicable: the log's Nyquist frequency is not above " \
             f"{CHATTER_HZ:g} Hz (lower log_every)"
     out["E_z"], out["E_u"] = m["E_z"], m["E_u"]
-    if "s" in result.info_names:
+    if result.sliding_variable:
         out["E_s"] = m["E_s"]
     else:
         out["E_s"] = None

@@ -47,6 +47,7 @@ def design_record(scenario: Scenario) -> dict:
         "open_loop_poles": _pairs(np.sort_complex(np.linalg.eigvals(model.A))),
         "orthogonality_residual": rf.orthogonality_residual,
         "transform": rf.method,
+        "controller": scenario.controller().describe(),
     }
 
 

@@ -20,7 +20,7 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     sliding variable, the middle panel shows the pitch angle instead."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     fin_peak = 0.0
-    sliding = all("s" in res.info_names for _, res in runs)
+    sliding = all(res.sliding_variable and res.info_names[:1] == ("s",) for _, res in runs)
     for label, res in runs:
         ser = res.series(0)
         if res.status[0].value != "ok":

@@ -16,7 +16,7 @@ from typing import NamedTuple
 from ..design.adrc import ADRCDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_period, register_law
+from .contract import Controller, check_gain, check_params, check_period, register_law
 
 Z1, Z2, X1, X2, X3, STARTED = range(6)
 
@@ -81,9 +81,9 @@ class ADRC(Controller):
         object.__setattr__(self, "design", d)
         object.__setattr__(self, "period", check_period(d.period))
         object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "_params", AdrcParams(
+        object.__setattr__(self, "_params", check_params(AdrcParams(
             d.w_cz, d.l1, d.l2, d.b_z, d.theta_max, d.kp, d.kd, d.beta1, d.beta2, d.beta3,
-            d.b_theta, u_limit))
+            d.b_theta, u_limit)))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is read-only")

@@ -50,7 +50,10 @@ class AFSMC(SlidingModeController):
 
     def __init__(self, design, dt: float = 1e-3, gains: laws.AfsmcGains | None = None,
                  main: FuzzySystem | None = None, aux: FuzzySystem | None = None):
-        gains = gains or laws.AfsmcGains()
+        gains = laws.AfsmcGains() if gains is None else gains
+        if not isinstance(gains, laws.AfsmcGains):
+            raise InputError("<argument>", "gains", "an AfsmcGains (afsmc.control.AfsmcGains)",
+                             type(gains).__name__)
         for key in ("k1", "k2", "k3", "a1", "a2", "tau_sdot", "u_limit"):
             check_gain(getattr(gains, key), f"gains.{key}", allow_inf=key == "u_limit")
         for key, unit in (("main", main), ("aux", aux)):

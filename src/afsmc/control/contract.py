@@ -191,6 +191,11 @@ class Controller(abc.ABC):
         """The law's gains as plain numbers (subclasses override with their own names)."""
         return {}
 
+    def design_warnings(self) -> list[str]:
+        """What the design found wrong but flies anyway (e.g. an inner loop that is unstable
+        on the linear model); reports print these beside the results."""
+        return []
+
 
 def check_period(dt) -> float:
     """A controller period: a finite number > 0 (s)."""
@@ -213,6 +218,19 @@ def check_gain(value, key: str, *, positive: bool = True, allow_inf: bool = Fals
         raise InputError("<argument>", key, what + (" (inf: off)" if allow_inf else ", finite"),
                          repr(value))
     return float(value)
+
+
+def check_params(params: tuple, allow_inf: tuple[str, ...] = ("u_limit",)) -> tuple:
+    """Refuse (InputError naming the field) a parameter NamedTuple with a value that is not a
+    finite number (inf only in the fields of ``allow_inf``): a hand-built design with a NaN
+    would otherwise fly silently."""
+    for name, value in zip(params._fields, params):
+        values = np.asarray(value, dtype=float).ravel() if not isinstance(value, tuple) else ()
+        bad = [v for v in values if math.isnan(v) or (math.isinf(v) and name not in allow_inf)]
+        if bad:
+            raise InputError("<argument>", name, "finite numbers" +
+                             (" (inf: off)" if name in allow_inf else ""), repr(bad[0]))
+    return params
 
 
 def finite_vector(value, lengths: tuple[int, ...], key: str, what: str) -> np.ndarray:

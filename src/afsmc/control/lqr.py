@@ -15,7 +15,7 @@ import numpy as np
 from ..design.lqr import LQRDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_period, register_law
+from .contract import Controller, check_gain, check_params, check_period, register_law
 
 ZETA = 0
 
@@ -57,8 +57,8 @@ class _StateFeedback(Controller):
         object.__setattr__(self, "design", design)
         object.__setattr__(self, "period", check_period(dt))
         object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "_params",
-                           LqrParams(np.ascontiguousarray(design.K, dtype=float), u_limit))
+        object.__setattr__(self, "_params", check_params(
+            LqrParams(np.ascontiguousarray(design.K, dtype=float), u_limit)))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is read-only")

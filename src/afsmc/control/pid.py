@@ -4,9 +4,11 @@ the gains: :mod:`afsmc.design.pid`).
 Discrete form at the controller period h: the integrals by forward Euler, the pitch-rate filter
 q_f <- q_f + h / (T_f + h) (q - q_f) (backward Euler; T_f = 0: q_f = q), the reference filter
 z_d <- z_ref + (z_d - z_ref) exp(-w_ref h) (exact for a held z_ref; w_ref = 0: z_d = z_ref),
-started at the first measured depth. Anti-windup on both integrators by conditional
-integration: the depth integral is held while theta_d is at theta_max and the error pushes it
-further; the pitch integral while |delta| >= u_limit and the error pushes delta further.
+started at the first measured depth. Conditional integration on both integrators: the depth
+integral is held while theta_d is at theta_max and the error pushes it further (part of the
+autopilot's structure: theta_max is its own limit), and, with a finite u_limit (the scenario's
+``anti_windup``), while the fin command is at u_limit; the pitch integral is held while
+|delta| >= u_limit and the error pushes delta further.
 Logged: theta_d, z_d and the two integrals.
 """
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import NamedTuple
 from ..design.pid import PIDDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_period, register_law
+from .contract import Controller, check_gain, check_params, check_period, register_law
 
 INT_Z, INT_TH, Q_F, Z_D, STARTED = range(5)
 
@@ -54,11 +56,12 @@ def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     e_z = y[3] - state[Z_D]
     raw = p.Kp_z * (e_z + p.inv_T_z * state[INT_Z])
     theta_d = min(max(raw, -p.theta_max), p.theta_max)
-    if not (abs(raw) >= p.theta_max and e_z * raw > 0.0):
-        state[INT_Z] += dt * e_z
     e_th = y[2] - theta_d
     u = -p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
-    if not (abs(u) >= p.u_limit and -p.Ki_theta * e_th * u > 0.0):
+    fin_at_limit = abs(u) >= p.u_limit
+    if not ((abs(raw) >= p.theta_max and e_z * raw > 0.0) or fin_at_limit):
+        state[INT_Z] += dt * e_z
+    if not (fin_at_limit and -p.Ki_theta * e_th * u > 0.0):
         state[INT_TH] += dt * e_th
     info[0] = theta_d
     info[1] = state[Z_D]
@@ -82,9 +85,9 @@ class PID(Controller):
         object.__setattr__(self, "period", check_period(dt))
         object.__setattr__(self, "u_limit", u_limit)
         d = design
-        object.__setattr__(self, "_params", PidParams(
+        object.__setattr__(self, "_params", check_params(PidParams(
             d.Kp_z, 0.0 if math.isinf(d.T_z) else 1.0 / d.T_z, d.theta_max, d.Kp_theta,
-            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit))
+            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit)))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is read-only")
@@ -100,6 +103,14 @@ class PID(Controller):
     @property
     def state_size(self) -> int:
         return 5
+
+    def design_warnings(self) -> list[str]:
+        d = self.design
+        if d.inner_stable:
+            return []
+        worst = max(d.inner_poles, key=lambda p: p.real)
+        return [f"the pitch loop ({d.method}) is unstable on the linear heave-pitch model "
+                f"(pole {complex(worst):.3g}); docs/controllers.md"]
 
     def gains_record(self) -> dict:
         d = self.design

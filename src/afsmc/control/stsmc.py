@@ -22,7 +22,7 @@ from ..design.super_twisting import SuperTwistingGains
 from ..errors import InputError
 from ..jit import njit
 from . import laws
-from .contract import register_law
+from .contract import check_params, register_law
 from .sliding import SlidingModeController
 
 
@@ -71,11 +71,17 @@ class SuperTwistingSMC(SlidingModeController):
         object.__setattr__(self, "u_limit", u_limit)
         object.__setattr__(self, "tau_sdot", tau_sdot)
         self.__post_init__()
+        check_params(self.params, allow_inf=("u_limit",))
 
     @property
     def params(self) -> StsmcParams:
         g = self.gains
         return StsmcParams(self.sliding, g.k1, g.k2, self.u_limit, self.tau_sdot)
+
+    def design_warnings(self) -> list[str]:
+        g = self.gains
+        return [] if g.condition_st1 else [
+            f"k1 = {g.k1:.4g}, k2 = {g.k2:.4g} do not satisfy condition ST-1 (L = {g.L:.4g})"]
 
     def gains_record(self) -> dict:
         g = self.gains

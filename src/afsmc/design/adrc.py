@@ -20,6 +20,7 @@ The observers are discretised by forward Euler at the controller period h: their
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from ..errors import DesignError
@@ -70,8 +71,10 @@ def adrc_design(model: LinearModel, *, w_cz: float, w_oz: float, w_c: float, w_o
     for key, value in (("w_cz", w_cz), ("w_oz", w_oz), ("w_c", w_c), ("w_o", w_o),
                        ("theta_max", theta_max), ("period", period),
                        ("b_theta_scale", b_theta_scale)):
-        if not (math.isfinite(value) and value > 0):
-            raise DesignError(f"adrc_design: {key} must be finite and > 0, found {value}")
+        if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
+                and math.isfinite(value) and value > 0):
+            raise DesignError(f"adrc_design: {key} must be a number, finite and > 0, found "
+                              f"{value!r}")
     if theta_max > math.pi / 2:
         raise DesignError(f"adrc_design: theta_max must be at most pi/2 rad, found {theta_max}")
     if not w_cz < w_c:

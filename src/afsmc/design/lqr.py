@@ -14,6 +14,7 @@ H-infinity diving control in waves.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +70,11 @@ def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -
         A, B = augment_with_integral(A, B.ravel())
         B = np.asarray(B, dtype=float).reshape(-1, 1)
     n = A.shape[0]
-    Qm = np.asarray(Q, dtype=float)
+    try:
+        Qm = np.asarray(Q, dtype=float)
+    except (TypeError, ValueError):
+        raise DesignError(f"lqr_design: Q must be {n} weights or an {n}x{n} matrix of numbers, "
+                          f"found {type(Q).__name__}") from None
     if Qm.ndim == 1:
         Qm = np.diag(Qm)
     if Qm.shape != (n, n) or not np.all(np.isfinite(Qm)):
@@ -78,8 +83,9 @@ def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -
     scale = max(1.0, float(np.abs(Qm).max()))
     if not np.allclose(Qm, Qm.T) or np.linalg.eigvalsh(Qm).min() < -1e-12 * scale:
         raise DesignError("lqr_design: Q must be symmetric positive semi-definite")
-    if not (np.isfinite(R) and R > 0):
-        raise DesignError(f"lqr_design: R must be finite and > 0, found {R}")
+    if not (isinstance(R, numbers.Real) and not isinstance(R, bool) and math.isfinite(R)
+            and R > 0):
+        raise DesignError(f"lqr_design: R must be a number, finite and > 0, found {R!r}")
     try:
         P = solve_continuous_are(A, B, Qm, np.array([[float(R)]]))
     except (np.linalg.LinAlgError, ValueError) as exc:

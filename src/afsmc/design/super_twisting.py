@@ -14,6 +14,7 @@ equivalent to a fin angle d(t) gives phi = B2 d, so L = |B2| L_fin with |d'| <= 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from ..errors import DesignError
@@ -40,6 +41,14 @@ class SuperTwistingGains:
     k1_min: float
 
 
+def _real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _positive(value) -> bool:
+    return _real(value) and math.isfinite(value) and value > 0
+
+
 def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
                          k2: float | None = None, require_condition: bool = True
                          ) -> SuperTwistingGains:
@@ -47,17 +56,23 @@ def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
 
     Defaults: k2 = 4 L and k1 = 1.05 x the smallest value (ST-1) allows. Raises DesignError
     when (ST-1) fails and ``require_condition`` is set, naming the smallest k1."""
-    if not (math.isfinite(B2) and B2 != 0.0):
-        raise DesignError(f"super_twisting_gains: B2 must be finite and not 0, found {B2}")
-    if not (math.isfinite(L_fin) and L_fin > 0):
-        raise DesignError(f"super_twisting_gains: L_fin must be finite and > 0, found {L_fin}")
+    if not (_real(B2) and math.isfinite(B2) and B2 != 0.0):
+        raise DesignError(f"super_twisting_gains: B2 must be finite and not 0, found {B2!r}")
+    if not _positive(L_fin):
+        raise DesignError(f"super_twisting_gains: L_fin must be a finite number > 0, found "
+                          f"{L_fin!r}")
     L = abs(B2) * L_fin
+    for key, value in (("k1", k1), ("k2", k2)):
+        if value is not None and not _positive(value):
+            raise DesignError(f"super_twisting_gains: {key} must be a finite number > 0, "
+                              f"found {value!r}")
     k2 = 4.0 * L if k2 is None else float(k2)
     k1_min = math.sqrt(4.0 * L * (k2 + L) / (k2 - L)) if k2 > L else math.inf
+    if k1 is None and not k2 > L:
+        raise DesignError(f"super_twisting_gains: k2 = {k2:.6g} does not exceed L = {L:.6g} "
+                          "(|B2| L_fin), so no k1 satisfies Levant's condition; raise k2, or "
+                          "give k1 (and require_condition = false) to fly it unproven")
     k1 = 1.05 * k1_min if k1 is None else float(k1)
-    if not (math.isfinite(k1) and k1 > 0 and math.isfinite(k2) and k2 > 0):
-        raise DesignError(f"super_twisting_gains: k1 and k2 must be finite and > 0 (k1 = {k1}, "
-                          f"k2 = {k2}; k2 must exceed L = {L:.6g})")
     ok = k2 > L and k1 >= k1_min
     if require_condition and not ok:
         raise DesignError(f"super_twisting_gains: k1 = {k1:.6g}, k2 = {k2:.6g} do not satisfy "

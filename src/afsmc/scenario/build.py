@@ -1,7 +1,6 @@
 """From a validated scenario to objects, a run, and its files."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,14 +16,9 @@ from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linea
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
-from .controller_specs import CONTROLLER_TYPES, SLIDING_TYPES, ControllerSpec, _SlidingBase
+from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
+                               ControllerSpec, _SlidingBase)
 from .load import load_scenario
-
-#: The sliding surface a comparison flies a sliding-mode law on when the scenario's own
-#: controller is not a sliding-mode one: the re-designed surface of
-#: nonlinear_step_remedies.toml (integral action, poles -0.5 ... -0.8, Householder transform).
-SLIDING_PRESET = {"transform": "qr", "integral_action": True,
-                  "poles": [-0.5, -0.6, -0.7, -0.8]}
 from .schema import ScenarioSpec
 
 
@@ -125,13 +119,20 @@ class Scenario:
                 keys, where = {**base.surface_keys(), **common}, \
                     "[controller] surface, type defaults"
             else:
-                keys, where = {**SLIDING_PRESET, **common}, "sliding-mode preset"
+                keys = {**SLIDING_PRESET, **(AFSMC_PRESET if name == "afsmc" else {}), **common}
+                where = "sliding-mode preset"
         else:
             keys, where = common, "preset"
-            if name == "pid":
-                where = "preset fossen_remus100"
         spec = TypeAdapter(ControllerSpec).validate_python(keys)
-        return spec.build(self, f"controllers.{name}"), where
+        if name == "pid":
+            where = f"preset {spec.preset}"
+        try:
+            return spec.build(self, f"controllers.{name}"), where
+        except InputError as exc:
+            raise InputError(self.source, f"controllers.{name}", f"gains for {name} that work "
+                             f"in this scenario: the {where} (period {base.period} s from "
+                             "[controller]) does not; give a [controllers."
+                             f"{name}] table", exc.found) from None
 
     # -- environment -----------------------------------------------------------------
     # The spec tables use the field names of the core dataclasses: build them by keyword.
@@ -174,11 +175,13 @@ class Scenario:
                                   lookahead_s=m.lookahead_s, **lim)
 
     def check(self) -> None:
-        """Build every part of the run (plant, design, controller, fins, sensors, disturbance,
-        mission) and check that its log fits in memory, so that a mistake is reported before
+        """Build every part of the run (plant, design, controller and the ``[controllers]``
+        tables, fins, sensors, disturbance, mission) and check that its log fits in memory, so that a mistake is reported before
         anything runs or is written. Raises InputError naming this file and the key."""
         self.plant()
         self.controller()
+        for name, spec in self.spec.controllers.items():
+            spec.build(self, f"controllers.{name}")
         self.fins()
         self.sensors()
         self.disturbance()

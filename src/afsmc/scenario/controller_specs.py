@@ -171,7 +171,10 @@ class StsmcControllerSpec(_SlidingBase):
             g = super_twisting_gains(float(d.B2[0, 0]), self.L_fin, self.k1, self.k2,
                                      self.require_condition)
         except DesignError as exc:
-            raise _design_error(scenario.source, f"{key}.k1", "super-twisting gains that "
+            L = abs(float(d.B2[0, 0])) * self.L_fin
+            which = "k2" if self.k2 is not None and self.k2 <= L else \
+                ("k1" if self.k1 is not None else "L_fin")
+            raise _design_error(scenario.source, f"{key}.{which}", "super-twisting gains that "
                                 "satisfy condition ST-1 (docs/controllers.md)", exc) from None
         return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario))
 
@@ -185,7 +188,7 @@ class PidControllerSpec(_ControllerBase):
     it. ``T_z = inf``: no depth integral; ``ki_ratio = 0``: no pitch integral."""
 
     type: Literal["pid"]
-    preset: PidPreset = "fossen_remus100"
+    preset: PidPreset = "tuned"
     Kp_z: Gain | None = None
     T_z: _range(0.0, MAX_TIME, lo_open=True, inf=True) | None = None
     theta_max_deg: _range(0.0, 90.0, lo_open=True) | None = None
@@ -251,7 +254,8 @@ class LqrControllerSpec(_ControllerBase):
 
 class AdrcControllerSpec(_ControllerBase):
     """Bandwidths in rad/s (afsmc.design.adrc); ``b_theta_scale`` scales the model's fin
-    authority the observer assumes."""
+    authority the observer assumes. The pitch observer is always fed the command limited to
+    the fin limit (``anti_windup`` changes nothing here)."""
 
     type: Literal["adrc"]
     w_cz: Gain = ADRC_DEFAULTS["w_cz"]
@@ -270,7 +274,8 @@ class AdrcControllerSpec(_ControllerBase):
         except DesignError as exc:
             raise _design_error(scenario.source, key, "an ADRC design (docs/controllers.md)",
                                 exc) from None
-        return ADRC(d, u_limit=self.u_limit(scenario))
+        # the pitch observer must see the fin angle the fins can make, anti_windup or not
+        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg))
 
 
 ControllerSpec = Annotated[Union[SmcControllerSpec, AfsmcControllerSpec, BlSmcControllerSpec,
@@ -282,3 +287,11 @@ SLIDING_TYPES = ("afsmc", "smc", "bl_smc", "stsmc")
 #: The keys a sliding-mode entry of ``[controllers]`` inherits from ``[controller]``.
 SURFACE_KEYS = ("transform", "integral_action", "C1", "poles", "K_star", "Q", "rho", "sigma",
                 "r_D2", "period", "anti_windup")
+#: The sliding surface a sliding-mode law is flown on when the scenario's own controller is not
+#: a sliding-mode one: the re-designed surface of nonlinear_step_remedies.toml (integral action,
+#: poles -0.5 ... -0.8, Householder transform), with that file's k3 = 0.5 for the AFSMC.
+SLIDING_PRESET = {"transform": "qr", "integral_action": True,
+                  "poles": [-0.5, -0.6, -0.7, -0.8]}
+AFSMC_PRESET = {"afsmc": {"k3": 0.5}}
+#: Keys that define a surface: an entry that gives any of them gives its own surface.
+SURFACE_DEFINING = ("transform", "integral_action", "C1", "poles")

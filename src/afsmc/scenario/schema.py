@@ -12,16 +12,16 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, StrictStr,
-                      ValidationError, ValidationInfo, field_validator, model_validator)
+from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+                      field_validator, model_validator)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..params.vehicle import COEFFICIENTS
 from ..sim.missions import MAX_MISSION_POINTS
-from .controller_specs import CONTROLLER_TYPES, SLIDING_TYPES, SURFACE_KEYS, ControllerSpec
-from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_LOAD, MAX_OMEGA, MAX_SEED, MAX_SPEED,
-                     MAX_TIME, MAX_TP, MIN_DT, MIN_SPEED, MIN_TP, Depth, Gain, Load, Name,
-                     NegativeGain, NonNegGain, Omega, Text, Time, _range)
+from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
+                               SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
+from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
+                     MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Text, Time, _range)
 
 
 def _refuse(key: str, message: str, value):
@@ -210,8 +210,10 @@ class ScenarioSpec(_Strict):
         """In ``[controllers.NAME]`` the type is NAME: filled in when absent, refused when
         another type is given. Every entry takes ``period`` and ``anti_windup`` from
         ``[controller]`` unless it gives them (one sample period for a comparison); a
-        sliding-mode entry that gives neither C1 nor poles takes the whole surface (transform,
-        C1 or poles, K_star, ...) from a sliding-mode ``[controller]``."""
+        sliding-mode entry that gives none of transform, integral_action, C1, poles takes the
+        whole surface (those and K_star, Q, rho, sigma, r_D2) from a sliding-mode
+        ``[controller]``, or the sliding-mode preset (SLIDING_PRESET) when ``[controller]`` is
+        not a sliding-mode one; an entry that gives any of them gives its whole surface."""
         table = data.get("controllers") if isinstance(data, dict) else None
         base = data.get("controller") if isinstance(data, dict) else None
         base_sliding = isinstance(base, dict) and base.get("type") in SLIDING_TYPES
@@ -225,9 +227,13 @@ class ScenarioSpec(_Strict):
                                 "nothing", given)
                     entry = {**entry, "type": name}
                     keys = ("period", "anti_windup")
-                    if name in SLIDING_TYPES and base_sliding and \
-                            "C1" not in entry and "poles" not in entry:
-                        keys = SURFACE_KEYS
+                    own_surface = any(k in entry for k in SURFACE_DEFINING)
+                    if name in SLIDING_TYPES and not own_surface:
+                        if base_sliding:
+                            keys = SURFACE_KEYS
+                        else:
+                            entry = {**SLIDING_PRESET,
+                                     **(AFSMC_PRESET if name == "afsmc" else {}), **entry}
                     if isinstance(base, dict):
                         entry = {**{k: base[k] for k in keys if k in base}, **entry}
                 filled[name] = entry

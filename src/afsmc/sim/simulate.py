@@ -57,6 +57,7 @@ class SimResult:
     window : (t0, t1)      window of E_z, E_u, E_s
     controller : str       the controller's name (``Controller.name``)
     info_names : tuple of str   names of the controller's logged internals (``series`` keys)
+    sliding_variable : bool     the first internal is a sliding variable s (E_s applies)
     """
 
     status: tuple[RunStatus, ...]
@@ -67,6 +68,7 @@ class SimResult:
     window: tuple[float, float]
     controller: str = ""
     info_names: tuple[str, ...] = ()
+    sliding_variable: bool = True
 
     @property
     def ok(self) -> np.ndarray:
@@ -327,4 +329,5 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     if not controller.sliding_variable:
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if log else None, n_logged, (t0, t1),
-                     controller.name, tuple(controller.info_names))
+                     controller.name, tuple(controller.info_names),
+                     bool(controller.sliding_variable))
