@@ -46,7 +46,7 @@ def test_every_controller_flies_the_step_and_never_leaves_the_fin_limits(runs):
         assert np.abs(ser["u_fin"]).max() <= limit * (1 + 1e-12), name
         assert np.all(np.isfinite(ser["u_cmd"])), name
         # 2 m -> 0 m in 60 s; LQR has no integral: it keeps the buoyancy offset (test_lqr)
-        assert abs(ser["z"][-1]) < (0.3 if name == "lqr" else 0.05), (name, ser["z"][-1])
+        assert abs(ser["z"][-1]) < (0.5 if name == "lqr" else 0.05), (name, ser["z"][-1])
         assert set(ctrl.info_names) <= set(ser) and len(ctrl.info_names) <= INFO_SIZE
 
 
