@@ -52,6 +52,19 @@ def test_inner_loop_has_its_designed_poles_on_the_heave_pitch_dynamics(params, w
     for p in wanted:
         assert np.min(np.abs(poles - p)) < 1e-6 * max(1.0, w_theta), (p, poles)
     assert d.inner_stable and np.all(np.sort_complex(d.inner_poles).real < 0)
+    # theta / theta_d on the full linear model reaches at least the designed w_n (the PID's
+    # zero lifts the -3 dB bandwidth above the pure second-order value, docs/controllers.md)
+    A = np.zeros((5, 5))
+    A[:4, :4] = model.A
+    b = model.B
+    A[:4, 1] -= b * d.Kd_theta
+    A[:4, 2] -= b * d.Kp_theta
+    A[:4, 4] = -b * d.Ki_theta
+    A[4, 2] = 1.0
+    Bin = np.r_[b * d.Kp_theta, -1.0].reshape(-1, 1)
+    keep = [0, 1, 2, 4]                                  # drop z: it does not feed back
+    loop = control.ss(A[np.ix_(keep, keep)], Bin[keep], [[0, 0, 1.0, 0]], [[0.0]])
+    assert 1.0 <= control.bandwidth(loop) / w_theta <= 2.0
 
 
 def test_fossens_pitch_channel_rule_misses_the_munk_moment_on_chen2019():
