@@ -16,7 +16,7 @@ from typing import NamedTuple
 from ..design.adrc import ADRCDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_params, check_period, register_law
+from .contract import DesignedController, check_gain, check_params, check_period, register_law
 
 Z1, Z2, X1, X2, X3, STARTED = range(6)
 
@@ -65,11 +65,12 @@ def adrc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     return u
 
 
-class ADRC(Controller):
+class ADRC(DesignedController):
     """Linear ADRC cascade with the gains of an :class:`ADRCDesign` (its period is the
     controller's: the observers are discretised at it)."""
 
     name = "adrc"
+    STATE_LENGTH = 6
     info_names = ("theta_d", "f_z", "f_theta", "z_hat")
 
     def __init__(self, design: ADRCDesign, u_limit: float = math.inf):
@@ -78,27 +79,12 @@ class ADRC(Controller):
                              type(design).__name__)
         u_limit = check_gain(u_limit, "u_limit", allow_inf=True)
         d = design
-        object.__setattr__(self, "design", d)
-        object.__setattr__(self, "period", check_period(d.period))
-        object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "_params", check_params(AdrcParams(
+        self._set(design=d)
+        self._set(period=check_period(d.period))
+        self._set(u_limit=u_limit)
+        self._set(_params=check_params(AdrcParams(
             d.w_cz, d.l1, d.l2, d.b_z, d.theta_max, d.kp, d.kd, d.beta1, d.beta2, d.beta3,
             d.b_theta, u_limit)))
-
-    def __setattr__(self, name, value):
-        raise AttributeError(f"{type(self).__name__} is read-only")
-
-    @property
-    def dt(self) -> float:
-        return self.period
-
-    @property
-    def params(self) -> AdrcParams:
-        return self._params
-
-    @property
-    def state_size(self) -> int:
-        return 6
 
     def gains_record(self) -> dict:
         d = self.design

@@ -59,14 +59,8 @@ class AFSMC(SlidingModeController):
         for key, unit in (("main", main), ("aux", aux)):
             if unit is not None and not isinstance(unit, FuzzySystem):
                 raise InputError("<argument>", key, "a FuzzySystem", type(unit).__name__)
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", dt)
-        object.__setattr__(self, "u_limit", gains.u_limit)
-        object.__setattr__(self, "tau_sdot", gains.tau_sdot)
-        object.__setattr__(self, "gains", gains)
-        object.__setattr__(self, "main", main or main_unit())
-        object.__setattr__(self, "aux", aux or aux_unit())
-        self.__post_init__()
+        self._init_sliding(design, dt, gains.u_limit, gains.tau_sdot, gains=gains,
+                           main=main or main_unit(), aux=aux or aux_unit())
         object.__setattr__(self, "_params", AfsmcParams(
             self.sliding, laws.AfsmcArrays(self.main.arrays, self.aux.arrays, self.gains)))
 

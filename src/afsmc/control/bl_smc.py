@@ -51,12 +51,7 @@ class BoundaryLayerSMC(SlidingModeController):
 
     def __init__(self, design, phi: float, dt: float = 1e-3, u_limit: float = math.inf,
                  tau_sdot: float = 0.02):
-        object.__setattr__(self, "phi", check_gain(phi, "phi"))
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", dt)
-        object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "tau_sdot", tau_sdot)
-        self.__post_init__()
+        self._init_sliding(design, dt, u_limit, tau_sdot, phi=check_gain(phi, "phi"))
 
     @property
     def params(self) -> BlSmcParams:

@@ -197,6 +197,32 @@ class Controller(abc.ABC):
         return []
 
 
+class DesignedController(Controller):
+    """Base of the nouns built from a design object (PID, LQR/LQI, ADRC): read-only, with the
+    period, the parameter NamedTuple and a state of ``STATE_LENGTH`` floats."""
+
+    STATE_LENGTH: ClassVar[int]
+
+    def _set(self, **attributes) -> None:
+        for name, value in attributes.items():
+            object.__setattr__(self, name, value)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    @property
+    def dt(self) -> float:
+        return self.period
+
+    @property
+    def params(self):
+        return self._params
+
+    @property
+    def state_size(self) -> int:
+        return self.STATE_LENGTH
+
+
 def check_period(dt) -> float:
     """A controller period: a finite number > 0 (s)."""
     if not (isinstance(dt, numbers.Real) and not isinstance(dt, bool) and math.isfinite(dt)

@@ -15,7 +15,7 @@ import numpy as np
 from ..design.lqr import LQRDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_params, check_period, register_law
+from .contract import DesignedController, check_gain, check_params, check_period, register_law
 
 ZETA = 0
 
@@ -43,9 +43,10 @@ def lqr_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     return u
 
 
-class _StateFeedback(Controller):
+class _StateFeedback(DesignedController):
     info_names = ("e_z", "zeta", "u_int")
     integral: bool
+    STATE_LENGTH = 1
 
     def __init__(self, design: LQRDesign, dt: float = 1e-3, u_limit: float = math.inf):
         if not isinstance(design, LQRDesign) or design.integral_action != self.integral:
@@ -54,26 +55,11 @@ class _StateFeedback(Controller):
                              type(design).__name__ if not isinstance(design, LQRDesign) else
                              f"integral_action={design.integral_action}")
         u_limit = check_gain(u_limit, "u_limit", allow_inf=True)
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", check_period(dt))
-        object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "_params", check_params(
+        self._set(design=design)
+        self._set(period=check_period(dt))
+        self._set(u_limit=u_limit)
+        self._set(_params=check_params(
             LqrParams(np.ascontiguousarray(design.K, dtype=float), u_limit)))
-
-    def __setattr__(self, name, value):
-        raise AttributeError(f"{type(self).__name__} is read-only")
-
-    @property
-    def dt(self) -> float:
-        return self.period
-
-    @property
-    def params(self) -> LqrParams:
-        return self._params
-
-    @property
-    def state_size(self) -> int:
-        return 1
 
     def gains_record(self) -> dict:
         d = self.design

@@ -19,7 +19,7 @@ from typing import NamedTuple
 from ..design.pid import PIDDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import Controller, check_gain, check_params, check_period, register_law
+from .contract import DesignedController, check_gain, check_params, check_period, register_law
 
 INT_Z, INT_TH, Q_F, Z_D, STARTED = range(5)
 
@@ -70,10 +70,11 @@ def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     return u
 
 
-class PID(Controller):
+class PID(DesignedController):
     """Fossen's successive-loop depth PID with the gains of a :class:`PIDDesign`."""
 
     name = "pid"
+    STATE_LENGTH = 5
     info_names = ("theta_d", "z_d", "int_z", "int_theta")
 
     def __init__(self, design: PIDDesign, dt: float = 1e-3, u_limit: float = math.inf):
@@ -81,28 +82,13 @@ class PID(Controller):
             raise InputError("<argument>", "design", "a PIDDesign (afsmc.design.pid_design)",
                              type(design).__name__)
         u_limit = check_gain(u_limit, "u_limit", allow_inf=True)
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", check_period(dt))
-        object.__setattr__(self, "u_limit", u_limit)
+        self._set(design=design)
+        self._set(period=check_period(dt))
+        self._set(u_limit=u_limit)
         d = design
-        object.__setattr__(self, "_params", check_params(PidParams(
+        self._set(_params=check_params(PidParams(
             d.Kp_z, 0.0 if math.isinf(d.T_z) else 1.0 / d.T_z, d.theta_max, d.Kp_theta,
             d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit)))
-
-    def __setattr__(self, name, value):
-        raise AttributeError(f"{type(self).__name__} is read-only")
-
-    @property
-    def dt(self) -> float:
-        return self.period
-
-    @property
-    def params(self) -> PidParams:
-        return self._params
-
-    @property
-    def state_size(self) -> int:
-        return 5
 
     def design_warnings(self) -> list[str]:
         d = self.design

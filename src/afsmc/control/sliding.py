@@ -29,6 +29,13 @@ class SlidingModeController(Controller):
     info_names = laws.SLIDING_INFO
     sliding_variable = True
 
+    def _init_sliding(self, design, dt, u_limit, tau_sdot, **extra) -> None:
+        """Set the shared fields (and ``extra`` ones) and validate: the subclasses' __init__."""
+        for name, value in {"design": design, "period": dt, "u_limit": u_limit,
+                            "tau_sdot": tau_sdot, **extra}.items():
+            object.__setattr__(self, name, value)
+        self.__post_init__()
+
     def __post_init__(self):
         if not isinstance(self.design, SMCDesign):
             raise InputError("<argument>", "design", "an SMCDesign (afsmc.design.smc_design)",

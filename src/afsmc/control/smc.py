@@ -40,11 +40,7 @@ class SMC(SlidingModeController):
 
     def __init__(self, design, dt: float = 1e-3, u_limit: float = float("inf"),
                  tau_sdot: float = 0.02):
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", dt)
-        object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "tau_sdot", tau_sdot)
-        self.__post_init__()
+        self._init_sliding(design, dt, u_limit, tau_sdot)
 
     @property
     def params(self) -> SmcParams:

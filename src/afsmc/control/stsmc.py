@@ -65,12 +65,7 @@ class SuperTwistingSMC(SlidingModeController):
         if not isinstance(gains, SuperTwistingGains):
             raise InputError("<argument>", "gains", "a SuperTwistingGains "
                              "(afsmc.design.super_twisting_gains)", type(gains).__name__)
-        object.__setattr__(self, "gains", gains)
-        object.__setattr__(self, "design", design)
-        object.__setattr__(self, "period", dt)
-        object.__setattr__(self, "u_limit", u_limit)
-        object.__setattr__(self, "tau_sdot", tau_sdot)
-        self.__post_init__()
+        self._init_sliding(design, dt, u_limit, tau_sdot, gains=gains)
         check_params(self.params, allow_inf=("u_limit",))
 
     @property
