@@ -62,7 +62,8 @@ def test_every_controller_sees_the_same_noise(scenario_file):
     assert np.abs(noise[0]).max() > 0.01                          # there is noise
     for other in noise[1:]:                    # common random numbers ((z + n) - z: rounding)
         assert np.abs(other - noise[0]).max() < 1e-12
-    assert [r.gains_from for r in rows] == ["[controller]", "[controllers.pid]", "preset"]
+    assert [r.gains_from for r in rows] == ["[controller]", "[controllers.pid] on preset tuned",
+                                            "preset"]
     for r in rows:
         assert len(r.metrics["settling_time"]) == 2               # two mission steps
         assert (r.metrics["E_s"] is None) == (r.name != "afsmc")  # only the AFSMC has an s
@@ -80,7 +81,7 @@ def test_compare_writes_its_files(scenario_file, tmp_path, capsys):
     with (out / "comparison.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["controller"] for r in rows] == ["afsmc", "pid", "lqi"]
-    assert rows[1]["E_s"] == "n/a" and rows[0]["E_s"] != "n/a"
+    assert rows[1]["E_s"] == "" and float(rows[0]["E_s"]) >= 0     # n/a: empty cell
     record = json.loads((out / "comparison.json").read_text(),
                         parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
     assert record["seed"] == 11 and len(record["controllers"]) == 3

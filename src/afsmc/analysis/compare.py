@@ -71,10 +71,12 @@ def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:
 
 
 def _cell(value) -> str:
+    """A CSV cell: empty when not applicable (as every afsmc CSV: docs/metrics.md); per-step
+    values joined by " / ", an unsettled step empty between the separators."""
     if value is None:
-        return "n/a"
+        return ""
     if isinstance(value, list):
-        return " / ".join("not settled" if v is None else format_number(v) for v in value)
+        return " / ".join("" if v is None else format_number(v) for v in value)
     if isinstance(value, float):
         return format_number(value)
     return str(value)
@@ -86,6 +88,24 @@ def _short(value) -> str:
     if isinstance(value, list):
         return ", ".join("not settled" if v is None else f"{v:.3g}" for v in value)
     return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def _notes_lines(rows: list[ComparisonRow]) -> list[str]:
+    """One line per distinct note, in table order, naming the controllers it applies to;
+    design warnings first."""
+    by_text: dict[tuple[str, str], list[str]] = {}
+    for r in rows:
+        for key, text in r.notes.items():
+            by_text.setdefault((key, text), []).append(r.name)
+    if not by_text:
+        return []
+    items = sorted(by_text.items(), key=lambda kv: not kv[0][0].startswith("design"))
+    everyone = [r.name for r in rows]
+    out = ["", "Notes:"]
+    for (key, text), names in items:
+        who = "all" if names == everyone and len(names) > 1 else ", ".join(names)
+        out.append(f"- {who}: {key}: {text}")
+    return out
 
 
 def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -> list[Path]:
@@ -128,9 +148,7 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
     for r in rows:
         lines.append("| " + " | ".join([r.name, r.gains_from, r.result.message(0),
                                         *(_short(r.metrics[k]) for k in METRIC_NAMES)]) + " |")
-    notes = sorted({f"{r.name}: {k}: {v}" for r in rows for k, v in r.notes.items()})
-    if notes:
-        lines += ["", "Notes:", *(f"- {n}" for n in notes)]
+    lines += _notes_lines(rows)
     md_path.write_text("\n".join(lines) + "\n")
     figs = [plot_overlay([(r.name, r.result) for r in rows], out / "overlay.png",
                          f"{spec.name}: depth, pitch and fin angle"),

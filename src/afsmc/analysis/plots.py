@@ -154,9 +154,14 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
             vals = [_bar_value(m[name]) for _, m in rows]
             known = [v for v in vals if v is not None]
             v = _bar_value(metrics[name])
-            if v is None or not known or max(known) == 0.0:
+            x = k + (j - (len(rows) - 1) / 2) * width
+            if v is None:                          # not applicable / not settled: say so
+                ax.text(x, 0.01, "n/a", rotation=90, fontsize=5, ha="center", va="bottom",
+                        color="0.4")
                 continue
-            xs.append(k + (j - (len(rows) - 1) / 2) * width)
+            if not known or max(known) == 0.0:
+                continue
+            xs.append(x)
             hs.append(v / max(known))
         ax.bar(xs, hs, width=width, label=label)
     ax.set_xticks(range(len(names)))
@@ -164,7 +169,7 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("value / largest value")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7, ncol=min(4, max(1, len(rows))))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

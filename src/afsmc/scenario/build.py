@@ -108,8 +108,11 @@ class Scenario:
             raise InputError("--controllers", "", "names from " + ", ".join(CONTROLLER_TYPES),
                              repr(name))
         if name in self.spec.controllers:
-            return (self.spec.controllers[name].build(self, f"controllers.{name}"),
-                    f"[controllers.{name}]")
+            table = self.spec.controllers[name]
+            where = f"[controllers.{name}]"
+            if name == "pid":
+                where += f" on preset {table.preset}"
+            return table.build(self, f"controllers.{name}"), where
         base = self.spec.controller
         if base.type == name:
             return self.controller(), "[controller]"
