@@ -68,7 +68,7 @@ def _cmd_simulate(args) -> int:
     scenario = Scenario.load(args.scenario)
     scenario.check()
     spec = scenario.spec
-    n_steps = int(round(spec.duration / spec.dt))
+    n_steps = scenario.n_steps
     csv_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2      # <= 20 text bytes a number
     if n_steps > LONG_RUN_STEPS:
         print(f"afsmc: {n_steps:,} steps: this run takes about "
@@ -86,8 +86,9 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .analysis.compare import (build_controllers, check_memory, parse_controllers,
-                                   run_comparison, write_comparison)
+    from .analysis.compare import (build_controllers, parse_controllers, run_comparison,
+                                   write_comparison)
+    from .analysis.metrics import worst_step
     from .outputs import output_folder
     from .scenario import Scenario
     from .sim.simulate import log_bytes
@@ -95,9 +96,9 @@ def _cmd_compare(args) -> int:
     scenario = Scenario.load(args.scenario)
     scenario.check()
     built = build_controllers(scenario, names)          # every design before any run
-    check_memory(scenario, len(built))
+    scenario.check_log(len(built))
     spec = scenario.spec
-    need = log_bytes(1, int(round(spec.duration / spec.dt)), spec.log_every) // 4 + 4 * 2**20
+    need = log_bytes(1, scenario.n_steps, spec.log_every) // 4 + 4 * 2**20
     out = Path(args.out)
     with output_folder(out, "compare", args.overwrite, need_bytes=need) as tmp:
         rows = run_comparison(scenario, built)
@@ -110,12 +111,8 @@ def _cmd_compare(args) -> int:
         if not r.result.ok[0]:
             print(f"  {r.name:<11}{r.gains_from:<38}  {r.result.message(0)}")
             continue
-        cells = []
-        for k in shown:
-            v = r.metrics[k]
-            if isinstance(v, list):
-                v = None if any(x is None for x in v) else max(v)
-            cells.append("n/a" if v is None else f"{v:.4g}")
+        values = [worst_step(r.metrics[k]) for k in shown]
+        cells = ["n/a" if v is None else f"{v:.4g}" for v in values]
         print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells))
     _print_written(out, [p.name for p in paths])
     return EXIT_OK

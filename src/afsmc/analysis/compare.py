@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Sequence
 
 from ..control import Controller
+from ..errors import InputError
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
-from ..sim.simulate import check_log_memory
 from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics
 
 @dataclass(frozen=True)
@@ -33,7 +33,6 @@ class ComparisonRow:
 
 def parse_controllers(text: str) -> list[str]:
     """``"afsmc,smc,pid"`` -> ["afsmc", "smc", "pid"] (names checked when built)."""
-    from ..errors import InputError
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise InputError("--controllers", "", "a comma-separated list of controller names",
@@ -46,13 +45,6 @@ def parse_controllers(text: str) -> list[str]:
 def build_controllers(scenario: Scenario, names: Sequence[str]) -> list[tuple[str, Controller, str]]:
     """Each named controller and where its gains come from (all built before any run)."""
     return [(name, *scenario.controller_named(name)) for name in names]
-
-
-def check_memory(scenario: Scenario, n: int) -> None:
-    s = scenario.spec
-    check_log_memory(n, int(round(s.duration / s.dt)), s.log_every, scenario.source,
-                     "duration / log_every", "shorten the duration, compare fewer controllers "
-                     "or set log_every = k in the file")
 
 
 def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:

@@ -97,6 +97,14 @@ def chattering_index(u: np.ndarray, dt: float, cutoff_hz: float = CHATTER_HZ) ->
     return float(power[f > cutoff_hz].sum()) / total
 
 
+def worst_step(value):
+    """One number for a metric: the value itself, or for a per-step metric the worst (largest)
+    step; None when not applicable or when a step did not settle."""
+    if isinstance(value, list):
+        return None if not value or any(v is None for v in value) else max(value)
+    return value
+
+
 def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
                 steps: Sequence[Step] | None = None) -> tuple[dict, dict]:
     """(metrics, notes) of scenario ``i`` of a logged ``result``; ``fin_max``: the fin limit

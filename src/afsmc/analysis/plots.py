@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 
 from ..fuzzy import FuzzySystem, TermSet  # noqa: E402
 from ..sim import SimResult  # noqa: E402
+from .metrics import worst_step  # noqa: E402
 
 
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
@@ -134,10 +135,7 @@ def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) 
 def _bar_value(value) -> float | None:
     """The number a metric contributes to the bar chart: |value|, the worst step for
     per-step metrics; None when not applicable (or a step did not settle)."""
-    if isinstance(value, list):
-        if not value or any(v is None for v in value):
-            return None
-        value = max(value)
+    value = worst_step(value)
     return None if value is None or not np.isfinite(value) else abs(float(value))
 
 

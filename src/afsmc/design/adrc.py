@@ -20,11 +20,11 @@ The observers are discretised by forward Euler at the controller period h: their
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 from ..errors import DesignError
 from ..models import LinearModel
+from .checks import require_number
 
 
 @dataclass(frozen=True)
@@ -71,10 +71,7 @@ def adrc_design(model: LinearModel, *, w_cz: float, w_oz: float, w_c: float, w_o
     for key, value in (("w_cz", w_cz), ("w_oz", w_oz), ("w_c", w_c), ("w_o", w_o),
                        ("theta_max", theta_max), ("period", period),
                        ("b_theta_scale", b_theta_scale)):
-        if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
-                and math.isfinite(value) and value > 0):
-            raise DesignError(f"adrc_design: {key} must be a number, finite and > 0, found "
-                              f"{value!r}")
+        require_number("adrc_design", key, value)
     if theta_max > math.pi / 2:
         raise DesignError(f"adrc_design: theta_max must be at most pi/2 rad, found {theta_max}")
     if not w_cz < w_c:

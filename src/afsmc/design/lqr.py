@@ -14,7 +14,6 @@ H-infinity diving control in waves.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +21,7 @@ from scipy.linalg import solve_continuous_are
 
 from ..errors import DesignError
 from ..models import LinearModel
+from .checks import require_number
 from .integral import augment_with_integral
 
 
@@ -83,9 +83,7 @@ def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -
     scale = max(1.0, float(np.abs(Qm).max()))
     if not np.allclose(Qm, Qm.T) or np.linalg.eigvalsh(Qm).min() < -1e-12 * scale:
         raise DesignError("lqr_design: Q must be symmetric positive semi-definite")
-    if not (isinstance(R, numbers.Real) and not isinstance(R, bool) and math.isfinite(R)
-            and R > 0):
-        raise DesignError(f"lqr_design: R must be a number, finite and > 0, found {R!r}")
+    require_number("lqr_design", "R", R)
     try:
         P = solve_continuous_are(A, B, Qm, np.array([[float(R)]]))
     except (np.linalg.LinAlgError, ValueError) as exc:

@@ -43,13 +43,13 @@ always acts the way the parameter set says.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import DesignError
 from ..models import LinearModel
+from .checks import require_number
 
 
 @dataclass(frozen=True)
@@ -102,13 +102,7 @@ def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
                                         ("zeta", zeta, False, False),
                                         ("ki_ratio", ki_ratio, False, True),
                                         ("T_f", T_f, False, True), ("w_ref", w_ref, False, True)):
-        ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and \
-            not math.isnan(value) and (inf_ok or math.isfinite(value)) and \
-            (value >= 0 if zero_ok else value > 0)
-        if not ok:
-            raise DesignError(f"pid_design: {key} must be a number "
-                              f"{'>= 0' if zero_ok else '> 0'}"
-                              f"{'' if inf_ok else ' and finite'}, found {value!r}")
+        require_number("pid_design", key, value, zero=zero_ok, inf=inf_ok)
     if theta_max > math.pi / 2:
         raise DesignError(f"pid_design: theta_max must be at most pi/2 rad, found {theta_max}")
     if method not in PID_METHODS:

@@ -18,6 +18,7 @@ import numbers
 from dataclasses import dataclass
 
 from ..errors import DesignError
+from .checks import require_number
 
 
 @dataclass(frozen=True)
@@ -41,14 +42,6 @@ class SuperTwistingGains:
     k1_min: float
 
 
-def _real(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _positive(value) -> bool:
-    return _real(value) and math.isfinite(value) and value > 0
-
-
 def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
                          k2: float | None = None, require_condition: bool = True
                          ) -> SuperTwistingGains:
@@ -56,16 +49,13 @@ def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
 
     Defaults: k2 = 4 L and k1 = 1.05 x the smallest value (ST-1) allows. Raises DesignError
     when (ST-1) fails and ``require_condition`` is set, naming the smallest k1."""
-    if not (_real(B2) and math.isfinite(B2) and B2 != 0.0):
+    if not (isinstance(B2, numbers.Real) and not isinstance(B2, bool) and math.isfinite(B2)
+            and B2 != 0.0):
         raise DesignError(f"super_twisting_gains: B2 must be finite and not 0, found {B2!r}")
-    if not _positive(L_fin):
-        raise DesignError(f"super_twisting_gains: L_fin must be a finite number > 0, found "
-                          f"{L_fin!r}")
-    L = abs(B2) * L_fin
+    L = abs(B2) * require_number("super_twisting_gains", "L_fin", L_fin)
     for key, value in (("k1", k1), ("k2", k2)):
-        if value is not None and not _positive(value):
-            raise DesignError(f"super_twisting_gains: {key} must be a finite number > 0, "
-                              f"found {value!r}")
+        if value is not None:
+            require_number("super_twisting_gains", key, value)
     k2 = 4.0 * L if k2 is None else float(k2)
     k1_min = math.sqrt(4.0 * L * (k2 + L) / (k2 - L)) if k2 > L else math.inf
     if k1 is None and not k2 > L:

@@ -109,9 +109,8 @@ class Scenario:
                              repr(name))
         if name in self.spec.controllers:
             table = self.spec.controllers[name]
-            where = f"[controllers.{name}]"
-            if name == "pid":
-                where += f" on preset {table.preset}"
+            where = f"[controllers.{name}]" + (f" on preset {table.preset_name}"
+                                                if table.preset_name else "")
             return table.build(self, f"controllers.{name}"), where
         base = self.spec.controller
         if base.type == name:
@@ -127,8 +126,8 @@ class Scenario:
         else:
             keys, where = common, "preset"
         spec = TypeAdapter(ControllerSpec).validate_python(keys)
-        if name == "pid":
-            where = f"preset {spec.preset}"
+        if spec.preset_name:
+            where = f"preset {spec.preset_name}"
         try:
             return spec.build(self, f"controllers.{name}"), where
         except InputError as exc:
@@ -179,8 +178,8 @@ class Scenario:
 
     def check(self) -> None:
         """Build every part of the run (plant, design, controller and the ``[controllers]``
-        tables, fins, sensors, disturbance, mission) and check that its log fits in memory, so that a mistake is reported before
-        anything runs or is written. Raises InputError naming this file and the key."""
+        tables, fins, sensors, disturbance, mission) and check that its log fits in memory, so
+        that a mistake is reported before anything runs or is written. Raises InputError naming this file and the key."""
         self.plant()
         self.controller()
         for name, spec in self.spec.controllers.items():
@@ -189,20 +188,27 @@ class Scenario:
         self.sensors()
         self.disturbance()
         self.mission()
-        self._check_log()
+        self.check_log()
 
-    def _check_log(self) -> None:
-        s = self.spec
-        check_log_memory(1, int(round(s.duration / s.dt)), s.log_every, self.source,
-                         "duration / log_every", "shorten the duration or set log_every = k "
-                         "in the file (keep every k-th sample)")
+    @property
+    def n_steps(self) -> int:
+        """Integration steps of a run (duration / dt, a whole number by the schema)."""
+        return int(round(self.spec.duration / self.spec.dt))
+
+    def check_log(self, runs: int = 1) -> None:
+        """Refuse (InputError naming this file) logs of ``runs`` runs of this scenario that
+        would not fit in memory."""
+        check_log_memory(runs, self.n_steps, self.spec.log_every, self.source,
+                         "duration / log_every", "shorten the duration" +
+                         (", compare fewer controllers" if runs > 1 else "") +
+                         " or set log_every = k in the file (keep every k-th sample)")
 
     def run(self, log: bool = True, controller: Controller | None = None) -> SimResult:
         """Simulate the scenario under its ``[controller]`` (or ``controller``); every random
         draw comes from ``seed`` alone, so two controllers see the same noise and waves."""
         s = self.spec
         if log:
-            self._check_log()
+            self.check_log()
         unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
         window = s.window if s.window is not None else (0.0, None)
         controller = controller if controller is not None else self.controller()

@@ -42,6 +42,11 @@ class _ControllerBase(_Strict):
         """The anti-windup limit: the fin limit (rad) when ``anti_windup``, else inf."""
         return math.radians(scenario.spec.fins.max_deg) if self.anti_windup else math.inf
 
+    @property
+    def preset_name(self) -> str | None:
+        """The named gain set this table stands on (None: the type has no presets)."""
+        return None
+
     def build(self, scenario: "Scenario", key: str) -> Controller:  # pragma: no cover
         raise NotImplementedError
 
@@ -198,6 +203,10 @@ class PidControllerSpec(_ControllerBase):
     T_f: _range(0.0, 1e3) | None = None
     w_ref: _range(0.0, 1e3) | None = None
     method: Literal[PID_METHODS] | None = None  # type: ignore[valid-type]
+
+    @property
+    def preset_name(self) -> str:
+        return self.preset
 
     def gains(self) -> dict[str, float]:
         """The preset with the keys given here applied."""
