@@ -118,6 +118,35 @@ def _cmd_compare(args) -> int:
     return EXIT_OK
 
 
+def _cmd_envelope(args) -> int:
+    import math
+
+    from .analysis.envelope import flight_envelope, summary, write_envelope
+    from .outputs import output_folder
+    from .params import load_vehicle_params
+    params = load_vehicle_params(args.parameters)
+    for key, value in (("--fin-max-deg", args.fin_max_deg), ("--pitch-max-deg",
+                                                              args.pitch_max_deg)):
+        if not (0 < value <= 90 or (key == "--pitch-max-deg" and value == math.inf)):
+            raise InputError(key, "", "an angle in (0, 90] deg" + (" or inf" if "pitch" in key
+                                                                   else ""), repr(value))
+    if not (0 < args.speed_range[0] < args.speed_range[1] <= 100):
+        raise InputError("--speed-range", "", "LO HI with 0 < LO < HI <= 100 m/s",
+                         " ".join(map(str, args.speed_range)))
+    if not (0 < args.speed <= 100):
+        raise InputError("--speed", "", "a speed in (0, 100] m/s", repr(args.speed))
+    env = flight_envelope(params, math.radians(args.fin_max_deg),
+                          math.radians(args.pitch_max_deg), tuple(args.speed_range),
+                          args.speed, loads=(args.heave_force, args.pitch_moment),
+                          current=args.current)
+    out = Path(args.out)
+    with output_folder(out, "envelope", args.overwrite, need_bytes=2**20) as tmp:
+        paths = write_envelope(env, tmp)
+    print("\n".join(summary(env)))
+    _print_written(out, [p.name for p in paths])
+    return EXIT_OK
+
+
 def _cmd_scenarios(args) -> int:
     from .scenario import shipped_scenarios
     print("\n".join(shipped_scenarios()))
@@ -212,6 +241,29 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--scenarios", type=int, default=10_000,
                    help="batch size of measurement (d) (default 10,000)")
+    e = _add(sub, "envelope", "trim fin and pitch against speed and climb rate: the envelope",
+             "Trim a parameter set (afsmc.design.trim: the equilibrium of the nonlinear plant) "
+             "over a speed range in level flight and over climb rates at one speed, and write "
+             "envelope.csv, envelope.json and envelope.png (the feasible region shaded, the "
+             "limits drawn). Prints the slowest speed at which depth can be held.",
+             _cmd_envelope)
+    e.add_argument("parameters", help="a shipped parameter set (chen2019, prestero2001) or a "
+                                      "parameter TOML file")
+    e.add_argument("--fin-max-deg", type=float, default=15.0,
+                   help="stern-plane limit, deg (default 15)")
+    e.add_argument("--pitch-max-deg", type=float, default=float("inf"),
+                   help="pitch limit, deg (default: none)")
+    e.add_argument("--speed-range", type=float, nargs=2, default=[0.3, 3.0],
+                   metavar=("LO", "HI"), help="speeds of the level sweep, m/s (default 0.3 3)")
+    e.add_argument("--speed", type=float, default=1.5,
+                   help="speed of the climb-rate sweep, m/s (default 1.5)")
+    e.add_argument("--heave-force", type=float, default=0.0,
+                   help="constant external heave force, N (down positive; default 0)")
+    e.add_argument("--pitch-moment", type=float, default=0.0,
+                   help="constant external pitch moment, N m (default 0)")
+    e.add_argument("--current", type=float, default=0.0,
+                   help="vertical current, m/s (down positive; default 0)")
+    _out_options(e, "envelope")
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "
          "scenario file is expected).", _cmd_scenarios)

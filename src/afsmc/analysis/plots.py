@@ -173,3 +173,65 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _runs(xs, feasible) -> list[tuple[float, float]]:
+    """The (first, last) abscissae of each run of consecutive feasible points."""
+    out, k = [], 0
+    while k < len(xs):
+        if feasible[k]:
+            j = k
+            while j + 1 < len(xs) and feasible[j + 1]:
+                j += 1
+            out.append((float(xs[k]), float(xs[j])))
+            k = j
+        k += 1
+    return out
+
+
+def plot_envelope(env, path: Path) -> Path:
+    """Trim fin angle and pitch against speed (top) and against climb rate at one speed
+    (bottom); the feasible region shaded, the limits dashed, points with no trim left out."""
+    fig, axes = plt.subplots(2, 1, figsize=(8, 8))
+    fin_lim, pitch_lim = np.degrees(env.fin_limit), np.degrees(env.pitch_limit)
+    sweeps = ((axes[0], env.speeds, env.level, "speed U (m/s)"),
+              (axes[1], env.climb_rates, env.climbs, f"climb rate at {env.speed:g} m/s "
+               "(m/s, up positive)"))
+    for ax, xs, trims, xlabel in sweeps:
+        fin = np.array([np.nan if t is None else np.degrees(t.fin) for t in trims])
+        pitch = np.array([np.nan if t is None else np.degrees(t.theta) for t in trims])
+        ax.plot(xs, fin, "-", color="tab:blue", label="trim fin angle (deg)")
+        ax.plot(xs, pitch, "-", color="tab:orange", label="trim pitch (deg)")
+        spans = env.feasible_speeds if ax is axes[0] else \
+            _runs(xs, [t is not None and t.feasible for t in trims])
+        for k, (a, b) in enumerate(spans):
+            ax.axvspan(a, b, color="tab:green", alpha=0.12, lw=0,
+                       label="feasible (inside the limits)" if k == 0 else None)
+        if np.isfinite(fin_lim):
+            for sign in (1, -1):
+                ax.axhline(sign * fin_lim, color="tab:blue", ls="--", lw=0.8,
+                           label=f"fin limit +-{fin_lim:g} deg" if sign > 0 else None)
+        if np.isfinite(pitch_lim):
+            for sign in (1, -1):
+                ax.axhline(sign * pitch_lim, color="tab:orange", ls="--", lw=0.8,
+                           label=f"pitch limit +-{pitch_lim:g} deg" if sign > 0 else None)
+        if np.any(np.isnan(fin)):
+            ax.plot([], [], " ", label="gaps: no trim with |fin|, |pitch| <= 60 deg")
+        span = np.nanmax(np.abs(np.concatenate([fin, pitch]))) if np.any(np.isfinite(fin)) \
+            else fin_lim
+        top = 1.3 * max(span, fin_lim if np.isfinite(fin_lim) else 0.0, 1.0)
+        ax.set_ylim(-min(top, 65.0), min(top, 65.0))
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("angle (deg)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    if env.min_speed is not None:
+        axes[0].axvline(env.min_speed, color="k", lw=0.8)
+        axes[0].annotate(f"minimum speed {env.min_speed:.2f} m/s",
+                         (env.min_speed, axes[0].get_ylim()[1] * 0.85), fontsize=8,
+                         xytext=(5, 0), textcoords="offset points")
+    axes[0].set_title(f"{env.params.name}: trim (q = 0, w' = q' = 0)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

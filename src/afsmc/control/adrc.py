@@ -16,7 +16,9 @@ from typing import NamedTuple
 from ..design.adrc import ADRCDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import DesignedController, check_gain, check_params, check_period, register_law
+from ..models import ORIGIN, OperatingPoint
+from .contract import (DesignedController, check_gain, check_operating_point, check_params,
+                       check_period, register_law)
 
 Z1, Z2, X1, X2, X3, STARTED = range(6)
 
@@ -34,25 +36,29 @@ class AdrcParams(NamedTuple):
     beta3: float
     b_theta: float
     u_limit: float
+    theta0: float          # pitch and fin of the operating point (rad)
+    fin0: float
 
 
 @register_law(AdrcParams)
 @njit(inline="always")
 def adrc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """(ADRC-1), (ADRC-2) and one forward-Euler step of both observers."""
+    """(ADRC-1), (ADRC-2) and one forward-Euler step of both observers, in deviations from
+    the operating point: theta - theta0, u = fin0 + the ADRC command."""
+    th = y[2] - p.theta0
     if state[STARTED] == 0.0:
         state[STARTED] = 1.0
         state[Z1] = y[3]
-        state[X1] = y[2]
+        state[X1] = th
     theta_d = (p.w_cz * (z_ref - state[Z1]) - state[Z2]) / p.b_z
     theta_d = min(max(theta_d, -p.theta_max), p.theta_max)
-    u = (p.kp * (theta_d - state[X1]) - p.kd * state[X2] - state[X3]) / p.b_theta
-    u_applied = min(max(u, -p.u_limit), p.u_limit)
+    u = p.fin0 + (p.kp * (theta_d - state[X1]) - p.kd * state[X2] - state[X3]) / p.b_theta
+    u_applied = min(max(u, -p.u_limit), p.u_limit) - p.fin0
     ez = y[3] - state[Z1]
-    z1 = state[Z1] + dt * (state[Z2] + p.b_z * y[2] + p.l1 * ez)
+    z1 = state[Z1] + dt * (state[Z2] + p.b_z * th + p.l1 * ez)
     state[Z2] += dt * p.l2 * ez
     state[Z1] = z1
-    ex = y[2] - state[X1]
+    ex = th - state[X1]
     x1 = state[X1] + dt * (state[X2] + p.beta1 * ex)
     x2 = state[X2] + dt * (state[X3] + p.b_theta * u_applied + p.beta2 * ex)
     state[X3] += dt * p.beta3 * ex
@@ -73,7 +79,8 @@ class ADRC(DesignedController):
     STATE_LENGTH = 6
     info_names = ("theta_d", "f_z", "f_theta", "z_hat")
 
-    def __init__(self, design: ADRCDesign, u_limit: float = math.inf):
+    def __init__(self, design: ADRCDesign, u_limit: float = math.inf,
+                 operating_point: OperatingPoint = ORIGIN):
         if not isinstance(design, ADRCDesign):
             raise InputError("<argument>", "design", "an ADRCDesign (afsmc.design.adrc_design)",
                              type(design).__name__)
@@ -82,9 +89,11 @@ class ADRC(DesignedController):
         self._set(design=d)
         self._set(period=check_period(d.period))
         self._set(u_limit=u_limit)
+        op = check_operating_point(operating_point)
+        self._set(_operating_point=op)
         self._set(_params=check_params(AdrcParams(
             d.w_cz, d.l1, d.l2, d.b_z, d.theta_max, d.kp, d.kd, d.beta1, d.beta2, d.beta3,
-            d.b_theta, u_limit)))
+            d.b_theta, u_limit, op.theta, op.fin)))
 
     def gains_record(self) -> dict:
         d = self.design

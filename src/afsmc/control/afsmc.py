@@ -10,6 +10,7 @@ from typing import NamedTuple
 from ..fuzzy import FuzzySystem
 from ..fuzzy.paper_units import aux_unit, main_unit
 from ..jit import njit
+from ..models import ORIGIN, OperatingPoint
 from . import laws
 from ..errors import InputError
 from .contract import check_gain, register_law
@@ -24,7 +25,7 @@ class AfsmcParams(NamedTuple):
 @register_law(AfsmcParams)
 @njit(inline="always")
 def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = u_cr(k) + u_eq (eq. (31)), then u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of
+    """u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the operating point), then u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of
     the integral in eq. (29)), held while |u| >= u_limit and the rate pushes further out
     (conditional integration); with integral action the depth integral is held likewise."""
     sa, ap = p.sa, p.ap
@@ -32,7 +33,7 @@ def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
                                          scratch)
     u_cr = state[laws.U_CR]
     rate = laws.fuzzy_rate(ap, sa.B2, s, s_dot, scratch[laws.SCRATCH_FREE:])
-    u = u_cr + u_eq
+    u = sa.op.fin + u_cr + u_eq
     if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
         rate = 0.0                                   # anti-windup: hold the integral
     state[laws.U_CR] = u_cr + dt * rate
@@ -49,7 +50,8 @@ class AFSMC(SlidingModeController):
     name = "afsmc"
 
     def __init__(self, design, dt: float = 1e-3, gains: laws.AfsmcGains | None = None,
-                 main: FuzzySystem | None = None, aux: FuzzySystem | None = None):
+                 main: FuzzySystem | None = None, aux: FuzzySystem | None = None,
+                 operating_point: OperatingPoint = ORIGIN):
         gains = laws.AfsmcGains() if gains is None else gains
         if not isinstance(gains, laws.AfsmcGains):
             raise InputError("<argument>", "gains", "an AfsmcGains (afsmc.control.AfsmcGains)",
@@ -60,7 +62,8 @@ class AFSMC(SlidingModeController):
             if unit is not None and not isinstance(unit, FuzzySystem):
                 raise InputError("<argument>", key, "a FuzzySystem", type(unit).__name__)
         self._init_sliding(design, dt, gains.u_limit, gains.tau_sdot, gains=gains,
-                           main=main or main_unit(), aux=aux or aux_unit())
+                           main=main or main_unit(), aux=aux or aux_unit(),
+                           operating_point=operating_point)
         object.__setattr__(self, "_params", AfsmcParams(
             self.sliding, laws.AfsmcArrays(self.main.arrays, self.aux.arrays, self.gains)))
 

@@ -16,6 +16,7 @@ import math
 from typing import NamedTuple
 
 from ..jit import njit
+from ..models import ORIGIN, OperatingPoint
 from . import laws
 from .contract import check_gain, register_law
 from .sliding import SlidingModeController
@@ -31,16 +32,17 @@ class BlSmcParams(NamedTuple):
 @register_law(BlSmcParams)
 @njit(inline="always")
 def bl_smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = u_eq - r_D2^-1 [B2 P s + rho sign(B2 P) sat(s / phi)] (module docstring)."""
+    """u = fin0 + u_eq - r_D2^-1 [B2 P s + rho sign(B2 P) sat(s / phi)] (module docstring)."""
     sa = p.sa
     s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
                                          scratch)
     v = sa.B2 * sa.P * s
     layer = min(1.0, max(-1.0, s / p.phi))
     u_cr = -(v + sa.rho * math.copysign(1.0, sa.B2 * sa.P) * layer) / sa.r_D2
-    laws.integrate_depth_error(sa, u_cr + u_eq, p.u_limit, dt, y[3] - z_ref, state)
+    u = sa.op.fin + u_cr + u_eq
+    laws.integrate_depth_error(sa, u, p.u_limit, dt, y[3] - z_ref, state)
     laws.log_sliding(info, s, u_eq, u_cr, s_dot)
-    return u_cr + u_eq
+    return u
 
 
 class BoundaryLayerSMC(SlidingModeController):
@@ -50,8 +52,9 @@ class BoundaryLayerSMC(SlidingModeController):
     name = "bl_smc"
 
     def __init__(self, design, phi: float, dt: float = 1e-3, u_limit: float = math.inf,
-                 tau_sdot: float = 0.02):
-        self._init_sliding(design, dt, u_limit, tau_sdot, phi=check_gain(phi, "phi"))
+                 tau_sdot: float = 0.02, operating_point: OperatingPoint = ORIGIN):
+        self._init_sliding(design, dt, u_limit, tau_sdot, phi=check_gain(phi, "phi"),
+                           operating_point=operating_point)
 
     @property
     def params(self) -> BlSmcParams:

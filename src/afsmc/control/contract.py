@@ -33,6 +33,7 @@ import numpy as np
 from numba.extending import overload
 
 from ..errors import InputError
+from ..models import ORIGIN, OperatingPoint
 
 #: Logged internals per law (unused slots are 0 and not reported).
 INFO_SIZE = 4
@@ -145,6 +146,12 @@ class Controller(abc.ABC):
         return 8
 
     @property
+    def operating_point(self) -> OperatingPoint:
+        """The equilibrium the law's design model was taken about: the law sees deviations
+        from it and adds its fin angle (ORIGIN unless designed about a trim)."""
+        return getattr(self, "_operating_point", ORIGIN)
+
+    @property
     def law(self) -> Callable:
         """The compiled step (see the module docstring)."""
         return registered_law(self.params)
@@ -185,7 +192,12 @@ class Controller(abc.ABC):
 
     def describe(self) -> dict:
         """Name, period and the parameters as plain numbers (for reports)."""
-        return {"type": self.name, "period": self.dt, **self.gains_record()}
+        out = {"type": self.name, "period": self.dt, **self.gains_record()}
+        op = self.operating_point
+        if op != ORIGIN:
+            out["operating_point"] = {"w": op.w, "theta_deg": math.degrees(op.theta),
+                                      "fin_deg": math.degrees(op.fin)}
+        return out
 
     def gains_record(self) -> dict:
         """The law's gains as plain numbers (subclasses override with their own names)."""
@@ -221,6 +233,16 @@ class DesignedController(Controller):
     @property
     def state_size(self) -> int:
         return self.STATE_LENGTH
+
+
+def check_operating_point(op) -> OperatingPoint:
+    """An :class:`afsmc.models.OperatingPoint` of finite floats (w, theta, fin)."""
+    if not isinstance(op, OperatingPoint) or not all(
+            isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+            for v in op):
+        raise InputError("<argument>", "operating_point", "an afsmc.models.OperatingPoint of "
+                         "finite numbers (afsmc.design.trim(...).operating_point)", repr(op))
+    return OperatingPoint(*(float(v) for v in op))
 
 
 def check_period(dt) -> float:

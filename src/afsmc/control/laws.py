@@ -4,7 +4,9 @@ Used by :mod:`.smc`, :mod:`.afsmc`, :mod:`.bl_smc` and :mod:`.stsmc`.
 
 Single input (the depth plane has one stern-plane angle): s, K, K*, B2, P are scalars here;
 the design functions keep the general matrix form. The controller sees the error state
-e = x - x_ref with x_ref = [0, 0, 0, z_ref] (an equilibrium of eq. (4) for any z_ref).
+e = x - x_ref with x_ref = [w0, 0, theta0 + theta_ref, z_ref] and adds the fin angle of the
+operating point (w0, theta0, fin0) its design model was taken about: the origin for eq. (4)
+(then x_ref is an equilibrium for any z_ref), a trim for :func:`afsmc.design.linearize`.
 
 Controller state (a float64 vector of length ``STATE_SIZE``):
 ``[u_cr, s_prev, s_dot_filtered, started, integral of depth error]``. The last entry is used
@@ -20,6 +22,7 @@ import numpy as np
 from ..jit import njit
 
 from ..design import SMCDesign
+from ..models import ORIGIN, OperatingPoint
 from ..fuzzy.engine import FisArrays, evaluate, scratch_size
 
 STATE_SIZE = 5
@@ -41,6 +44,7 @@ class SlidingArrays(NamedTuple):
     rho: float
     sigma: float
     r_D2: float
+    op: OperatingPoint  # the design model's operating point (w0, theta0, fin0)
 
 
 class AfsmcGains(NamedTuple):
@@ -64,14 +68,15 @@ class AfsmcArrays(NamedTuple):
     gains: AfsmcGains
 
 
-def sliding_arrays(d: SMCDesign) -> SlidingArrays:
-    """Pack a single-input design for compiled code."""
+def sliding_arrays(d: SMCDesign, op: OperatingPoint = ORIGIN) -> SlidingArrays:
+    """Pack a single-input design, designed about ``op``, for compiled code."""
     if d.B2.shape != (1, 1) or d.M.shape[0] not in (4, 5):
         raise ValueError("compiled laws are single-input with 4 states (5 with integral "
                          f"action); found B2 {d.B2.shape}, M {d.M.shape}")
     return SlidingArrays(np.ascontiguousarray(d.M), np.ascontiguousarray(d.C1[0]),
                          np.ascontiguousarray(d.L[0]), float(d.K[0, 0]), float(d.K_star[0, 0]),
-                         float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2)
+                         float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2,
+                         OperatingPoint(*(float(v) for v in op)))
 
 
 @njit(inline="always")
@@ -148,14 +153,15 @@ def fuzzy_rate(ap, B2, s, s_dot, scratch):
 
 @njit(inline="always")
 def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state, scratch):
-    """The error state e = y - [0, 0, theta_ref, z_ref] (into scratch[:4]), the sliding
+    """The error state e = y - [w0, 0, theta0 + theta_ref, z_ref] (into scratch[:4]; w0,
+    theta0: the operating point ``sa.op``), the sliding
     variable s (eqs. (6), (9)), the equivalent control u_eq (eq. (12)) and the filtered s_dot
     (reading R11; updates ``state``). Returns (s, u_eq, s_dot); x1_hat is left in
     scratch[4:8]."""
     e = scratch[SCRATCH_E:SCRATCH_E + 4]
-    e[0] = y[0]
+    e[0] = y[0] - sa.op.w
     e[1] = y[1]
-    e[2] = y[2] - theta_ref
+    e[2] = y[2] - sa.op.theta - theta_ref
     e[3] = y[3] - z_ref
     x1 = scratch[SCRATCH_X1:SCRATCH_X1 + 4]
     s = sliding_variable(sa, e, state[INT_Z], x1)

@@ -1,6 +1,7 @@
 """LQR and LQI depth control: u = -K e with the gains of :func:`afsmc.design.lqr_design`.
 
-e = [w, q, theta - theta_ref, z - z_ref] (LQR) or the same with zeta = int (z - z_ref) dt
+u = fin0 - K e, e = [w - w0, q, theta - theta0 - theta_ref, z - z_ref] (LQR; w0, theta0, fin0:
+the operating point of the design model, zero for eq. (4)) or the same with zeta = int (z - z_ref) dt
 (LQI). zeta is integrated by forward Euler at the controller period and held while
 |u| >= u_limit (anti-windup by conditional integration, as the sliding-mode laws).
 Logged: e_z = z - z_ref, zeta, and the integral's share -K_zeta zeta of u (LQI).
@@ -15,7 +16,9 @@ import numpy as np
 from ..design.lqr import LQRDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import DesignedController, check_gain, check_params, check_period, register_law
+from ..models import ORIGIN, OperatingPoint
+from .contract import (DesignedController, check_gain, check_operating_point, check_params,
+                       check_period, register_law)
 
 ZETA = 0
 
@@ -23,14 +26,16 @@ ZETA = 0
 class LqrParams(NamedTuple):
     K: np.ndarray          # (4,) or (5,)
     u_limit: float
+    op: OperatingPoint     # the design model's operating point (w0, theta0, fin0)
 
 
 @register_law(LqrParams)
 @njit(inline="always")
 def lqr_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = -K [w, q, theta - theta_ref, z - z_ref(, zeta)]."""
+    """u = fin0 - K [w - w0, q, theta - theta0 - theta_ref, z - z_ref(, zeta)]."""
     e_z = y[3] - z_ref
-    u = -(p.K[0] * y[0] + p.K[1] * y[1] + p.K[2] * (y[2] - theta_ref) + p.K[3] * e_z)
+    u = p.op.fin - (p.K[0] * (y[0] - p.op.w) + p.K[1] * y[1]
+                    + p.K[2] * (y[2] - p.op.theta - theta_ref) + p.K[3] * e_z)
     u_int = 0.0
     if p.K.shape[0] == 5:
         u_int = -p.K[4] * state[ZETA]
@@ -48,7 +53,8 @@ class _StateFeedback(DesignedController):
     integral: bool
     STATE_LENGTH = 1
 
-    def __init__(self, design: LQRDesign, dt: float = 1e-3, u_limit: float = math.inf):
+    def __init__(self, design: LQRDesign, dt: float = 1e-3, u_limit: float = math.inf,
+                 operating_point: OperatingPoint = ORIGIN):
         if not isinstance(design, LQRDesign) or design.integral_action != self.integral:
             raise InputError("<argument>", "design", "an LQRDesign (afsmc.design.lqr_design) "
                              f"with integral_action={self.integral}",
@@ -58,8 +64,9 @@ class _StateFeedback(DesignedController):
         self._set(design=design)
         self._set(period=check_period(dt))
         self._set(u_limit=u_limit)
-        self._set(_params=check_params(
-            LqrParams(np.ascontiguousarray(design.K, dtype=float), u_limit)))
+        self._set(_operating_point=check_operating_point(operating_point))
+        self._set(_params=check_params(LqrParams(np.ascontiguousarray(design.K, dtype=float),
+                                                 u_limit, self._operating_point)))
 
     def gains_record(self) -> dict:
         d = self.design

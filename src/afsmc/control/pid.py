@@ -19,7 +19,9 @@ from typing import NamedTuple
 from ..design.pid import PIDDesign
 from ..errors import InputError
 from ..jit import njit
-from .contract import DesignedController, check_gain, check_params, check_period, register_law
+from ..models import ORIGIN, OperatingPoint
+from .contract import (DesignedController, check_gain, check_operating_point, check_params,
+                       check_period, register_law)
 
 INT_Z, INT_TH, Q_F, Z_D, STARTED = range(5)
 
@@ -34,6 +36,8 @@ class PidParams(NamedTuple):
     T_f: float
     w_ref: float
     u_limit: float
+    theta0: float         # pitch and fin of the operating point (rad)
+    fin0: float
 
 
 @register_law(PidParams)
@@ -56,12 +60,12 @@ def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     e_z = y[3] - state[Z_D]
     raw = p.Kp_z * (e_z + p.inv_T_z * state[INT_Z])
     theta_d = min(max(raw, -p.theta_max), p.theta_max)
-    e_th = y[2] - theta_d
-    u = -p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
+    e_th = y[2] - p.theta0 - theta_d
+    u = p.fin0 - p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
     fin_at_limit = abs(u) >= p.u_limit
     if not ((abs(raw) >= p.theta_max and e_z * raw > 0.0) or fin_at_limit):
         state[INT_Z] += dt * e_z
-    if not (fin_at_limit and -p.Ki_theta * e_th * u > 0.0):
+    if not (fin_at_limit and -p.Ki_theta * e_th * u > 0.0):   # u: the total command
         state[INT_TH] += dt * e_th
     info[0] = theta_d
     info[1] = state[Z_D]
@@ -77,7 +81,8 @@ class PID(DesignedController):
     STATE_LENGTH = 5
     info_names = ("theta_d", "z_d", "int_z", "int_theta")
 
-    def __init__(self, design: PIDDesign, dt: float = 1e-3, u_limit: float = math.inf):
+    def __init__(self, design: PIDDesign, dt: float = 1e-3, u_limit: float = math.inf,
+                 operating_point: OperatingPoint = ORIGIN):
         if not isinstance(design, PIDDesign):
             raise InputError("<argument>", "design", "a PIDDesign (afsmc.design.pid_design)",
                              type(design).__name__)
@@ -85,10 +90,12 @@ class PID(DesignedController):
         self._set(design=design)
         self._set(period=check_period(dt))
         self._set(u_limit=u_limit)
+        op = check_operating_point(operating_point)
+        self._set(_operating_point=op)
         d = design
         self._set(_params=check_params(PidParams(
             d.Kp_z, 0.0 if math.isinf(d.T_z) else 1.0 / d.T_z, d.theta_max, d.Kp_theta,
-            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit)))
+            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit, op.theta, op.fin)))
 
     def design_warnings(self) -> list[str]:
         d = self.design

@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 
 from ..design import SMCDesign
 from ..errors import InputError
+from ..models import ORIGIN, OperatingPoint
 from . import laws
-from .contract import Controller, check_gain, check_period
+from .contract import Controller, check_gain, check_operating_point, check_period
 
 
 @dataclass(frozen=True, eq=False)
@@ -17,6 +18,8 @@ class SlidingModeController(Controller):
 
     ``u_limit`` (rad): anti-windup limit of the integrators (the depth integral of a design
     with integral action, the AFSMC's u_cr, the super-twisting term); inf: off.
+    ``operating_point``: the equilibrium the design model was taken about (the law sees
+    deviations from it and adds its fin angle; :func:`afsmc.design.linearize`).
     ``tau_sdot`` (s): time constant of the filtered s_dot that is logged (the AFSMC's fuzzy
     units use it; reading R11)."""
 
@@ -24,6 +27,7 @@ class SlidingModeController(Controller):
     period: float = 1e-3
     u_limit: float = math.inf
     tau_sdot: float = 0.02
+    operating_point: OperatingPoint = ORIGIN
     sliding: laws.SlidingArrays = field(init=False, repr=False, compare=False)
 
     info_names = laws.SLIDING_INFO
@@ -43,7 +47,9 @@ class SlidingModeController(Controller):
         object.__setattr__(self, "period", check_period(self.period))
         object.__setattr__(self, "u_limit", check_gain(self.u_limit, "u_limit", allow_inf=True))
         object.__setattr__(self, "tau_sdot", check_gain(self.tau_sdot, "tau_sdot"))
-        object.__setattr__(self, "sliding", laws.sliding_arrays(self.design))
+        object.__setattr__(self, "operating_point", check_operating_point(self.operating_point))
+        object.__setattr__(self, "sliding", laws.sliding_arrays(self.design,
+                                                                self.operating_point))
 
     @property
     def dt(self) -> float:

@@ -1,6 +1,6 @@
 """The robust sliding mode controller of Chen et al. (2019), eqs. (11)-(14), (30).
 
-u = u_eq + u_cr with u_eq = -B2^-1 [L x1 + (K - K*) s] (eq. (12)) and the continuous robust
+u = fin0 + u_eq + u_cr (fin0: the fin angle of the design's operating point) with u_eq = -B2^-1 [L x1 + (K - K*) s] (eq. (12)) and the continuous robust
 term u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s (eq. (14)).
 """
 from __future__ import annotations
@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ..jit import njit
+from ..models import ORIGIN, OperatingPoint
 from . import laws
 from .contract import register_law
 from .sliding import SlidingModeController
@@ -22,14 +23,15 @@ class SmcParams(NamedTuple):
 @register_law(SmcParams)
 @njit(inline="always")
 def smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = u_eq + u_cr (eqs. (11), (12), (14), (30)); the depth integral of a design with
-    integral action is held while |u| >= u_limit."""
+    """u = fin0 + u_eq + u_cr (eqs. (11), (12), (14), (30)); the depth integral of a design
+    with integral action is held while |u| >= u_limit."""
     s, u_eq, s_dot = laws.sliding_update(p.sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
                                          scratch)
     u_cr = laws.robust_control(p.sa, s)
-    laws.integrate_depth_error(p.sa, u_cr + u_eq, p.u_limit, dt, y[3] - z_ref, state)
+    u = p.sa.op.fin + u_cr + u_eq
+    laws.integrate_depth_error(p.sa, u, p.u_limit, dt, y[3] - z_ref, state)
     laws.log_sliding(info, s, u_eq, u_cr, s_dot)
-    return u_cr + u_eq
+    return u
 
 
 class SMC(SlidingModeController):
@@ -39,8 +41,8 @@ class SMC(SlidingModeController):
     name = "smc"
 
     def __init__(self, design, dt: float = 1e-3, u_limit: float = float("inf"),
-                 tau_sdot: float = 0.02):
-        self._init_sliding(design, dt, u_limit, tau_sdot)
+                 tau_sdot: float = 0.02, operating_point: OperatingPoint = ORIGIN):
+        self._init_sliding(design, dt, u_limit, tau_sdot, operating_point=operating_point)
 
     @property
     def params(self) -> SmcParams:

@@ -21,6 +21,7 @@ from ..design import SMCDesign
 from ..design.super_twisting import SuperTwistingGains
 from ..errors import InputError
 from ..jit import njit
+from ..models import ORIGIN, OperatingPoint
 from . import laws
 from .contract import check_params, register_law
 from .sliding import SlidingModeController
@@ -37,7 +38,7 @@ class StsmcParams(NamedTuple):
 @register_law(StsmcParams)
 @njit(inline="always")
 def stsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = u_n + B2^-1 (-k1 |s|^(1/2) sign(s) + v), v' = -k2 sign(s) (module docstring)."""
+    """u = fin0 + u_n + B2^-1 (-k1 |s|^(1/2) sign(s) + v), v' = -k2 sign(s) (module docstring)."""
     sa = p.sa
     s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
                                          scratch)
@@ -45,7 +46,7 @@ def stsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     v = state[laws.U_CR]
     sgn = 0.0 if s == 0.0 else math.copysign(1.0, s)
     u_st = (-p.k1 * math.sqrt(abs(s)) * sgn + v) / sa.B2
-    u = u_n + u_st
+    u = sa.op.fin + u_n + u_st
     dv = -p.k2 * sgn
     if not (abs(u) >= p.u_limit and dv / sa.B2 * u > 0.0):
         state[laws.U_CR] = v + dt * dv
@@ -61,11 +62,13 @@ class SuperTwistingSMC(SlidingModeController):
     name = "stsmc"
 
     def __init__(self, design: SMCDesign, gains: SuperTwistingGains, dt: float = 1e-3,
-                 u_limit: float = math.inf, tau_sdot: float = 0.02):
+                 u_limit: float = math.inf, tau_sdot: float = 0.02,
+                 operating_point: OperatingPoint = ORIGIN):
         if not isinstance(gains, SuperTwistingGains):
             raise InputError("<argument>", "gains", "a SuperTwistingGains "
                              "(afsmc.design.super_twisting_gains)", type(gains).__name__)
-        self._init_sliding(design, dt, u_limit, tau_sdot, gains=gains)
+        self._init_sliding(design, dt, u_limit, tau_sdot, gains=gains,
+                           operating_point=operating_point)
         check_params(self.params, allow_inf=("u_limit",))
 
     @property

@@ -1,9 +1,9 @@
 """Layer 1: vehicle models built from parameter sets (linear eqs. (3)-(4), uncertain eq. (5))."""
-from .linear import DEFAULT_SPEED, LinearModel, linear_model
+from .linear import DEFAULT_SPEED, ORIGIN, LinearModel, OperatingPoint, linear_model
 from .environment import Disturbance, WaveField
 from .nonlinear import NonlinearModel
 from .uncertainty import Uncertainty, no_uncertainty, paper_uncertainty
 
-__all__ = ["DEFAULT_SPEED", "Disturbance", "WaveField", "NonlinearModel", "LinearModel",
+__all__ = ["DEFAULT_SPEED", "Disturbance", "WaveField", "NonlinearModel", "LinearModel", "OperatingPoint", "ORIGIN",
            "linear_model", "Uncertainty", "no_uncertainty",
            "paper_uncertainty"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,6 +18,21 @@ from ..params import VehicleParams
 DEFAULT_SPEED = 1.5
 
 STATE_NAMES = ("w", "q", "theta", "z")
+
+
+class OperatingPoint(NamedTuple):
+    """The equilibrium a linear model is taken about (q = 0, any depth): heave velocity
+    ``w`` (m/s), pitch ``theta`` (rad) and stern-plane angle ``fin`` (rad). Eq. (3) is taken
+    about the origin; :func:`afsmc.design.linearize` about a trim. A controller designed on
+    the model sees the deviations w - w0, theta - theta0 and adds ``fin`` as feed-forward."""
+
+    w: float = 0.0
+    theta: float = 0.0
+    fin: float = 0.0
+
+
+#: The origin of eq. (3): level flight of a neutrally buoyant vehicle, fins at zero.
+ORIGIN = OperatingPoint()
 
 
 @dataclass(frozen=True)
@@ -32,6 +48,8 @@ class LinearModel:
     U : float
         Forward speed (m/s).
     params : VehicleParams
+    operating_point : OperatingPoint
+        The equilibrium the model is taken about (eq. (3): the origin).
     """
 
     A: np.ndarray
@@ -41,6 +59,7 @@ class LinearModel:
     B_prime: np.ndarray
     U: float
     params: VehicleParams
+    operating_point: OperatingPoint = ORIGIN
 
 
 def linear_model(params: VehicleParams, U: float = DEFAULT_SPEED) -> LinearModel:

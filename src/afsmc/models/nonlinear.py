@@ -87,3 +87,39 @@ class NonlinearModel:
     def __post_init__(self):
         if not (isinstance(self.U, (int, float)) and math.isfinite(self.U) and self.U > 0):
             raise InputError("<argument>", "U", "a finite forward speed > 0 m/s", repr(self.U))
+
+
+def nonlinear_jacobian(params: VehicleParams, U: float, x) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobian of the model above with respect to [w, q, theta, z] and the stern plane
+    at the state ``x`` ([w, q, theta, z(, x_n)]); the model is affine in the fin angle, and
+    constant loads and current do not enter it (waves are excluded). Returns (A (4, 4), B (4,)):
+
+      d[w', q'] = M^-1 d[f_w, f_q],  M the mass matrix of the equations above, with
+      df_w/dw = Z_uw U + 2 Z_ww |w|,          df_w/dq = m U + 2 m z_G q + Z_uq U + 2 Z_qq |q|,
+      df_w/dtheta = -(W - B) sin(theta),      df_w/dds = Z_uu_ds U^2,
+      df_q/dw = -m z_G q + M_uw U + 2 M_ww |w|,
+      df_q/dq = -m z_G w - m x_G U + M_uq U + 2 M_qq |q|,
+      df_q/dtheta = -(z_G W - z_B B) cos(theta) + (x_G W - x_B B) sin(theta),
+      df_q/dds = M_uu_ds U^2,
+      d theta' = dq,   d z' = cos(theta) dw - (U cos(theta) + w sin(theta)) dtheta.
+
+    At w = q = theta = 0 with W = B and z_G = x_G = 0 this is A, B of eq. (4) (tested); the
+    finite-difference Jacobian of the compiled plant equals it (tested)."""
+    p = params
+    w, q, th = float(x[0]), float(x[1]), float(x[2])
+    m, zg, xg = p.mass, p.z_G, p.x_G
+    st, ct = math.sin(th), math.cos(th)
+    df = np.array([
+        [p.Z_uw * U + 2 * p.Z_ww * abs(w), m * U + 2 * m * zg * q + p.Z_uq * U
+         + 2 * p.Z_qq * abs(q), -(p.weight - p.buoyancy) * st, 0.0],
+        [-m * zg * q + p.M_uw * U + 2 * p.M_ww * abs(w), -m * zg * w - m * xg * U + p.M_uq * U
+         + 2 * p.M_qq * abs(q), -(zg * p.weight - p.z_B * p.buoyancy) * ct
+         + (xg * p.weight - p.x_B * p.buoyancy) * st, 0.0]])
+    mass = p.mass_matrix
+    A = np.zeros((4, 4))
+    A[:2] = np.linalg.solve(mass, df)
+    A[2, 1] = 1.0
+    A[3, 0], A[3, 2] = ct, -(U * ct + w * st)
+    B = np.zeros(4)
+    B[:2] = np.linalg.solve(mass, [p.Z_uu_ds * U * U, p.M_uu_ds * U * U])
+    return A, B

@@ -1,6 +1,8 @@
 """From a validated scenario to objects, a run, and its files."""
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,10 +11,10 @@ import numpy as np
 from pydantic import TypeAdapter
 
 from ..control import Controller
-from ..design import RegularForm, SMCDesign
+from ..design import RegularForm, SMCDesign, Trim, linearize, trim
 from ..errors import InputError
-from ..models import (Disturbance, LinearModel, NonlinearModel, WaveField, linear_model,
-                      no_uncertainty, paper_uncertainty)
+from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, OperatingPoint,
+                      WaveField, linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
@@ -20,6 +22,11 @@ from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, S
                                ControllerSpec, _SlidingBase)
 from .load import load_scenario
 from .schema import ScenarioSpec
+
+
+class FeasibilityWarning(UserWarning):
+    """The scenario asks for more fin or pitch than the vehicle's trim allows (the run still
+    flies: :meth:`Scenario.feasibility_warnings`)."""
 
 
 @dataclass(frozen=True)
@@ -69,8 +76,65 @@ class Scenario:
                              exc.found) from None
 
     def design_model(self) -> LinearModel:
-        """The nominal linear model the controller is designed on (no coefficient change)."""
+        """The nominal linear model the controllers are designed on (no coefficient change):
+        eq. (4) about the origin, or the nonlinear plant linearised about its level-flight
+        trim (``plant.design_point = "trim"``)."""
+        if self.spec.plant.design_point == "trim":
+            return linearize(self.base_vehicle(), self.design_trim())
         return linear_model(self.base_vehicle(), self.spec.plant.speed)
+
+    def _trim(self, params: VehicleParams, climb_rate: float = 0.0) -> Trim:
+        """The trim of ``params`` at the scenario's speed, constant loads and current, checked
+        against its fin and pitch limits."""
+        s, d = self.spec, self.spec.disturbance
+        return trim(params, s.plant.speed, climb_rate=climb_rate,
+                    loads=(d.heave_force, d.pitch_moment), current=d.vertical_current,
+                    fin_limit=math.radians(s.fins.max_deg),
+                    pitch_limit=math.radians(s.max_pitch_deg))
+
+    def design_trim(self) -> Trim:
+        """The level-flight trim of the nominal parameter set the design is taken about."""
+        try:
+            return self._trim(self.base_vehicle())
+        except InputError as exc:
+            raise InputError(self.source, "plant.design_point", "\"origin\", or a speed with a "
+                             f"trim: {exc.expected}", exc.found) from None
+
+    def operating_point(self) -> OperatingPoint:
+        """Where the controllers' design model is taken about (their feed-forward)."""
+        if self.spec.plant.design_point == "trim":
+            return self.design_trim().operating_point
+        return ORIGIN
+
+    def feasibility(self) -> list[Trim | str]:
+        """The trims this run needs of its plant (coefficient changes applied; nonlinear plant
+        only, the linear plant has no trim): level flight, and the steepest dive and climb
+        its reference commands (:meth:`afsmc.sim.Mission.steady_rates`). A flight with no
+        trim at all is given as a sentence instead."""
+        if self.spec.plant.model != "nonlinear":
+            return []
+        params = self.vehicle()
+        dive, climb = self.mission().steady_rates(self.spec.plant.speed,
+                                                  self.spec.plant.initial.z)
+        out: list[Trim | str] = []
+        for rate in [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else []):
+            try:
+                out.append(self._trim(params, rate))
+            except InputError as exc:
+                what = "holding depth" if rate == 0 else \
+                    f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
+                out.append(f"{what} at {self.spec.plant.speed:g} m/s has no trim with |pitch| "
+                           f"and |fin| <= 60 deg ({exc.found})")
+        return out
+
+    def feasibility_warnings(self) -> list[str]:
+        """One line per trim of :meth:`feasibility` that needs more fin or pitch than the
+        scenario allows (``fins.max_deg``, ``max_pitch_deg``), e.g. "holding depth at 1 m/s
+        needs -17.0 deg of fin; the limit is 15 deg"."""
+        lines = []
+        for t in self.feasibility():
+            lines += [t] if isinstance(t, str) else t.problems()
+        return lines
 
     def plant(self) -> LinearModel | NonlinearModel:
         params, U = self.vehicle(), self.spec.plant.speed
@@ -203,12 +267,18 @@ class Scenario:
                          (", compare fewer controllers" if runs > 1 else "") +
                          " or set log_every = k in the file (keep every k-th sample)")
 
-    def run(self, log: bool = True, controller: Controller | None = None) -> SimResult:
+    def run(self, log: bool = True, controller: Controller | None = None,
+            warn: bool = True) -> SimResult:
         """Simulate the scenario under its ``[controller]`` (or ``controller``); every random
-        draw comes from ``seed`` alone, so two controllers see the same noise and waves."""
+        draw comes from ``seed`` alone, so two controllers see the same noise and waves.
+        With ``warn``, each of :meth:`feasibility_warnings` is issued first as a
+        :class:`FeasibilityWarning` (the run still flies; its status says what happened)."""
         s = self.spec
         if log:
             self.check_log()
+        if warn:
+            for line in self.feasibility_warnings():
+                warnings.warn(line, FeasibilityWarning, stacklevel=2)
         unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
         window = s.window if s.window is not None else (0.0, None)
         controller = controller if controller is not None else self.controller()
@@ -216,4 +286,5 @@ class Scenario:
                         0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
                         sensors=self.sensors(), mission=self.mission(), seeds=[s.seed],
                         t_end=s.duration, dt=s.dt, log=log, log_every=s.log_every,
-                        window=window, max_pitch_deg=s.max_pitch_deg)
+                        window=window, max_pitch_deg=s.max_pitch_deg,
+                        tracking_error=s.tracking.error, tracking_time=s.tracking.time)

@@ -135,7 +135,8 @@ class SmcControllerSpec(_SlidingBase):
 
     def build(self, scenario, key):
         d = self.design(scenario.design_model(), scenario.source, key)
-        return SMC(d, self.period, u_limit=self.u_limit(scenario))
+        return SMC(d, self.period, u_limit=self.u_limit(scenario),
+                   operating_point=scenario.operating_point())
 
 
 class AfsmcControllerSpec(_SlidingBase):
@@ -145,7 +146,8 @@ class AfsmcControllerSpec(_SlidingBase):
     def build(self, scenario, key):
         d = self.design(scenario.design_model(), scenario.source, key)
         return AFSMC(d, self.period, AfsmcGains(**self.afsmc.model_dump(),
-                                                u_limit=self.u_limit(scenario)))
+                                                u_limit=self.u_limit(scenario)),
+                     operating_point=scenario.operating_point())
 
 
 class BlSmcControllerSpec(_SlidingBase):
@@ -156,7 +158,8 @@ class BlSmcControllerSpec(_SlidingBase):
 
     def build(self, scenario, key):
         d = self.design(scenario.design_model(), scenario.source, key)
-        return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(scenario))
+        return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(scenario),
+                                operating_point=scenario.operating_point())
 
 
 class StsmcControllerSpec(_SlidingBase):
@@ -181,7 +184,8 @@ class StsmcControllerSpec(_SlidingBase):
                 ("k1" if self.k1 is not None else "L_fin")
             raise _design_error(scenario.source, f"{key}.{which}", "super-twisting gains that "
                                 "satisfy condition ST-1 (docs/controllers.md)", exc) from None
-        return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario))
+        return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario),
+                                operating_point=scenario.operating_point())
 
 
 # -- the other families --------------------------------------------------------------------
@@ -225,7 +229,8 @@ class PidControllerSpec(_ControllerBase):
         except DesignError as exc:
             raise _design_error(scenario.source, key, "a PID design (docs/controllers.md)",
                                 exc) from None
-        return PID(d, self.period, u_limit=self.u_limit(scenario))
+        return PID(d, self.period, u_limit=self.u_limit(scenario),
+                   operating_point=scenario.operating_point())
 
 
 class LqrControllerSpec(_ControllerBase):
@@ -258,7 +263,8 @@ class LqrControllerSpec(_ControllerBase):
             raise _design_error(scenario.source, f"{key}.Q", "weights with a stabilising "
                                 "Riccati solution (eq. LQ-1)", exc) from None
         cls = LQI if self.type == "lqi" else LQR
-        return cls(d, self.period, u_limit=self.u_limit(scenario))
+        return cls(d, self.period, u_limit=self.u_limit(scenario),
+                   operating_point=scenario.operating_point())
 
 
 class AdrcControllerSpec(_ControllerBase):
@@ -284,7 +290,8 @@ class AdrcControllerSpec(_ControllerBase):
             raise _design_error(scenario.source, key, "an ADRC design (docs/controllers.md)",
                                 exc) from None
         # the pitch observer must see the fin angle the fins can make, anti_windup or not
-        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg))
+        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg),
+                    operating_point=scenario.operating_point())
 
 
 ControllerSpec = Annotated[Union[SmcControllerSpec, AfsmcControllerSpec, BlSmcControllerSpec,

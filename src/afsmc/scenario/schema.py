@@ -59,10 +59,24 @@ class InitialState(_Strict):
 
 
 class PlantSpec(_Strict):
+    """``design_point``: the equilibrium the controllers' linear design model is taken about:
+    ``"origin"`` (eq. (4): w = theta = 0, fin 0) or ``"trim"`` (the level-flight trim of the
+    nonlinear plant at ``speed`` with the constant loads and current; the controllers add its
+    fin angle as feed-forward: afsmc.design.trim, linearize)."""
+
     model: Literal["linear", "nonlinear"] = "linear"
     parameters: Annotated[str, Field(strict=True, min_length=1, max_length=4000)] = "chen2019"
     speed: _range(MIN_SPEED, MAX_SPEED) = 1.5
+    design_point: Literal["origin", "trim"] = "origin"
     initial: InitialState = InitialState()
+
+
+class TrackingSpec(_Strict):
+    """A run whose depth error |z_ref - z| stays beyond ``error`` (m) for longer than ``time``
+    (s) ends as "tracking lost" (it flies on to the end; ``error = inf``: never)."""
+
+    error: _range(0.0, MAX_DEPTH, lo_open=True, inf=True) = 1.0
+    time: _range(0.0, MAX_TIME, lo_open=True) = 30.0
 
 
 class UncertaintySpec(_Strict):
@@ -195,6 +209,7 @@ class ScenarioSpec(_Strict):
     window: tuple[Time, Time] | None = None
     log_every: Annotated[int, Field(strict=True, ge=1)] = 1
     max_pitch_deg: _range(0.0, 180.0, lo_open=True, inf=True) = math.inf
+    tracking: TrackingSpec = TrackingSpec()
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec
@@ -249,6 +264,9 @@ class ScenarioSpec(_Strict):
                                             <= self.duration):
             _refuse("window", f"[t0, t1] with t0 + dt <= t1 <= duration ({self.duration} s)",
                     list(self.window))
+        if self.plant.design_point == "trim" and self.plant.model != "nonlinear":
+            _refuse("plant.design_point", "\"origin\" with the linear plant (a trim is an "
+                    "equilibrium of the nonlinear plant's buoyancy and fin lift)", "trim")
         if self.uncertainty.paper and self.plant.model != "linear":
             _refuse("uncertainty.paper", "false with the nonlinear plant (eq. 5 is the linear "
                     "plant's uncertainty)", True)

@@ -14,6 +14,7 @@ the array arguments of every inlined call cost about 80 ns per call, more than t
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from ..jit import njit, notice
@@ -26,7 +27,21 @@ from ..models.nonlinear import C_U
 from .plant import N_STATE, R_COEF, rk4_step
 from .sensors import measure
 
-STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED = 0, 1, 2, 3, 4
+(STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED,
+ STATUS_TRACKING_LOST) = range(6)
+
+
+class RunLimits(NamedTuple):
+    """When a run stops being a success. Divergence ends the run at once: a state component
+    (w, q, theta, z) beyond ``bound`` or |theta| beyond ``max_pitch`` (rad). Tracking loss does
+    not: a run whose depth error |z_ref - z| stays beyond ``track_error`` (m) for longer than
+    ``track_time`` (s) flies on to the end and then ends as "tracking lost" at the moment the
+    error had been out that long (inf: never)."""
+
+    bound: float
+    max_pitch: float
+    track_error: float
+    track_time: float
 #: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
 STOP_CHECK_EVERY = 1024
 #: Logged columns; ``info0..3`` are the controller's internals (their names: the controller's
@@ -48,10 +63,11 @@ def workspace(controller) -> np.ndarray:
 
 @njit(inline="always")
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, t0, t1, bound, max_pitch, log, metrics, stop, work):
+            ratio, log_every, t0, t1, limits, log, metrics, stop, work):
     """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
     resolved from their type: :func:`afsmc.control.contract.law_step`) starting from its state
-    ``state0``; returns (status, time of divergence or -1, samples logged).
+    ``state0``, with the :class:`RunLimits` ``limits``; returns (status, time of divergence or
+    of the loss of tracking, or -1, samples logged).
     ``stop[0] != 0`` (set by another thread, e.g. on Ctrl-C) ends the run within
     ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED."""
     work[:, :] = 0.0
@@ -75,6 +91,8 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     n_logged = 0
     status = STATUS_OK
     t_div = -1.0
+    t_out = -1.0                   # since when |z_ref - z| > limits.track_error (-1: inside)
+    t_lost = -1.0
     dt_c = dt * ratio
     k = 0
     for k in range(n_steps + 1):
@@ -92,6 +110,13 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
                 break
         delta = fin_update(delta, u_cmd, dt, fin)
         metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, t0, t1)
+        if abs(z_ref - x[3]) > limits.track_error:
+            if t_out < 0.0:
+                t_out = t
+            elif t_lost < 0.0 and t - t_out > limits.track_time:
+                t_lost = t
+        else:
+            t_out = -1.0
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
             j = n_logged
             log[j, L_T] = t
@@ -111,28 +136,30 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
         for r in range(N_STATE):
             if not math.isfinite(x[r]):
                 status = STATUS_NONFINITE
-            elif r < 4 and abs(x[r]) > bound:
+            elif r < 4 and abs(x[r]) > limits.bound:
                 status = STATUS_BOUND
-        if status == STATUS_OK and abs(x[2]) > max_pitch:
+        if status == STATUS_OK and abs(x[2]) > limits.max_pitch:
             status = STATUS_PITCH
         if status != STATUS_OK:
             t_div = t + dt
             break
+    if status == STATUS_OK and t_lost >= 0.0:
+        status, t_div = STATUS_TRACKING_LOST, t_lost
     metrics_finalize(acc, dt, k * dt, metrics)
     return status, t_div, n_logged
 
 
 @njit(nogil=True, _nrt=False)
 def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
-              dt, ratio, log_every, t0, t1, bound, max_pitch, logs, metrics, status, t_div,
+              dt, ratio, log_every, t0, t1, limits, logs, metrics, status, t_div,
               n_logged, stop, work):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
     workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
     several cores. Compiled once per (controller parameter type, plant batch type)."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, cp, state0, fin, sensors, seeds[i], mission,
-                             z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, bound,
-                             max_pitch, logs[i], metrics[i], stop, work)
+                             z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, limits,
+                             logs[i], metrics[i], stop, work)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

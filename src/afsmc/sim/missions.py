@@ -138,6 +138,25 @@ class Mission:
                              f"{len(xs)} rows" if len(xs) < 2 else "x not increasing")
         return cls.seabed(xs, zs, altitude, **kw)
 
+    def steady_rates(self, U: float, z_start: float | None = None) -> tuple[float, float]:
+        """(steepest dive, steepest climb) rate the reference commands in steady flight, m/s,
+        both >= 0: the profile's slopes (over x_n at speed U for seabed following), no more
+        than ``max_rate``; a jump (a raw step, or from the start depth ``z_start`` to the
+        profile's first depth) is no steady flight unless ``max_rate`` turns it into a ramp
+        at that rate."""
+        xs, zs = np.asarray(self.xs, dtype=float), np.asarray(self.zs, dtype=float)
+        if z_start is not None:
+            xs, zs = np.concatenate([[xs[0]], xs]), np.concatenate([[z_start], zs])
+        dx, dz = np.diff(xs), np.diff(zs)
+        slopes = dz[dx > 0] / dx[dx > 0] * (U if self.kind == MISSION_SEABED else 1.0)
+        jumps = dz[(dx == 0) & (dz != 0)]
+        rates = list(np.clip(slopes, -self.max_rate, self.max_rate))
+        if math.isfinite(self.max_rate):
+            rates += [math.copysign(self.max_rate, j) for j in jumps]
+        dive = max([r for r in rates if r > 0], default=0.0)
+        climb = abs(min([r for r in rates if r < 0], default=0.0))
+        return float(dive), float(climb)
+
     def arrays(self) -> MissionArrays:
         return MissionArrays(int(self.kind), np.asarray(self.xs, dtype=float),
                              np.asarray(self.zs, dtype=float), float(self.altitude),

@@ -31,11 +31,13 @@ class RunStatus(str, enum.Enum):
     DIVERGED_BOUND = "diverged (state beyond the divergence bound)"
     DIVERGED_PITCH = "diverged (pitch beyond the attitude limit: control lost)"
     INTERRUPTED = "interrupted"
+    TRACKING_LOST = "tracking lost (depth error beyond the tolerance for too long)"
 
 
 _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_NONFINITE,
            cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH,
-           cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED}
+           cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED,
+           cl.STATUS_TRACKING_LOST: RunStatus.TRACKING_LOST}
 
 #: Share of the available memory a log may take before :func:`simulate` refuses to start.
 LOG_MEMORY_SHARE = 0.5
@@ -50,7 +52,8 @@ class SimResult:
     Attributes
     ----------
     status : tuple of RunStatus, one per scenario
-    t_diverged : ndarray   time of divergence (s); ``inf`` for runs that ended OK
+    t_diverged : ndarray   time of divergence, or of the loss of tracking (s); ``inf`` for runs
+                           that ended OK
     metrics : dict[str, ndarray]   see :mod:`afsmc.sim.online_metrics`
     log : ndarray or None  (n, samples, len(LOG_COLUMNS)); rows past ``n_logged`` are unused
     n_logged : ndarray     logged samples per scenario (fewer if it diverged)
@@ -221,7 +224,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              t_end: float = 50.0, dt: float = 1e-3,
              log: bool = True, log_every: int = 1,
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
-             max_pitch_deg: float = math.inf, workers: int | None = None) -> SimResult:
+             max_pitch_deg: float = math.inf, tracking_error: float = math.inf,
+             tracking_time: float = 30.0, workers: int | None = None) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
@@ -245,6 +249,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
     bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
     max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
+    tracking_error, tracking_time : a run whose |z_ref - z| stays beyond ``tracking_error`` (m)
+            for longer than ``tracking_time`` (s) flies on but ends as "tracking lost" (at the
+            moment it had been out that long); default: never
     workers : threads (cores) for the batch; None: all cores
 
     Raises
@@ -276,9 +283,10 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     fins, sensors = fins or Fins(), sensors or Sensors()
     mission = mission or Mission.constant(0.0)
     for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound),
-                     ("max_pitch_deg", max_pitch_deg)):
+                     ("max_pitch_deg", max_pitch_deg), ("tracking_error", tracking_error),
+                     ("tracking_time", tracking_time)):
         if not (isinstance(val, numbers.Real) and not isinstance(val, bool) and val > 0
-                and (math.isfinite(val) or key == "max_pitch_deg")):
+                and (math.isfinite(val) or key in ("max_pitch_deg", "tracking_error"))):
             raise InputError("<argument>", key, "a finite number > 0", repr(val))
     steps = t_end / dt
     if not steps <= MAX_STEPS:
@@ -320,8 +328,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         raise InputError("<argument>", "controller.init()", f"{controller.state_size} numbers",
                          f"shape {state0.shape}")
     args = (plant, controller.params, state0, fins.arrays, sens, seed_arr, mission.arrays(), zr,
-            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1, float(bound),
-            math.radians(max_pitch_deg), logs, metrics, status, t_div, n_logged)
+            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1,
+            cl.RunLimits(float(bound), math.radians(max_pitch_deg), float(tracking_error),
+                         float(tracking_time)), logs, metrics, status, t_div, n_logged)
     _run_threaded(n, workers, cl.kernel_for(controller), controller, args)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)

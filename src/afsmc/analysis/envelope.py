@@ -1,0 +1,180 @@
+"""The flight envelope of a parameter set: trim fin angle and pitch against speed and against
+climb rate (:func:`afsmc.design.trim`), the feasible region and the slowest speed at which
+depth can be held inside the fin and pitch limits."""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..design import Trim, trim
+from ..errors import InputError
+from ..outputs import format_number, write_json
+from ..params import VehicleParams
+
+#: Speeds of the level-flight sweep when none are given (m/s).
+DEFAULT_SPEEDS = (0.3, 3.0)
+#: Points of each sweep.
+SWEEP_POINTS = 55
+#: Bisection of the slowest feasible speed stops at this width (m/s).
+SPEED_RESOLUTION = 1e-4
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Trims of one parameter set: ``level`` over speed, ``climbs`` over climb rate at
+    ``speed`` (None where no trim exists), the limits (rad), the speed intervals in which
+    level flight is feasible and ``min_speed``: the slowest speed from which every faster
+    speed of the range is feasible (None: the fastest is not)."""
+
+    params: VehicleParams
+    speeds: np.ndarray
+    level: list[Trim | None]
+    speed: float
+    climb_rates: np.ndarray
+    climbs: list[Trim | None]
+    fin_limit: float
+    pitch_limit: float
+    feasible_speeds: list[tuple[float, float]]
+    min_speed: float | None
+    loads: tuple[float, float]
+    current: float
+
+
+def _trim_or_none(params, U, **kw) -> Trim | None:
+    try:
+        return trim(params, U, **kw)
+    except InputError:
+        return None
+
+
+def _feasible(t: Trim | None) -> bool:
+    return t is not None and t.feasible
+
+
+def _boundary(params, a: float, b: float, **kw) -> float:
+    """Bisect [a, b] (feasibility differs at the two ends) to SPEED_RESOLUTION; returns the
+    end of the final bracket on the feasible side."""
+    fa = _feasible(_trim_or_none(params, a, **kw))
+    while b - a > SPEED_RESOLUTION:
+        mid = 0.5 * (a + b)
+        if _feasible(_trim_or_none(params, mid, **kw)) == fa:
+            a = mid
+        else:
+            b = mid
+    return a if fa else b
+
+
+def feasible_speeds(params: VehicleParams, lo: float, hi: float,
+                    **kw) -> list[tuple[float, float]]:
+    """The speed intervals in [lo, hi] in which level flight is feasible (a 0.05 m/s scan,
+    each boundary bisected to SPEED_RESOLUTION). There can be more than one: at low speed a
+    bottom-heavy vehicle can hold depth nose-down, on its z_G righting moment."""
+    scan = np.unique(np.append(np.arange(lo, hi, 0.05), hi))
+    ok = [_feasible(_trim_or_none(params, float(U), **kw)) for U in scan]
+    out, start = [], (float(scan[0]) if ok[0] else None)
+    for k in range(1, len(scan)):
+        if ok[k] != ok[k - 1]:
+            edge = _boundary(params, float(scan[k - 1]), float(scan[k]), **kw)
+            if ok[k]:
+                start = edge
+            else:
+                out.append((start, edge))
+                start = None
+    if start is not None:
+        out.append((start, float(scan[-1])))
+    return out
+
+
+def flight_envelope(params: VehicleParams, fin_limit: float, pitch_limit: float = math.inf,
+                    speeds=DEFAULT_SPEEDS, speed: float = 1.5, climb_max: float | None = None,
+                    loads=(0.0, 0.0), current: float = 0.0,
+                    points: int = SWEEP_POINTS) -> Envelope:
+    """Level trims over ``speeds`` (lo, hi) and trims over climb rates in
+    [-climb_max, climb_max] (default: half the speed) at ``speed``."""
+    lo, hi = (float(v) for v in speeds)
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise InputError("<argument>", "speeds", "0 < lo < hi (m/s)", repr(speeds))
+    kw = dict(loads=loads, current=current, fin_limit=fin_limit, pitch_limit=pitch_limit)
+    trim(params, speed, **kw)       # refuses a bad speed, limit or load with its message
+    grid = np.linspace(lo, hi, points)
+    level = [_trim_or_none(params, float(U), **kw) for U in grid]
+    c_max = 0.5 * speed if climb_max is None else float(climb_max)
+    if not (c_max > 0 and math.isfinite(c_max)):
+        raise InputError("<argument>", "climb_max", "a climb rate > 0 m/s", repr(climb_max))
+    rates = np.linspace(-c_max, c_max, points)
+    climbs = [_trim_or_none(params, speed, climb_rate=float(r), **kw) for r in rates]
+    intervals = feasible_speeds(params, lo, hi, **kw)
+    min_speed = intervals[-1][0] if intervals and intervals[-1][1] >= hi else None
+    return Envelope(params, grid, level, float(speed), rates, climbs, float(fin_limit),
+                    float(pitch_limit), intervals, min_speed,
+                    (float(loads[0]), float(loads[1])), float(current))
+
+
+ENVELOPE_COLUMNS = ("sweep", "U", "climb_rate", "w", "theta_deg", "fin_deg", "fin_margin_deg",
+                    "residual", "feasible")
+
+
+def _row(sweep: str, U: float, rate: float, t: Trim | None) -> list[str]:
+    if t is None:                                 # no trim: empty cells (docs/metrics.md)
+        return [sweep, format_number(U), format_number(rate), "", "", "", "", "", "no trim"]
+    return [sweep, format_number(U), format_number(rate), format_number(t.w),
+            format_number(math.degrees(t.theta)), format_number(math.degrees(t.fin)),
+            "" if math.isinf(t.fin_margin) else format_number(math.degrees(t.fin_margin)),
+            format_number(t.residual), "yes" if t.feasible else "no"]
+
+
+def write_envelope(env: Envelope, out: Path) -> list[Path]:
+    """envelope.csv (both sweeps), envelope.json (limits, slowest speed) and envelope.png."""
+    from .plots import plot_envelope
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "envelope.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(ENVELOPE_COLUMNS)
+        for U, t in zip(env.speeds, env.level):
+            w.writerow(_row("speed", float(U), 0.0, t))
+        for r, t in zip(env.climb_rates, env.climbs):
+            w.writerow(_row("climb_rate", env.speed, float(r), t))
+    record = {"parameters": env.params.name, "source": env.params.source,
+              "fin_limit_deg": math.degrees(env.fin_limit),
+              "pitch_limit_deg": math.degrees(env.pitch_limit),
+              "loads": {"heave_force_N": env.loads[0], "pitch_moment_Nm": env.loads[1]},
+              "vertical_current": env.current,
+              "min_speed_level_flight": env.min_speed,
+              "feasible_speed_intervals": [list(i) for i in env.feasible_speeds],
+              "climb_sweep_speed": env.speed,
+              "definitions": "afsmc.design.trim: q = 0, w' = q' = 0, z' = -climb_rate; "
+                             "feasible: |fin| <= fin limit and |pitch| <= pitch limit"}
+    js = write_json(out / "envelope.json", record)
+    fig = plot_envelope(env, out / "envelope.png")
+    return [path, js, fig]
+
+
+def summary(env: Envelope) -> list[str]:
+    """The lines ``afsmc envelope`` prints."""
+    lim = f"|fin| <= {math.degrees(env.fin_limit):g} deg" + (
+        "" if math.isinf(env.pitch_limit) else
+        f", |pitch| <= {math.degrees(env.pitch_limit):g} deg")
+    lo, hi = float(env.speeds[0]), float(env.speeds[-1])
+    lines = [f"{env.params.name}: trim for level flight and steady climbs ({lim})"]
+    if env.min_speed is None:
+        lines.append(f"  depth cannot be held at {hi:g} m/s (the top of the range)")
+    else:
+        lines.append(f"  minimum speed to hold depth: {env.min_speed:.3f} m/s (every speed from "
+                     f"there to {hi:g} m/s is feasible)")
+    if env.feasible_speeds:
+        lines.append("  feasible level-flight speeds: " + ", ".join(
+            f"{a:.3f}-{b:.3f} m/s" for a, b in env.feasible_speeds))
+    else:
+        lines.append(f"  no speed in [{lo:g}, {hi:g}] m/s can hold depth")
+    ok = [r for r, t in zip(env.climb_rates, env.climbs) if _feasible(t)]
+    if ok:
+        lines.append(f"  at {env.speed:g} m/s: feasible climb rates {min(ok):+.2f} to "
+                     f"{max(ok):+.2f} m/s (of the +-{env.climb_rates[-1]:.2f} m/s swept)")
+    else:
+        lines.append(f"  at {env.speed:g} m/s: no feasible steady climb or dive in the sweep")
+    return lines
