@@ -28,6 +28,14 @@ def test_small_perturbations_match_the_linear_model(design):
         assert np.abs(a - b).max() <= 0.01 * np.abs(a).max(), key
 
 
+def rhs(x, ds, c, z_ext=0.0, m_ext=0.0, v_c=0.0):
+    """The compiled right-hand side (it writes into dx and returns nothing)."""
+    dx = np.empty(5)
+    nonlinear_rhs(np.asarray(x, dtype=float), float(ds), c, 0, float(z_ext), float(m_ext),
+                  float(v_c), dx)
+    return dx
+
+
 def test_jacobian_equals_A(model):
     p = load_vehicle_params("chen2019").replace(buoyancy=299.0)
     c = coefficient_vector(p, model.U)
@@ -36,18 +44,16 @@ def test_jacobian_equals_A(model):
     for j in range(4):
         xp, xm = np.zeros(5), np.zeros(5)
         xp[j], xm[j] = h, -h
-        J[:, j] = (nonlinear_rhs(xp, 0.0, c, 0, 0, 0, 0, np.empty(5))
-                   - nonlinear_rhs(xm, 0.0, c, 0, 0, 0, 0, np.empty(5)))[:4] / (2 * h)
+        J[:, j] = (rhs(xp, 0.0, c) - rhs(xm, 0.0, c))[:4] / (2 * h)
     assert np.allclose(J, model.A, atol=1e-6)
-    dB = (nonlinear_rhs(np.zeros(5), h, c, 0, 0, 0, 0, np.empty(5))[:4]) / h
+    dB = rhs(np.zeros(5), h, c)[:4] / h
     assert np.allclose(dB, model.B, atol=1e-6)
 
 
 def test_hydrostatics_and_kinematics():
     p = load_vehicle_params("prestero2001")
     c = coefficient_vector(p, 1.5)
-    dx = nonlinear_rhs(np.array([0.0, 0.0, 0.3, 5.0, 0.0]), 0.0, c, 0, 0.0, 0.0, 0.0,
-                       np.empty(5))
+    dx = rhs([0.0, 0.0, 0.3, 5.0, 0.0], 0.0, c)
     assert dx[3] == pytest.approx(-1.5 * math.sin(0.3))        # z' = -U sin(theta)
     assert dx[4] == pytest.approx(1.5 * math.cos(0.3))
     # 7 N positive buoyancy accelerates upward (w' < 0); z_G > 0 gives a nose-down restoring
@@ -56,7 +62,7 @@ def test_hydrostatics_and_kinematics():
     # trim at 1.5 m/s exists inside +-15 deg of fin (a fact the real-fins scenarios rely on)
     def level(v):
         w, th, ds = v
-        d = nonlinear_rhs(np.array([w, 0, th, 0, 0]), ds, c, 0, 0, 0, 0, np.empty(5))
+        d = rhs([w, 0, th, 0, 0], ds, c)
         return [d[0], d[1], d[3]]
     w, th, ds = fsolve(level, [0, 0, 0])
     assert abs(math.degrees(ds)) < 15

@@ -1,6 +1,7 @@
 """The ``afsmc`` command.
 
-Exit status: 0 done; 1 ``simulate`` finished but the vehicle diverged (its files are written);
+Exit status: 0 done; 1 ``simulate`` finished but the vehicle diverged or lost tracking (its
+files are written);
 2 a user mistake (bad file, key, value or --out), with a one-paragraph message naming the
 file, the key, what was expected and what was found; 3 an internal error (a short message,
 the traceback with AFSMC_TRACEBACK=1); 130 interrupted (Ctrl-C; nothing half-written).
@@ -27,7 +28,8 @@ Chen et al. (2019): reproduce the paper, run scenario files, compare controllers
 designs, measure speed."""
 
 EPILOG = """\
-exit status: 0 done; 1 simulate: the vehicle diverged (outputs written); 2 bad input;
+exit status: 0 done; 1 simulate: the vehicle diverged or lost tracking (outputs written);
+2 bad input;
 3 internal error (AFSMC_TRACEBACK=1 shows the traceback); 130 interrupted.
 docs: README.md, docs/scenarios.md (scenario files), docs/controllers.md, docs/metrics.md,
 docs/paper-reading.md."""
@@ -37,6 +39,14 @@ def _print_written(out: Path, names) -> None:
     print("wrote:")
     for name in names:
         print(f"  {out / name}")
+
+
+def _warn_feasibility(scenario) -> list[str]:
+    """Print (stderr) and return the scenario's feasibility warnings, one line each."""
+    lines = scenario.feasibility_warnings()
+    for line in lines:
+        print(f"afsmc: warning: {line} (the run flies; see afsmc envelope)", file=sys.stderr)
+    return lines
 
 
 def _cmd_paper(args) -> int:
@@ -67,6 +77,7 @@ def _cmd_simulate(args) -> int:
     from .sim.simulate import log_bytes
     scenario = Scenario.load(args.scenario)
     scenario.check()
+    warnings = _warn_feasibility(scenario)
     spec = scenario.spec
     n_steps = scenario.n_steps
     csv_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2      # <= 20 text bytes a number
@@ -75,8 +86,8 @@ def _cmd_simulate(args) -> int:
               f"{n_steps / 3e6 / 60:,.0f} min or more; Ctrl-C stops it", file=sys.stderr)
     out = Path(args.out)
     with output_folder(out, "simulate", args.overwrite, need_bytes=csv_bytes + 2**20) as tmp:
-        result = scenario.run()
-        paths = write_run(scenario, result, tmp)
+        result = scenario.run(warn=False)
+        paths = write_run(scenario, result, tmp, warnings)
     m = result.scenario_metrics(0)
     print(f"{spec.name}: {result.message(0)}")
     print("  " + "  ".join(f"{k} = {m[k]:.4g}" for k in ("E_z", "IAE", "settling_time",
@@ -97,6 +108,7 @@ def _cmd_compare(args) -> int:
     scenario.check()
     built = build_controllers(scenario, names)          # every design before any run
     scenario.check_log(len(built))
+    _warn_feasibility(scenario)
     spec = scenario.spec
     need = log_bytes(1, scenario.n_steps, spec.log_every) // 4 + 4 * 2**20
     out = Path(args.out)

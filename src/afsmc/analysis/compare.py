@@ -52,12 +52,15 @@ def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:
     spec = scenario.spec
     fin_max = math.radians(spec.fins.max_deg)
     steps = mission_steps(spec.mission, spec.plant.initial.z, spec.duration)
+    feasibility = scenario.feasibility_warnings()
     rows = []
     for name, ctrl, where in built:
-        res = scenario.run(controller=ctrl)
+        res = scenario.run(controller=ctrl, warn=False)
         metrics, notes = run_metrics(res, 0, fin_max=fin_max, steps=steps)
         for k, warning in enumerate(ctrl.design_warnings()):
             notes[f"design{'' if k == 0 else k}"] = warning
+        for k, warning in enumerate(feasibility):
+            notes[f"feasibility{'' if k == 0 else k}"] = warning
         rows.append(ComparisonRow(name, ctrl, where, res, metrics, notes))
     return rows
 

@@ -18,8 +18,10 @@ TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "u_cmd", "u_fin", "x
                       "z_meas")
 
 
-def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
-    """timeseries.csv, metrics.json and response.png for scenario 0 of ``result``."""
+def write_run(scenario: Scenario, result: SimResult, out: Path,
+              warnings: list[str] | None = None) -> list[Path]:
+    """timeseries.csv, metrics.json (with the feasibility ``warnings``, default: the
+    scenario's) and response.png for scenario 0 of ``result``."""
     out.mkdir(parents=True, exist_ok=True)
     ser = result.series(0)
     ts = out / "timeseries.csv"
@@ -36,9 +38,11 @@ def write_run(scenario: Scenario, result: SimResult, out: Path) -> list[Path]:
             "message": result.message(0),
             "t_diverged": float(result.t_diverged[0]),
             "window": list(result.window), "metrics": metrics,
+            "warnings": scenario.feasibility_warnings() if warnings is None else warnings,
             "undefined": sorted(k for k, v in metrics.items() if not math.isfinite(v)),
             "units": "E_z m^2, E_u rad^2, E_s (units of s)^2, times s, overshoot %, u rad",
-            "notes": "null: not defined for this run (t_diverged: the run did not diverge; "
+            "notes": "null: not defined for this run (t_diverged: the run did not diverge or "
+                     "lose tracking; "
                      "settling_time: never inside the 2 % band; E_*: empty window)"}
     mj = write_json(out / "metrics.json", info)
     fig = plot_responses([(scenario.spec.name, result)], out / "response.png",

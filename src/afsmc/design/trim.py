@@ -144,8 +144,9 @@ def trim_residual(params: VehicleParams, U: float, w: float, theta: float, fin: 
     """[w', q', z' + climb_rate] of the compiled plant at (w, q = 0, theta) with the fin held:
     zero at a trim."""
     c = coefficient_vector(params, U)
-    dx = nonlinear_rhs(np.array([w, 0.0, theta, 0.0, 0.0]), float(fin), c, 0,
-                       float(loads[0]), float(loads[1]), float(current), np.zeros(5))
+    dx = np.zeros(5)
+    nonlinear_rhs(np.array([w, 0.0, theta, 0.0, 0.0]), float(fin), c, 0, float(loads[0]),
+                  float(loads[1]), float(current), dx)
     return np.array([dx[0], dx[1], dx[3] + climb_rate])
 
 

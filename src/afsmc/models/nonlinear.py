@@ -48,10 +48,15 @@ def coefficient_vector(params: VehicleParams, U: float) -> np.ndarray:
 
 @njit
 def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
-    """Right-hand side of the nonlinear model above; writes dx (5,). The coefficients are
-    c[o + C_M], c[o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane angle (rad);
-    z_ext, m_ext: external heave force (N) and pitch moment (N m); v_c: vertical current
-    (m/s)."""
+    """Right-hand side of the nonlinear model above; writes dx (5,) and returns nothing. The
+    coefficients are c[o + C_M], c[o + C_W], ... (order COEF_FIELDS, then U). ds: stern-plane
+    angle (rad); z_ext, m_ext: external heave force (N) and pitch moment (N m); v_c: vertical
+    current (m/s).
+
+    It must not return an array: the kernel (compiled without reference counting) compiles
+    this function for itself, the disk cache then serves that version to every caller, and
+    an array it returned would be released twice by a caller that counts references (heap
+    corruption, found when the trim solver called the cached function)."""
     w, q, th = x[0], x[1], x[2]
     U = c[o + C_U]
     m = c[o + C_M]
@@ -74,7 +79,6 @@ def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
     dx[2] = q
     dx[3] = -U * st + w * ct + v_c
     dx[4] = U * ct + w * st
-    return dx
 
 
 @dataclass(frozen=True)

@@ -164,7 +164,8 @@ def plant_rhs(t, x, u, kind, row, waves, i, dx):
     if kind == PLANT_LINEAR:
         return linear_plant_rhs(t, x, u, row, waves, i, dx)
     z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
-    return nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
+    nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
+    return dx
 
 
 @njit(inline="always")
