@@ -146,7 +146,8 @@ def test_numbers_in_files():
 def test_every_command_has_a_description():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    assert set(sub.choices) == {"paper", "design", "simulate", "compare", "bench", "scenarios"}
+    assert set(sub.choices) == {"paper", "design", "simulate", "compare", "envelope", "bench",
+                                "scenarios"}
     for name, p in sub.choices.items():
         assert p.description and len(p.description) > 40, name
     top = parser.format_help()

@@ -173,7 +173,8 @@ def test_nonlinear_rhs_cached_by_the_kernel_is_safe_to_call_from_python(tmp_path
         "def kernel(x, pb, k1, k2, k3, k4, xs):\n"
         "    rk4_step(0.0, x, -0.1, 1e-3, pb, 0, k1, k2, k3, k4, xs)\n"
         "p = load_vehicle_params('prestero2001')\n"
-        "pb = plant_batch(PlantKind.NONLINEAR, [p], 1.5, [no_uncertainty()], [Disturbance()], [0])\n"
+        "pb = plant_batch(PlantKind.NONLINEAR, [p], 1.5, [no_uncertainty()], [Disturbance()],"
+        " [0])\n"
         "kernel(np.zeros(5), pb, *[np.zeros(5) for _ in range(5)])\n")
     after = (
         "import math, numpy as np\n"
@@ -183,7 +184,8 @@ def test_nonlinear_rhs_cached_by_the_kernel_is_safe_to_call_from_python(tmp_path
         "from afsmc.sim.plant import PlantKind, plant_batch, rk4_step\n"
         "p = load_vehicle_params('prestero2001')\n"
         "t = [trim(p, 1.0 + 0.01 * k) for k in range(50)][-1]\n"
-        "pb = plant_batch(PlantKind.NONLINEAR, [p], t.U, [no_uncertainty()], [Disturbance()], [0])\n"
+        "pb = plant_batch(PlantKind.NONLINEAR, [p], t.U, [no_uncertainty()], [Disturbance()],"
+        " [0])\n"
         "x = np.array([t.w, 0.0, t.theta, 10.0, 0.0]); ks = [np.zeros(5) for _ in range(5)]\n"
         "for k in range(20000):\n"
         "    rk4_step(k * 1e-3, x, t.fin, 1e-3, pb, 0, *ks)\n"
@@ -193,3 +195,180 @@ def test_nonlinear_rhs_cached_by_the_kernel_is_safe_to_call_from_python(tmp_path
                               text=True, timeout=600)
         assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "ok"
+
+
+# -- scenarios: the design point, feasibility warnings and "tracking lost" ------------------
+from afsmc.scenario import FeasibilityWarning, Scenario                    # noqa: E402
+from afsmc.scenario.controller_specs import CONTROLLER_TYPES                 # noqa: E402
+from afsmc.sim import RunStatus                                              # noqa: E402
+
+HOLD = """schema_version = 1
+name = "hold"
+duration = 60.0
+dt = 0.001
+window = [40.0, 60.0]
+max_pitch_deg = 90.0
+log_every = 100
+
+[plant]
+model = "nonlinear"
+parameters = "prestero2001"
+speed = 1.5
+design_point = "{point}"
+initial = {{ z = 10.0 }}
+
+[controller]
+type = "lqr"
+period = 0.01
+anti_windup = true
+
+[fins]
+max_deg = 15.0
+rate_deg_s = 30.0
+tau = 0.05
+
+[mission]
+type = "constant"
+depth = 10.0
+"""
+
+
+def _hold(tmp_path, point: str) -> Scenario:
+    path = tmp_path / f"hold_{point}.toml"
+    path.write_text(HOLD.format(point=point))
+    return Scenario.load(path)
+
+
+def test_a_design_about_the_trim_carries_its_fin_as_feed_forward(tmp_path):
+    """LQR has no integrator: designed about the origin it holds the 7 N buoyant vehicle
+    0.33 m off depth (measured); designed about the trim (the linearisation there, the trim
+    fin as feed-forward) it holds depth."""
+    origin, about = _hold(tmp_path, "origin"), _hold(tmp_path, "trim")
+    t = trim(about.base_vehicle(), 1.5)
+    assert about.operating_point() == t.operating_point
+    assert np.allclose(about.design_model().A, linearize(about.base_vehicle(), t).A)
+    sse = {}
+    for sc in (origin, about):
+        ctrl = sc.controller()
+        res = sc.run(controller=ctrl)
+        assert res.ok[0], res.message(0)
+        sse[sc.spec.plant.design_point] = res.metrics["steady_state_error"][0]
+    assert abs(sse["origin"]) > 0.2 and abs(sse["trim"]) < 1e-3, sse
+
+
+def test_every_law_flies_deviations_from_its_operating_point(tmp_path, monkeypatch):
+    """Contract: a law built about (w0, theta0, fin0) and fed y + (w0, 0, theta0, 0) commands
+    fin0 plus what the same law about the origin commands for y, step after step (no fin
+    limit: anti-windup acts on the total command, so a saturated step would differ)."""
+    path = tmp_path / "free.toml"
+    path.write_text(HOLD.format(point="origin").replace("max_deg = 15.0", "max_deg = inf")
+                    .replace("anti_windup = true", "anti_windup = false"))
+    sc = Scenario.load(path)
+    op = trim(sc.base_vehicle(), 1.5).operating_point
+    ys = np.array([[0.01, 0.02, 0.05, 10.3], [0.0, -0.01, 0.02, 10.2], [-0.02, 0.0, 0.0, 10.1]])
+    shift = np.array([op.w, 0.0, op.theta, 0.0])
+    for name in CONTROLLER_TYPES:
+        plain, _ = sc.controller_named(name)
+        monkeypatch.setattr(Scenario, "operating_point", lambda self: op)
+        moved, _ = sc.controller_named(name)
+        monkeypatch.undo()
+        assert moved.operating_point == op and plain.operating_point == (0.0, 0.0, 0.0)
+        assert moved.describe()["operating_point"]["fin_deg"] == pytest.approx(
+            math.degrees(op.fin))
+        s1, s2 = plain.init(), moved.init()
+        for y in ys:
+            u1, s1, _ = plain.step(y, 10.0, s1)
+            u2, s2, _ = moved.step(y + shift, 10.0, s2)
+            assert u2 == pytest.approx(u1 + op.fin, abs=1e-12), name
+
+
+def test_design_point_trim_needs_the_nonlinear_plant_and_a_trim(tmp_path):
+    from afsmc.scenario.load import load_scenario
+    text = HOLD.format(point="trim")
+    bad = tmp_path / "linear.toml"
+    bad.write_text(text.replace('model = "nonlinear"', 'model = "linear"'))
+    with pytest.raises(InputError) as err:
+        load_scenario(bad)
+    assert err.value.key == "plant.design_point"
+    slow = tmp_path / "slow.toml"
+    slow.write_text(text.replace("speed = 1.5", "speed = 0.2"))
+    with pytest.raises(InputError) as err:
+        Scenario.load(slow).check()
+    assert err.value.key == "plant.design_point" and "no such trim" in err.value.found
+
+
+def test_the_slow_hold_is_flagged_and_ends_tracking_lost():
+    """The issue's case: holding 10 m at 1.0 m/s on +-15 deg fins needs -17 deg of fin. The
+    run warns before it starts, flies on, and ends "tracking lost" at the moment its depth
+    error had stayed beyond 1 m for 30 s (checked against its own log)."""
+    sc = Scenario.load("slow_hold_infeasible")
+    assert sc.feasibility_warnings() == [
+        "holding depth at 1 m/s needs -17.0 deg of fin; the limit is 15 deg"]
+    with pytest.warns(FeasibilityWarning, match="needs -17.0 deg of fin"):
+        res = sc.run()
+    assert res.status[0] is RunStatus.TRACKING_LOST and not res.ok[0]
+    ser = res.series(0)
+    assert ser["t"][-1] == pytest.approx(sc.spec.duration)          # it flew to the end
+    out = np.abs(ser["z_ref"] - ser["z"]) > 1.0
+    first_out = ser["t"][np.argmax(out)]
+    assert np.all(out[ser["t"] >= first_out])                        # and never came back
+    assert res.t_diverged[0] == pytest.approx(first_out + 30.0, abs=0.011)   # log every 10 ms
+    assert "tracking lost" in res.message(0) and f"{res.t_diverged[0]:.4f}" in res.message(0)
+    assert np.mean(np.abs(ser["u_fin"]) >= math.radians(15) - 1e-9) > 0.8   # pinned
+
+
+def test_shipped_scenarios_that_fly_inside_their_envelope_do_not_warn():
+    from afsmc.scenario import shipped_scenarios
+    for name in shipped_scenarios():
+        sc = Scenario.load(name)
+        expected = ["holding depth at 1 m/s needs -17.0 deg of fin; the limit is 15 deg"] \
+            if name == "slow_hold_infeasible" else []
+        assert sc.feasibility_warnings() == expected, name
+    yoyo = Scenario.load("yoyo_noise_waves")
+    kinds = [t.climb_rate for t in yoyo.feasibility()]
+    assert kinds == [0.0, pytest.approx(-0.3), pytest.approx(0.3)]   # level, dive, climb
+
+
+# -- afsmc envelope -------------------------------------------------------------------------
+def test_envelope_command_writes_the_sweeps_and_the_minimum_speed(tmp_path, capsys):
+    import csv
+    import json
+    from afsmc.cli import main
+    out = tmp_path / "env"
+    assert main(["envelope", "prestero2001", "--fin-max-deg", "15", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    record = json.loads((out / "envelope.json").read_text())
+    v = record["min_speed_level_flight"]
+    assert f"minimum speed to hold depth: {v:.3f} m/s" in printed
+    # the minimum speed is where level flight needs exactly the fin limit
+    assert 1.0 < v < 1.2
+    assert abs(math.degrees(trim(load_vehicle_params("prestero2001"), v).fin)) == \
+        pytest.approx(15.0, abs=0.01)
+    rows = list(csv.DictReader((out / "envelope.csv").open()))
+    level = [r for r in rows if r["sweep"] == "speed"]
+    climbs = [r for r in rows if r["sweep"] == "climb_rate"]
+    assert len(level) == len(climbs) == 55 and (out / "envelope.png").stat().st_size > 10_000
+    at = {float(r["U"]): r for r in level}
+    assert round(float(at[1.5]["fin_deg"]), 1) == -9.1 and at[1.5]["feasible"] == "yes"
+    assert at[0.3]["feasible"] == "no trim" and at[0.3]["fin_deg"] == ""
+    assert all(float(r["U"]) == 1.5 for r in climbs)
+    # feasibility in the CSV is the limit test on its own numbers
+    for r in rows:
+        if r["feasible"] in ("yes", "no"):
+            assert (r["feasible"] == "yes") == (abs(float(r["fin_deg"])) <= 15.0)
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--fin-max-deg", "0"], "--fin-max-deg"), (["--pitch-max-deg", "-5"], "--pitch-max-deg"),
+    (["--speed-range", "2", "1"], "--speed-range"), (["--speed", "0"], "--speed")])
+def test_envelope_refuses_bad_options(tmp_path, capsys, args, key):
+    from afsmc.cli import main
+    out = tmp_path / "env"
+    assert main(["envelope", "prestero2001", *args, "--out", str(out)]) == 2
+    assert key in capsys.readouterr().err and not out.exists()
+
+
+def test_envelope_names_a_missing_parameter_set(tmp_path, capsys):
+    from afsmc.cli import main
+    assert main(["envelope", "no_such_set", "--out", str(tmp_path / "e")]) == 2
+    assert "no such set or file" in capsys.readouterr().err

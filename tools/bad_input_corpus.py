@@ -252,7 +252,8 @@ def py(id, code, *, desc, key=None, expect="REFUSED_CLEANLY", files=None, env=No
 # maxpitch (> 0, inf allowed), fin (> 0 or "inf")
 NUMERIC_KEYS = [
     ("duration", BASE, "pos"), ("dt", BASE, "pos"), ("max_pitch_deg", BASE, "maxpitch"),
-    ("plant.speed", BASE, "pos"),
+    ("plant.speed", BASE, "pos"), ("tracking.error", BASE, "maxpitch"),
+    ("tracking.time", BASE, "pos"),
     ("plant.initial.w", BASE, "finite"), ("plant.initial.q", BASE, "finite"),
     ("plant.initial.theta", BASE, "finite"), ("plant.initial.z", BASE, "finite"),
     ("controller.K_star", BASE, "neg"), ("controller.Q", BASE, "pos"),
@@ -692,11 +693,27 @@ add(id="cli.help", kind="cli", args=["--help"], expect="OK", check="help",
     desc="afsmc --help")
 add(id="cli.version", kind="cli", args=["--version"], expect="OK", check="plain_ok",
     desc="afsmc --version")
-for sub in ("paper", "design", "simulate", "bench", "scenarios"):
+for sub in ("paper", "design", "simulate", "compare", "envelope", "bench", "scenarios"):
     add(id=f"cli.help.{sub}", kind="cli", args=[sub, "--help"], expect="OK", check="help",
         desc=f"afsmc {sub} --help (has a description?)")
 add(id="cli.scenarios", kind="cli", args=["scenarios"], expect="OK", check="plain_ok",
     desc="afsmc scenarios (control)")
+# afsmc envelope (trim and envelope issue)
+for opt, value in (("--fin-max-deg", "0"), ("--fin-max-deg", "nan"), ("--fin-max-deg", "91"),
+                   ("--pitch-max-deg", "-1"), ("--speed", "0"), ("--speed", "inf"),
+                   ("--heave-force", "nan"), ("--current", "inf"), ("--pitch-moment", "x")):
+    add(id=f"cli.envelope{opt}={value}", kind="cli",
+        args=["envelope", "prestero2001", opt, value, "--out", "out"], key=opt,
+        desc=f"afsmc envelope {opt} {value}")
+add(id="cli.envelope_speed_range_reversed", kind="cli",
+    args=["envelope", "prestero2001", "--speed-range", "2", "1", "--out", "out"],
+    key="--speed-range", desc="afsmc envelope --speed-range 2 1")
+add(id="cli.envelope_unknown_set", kind="cli", args=["envelope", "remus9000", "--out", "out"],
+    file="remus9000", key="<file>", desc="afsmc envelope with an unknown parameter set")
+add(id="cli.envelope_ok", kind="cli", args=["envelope", "chen2019", "--out", "out"],
+    expect="OK", check="plain_ok", desc="afsmc envelope chen2019 (control)")
+scen("cross.design_point_trim_linear", {"plant.design_point": "trim"},
+     key="plant.design_point", desc="design_point = trim with the linear plant")
 add(id="cli.bench_scenarios_abc", kind="cli", args=["bench", "--scenarios", "abc"],
     key="--scenarios", desc="afsmc bench --scenarios abc")
 add(id="cli.bench_scenarios_neg", kind="cli", args=["bench", "--scenarios", "-1"],

@@ -25,7 +25,8 @@ class AfsmcParams(NamedTuple):
 @register_law(AfsmcParams)
 @njit(inline="always")
 def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the operating point), then u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of
+    """u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the operating point), then
+    u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of
     the integral in eq. (29)), held while |u| >= u_limit and the rate pushes further out
     (conditional integration); with integral action the depth integral is held likewise."""
     sa, ap = p.sa, p.ap

@@ -1,8 +1,8 @@
 """LQR and LQI depth control: u = -K e with the gains of :func:`afsmc.design.lqr_design`.
 
 u = fin0 - K e, e = [w - w0, q, theta - theta0 - theta_ref, z - z_ref] (LQR; w0, theta0, fin0:
-the operating point of the design model, zero for eq. (4)) or the same with zeta = int (z - z_ref) dt
-(LQI). zeta is integrated by forward Euler at the controller period and held while
+the operating point of the design model, zero for eq. (4)) or the same with
+zeta = int (z - z_ref) dt (LQI). zeta is integrated by forward Euler at the controller period and held while
 |u| >= u_limit (anti-windup by conditional integration, as the sliding-mode laws).
 Logged: e_z = z - z_ref, zeta, and the integral's share -K_zeta zeta of u (LQI).
 """

@@ -1,7 +1,8 @@
 """The robust sliding mode controller of Chen et al. (2019), eqs. (11)-(14), (30).
 
-u = fin0 + u_eq + u_cr (fin0: the fin angle of the design's operating point) with u_eq = -B2^-1 [L x1 + (K - K*) s] (eq. (12)) and the continuous robust
-term u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s (eq. (14)).
+u = fin0 + u_eq + u_cr (fin0: the fin angle of the design's operating point) with
+u_eq = -B2^-1 [L x1 + (K - K*) s] (eq. (12)) and the continuous robust term
+u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s (eq. (14)).
 """
 from __future__ import annotations
 

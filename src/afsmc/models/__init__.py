@@ -4,6 +4,6 @@ from .environment import Disturbance, WaveField
 from .nonlinear import NonlinearModel
 from .uncertainty import Uncertainty, no_uncertainty, paper_uncertainty
 
-__all__ = ["DEFAULT_SPEED", "Disturbance", "WaveField", "NonlinearModel", "LinearModel", "OperatingPoint", "ORIGIN",
-           "linear_model", "Uncertainty", "no_uncertainty",
+__all__ = ["DEFAULT_SPEED", "Disturbance", "WaveField", "NonlinearModel", "LinearModel",
+           "OperatingPoint", "ORIGIN", "linear_model", "Uncertainty", "no_uncertainty",
            "paper_uncertainty"]
