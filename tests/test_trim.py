@@ -372,3 +372,21 @@ def test_envelope_names_a_missing_parameter_set(tmp_path, capsys):
     from afsmc.cli import main
     assert main(["envelope", "no_such_set", "--out", str(tmp_path / "e")]) == 2
     assert "no such set or file" in capsys.readouterr().err
+
+
+def test_compare_warns_once_and_reports_tracking_lost(tmp_path, capsys):
+    import csv
+    import json
+    from afsmc.cli import main
+    out = tmp_path / "cmp"
+    assert main(["compare", "slow_hold_infeasible", "--controllers", "afsmc,lqi",
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("needs -17.0 deg of fin; the limit is 15 deg") == 1
+    rows = list(csv.DictReader((out / "comparison.csv").open()))
+    assert [r["status"] for r in rows] == ["tracking_lost", "tracking_lost"]
+    assert all(30.0 < float(r["t_diverged"]) < 200.0 for r in rows)
+    record = json.loads((out / "comparison.json").read_text())
+    assert all(c["notes"]["feasibility"].startswith("holding depth at 1 m/s")
+               for c in record["controllers"])
+    assert "- all: feasibility: holding depth at 1 m/s" in (out / "comparison.md").read_text()
