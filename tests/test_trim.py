@@ -140,10 +140,30 @@ def test_bad_input_gives_a_clear_message(kwargs, key, found):
     assert err.value.key == key and found in err.value.found
 
 
-def test_linearize_refuses_a_trim_of_another_vehicle():
-    t = trim(load_vehicle_params("chen2019"), 1.5)
-    with pytest.raises(InputError, match="a trim of 'prestero2001'"):
-        linearize(load_vehicle_params("prestero2001"), t)
+def test_linearize_refuses_a_trim_that_is_no_equilibrium_of_the_parameters():
+    p = load_vehicle_params("prestero2001")
+    for other in (load_vehicle_params("chen2019"), p.replace(M_uw=30.0)):   # same name too
+        with pytest.raises(InputError, match="no equilibrium of them"):
+            linearize(p, trim(other, 1.5))
+
+
+def test_designs_made_on_a_trim_model_carry_its_operating_point():
+    from afsmc.control import ADRC, LQR, PID
+    from afsmc.design import adrc_design, lqr_design, pid_design
+    p = load_vehicle_params("prestero2001")
+    t = trim(p, 1.5)
+    m = linearize(p, t)
+    ctrls = [LQR(lqr_design(m, [1.0, 1.0, 1.0, 1.0], 10.0)),
+             PID(pid_design(m, Kp_z=0.4, T_z=5.0, theta_max=0.5, w_theta=1.6, zeta=1.0)),
+             ADRC(adrc_design(m, w_cz=0.3, w_oz=1.2, w_c=1.5, w_o=6.0, theta_max=0.5,
+                              period=0.01))]
+    assert all(c.operating_point == t.operating_point for c in ctrls)
+    assert LQR(lqr_design(linear_model(p, 1.5), [1.0] * 4, 10.0)).operating_point == (0, 0, 0)
+
+
+def test_mission_steady_rates_of_the_reference():
+    sea = Mission.seabed([0.0, 100.0], [20.0, 20.0], 3.0)
+    assert sea.steady_rates(1.5, 17.0) == (0.0, 0.0)       # starts on its reference
 
 
 def test_mission_steady_rates():
@@ -385,8 +405,116 @@ def test_compare_warns_once_and_reports_tracking_lost(tmp_path, capsys):
     assert err.count("needs -17.0 deg of fin; the limit is 15 deg") == 1
     rows = list(csv.DictReader((out / "comparison.csv").open()))
     assert [r["status"] for r in rows] == ["tracking_lost", "tracking_lost"]
+    assert all(float(r["IAE"]) > 100 for r in rows)     # it flew to the end: metrics kept
     assert all(30.0 < float(r["t_diverged"]) < 200.0 for r in rows)
     record = json.loads((out / "comparison.json").read_text())
     assert all(c["notes"]["feasibility"].startswith("holding depth at 1 m/s")
                for c in record["controllers"])
     assert "- all: feasibility: holding depth at 1 m/s" in (out / "comparison.md").read_text()
+
+
+def lost_at(t, e_abs, tol, hold):
+    """The rule of afsmc.sim.closed_loop.RunLimits, written again over a logged series: the
+    time at which tracking is lost, or None."""
+    t_out, e_out = -1.0, 0.0
+    for tk, ek in zip(t, e_abs):
+        if ek > tol:
+            if t_out < 0.0 or ek <= e_out - tol:
+                t_out, e_out = tk, ek
+            elif tk - t_out > hold:
+                return tk
+        else:
+            t_out = -1.0
+    return None
+
+
+def _variant(name, **update):
+    sc = Scenario.load(name)
+    return Scenario(sc.spec.model_copy(update=update), sc.folder, sc.source)
+
+
+def test_the_kernel_loses_tracking_exactly_where_the_rule_says():
+    """Noisy yo-yo in waves (the error leaves and re-enters the band many times) and the slow
+    hold, at several tolerances: the kernel's status and time equal the rule applied to the
+    logged error, sample by sample."""
+    from afsmc.scenario.schema import TrackingSpec
+    cases = 0
+    for name, dur in (("yoyo_noise_waves", 120.0), ("slow_hold_infeasible", 80.0)):
+        for tol, hold in ((0.02, 2.0), (0.05, 1.0), (0.3, 5.0), (1.0, 30.0)):
+            sc = _variant(name, duration=dur, log_every=1, window=None,
+                          tracking=TrackingSpec(error=tol, time=hold))
+            res = sc.run(controller=sc.controller(), warn=False)
+            ser = res.series(0)
+            e = np.abs(ser["z_ref"] - ser["z"])
+            exits = int(np.sum(np.diff((e > tol).astype(int)) == 1))
+            expected = lost_at(ser["t"], e, tol, hold)
+            if expected is None:
+                assert res.status[0] is RunStatus.OK, (name, tol, hold, res.message(0))
+            else:
+                assert res.status[0] is RunStatus.TRACKING_LOST, (name, tol, hold)
+                assert res.t_diverged[0] == expected
+                cases += exits > 1
+    assert cases >= 1          # at least one loss came after the error had been back in
+
+
+def test_a_large_step_being_closed_is_not_lost():
+    """A raw 40 m step at 1.5 m/s takes PID about a minute to close, far beyond 30 s out of
+    the 1 m band, but the error keeps shrinking: the run ends "ok"."""
+    sc = _variant("slow_hold_infeasible", duration=120.0, plant=Scenario.load(
+        "slow_hold_infeasible").spec.plant.model_copy(update={"speed": 1.5, "initial":
+        Scenario.load("slow_hold_infeasible").spec.plant.initial.model_copy(update={"z": 0.0})}),
+        mission=Scenario.load("slow_hold_infeasible").spec.mission.model_copy(
+            update={"depth": 40.0}))
+    assert sc.feasibility_warnings() == []
+    res = sc.run(controller=sc.controller_named("pid")[0])
+    ser = res.series(0)
+    e = np.abs(ser["z_ref"] - ser["z"])
+    assert ser["t"][np.argmax(e <= 1.0)] > 40.0                # out of the band for > 30 s
+    assert res.status[0] is RunStatus.OK and abs(ser["z"][-1] - 40.0) < 0.1
+
+
+def test_divergence_after_a_loss_of_tracking_is_reported_as_divergence():
+    from afsmc.scenario.schema import TrackingSpec
+    base = _variant("nonlinear_step_paper_gains", log_every=1,
+                    tracking=TrackingSpec(error=math.inf, time=1.0))
+    first = base.run(warn=False)
+    assert first.status[0] is RunStatus.DIVERGED_PITCH
+    ser = first.series(0)
+    e = np.abs(ser["z_ref"] - ser["z"])
+    pairs = [(tol, hold) for tol in (0.5, 0.2, 0.05) for hold in (2.0, 1.0, 0.5)
+             if (lost_at(ser["t"], e, tol, hold) or math.inf) < first.t_diverged[0]]
+    assert pairs                                   # tracking is lost before it diverges
+    tol, hold = pairs[0]
+    res = _variant("nonlinear_step_paper_gains", tracking=TrackingSpec(error=tol, time=hold)
+                   ).run(warn=False)
+    assert res.status[0] is RunStatus.DIVERGED_PITCH
+    assert res.t_diverged[0] == first.t_diverged[0]
+
+
+def test_envelope_names_the_option_and_sweeps_a_speed_without_trim(tmp_path, capsys):
+    from afsmc.cli import main
+    assert main(["envelope", "prestero2001", "--heave-force", "nan", "--out",
+                 str(tmp_path / "a")]) == 2
+    assert "--heave-force" in capsys.readouterr().err
+    out = tmp_path / "b"
+    assert main(["envelope", "prestero2001", "--speed", "0.2", "--out", str(out)]) == 0
+    assert "at 0.2 m/s: no feasible steady climb or dive" in capsys.readouterr().out
+
+
+def test_anti_windup_looks_at_the_total_command(tmp_path, monkeypatch):
+    """LQI about the trim (fin0 = -9.1 deg, fins +-15 deg): its integral is held when
+    fin0 + its deviation command is beyond the limit, although the deviation alone is not."""
+    sc = _hold(tmp_path, "origin")
+    op = trim(sc.base_vehicle(), 1.5).operating_point
+    monkeypatch.setattr(Scenario, "operating_point", lambda self: op)
+    lqi, _ = sc.controller_named("lqi")
+    limit = math.radians(15.0)
+    shift = np.array([op.w, 0.0, op.theta, 0.0])
+    state = lqi.init()
+    for dz, held in ((0.02, False), (0.4, True), (-0.4, False)):
+        y = shift + np.array([0.0, 0.0, 0.0, 10.0 + dz])
+        u, new, _ = lqi.step(y, 10.0, state)
+        total_beyond = abs(u) >= limit
+        assert total_beyond == held and abs(u - op.fin) < limit, (dz, u)
+        assert (new[0] == state[0]) == held, dz
+        state = new

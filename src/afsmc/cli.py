@@ -120,12 +120,13 @@ def _cmd_compare(args) -> int:
           "(same noise and waves)")
     print(f"  {'controller':<11}{'gains from':<38}" + "".join(f"{k:>18}" for k in shown))
     for r in rows:
-        if not r.result.ok[0]:
+        if r.metrics["IAE"] is None:                  # cut short: no metrics to show
             print(f"  {r.name:<11}{r.gains_from:<38}  {r.result.message(0)}")
             continue
         values = [worst_step(r.metrics[k]) for k in shown]
         cells = ["n/a" if v is None else f"{v:.4g}" for v in values]
-        print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells))
+        status = "" if r.result.ok[0] else f"  ({r.result.message(0)})"
+        print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells) + status)
     _print_written(out, [p.name for p in paths])
     return EXIT_OK
 
@@ -147,6 +148,11 @@ def _cmd_envelope(args) -> int:
                          " ".join(map(str, args.speed_range)))
     if not (0 < args.speed <= 100):
         raise InputError("--speed", "", "a speed in (0, 100] m/s", repr(args.speed))
+    for key, value, unit in (("--heave-force", args.heave_force, "N"),
+                             ("--pitch-moment", args.pitch_moment, "N m"),
+                             ("--current", args.current, "m/s")):
+        if not math.isfinite(value):
+            raise InputError(key, "", f"a finite number ({unit})", repr(value))
     env = flight_envelope(params, math.radians(args.fin_max_deg),
                           math.radians(args.pitch_max_deg), tuple(args.speed_range),
                           args.speed, loads=(args.heave_force, args.pitch_moment),

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Trim, trim
+from ..design import NoTrimError, Trim, trim
 from ..errors import InputError
 from ..outputs import format_number, write_json
 from ..params import VehicleParams
@@ -47,7 +47,7 @@ class Envelope:
 def _trim_or_none(params, U, **kw) -> Trim | None:
     try:
         return trim(params, U, **kw)
-    except InputError:
+    except NoTrimError:
         return None
 
 
@@ -99,7 +99,7 @@ def flight_envelope(params: VehicleParams, fin_limit: float, pitch_limit: float 
     if not (0 < lo < hi and math.isfinite(hi)):
         raise InputError("<argument>", "speeds", "0 < lo < hi (m/s)", repr(speeds))
     kw = dict(loads=loads, current=current, fin_limit=fin_limit, pitch_limit=pitch_limit)
-    trim(params, speed, **kw)       # refuses a bad speed, limit or load with its message
+    _trim_or_none(params, speed, **kw)    # a bad speed, limit or load: its InputError here
     grid = np.linspace(lo, hi, points)
     level = [_trim_or_none(params, float(U), **kw) for U in grid]
     c_max = 0.5 * speed if climb_max is None else float(climb_max)

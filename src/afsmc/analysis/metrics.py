@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..sim import SimResult
+from ..sim import RunStatus, SimResult
 
 #: Fin-angle power above this frequency counts as chattering (Hz).
 CHATTER_HZ = 1.0
@@ -113,8 +113,10 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
     ``metrics`` maps each of METRIC_NAMES to a number, None, or (settling time and overshoot)
     a list with one entry per step; ``notes`` says why a value is None."""
     notes: dict[str, str] = {}
-    if result.status[i].value != "ok":
+    if result.status[i] not in (RunStatus.OK, RunStatus.TRACKING_LOST):    # cut short
         return {k: None for k in METRIC_NAMES}, {"all": f"not compared: {result.message(i)}"}
+    if result.status[i] is RunStatus.TRACKING_LOST:         # flew to the end: all metrics
+        notes["status"] = result.message(i)
     ser = result.series(i)
     m = result.scenario_metrics(i)
     t, z, u = ser["t"], ser["z"], ser["u_fin"]

@@ -16,7 +16,7 @@ from typing import NamedTuple
 from ..design.adrc import ADRCDesign
 from ..errors import InputError
 from ..jit import njit
-from ..models import ORIGIN, OperatingPoint
+from ..models import OperatingPoint
 from .contract import (DesignedController, check_gain, check_operating_point, check_params,
                        check_period, register_law)
 
@@ -80,7 +80,7 @@ class ADRC(DesignedController):
     info_names = ("theta_d", "f_z", "f_theta", "z_hat")
 
     def __init__(self, design: ADRCDesign, u_limit: float = math.inf,
-                 operating_point: OperatingPoint = ORIGIN):
+                 operating_point: OperatingPoint | None = None):
         if not isinstance(design, ADRCDesign):
             raise InputError("<argument>", "design", "an ADRCDesign (afsmc.design.adrc_design)",
                              type(design).__name__)
@@ -89,7 +89,8 @@ class ADRC(DesignedController):
         self._set(design=d)
         self._set(period=check_period(d.period))
         self._set(u_limit=u_limit)
-        op = check_operating_point(operating_point)
+        op = check_operating_point(design.operating_point if operating_point is None
+                                   else operating_point)
         self._set(_operating_point=op)
         self._set(_params=check_params(AdrcParams(
             d.w_cz, d.l1, d.l2, d.b_z, d.theta_max, d.kp, d.kd, d.beta1, d.beta2, d.beta3,

@@ -44,7 +44,8 @@ def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 
 class AFSMC(SlidingModeController):
-    """The adaptive fuzzy SMC of eqs. (29), (31): u = u_cr + u_eq, u_cr integrated from the
+    """The adaptive fuzzy SMC of eqs. (29), (31): u = fin0 + u_cr + u_eq (fin0: the fin of the
+    operating point), u_cr integrated from the
     main fuzzy unit scaled by the auxiliary one. ``gains``: k1, k2, k3, a1, a2, the s_dot
     filter and the anti-windup limit (:class:`AfsmcGains`)."""
 

@@ -16,7 +16,7 @@ import numpy as np
 from ..design.lqr import LQRDesign
 from ..errors import InputError
 from ..jit import njit
-from ..models import ORIGIN, OperatingPoint
+from ..models import OperatingPoint
 from .contract import (DesignedController, check_gain, check_operating_point, check_params,
                        check_period, register_law)
 
@@ -54,7 +54,7 @@ class _StateFeedback(DesignedController):
     STATE_LENGTH = 1
 
     def __init__(self, design: LQRDesign, dt: float = 1e-3, u_limit: float = math.inf,
-                 operating_point: OperatingPoint = ORIGIN):
+                 operating_point: OperatingPoint | None = None):
         if not isinstance(design, LQRDesign) or design.integral_action != self.integral:
             raise InputError("<argument>", "design", "an LQRDesign (afsmc.design.lqr_design) "
                              f"with integral_action={self.integral}",
@@ -64,7 +64,8 @@ class _StateFeedback(DesignedController):
         self._set(design=design)
         self._set(period=check_period(dt))
         self._set(u_limit=u_limit)
-        self._set(_operating_point=check_operating_point(operating_point))
+        self._set(_operating_point=check_operating_point(
+            design.operating_point if operating_point is None else operating_point))
         self._set(_params=check_params(LqrParams(np.ascontiguousarray(design.K, dtype=float),
                                                  u_limit, self._operating_point)))
 

@@ -19,7 +19,7 @@ from typing import NamedTuple
 from ..design.pid import PIDDesign
 from ..errors import InputError
 from ..jit import njit
-from ..models import ORIGIN, OperatingPoint
+from ..models import OperatingPoint
 from .contract import (DesignedController, check_gain, check_operating_point, check_params,
                        check_period, register_law)
 
@@ -82,7 +82,7 @@ class PID(DesignedController):
     info_names = ("theta_d", "z_d", "int_z", "int_theta")
 
     def __init__(self, design: PIDDesign, dt: float = 1e-3, u_limit: float = math.inf,
-                 operating_point: OperatingPoint = ORIGIN):
+                 operating_point: OperatingPoint | None = None):
         if not isinstance(design, PIDDesign):
             raise InputError("<argument>", "design", "a PIDDesign (afsmc.design.pid_design)",
                              type(design).__name__)
@@ -90,7 +90,8 @@ class PID(DesignedController):
         self._set(design=design)
         self._set(period=check_period(dt))
         self._set(u_limit=u_limit)
-        op = check_operating_point(operating_point)
+        op = check_operating_point(design.operating_point if operating_point is None
+                                   else operating_point)
         self._set(_operating_point=op)
         d = design
         self._set(_params=check_params(PidParams(

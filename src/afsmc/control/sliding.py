@@ -19,7 +19,10 @@ class SlidingModeController(Controller):
     ``u_limit`` (rad): anti-windup limit of the integrators (the depth integral of a design
     with integral action, the AFSMC's u_cr, the super-twisting term); inf: off.
     ``operating_point``: the equilibrium the design model was taken about (the law sees
-    deviations from it and adds its fin angle; :func:`afsmc.design.linearize`).
+    deviations from it and adds its fin angle; :func:`afsmc.design.linearize`). The sliding
+    design chain works on A and B, not on the model, so it cannot carry it: pass
+    ``model.operating_point`` when the design's model is a linearisation about a trim (the
+    scenario builder does).
     ``tau_sdot`` (s): time constant of the filtered s_dot that is logged (the AFSMC's fuzzy
     units use it; reading R11)."""
 

@@ -7,10 +7,10 @@ from .regular_form import RegularForm, paper_transform, qr_transform, regular_fo
 from .smc import SMCDesign, smc_design, solve_riccati
 from .super_twisting import SuperTwistingGains, super_twisting_gains
 from .surface import SlidingSurface, sliding_surface
-from .trim import Trim, linearize, trim
+from .trim import NoTrimError, Trim, linearize, trim
 
 __all__ = ["ADRCDesign", "adrc_design", "augment_with_integral", "LQRDesign", "lqr_design",
            "PIDDesign", "pid_design", "RegularForm", "paper_transform", "qr_transform",
            "regular_form", "SlidingSurface", "sliding_surface", "SMCDesign", "smc_design",
-           "solve_riccati", "SuperTwistingGains", "super_twisting_gains", "Trim", "linearize",
-           "trim"]
+           "solve_riccati", "SuperTwistingGains", "super_twisting_gains", "NoTrimError", "Trim",
+           "linearize", "trim"]

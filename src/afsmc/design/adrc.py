@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import DesignError
-from ..models import LinearModel
+from ..models import ORIGIN, LinearModel, OperatingPoint
 from .checks import require_number
 
 
@@ -40,6 +40,7 @@ class ADRCDesign:
     period : float           controller period the observers are discretised at (s)
     l1, l2, beta1, beta2, beta3, kp, kd : float   the gains of (ADRC-1), (ADRC-2)
     observer_pole_z, observer_pole_theta : float  1 - h w_o of the discrete observers
+    operating_point : OperatingPoint   the model's (its controller's default)
     """
 
     w_cz: float
@@ -59,6 +60,7 @@ class ADRCDesign:
     kd: float
     observer_pole_z: float
     observer_pole_theta: float
+    operating_point: OperatingPoint = ORIGIN
 
 
 def adrc_design(model: LinearModel, *, w_cz: float, w_oz: float, w_c: float, w_o: float,
@@ -87,7 +89,7 @@ def adrc_design(model: LinearModel, *, w_cz: float, w_oz: float, w_c: float, w_o
     return ADRCDesign(float(w_cz), float(w_oz), float(w_c), float(w_o), -float(model.U),
                       b_theta, float(theta_max), float(period), 2.0 * w_oz, w_oz**2,
                       3.0 * w_o, 3.0 * w_o**2, w_o**3, w_c**2, 2.0 * w_c,
-                      1.0 - period * w_oz, 1.0 - period * w_o)
+                      1.0 - period * w_oz, 1.0 - period * w_o, model.operating_point)
 
 
 #: Default bandwidths (rad/s) and pitch limit: the pitch loop about as fast as the PID preset's

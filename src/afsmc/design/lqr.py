@@ -20,7 +20,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from ..errors import DesignError
-from ..models import LinearModel
+from ..models import ORIGIN, LinearModel, OperatingPoint
 from .checks import require_number
 from .integral import augment_with_integral
 
@@ -38,6 +38,7 @@ class LQRDesign:
     poles : ndarray          closed-loop poles eig(A - B K), sorted
     riccati_residual : float max |A^T P + P A - P B R^-1 B^T P + Q|
     integral_action : bool
+    operating_point : OperatingPoint   the model's (its controller's default)
     """
 
     K: np.ndarray
@@ -49,6 +50,7 @@ class LQRDesign:
     poles: np.ndarray
     riccati_residual: float
     integral_action: bool
+    operating_point: OperatingPoint = ORIGIN
 
 
 def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -> LQRDesign:
@@ -96,7 +98,8 @@ def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -
         raise DesignError(f"lqr_design: closed loop not stable (poles {poles.tolist()})")
     for arr in (K, P, A, B, Qm):
         arr.setflags(write=False)
-    return LQRDesign(K, P, A, B, Qm, float(R), poles, residual, bool(integral_action))
+    return LQRDesign(K, P, A, B, Qm, float(R), poles, residual, bool(integral_action),
+                     model.operating_point)
 
 
 #: Bryson's rule (Bryson & Ho 1975): Q_ii = 1 / (largest acceptable x_i)^2, R = 1 / (largest

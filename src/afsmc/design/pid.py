@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError
-from ..models import LinearModel
+from ..models import ORIGIN, LinearModel, OperatingPoint
 from .checks import require_number
 
 
@@ -67,6 +67,7 @@ class PIDDesign:
     inner_poles : ndarray     poles of the inner loop on the heave-pitch dynamics
                               [w, q, theta(, int)] of eq. (4), sorted
     inner_stable : bool       all of them in the open left half-plane
+    operating_point : OperatingPoint   the model's (its controller's default)
     """
 
     Kp_z: float
@@ -86,6 +87,7 @@ class PIDDesign:
     method: str
     inner_poles: np.ndarray
     inner_stable: bool
+    operating_point: OperatingPoint = ORIGIN
 
 
 def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
@@ -121,7 +123,8 @@ def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
     poles.setflags(write=False)
     return PIDDesign(float(Kp_z), float(T_z), float(theta_max), float(Kp), float(Kd), float(Ki),
                      float(w_theta), float(zeta), float(ki_ratio), float(T_f), float(w_ref),
-                     a_q, a_theta, b, method, poles, bool(np.all(poles.real < 0)))
+                     a_q, a_theta, b, method, poles, bool(np.all(poles.real < 0)),
+                     model.operating_point)
 
 
 PID_METHODS = ("pitch_channel", "heave_pitch")

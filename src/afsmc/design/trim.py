@@ -48,6 +48,10 @@ HOMOTOPY_STEPS = 8
 MAX_TRIM_ANGLE = math.radians(60.0)
 
 
+class NoTrimError(InputError):
+    """The vehicle has no equilibrium for what was asked (the request itself was valid)."""
+
+
 @dataclass(frozen=True)
 class Trim:
     """An equilibrium of the nonlinear vertical-plane model (see the module docstring).
@@ -205,8 +209,10 @@ def trim(params: VehicleParams, U: float, *, climb_rate: float = 0.0, loads=(0.0
     Raises
     ------
     InputError
-        for a speed <= 0 or non-finite input, and when no equilibrium with |pitch| and
-        |fin| below 60 deg exists (the message gives the speed and what was asked).
+        for a speed <= 0 or non-finite input;
+    NoTrimError (an InputError)
+        when no equilibrium with |pitch| and |fin| below 60 deg exists on the branch from the
+        neutral vehicle (the message gives the speed and what was asked).
     """
     if not isinstance(params, VehicleParams):
         raise InputError("<argument>", "params", "a VehicleParams", type(params).__name__)
@@ -239,10 +245,14 @@ def trim(params: VehicleParams, U: float, *, climb_rate: float = 0.0, loads=(0.0
     if lam < 1.0 or not worst <= 1e-10:
         asked = (f"climb rate {climb:g} m/s, loads ({z_ext:g} N, {m_ext:g} N m), current "
                  f"{v_c:g} m/s")
-        raise InputError("<argument>", "U", f"a speed at which '{params.name}' has an "
-                         f"equilibrium with |pitch| and |fin| <= {math.degrees(MAX_TRIM_ANGLE):g}"
-                         f" deg ({asked})", f"{U:g} m/s: no such trim (the fin's lift, "
-                         "Z_uu_ds U^2 and M_uu_ds U^2, is too small to balance the loads)")
+        why = (f"the vertical speed through the water, {abs(climb + v_c):g} m/s, needs more "
+               "pitch than 60 deg at this speed") if abs(climb + v_c) >= U * math.sin(
+                   MAX_TRIM_ANGLE) else ("the fin's lift, Z_uu_ds U^2 and M_uu_ds U^2, is too "
+                                         "small to balance the loads")
+        raise NoTrimError("<argument>", "U", f"a speed at which '{params.name}' has an "
+                          f"equilibrium with |pitch| and |fin| <= "
+                          f"{math.degrees(MAX_TRIM_ANGLE):g} deg ({asked})",
+                          f"{U:g} m/s: no such trim ({why})")
     return Trim(params.name, U, climb, z_ext, m_ext, v_c, float(x[0]), float(x[1]),
                 float(x[2]), worst, it, fin_lim, pitch_lim)
 
@@ -256,9 +266,13 @@ def linearize(params: VehicleParams, trim_point: Trim) -> LinearModel:
     if not isinstance(trim_point, Trim):
         raise InputError("<argument>", "trim", "a Trim (afsmc.design.trim)",
                          type(trim_point).__name__)
-    if trim_point.params_name != params.name:
-        raise InputError("<argument>", "trim", f"a trim of '{params.name}'",
-                         f"a trim of '{trim_point.params_name}'")
+    t = trim_point
+    worst = float(np.max(np.abs(trim_residual(params, t.U, t.w, t.theta, t.fin, t.climb_rate,
+                                               (t.heave_force, t.pitch_moment), t.current))))
+    if not worst <= 1e-8:
+        raise InputError("<argument>", "trim", f"a trim of these parameters ('{params.name}')",
+                         f"a trim of '{t.params_name}' that is no equilibrium of them "
+                         f"(residual {worst:.3g})")
     A, B = nonlinear_jacobian(params, trim_point.U, trim_point.state)
     T = np.eye(4)
     T[:2, :2] = params.mass_matrix

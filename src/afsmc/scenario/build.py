@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import TypeAdapter
 
 from ..control import Controller
-from ..design import RegularForm, SMCDesign, Trim, linearize, trim
+from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..errors import InputError
 from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, OperatingPoint,
                       WaveField, linear_model, no_uncertainty, paper_uncertainty)
@@ -120,7 +120,7 @@ class Scenario:
         for rate in [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else []):
             try:
                 out.append(self._trim(params, rate))
-            except InputError as exc:
+            except NoTrimError as exc:
                 what = "holding depth" if rate == 0 else \
                     f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
                 out.append(f"{what} at {self.spec.plant.speed:g} m/s has no trim with |pitch| "

@@ -73,7 +73,8 @@ class PlantSpec(_Strict):
 
 class TrackingSpec(_Strict):
     """A run whose depth error |z_ref - z| stays beyond ``error`` (m) for longer than ``time``
-    (s) ends as "tracking lost" (it flies on to the end; ``error = inf``: never)."""
+    (s) without coming ``error`` nearer ends as "tracking lost" (it flies on to the end;
+    ``error = inf``: never; afsmc.sim.closed_loop.RunLimits)."""
 
     error: _range(0.0, MAX_DEPTH, lo_open=True, inf=True) = 1.0
     time: _range(0.0, MAX_TIME, lo_open=True) = 30.0

@@ -35,8 +35,11 @@ class RunLimits(NamedTuple):
     """When a run stops being a success. Divergence ends the run at once: a state component
     (w, q, theta, z) beyond ``bound`` or |theta| beyond ``max_pitch`` (rad). Tracking loss does
     not: a run whose depth error |z_ref - z| stays beyond ``track_error`` (m) for longer than
-    ``track_time`` (s) flies on to the end and then ends as "tracking lost" at the moment the
-    error had been out that long (inf: never)."""
+    ``track_time`` (s) without coming ``track_error`` nearer the reference flies on to the end
+    and then ends as "tracking lost" at that moment (``track_error`` inf: never). The clock
+    of an excursion beyond the band restarts whenever the error has shrunk by ``track_error``
+    since the clock last started, so a large step that is being closed is not a loss; it stops
+    when the error is back inside the band."""
 
     bound: float
     max_pitch: float
@@ -91,7 +94,8 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     n_logged = 0
     status = STATUS_OK
     t_div = -1.0
-    t_out = -1.0                   # since when |z_ref - z| > limits.track_error (-1: inside)
+    t_out = -1.0                   # since when |z_ref - z| > track_error without progress
+    e_out = 0.0                    # |z_ref - z| when that clock started
     t_lost = -1.0
     dt_c = dt * ratio
     k = 0
@@ -110,9 +114,10 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
                 break
         delta = fin_update(delta, u_cmd, dt, fin)
         metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, t0, t1)
-        if abs(z_ref - x[3]) > limits.track_error:
-            if t_out < 0.0:
-                t_out = t
+        e_abs = abs(z_ref - x[3])
+        if e_abs > limits.track_error:
+            if t_out < 0.0 or e_abs <= e_out - limits.track_error:
+                t_out, e_out = t, e_abs            # out of the band, or progress: restart
             elif t_lost < 0.0 and t - t_out > limits.track_time:
                 t_lost = t
         else:

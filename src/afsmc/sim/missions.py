@@ -145,6 +145,8 @@ class Mission:
         profile's first depth) is no steady flight unless ``max_rate`` turns it into a ramp
         at that rate."""
         xs, zs = np.asarray(self.xs, dtype=float), np.asarray(self.zs, dtype=float)
+        if self.kind == MISSION_SEABED:
+            zs = zs - self.altitude                 # the depth reference, not the seabed
         if z_start is not None:
             xs, zs = np.concatenate([[xs[0]], xs]), np.concatenate([[z_start], zs])
         dx, dz = np.diff(xs), np.diff(zs)

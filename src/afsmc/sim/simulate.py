@@ -250,8 +250,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
     max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
     tracking_error, tracking_time : a run whose |z_ref - z| stays beyond ``tracking_error`` (m)
-            for longer than ``tracking_time`` (s) flies on but ends as "tracking lost" (at the
-            moment it had been out that long); default: never
+            for longer than ``tracking_time`` (s) without coming ``tracking_error`` nearer
+            flies on but ends as "tracking lost" at that moment (``cl.RunLimits``); default:
+            never
     workers : threads (cores) for the batch; None: all cores
 
     Raises
