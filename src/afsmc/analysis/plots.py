@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..design.trim import MAX_TRIM_ANGLE  # noqa: E402
 from ..fuzzy import FuzzySystem, TermSet  # noqa: E402
 from ..sim import SimResult  # noqa: E402
 from .metrics import worst_step  # noqa: E402
@@ -216,7 +217,8 @@ def plot_envelope(env, path: Path) -> Path:
                 ax.axhline(sign * pitch_lim, color="tab:orange", ls="--", lw=0.8,
                            label=f"pitch limit +-{pitch_lim:g} deg" if sign > 0 else None)
         if np.any(np.isnan(fin)):
-            ax.plot([], [], " ", label="gaps: no trim with |fin|, |pitch| <= 60 deg")
+            ax.plot([], [], " ", label="gaps: no trim with |fin|, |pitch| <= "
+                    f"{np.degrees(MAX_TRIM_ANGLE):g} deg")
         span = np.nanmax(np.abs(np.concatenate([fin, pitch]))) if np.any(np.isfinite(fin)) \
             else fin_lim
         top = 1.3 * max(span, fin_lim if np.isfinite(fin_lim) else 0.0, 1.0)

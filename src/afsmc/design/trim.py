@@ -246,7 +246,7 @@ def trim(params: VehicleParams, U: float, *, climb_rate: float = 0.0, loads=(0.0
         asked = (f"climb rate {climb:g} m/s, loads ({z_ext:g} N, {m_ext:g} N m), current "
                  f"{v_c:g} m/s")
         why = (f"the vertical speed through the water, {abs(climb + v_c):g} m/s, needs more "
-               "pitch than 60 deg at this speed") if abs(climb + v_c) >= U * math.sin(
+               f"pitch than {math.degrees(MAX_TRIM_ANGLE):g} deg at this speed") if abs(climb + v_c) >= U * math.sin(
                    MAX_TRIM_ANGLE) else ("the fin's lift, Z_uu_ds U^2 and M_uu_ds U^2, is too "
                                          "small to balance the loads")
         raise NoTrimError("<argument>", "U", f"a speed at which '{params.name}' has an "

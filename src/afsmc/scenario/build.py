@@ -12,6 +12,7 @@ from pydantic import TypeAdapter
 
 from ..control import Controller
 from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
+from ..design.trim import MAX_TRIM_ANGLE
 from ..errors import InputError
 from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, OperatingPoint,
                       WaveField, linear_model, no_uncertainty, paper_uncertainty)
@@ -124,7 +125,7 @@ class Scenario:
                 what = "holding depth" if rate == 0 else \
                     f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
                 out.append(f"{what} at {self.spec.plant.speed:g} m/s has no trim with |pitch| "
-                           f"and |fin| <= 60 deg ({exc.found})")
+                           f"and |fin| <= {math.degrees(MAX_TRIM_ANGLE):g} deg ({exc.found})")
         return out
 
     def feasibility_warnings(self) -> list[str]:
