@@ -66,9 +66,10 @@ def test_trim_solves_the_equations_an_independent_solver_solves():
 
 
 def test_trim_is_an_equilibrium_of_the_compiled_plant():
-    """60 s with the trim fin held: the state stays put within 1e-6 (the vehicle is
-    open-loop unstable at this speed, eigenvalues 0.385 +- 0.377j, so this also says that
-    the trim is exact to round-off: an error of 1e-12 would have grown past 1e-3)."""
+    """60 s with the trim fin held: the state stays put within 1e-6 (measured: 7e-17). The
+    vehicle is open-loop unstable at this speed (eigenvalues 0.385 +- 0.377j): an error of
+    the trim along the unstable mode grows by e^(0.385 x 60) = 1e10 in that time, so this
+    also says the trim is exact to round-off."""
     p = load_vehicle_params("prestero2001")
     t = trim(p, 1.5)
     assert np.max(np.linalg.eigvals(linearize(p, t).A).real) > 0.3
