@@ -73,10 +73,18 @@ def sliding_arrays(d: SMCDesign, op: OperatingPoint = ORIGIN) -> SlidingArrays:
     if d.B2.shape != (1, 1) or d.M.shape[0] not in (4, 5):
         raise ValueError("compiled laws are single-input with 4 states (5 with integral "
                          f"action); found B2 {d.B2.shape}, M {d.M.shape}")
-    return SlidingArrays(np.ascontiguousarray(d.M), np.ascontiguousarray(d.C1[0]),
-                         np.ascontiguousarray(d.L[0]), float(d.K[0, 0]), float(d.K_star[0, 0]),
-                         float(d.B2[0, 0]), float(d.P[0, 0]), d.rho, d.sigma, d.r_D2,
-                         OperatingPoint(*(float(v) for v in op)))
+    return SlidingArrays(_frozen(d.M), _frozen(d.C1[0]), _frozen(d.L[0]), float(d.K[0, 0]),
+                         float(d.K_star[0, 0]), float(d.B2[0, 0]), float(d.P[0, 0]), d.rho,
+                         d.sigma, d.r_D2, OperatingPoint(*(float(v) for v in op)))
+
+
+def _frozen(a) -> np.ndarray:
+    """A read-only C-contiguous float copy. Always read-only: numba types a read-only array
+    apart from a writable one, so a design whose transform happened to be writable (the QR
+    one) would compile a kernel of its own."""
+    out = np.array(a, dtype=float, order="C")
+    out.setflags(write=False)
+    return out
 
 
 @njit(inline="always")
