@@ -232,7 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: paper_case2_afsmc_uncertain)")
     r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
              "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
-             "and response.png. Exit status 1 when the vehicle diverged (files still written).",
+             "and response.png. Exit status 1 when the vehicle diverged or lost tracking (files "
+             "still written).",
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     _out_options(r, "run")
