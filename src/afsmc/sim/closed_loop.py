@@ -45,6 +45,8 @@ class RunLimits(NamedTuple):
     max_pitch: float
     track_error: float
     track_time: float
+
+
 #: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
 STOP_CHECK_EVERY = 1024
 #: Logged columns; ``info0..3`` are the controller's internals (their names: the controller's
