@@ -1,4 +1,5 @@
 """Trim, linearisation about it, the envelope, feasibility warnings and "tracking lost"."""
+import dataclasses
 import math
 import subprocess
 import sys
@@ -288,9 +289,11 @@ def test_every_law_flies_deviations_from_its_operating_point(tmp_path, monkeypat
     op = trim(sc.base_vehicle(), 1.5).operating_point
     ys = np.array([[0.01, 0.02, 0.05, 10.3], [0.0, -0.01, 0.02, 10.2], [-0.02, 0.0, 0.0, 10.1]])
     shift = np.array([op.w, 0.0, op.theta, 0.0])
+    model = sc.design_model()
+    about_op = dataclasses.replace(model, operating_point=op)     # same A, B; moved to op
     for name in CONTROLLER_TYPES:
         plain, _ = sc.controller_named(name)
-        monkeypatch.setattr(Scenario, "operating_point", lambda self: op)
+        monkeypatch.setattr(Scenario, "design_model", lambda self: about_op)
         moved, _ = sc.controller_named(name)
         monkeypatch.undo()
         assert moved.operating_point == op and plain.operating_point == (0.0, 0.0, 0.0)
@@ -507,7 +510,8 @@ def test_anti_windup_looks_at_the_total_command(tmp_path, monkeypatch):
     fin0 + its deviation command is beyond the limit, although the deviation alone is not."""
     sc = _hold(tmp_path, "origin")
     op = trim(sc.base_vehicle(), 1.5).operating_point
-    monkeypatch.setattr(Scenario, "operating_point", lambda self: op)
+    about_op = dataclasses.replace(sc.design_model(), operating_point=op)
+    monkeypatch.setattr(Scenario, "design_model", lambda self: about_op)
     lqi, _ = sc.controller_named("lqi")
     limit = math.radians(15.0)
     shift = np.array([op.w, 0.0, op.theta, 0.0])

@@ -14,8 +14,8 @@ from ..control import Controller
 from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..design.trim import MAX_TRIM_ANGLE
 from ..errors import InputError
-from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, OperatingPoint,
-                      WaveField, linear_model, no_uncertainty, paper_uncertainty)
+from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, WaveField,
+                      linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
@@ -102,10 +102,9 @@ class Scenario:
                              f"trim: {exc.expected}", exc.found) from None
 
     def operating_point(self) -> OperatingPoint:
-        """Where the controllers' design model is taken about (their feed-forward)."""
-        if self.spec.plant.design_point == "trim":
-            return self.design_trim().operating_point
-        return ORIGIN
+        """Where the controllers' design model is taken about (their feed-forward): the
+        design model's operating point."""
+        return self.design_model().operating_point
 
     def feasibility(self) -> list[Trim | str]:
         """The trims this run needs of its plant (coefficient changes applied; nonlinear plant

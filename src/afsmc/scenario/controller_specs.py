@@ -134,9 +134,10 @@ class SmcControllerSpec(_SlidingBase):
     type: Literal["smc"]
 
     def build(self, scenario, key):
-        d = self.design(scenario.design_model(), scenario.source, key)
+        model = scenario.design_model()
+        d = self.design(model, scenario.source, key)
         return SMC(d, self.period, u_limit=self.u_limit(scenario),
-                   operating_point=scenario.operating_point())
+                   operating_point=model.operating_point)
 
 
 class AfsmcControllerSpec(_SlidingBase):
@@ -144,10 +145,11 @@ class AfsmcControllerSpec(_SlidingBase):
     afsmc: AfsmcSpec = AfsmcSpec()
 
     def build(self, scenario, key):
-        d = self.design(scenario.design_model(), scenario.source, key)
+        model = scenario.design_model()
+        d = self.design(model, scenario.source, key)
         return AFSMC(d, self.period, AfsmcGains(**self.afsmc.model_dump(),
                                                 u_limit=self.u_limit(scenario)),
-                     operating_point=scenario.operating_point())
+                     operating_point=model.operating_point)
 
 
 class BlSmcControllerSpec(_SlidingBase):
@@ -157,9 +159,10 @@ class BlSmcControllerSpec(_SlidingBase):
     phi: Gain = 0.2
 
     def build(self, scenario, key):
-        d = self.design(scenario.design_model(), scenario.source, key)
+        model = scenario.design_model()
+        d = self.design(model, scenario.source, key)
         return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(scenario),
-                                operating_point=scenario.operating_point())
+                                operating_point=model.operating_point)
 
 
 class StsmcControllerSpec(_SlidingBase):
@@ -174,7 +177,8 @@ class StsmcControllerSpec(_SlidingBase):
     require_condition: StrictBool = True
 
     def build(self, scenario, key):
-        d = self.design(scenario.design_model(), scenario.source, key)
+        model = scenario.design_model()
+        d = self.design(model, scenario.source, key)
         try:
             g = super_twisting_gains(float(d.B2[0, 0]), self.L_fin, self.k1, self.k2,
                                      self.require_condition)
@@ -185,7 +189,7 @@ class StsmcControllerSpec(_SlidingBase):
             raise _design_error(scenario.source, f"{key}.{which}", "super-twisting gains that "
                                 "satisfy condition ST-1 (docs/controllers.md)", exc) from None
         return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario),
-                                operating_point=scenario.operating_point())
+                                operating_point=model.operating_point)
 
 
 # -- the other families --------------------------------------------------------------------
@@ -229,8 +233,7 @@ class PidControllerSpec(_ControllerBase):
         except DesignError as exc:
             raise _design_error(scenario.source, key, "a PID design (docs/controllers.md)",
                                 exc) from None
-        return PID(d, self.period, u_limit=self.u_limit(scenario),
-                   operating_point=scenario.operating_point())
+        return PID(d, self.period, u_limit=self.u_limit(scenario))
 
 
 class LqrControllerSpec(_ControllerBase):
@@ -263,8 +266,7 @@ class LqrControllerSpec(_ControllerBase):
             raise _design_error(scenario.source, f"{key}.Q", "weights with a stabilising "
                                 "Riccati solution (eq. LQ-1)", exc) from None
         cls = LQI if self.type == "lqi" else LQR
-        return cls(d, self.period, u_limit=self.u_limit(scenario),
-                   operating_point=scenario.operating_point())
+        return cls(d, self.period, u_limit=self.u_limit(scenario))
 
 
 class AdrcControllerSpec(_ControllerBase):
@@ -290,8 +292,7 @@ class AdrcControllerSpec(_ControllerBase):
             raise _design_error(scenario.source, key, "an ADRC design (docs/controllers.md)",
                                 exc) from None
         # the pitch observer must see the fin angle the fins can make, anti_windup or not
-        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg),
-                    operating_point=scenario.operating_point())
+        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg))
 
 
 ControllerSpec = Annotated[Union[SmcControllerSpec, AfsmcControllerSpec, BlSmcControllerSpec,
