@@ -283,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--current", type=float, default=0.0,
                    help="vertical current, m/s (down positive; default 0)")
     _out_options(e, "envelope")
+    from .campaign.commands import add_parser as add_campaign_parser
+    add_campaign_parser(sub, EPILOG)
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "
          "scenario file is expected).", _cmd_scenarios)

@@ -21,7 +21,7 @@ from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                ControllerSpec, _SlidingBase)
-from .load import load_scenario
+from .load import load_scenario, validate_scenario
 from .schema import ScenarioSpec
 
 
@@ -42,6 +42,12 @@ class Scenario:
     def load(cls, name_or_path) -> "Scenario":
         spec, folder = load_scenario(name_or_path)
         return cls(spec, folder, str(name_or_path))
+
+    @classmethod
+    def from_dict(cls, raw: dict, folder, source: str) -> "Scenario":
+        """A scenario from a parsed TOML document; relative paths refer to ``folder``;
+        ``source`` names it in error messages."""
+        return cls(validate_scenario(raw, source), Path(folder), source)
 
     # -- plant -----------------------------------------------------------------------
     def base_vehicle(self) -> VehicleParams:
@@ -273,18 +279,32 @@ class Scenario:
         draw comes from ``seed`` alone, so two controllers see the same noise and waves.
         With ``warn``, each of :meth:`feasibility_warnings` is issued first as a
         :class:`FeasibilityWarning` (the run still flies; its status says what happened)."""
-        s = self.spec
         if log:
             self.check_log()
         if warn:
             for line in self.feasibility_warnings():
                 warnings.warn(line, FeasibilityWarning, stacklevel=2)
-        unc = paper_uncertainty() if s.uncertainty.paper else no_uncertainty()
-        window = s.window if s.window is not None else (0.0, None)
         controller = controller if controller is not None else self.controller()
-        return simulate(self.plant(), controller, np.array(s.plant.initial.vector()),
-                        0.0, unc, disturbance=self.disturbance(), fins=self.fins(),
-                        sensors=self.sensors(), mission=self.mission(), seeds=[s.seed],
-                        t_end=s.duration, dt=s.dt, log=log, log_every=s.log_every,
-                        window=window, max_pitch_deg=s.max_pitch_deg,
-                        tracking_error=s.tracking.error, tracking_time=s.tracking.time)
+        return simulate(self.plant(), controller, self.initial_state(), 0.0,
+                        self.uncertainty(), disturbance=self.disturbance(),
+                        seeds=[self.spec.seed], log=log, **self.run_options())
+
+    def initial_state(self) -> np.ndarray:
+        """[w, q, theta, z] at t = 0."""
+        return np.array(self.spec.plant.initial.vector())
+
+    def uncertainty(self):
+        """Delta A, Delta B, N n(t) of eq. (5) when ``uncertainty.paper``, else none."""
+        return paper_uncertainty() if self.spec.uncertainty.paper else no_uncertainty()
+
+    def run_options(self) -> dict:
+        """The keyword arguments of :func:`afsmc.sim.simulate` that a batch of runs must share
+        (everything but the plant's parameters, disturbance, uncertainty, initial state, seed
+        and the controller): fins, sensors, mission, duration, steps, log spacing, window,
+        limits."""
+        s = self.spec
+        return dict(fins=self.fins(), sensors=self.sensors(), mission=self.mission(),
+                    t_end=s.duration, dt=s.dt, log_every=s.log_every,
+                    window=s.window if s.window is not None else (0.0, None),
+                    max_pitch_deg=s.max_pitch_deg, tracking_error=s.tracking.error,
+                    tracking_time=s.tracking.time)

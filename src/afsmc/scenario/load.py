@@ -33,12 +33,18 @@ def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
     """Parse and validate; returns the spec and the folder that relative paths refer to."""
     path = scenario_path(name_or_path)
     raw = parse_toml(read_text_file(path), str(path))
+    return validate_scenario(raw, str(path)), path.parent
+
+
+def validate_scenario(raw: dict, source: str) -> ScenarioSpec:
+    """A parsed scenario document -> :class:`ScenarioSpec`, or an InputError naming
+    ``source`` and the key."""
     try:
-        return ScenarioSpec.model_validate(raw), path.parent
+        return ScenarioSpec.model_validate(raw)
     except ValidationError as exc:
-        raise _input_error(str(path), exc) from None
+        raise _input_error(source, exc) from None
     except RecursionError:
-        raise InputError(str(path), "<file>", "values nested at most a few hundred levels deep",
+        raise InputError(source, "<file>", "values nested at most a few hundred levels deep",
                          "deeper nesting") from None
 
 

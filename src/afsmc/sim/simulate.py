@@ -97,14 +97,14 @@ class SimResult:
 
 
 def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
-                  args: tuple) -> None:
+                  args: tuple, stop: np.ndarray | None = None) -> None:
     """Run the compiled kernel over contiguous slices of the batch, one daemon thread each (the
     kernel releases the GIL). Results do not depend on the number of workers. The calling
     thread only waits, so Ctrl-C reaches it at once: it raises the kernel's stop flag, the
     threads end within a few thousand steps, and KeyboardInterrupt propagates."""
     workers = max(1, min(n, workers or os.cpu_count() or 1))
     edges = np.linspace(0, n, workers + 1).astype(int)
-    stop = np.zeros(1, dtype=np.int64)
+    stop = np.zeros(1, dtype=np.int64) if stop is None else stop
     errors: list[BaseException] = []
 
     def work(lo: int, hi: int) -> None:
@@ -225,7 +225,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              log: bool = True, log_every: int = 1,
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
              max_pitch_deg: float = math.inf, tracking_error: float = math.inf,
-             tracking_time: float = 30.0, workers: int | None = None) -> SimResult:
+             tracking_time: float = 30.0, workers: int | None = None,
+             stop: np.ndarray | None = None) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
@@ -254,6 +255,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
             flies on but ends as "tracking lost" at that moment (``cl.RunLimits``); default:
             never
     workers : threads (cores) for the batch; None: all cores
+    stop : an int64 array of shape (1,) that another thread may set to 1 to end the runs
+           within a few thousand steps (their status: interrupted); default: a private flag
+           (Ctrl-C in the calling thread sets it)
 
     Raises
     ------
@@ -332,7 +336,11 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
             x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1,
             cl.RunLimits(float(bound), math.radians(max_pitch_deg), float(tracking_error),
                          float(tracking_time)), logs, metrics, status, t_div, n_logged)
-    _run_threaded(n, workers, cl.kernel_for(controller), controller, args)
+    if stop is not None and not (isinstance(stop, np.ndarray) and stop.shape == (1,)
+                                 and stop.dtype == np.int64):
+        raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
+                         repr(stop))
+    _run_threaded(n, workers, cl.kernel_for(controller), controller, args, stop)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
     metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}

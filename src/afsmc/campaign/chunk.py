@@ -1,0 +1,202 @@
+"""The sampler: one chunk of cases x controllers through the compiled batch kernel -> a table.
+
+A chunk's cases are grouped by what one kernel call must share (plant kind and speed, fins,
+sensors, mission, duration, step, window, limits and the controller); what differs per case
+inside a group (coefficients, disturbance and waves, initial state, the paper's uncertainty,
+the seed) rides in the plant batch. Each scenario of a batch is computed on its own from its
+own inputs, so a case's numbers do not depend on its group, chunk, thread or process: the
+same function serves the local executor and Dask workers.
+
+Controllers are designed once per distinct design input (the design reads the nominal
+parameter set, the speed, the design point and its trim loads, the fin limit and the
+controller table, never the coefficient changes, sensors, mission or initial state), and the
+design is reused for every case that shares it.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Sequence
+
+import numpy as np
+import pyarrow as pa
+
+from ..sim import RunStatus, simulate
+from .plan import CampaignPlan
+
+#: Short status codes stored in the ``status`` column.
+STATUS_CODES = {RunStatus.OK: "ok", RunStatus.DIVERGED_NONFINITE: "diverged_nonfinite",
+                RunStatus.DIVERGED_BOUND: "diverged_bound",
+                RunStatus.DIVERGED_PITCH: "diverged_pitch",
+                RunStatus.TRACKING_LOST: "tracking_lost"}
+#: Metric columns, in order, with their unit (docs/campaigns.md).
+METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
+           ("steady_state_error", "m"), ("settling_time", "s"), ("overshoot_pct", "%"),
+           ("peak_fin", "rad"), ("fin_total_variation", "rad"), ("E_z", "m^2"),
+           ("E_u", "rad^2"), ("E_s", "(s)^2"))
+METRIC_NAMES = tuple(m for m, _ in METRICS)
+#: Scenario keys that change only the plant batch (per scenario), not the kernel call.
+_PER_SCENARIO = {"uncertainty", "disturbance", "seed", "name", "description"}
+#: Scenario keys the controller design never reads.
+_NOT_DESIGN = _PER_SCENARIO | {"sensors", "mission", "tracking", "window", "duration",
+                               "log_every", "dt", "max_pitch_deg"}
+
+
+class Interrupted(Exception):
+    """The chunk was stopped before it finished (its results are discarded)."""
+
+
+def _key(dump: dict, drop: set, trim: bool) -> str:
+    d = {k: v for k, v in dump.items() if k not in drop or (trim and k in (
+        "disturbance", "max_pitch_deg"))}
+    plant = dict(d.get("plant", {}))
+    plant.pop("initial", None)
+    d["plant"] = plant
+    return repr(d)
+
+
+def group_key(scenario) -> str:
+    """Cases with equal keys can share one kernel call (module docstring)."""
+    return _key(scenario.spec.model_dump(), _PER_SCENARIO,
+                scenario.spec.plant.design_point == "trim")
+
+
+def design_key(scenario, controller: str) -> str:
+    """Cases with equal keys get the same ``controller`` design."""
+    return controller + _key(scenario.spec.model_dump(), _NOT_DESIGN,
+                             scenario.spec.plant.design_point == "trim")
+
+
+_DESIGNS: dict = {}
+_DESIGNS_LOCK = threading.Lock()
+_DESIGNS_MAX = 256
+
+
+def design_for(scenario, controller: str, fingerprint: str):
+    """The controller for ``scenario``, built once per design input (in this process)."""
+    key = (fingerprint, design_key(scenario, controller))
+    with _DESIGNS_LOCK:
+        if key in _DESIGNS:
+            return _DESIGNS[key]
+    built = scenario.controller_named(controller)[0]
+    with _DESIGNS_LOCK:
+        if len(_DESIGNS) >= _DESIGNS_MAX:
+            _DESIGNS.clear()
+        _DESIGNS[key] = built
+    return built
+
+
+def schema(plan: CampaignPlan) -> pa.Schema:
+    """The columns of a chunk table: case, controller, seed, factors, status, failed,
+    t_diverged, feasible, warnings and the metrics."""
+    fields = [pa.field("case", pa.int64()), pa.field("controller", pa.string()),
+              pa.field("seed", pa.int64())]
+    fields += [pa.field(name, pa.float64()) for name in plan.spec.factor_names]
+    fields += [pa.field("status", pa.string()), pa.field("failed", pa.bool_()),
+               pa.field("t_diverged", pa.float64()), pa.field("feasible", pa.bool_()),
+               pa.field("warnings", pa.string())]
+    fields += [pa.field(m, pa.float64()) for m in METRIC_NAMES]
+    return pa.schema(fields)
+
+
+def _metrics(res, k: int, step_mission: bool) -> dict:
+    """The metric columns of scenario k of a batch result (None: not applicable; every
+    metric is None for a run cut short by divergence)."""
+    st = res.status[k]
+    if st not in (RunStatus.OK, RunStatus.TRACKING_LOST):
+        return {m: None for m in METRIC_NAMES}
+    m = res.scenario_metrics(k)
+    settled = step_mission and math.isfinite(m["settling_time"])
+    return {"IAE": m["IAE"], "ISE": m["ISE"], "rms_depth_error": math.sqrt(m["E_z"]),
+            "steady_state_error": m["steady_state_error"],
+            "settling_time": m["settling_time"] if settled else None,
+            "overshoot_pct": m["overshoot_pct"] if step_mission else None,
+            "peak_fin": m["max_abs_u"], "fin_total_variation": m["total_variation_u"],
+            "E_z": m["E_z"], "E_u": m["E_u"],
+            "E_s": m["E_s"] if res.sliding_variable else None}
+
+
+def _slices(n: int, parts: int) -> list[tuple[int, int]]:
+    edges = np.linspace(0, n, max(1, min(n, parts)) + 1).astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def run_chunk(plan: CampaignPlan, chunk: int, workers: int = 1,
+              stop: np.ndarray | None = None) -> pa.Table:
+    """Run chunk ``chunk`` of ``plan``: every case of it under every controller, on
+    ``workers`` threads; returns its table (rows by case, then controller in the file's
+    order). Raises :class:`Interrupted` if ``stop[0]`` was raised meanwhile."""
+    stop = np.zeros(1, dtype=np.int64) if stop is None else stop
+    fingerprint = plan.fingerprint()
+    cases = list(plan.chunk_cases(chunk))
+    scenarios = [plan.case_scenario(i) for i in cases]
+    feasible, notes = [], []
+    for sc in scenarios:
+        if plan.spec.feasibility and sc.spec.plant.model == "nonlinear":
+            lines = sc.feasibility_warnings()
+            feasible.append(not lines)
+            notes.append("; ".join(lines))
+        else:
+            feasible.append(None)
+            notes.append("")
+    groups: dict[str, list[int]] = {}
+    for k, sc in enumerate(scenarios):
+        groups.setdefault(group_key(sc), []).append(k)
+    results: dict[tuple[int, str], tuple] = {}
+    work = []
+    for members in groups.values():
+        head = scenarios[members[0]]
+        for name in plan.spec.controllers:
+            ctrl = design_for(head, name, fingerprint)
+            for lo, hi in _slices(len(members), workers):
+                work.append((members[lo:hi], name, ctrl))
+
+    def fly(item):
+        members, name, ctrl = item
+        if stop[0] != 0:
+            return item, None
+        scs = [scenarios[k] for k in members]
+        head = scs[0]
+        res = simulate(head.plant(), ctrl, np.array([s.initial_state() for s in scs]), 0.0,
+                       [s.uncertainty() for s in scs],
+                       disturbance=[s.disturbance() for s in scs],
+                       params=[s.vehicle() for s in scs], seeds=[s.spec.seed for s in scs],
+                       log=False, workers=1, stop=stop, **head.run_options())
+        return item, res
+
+    if workers <= 1 or len(work) == 1:
+        done = [fly(item) for item in work]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            done = list(pool.map(fly, work))
+    for (members, name, _), res in done:
+        if res is None or any(s is RunStatus.INTERRUPTED for s in res.status):
+            raise Interrupted(f"chunk {chunk} was stopped")
+        step_mission = scenarios[members[0]].spec.mission.type == "constant"
+        for j, k in enumerate(members):
+            results[(k, name)] = (res, j, step_mission)
+    return _table(plan, cases, scenarios, feasible, notes, results)
+
+
+def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> pa.Table:
+    cols: dict[str, list] = {f.name: [] for f in schema(plan)}
+    for k, case in enumerate(cases):
+        over = plan.values[case]
+        for name in plan.spec.controllers:
+            res, j, step_mission = results[(k, name)]
+            st = res.status[j]
+            cols["case"].append(case)
+            cols["controller"].append(name)
+            cols["seed"].append(scenarios[k].spec.seed)
+            for f, v in zip(plan.spec.factor_names, over):
+                cols[f].append(float(v))
+            cols["status"].append(STATUS_CODES[st])
+            cols["failed"].append(st is not RunStatus.OK)
+            td = float(res.t_diverged[j])
+            cols["t_diverged"].append(td if math.isfinite(td) else None)
+            cols["feasible"].append(feasible[k])
+            cols["warnings"].append(notes[k])
+            for m, v in _metrics(res, j, step_mission).items():
+                cols[m].append(v)
+    return pa.table(cols, schema=schema(plan))

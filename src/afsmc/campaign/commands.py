@@ -1,0 +1,190 @@
+"""``afsmc campaign run | status | summary | case | list`` (wired into :mod:`afsmc.cli`)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+from pathlib import Path
+
+from ..errors import InputError
+
+EXIT_OK, EXIT_INTERRUPTED = 0, 130
+
+
+def _plan(args):
+    from .plan import make_plan
+    from .spec import load_campaign
+    spec, folder = load_campaign(args.campaign)
+    if getattr(args, "chunk_size", None) is not None:
+        if not 1 <= args.chunk_size <= 100_000:
+            raise InputError("--chunk-size", "", "an integer in [1, 100000]",
+                             str(args.chunk_size))
+        spec = spec.model_copy(update={"chunk_size": args.chunk_size})
+    return make_plan(spec, folder, str(args.campaign))
+
+
+def _executor(args):
+    from .executors import DaskExecutor, LocalExecutor
+    if args.scheduler is not None or args.local_cluster is not None:
+        if args.workers is not None:
+            raise InputError("--workers", "", "no --workers with a Dask cluster (its worker "
+                             "processes are the parallelism)", str(args.workers))
+        if args.scheduler is not None and args.local_cluster is not None:
+            raise InputError("--scheduler / --local-cluster", "", "one of the two", "both")
+        return DaskExecutor(args.scheduler, args.local_cluster)
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", "", "an integer >= 1", str(args.workers))
+    return LocalExecutor(args.workers)
+
+
+def cmd_run(args) -> int:
+    from .runner import run_campaign, status_line
+    from .store import open_existing
+    plan = _plan(args)
+    executor = _executor(args)
+    if not args.quiet:
+        print(f"{plan.spec.name}: {plan.n_cases:,} cases x {len(plan.spec.controllers)} "
+              f"controllers in {plan.n_chunks} chunks of {plan.chunk_size}; "
+              f"{executor.describe()}", file=sys.stderr)
+    try:
+        outcome = run_campaign(plan, args.out, executor=executor, overwrite=args.overwrite,
+                               progress=not args.quiet)
+    except KeyboardInterrupt:
+        try:
+            line = status_line(open_existing(Path(args.out)))
+        except InputError:
+            line = "nothing was written"
+        print(f"afsmc: interrupted: {line}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if outcome.resumed:
+        print(f"resumed: {outcome.resumed} chunk(s) were done, {outcome.computed} computed now")
+    print(_failure_table(outcome.folder))
+    print("wrote:")
+    print(f"  {outcome.folder / 'chunks'} ({outcome.total} Parquet files)")
+    for p in outcome.summary_files:
+        print(f"  {p}")
+    return EXIT_OK
+
+
+def _failure_table(folder: Path) -> str:
+    import csv
+    lines = [f"  {'controller':<12}{'runs':>7}{'failed':>8}{'rate':>9}   95 % interval"
+             f"{'median IAE':>14}{'p95 IAE':>12}"]
+    with open(folder / "summary.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        if r["statistic"] != "failure_rate":
+            continue
+        iae = {x["statistic"]: x["value"] for x in rows
+               if x["controller"] == r["controller"] and x["metric"] == "IAE"}
+        rate, lo, hi, n = float(r["value"]), float(r["ci_low"]), float(r["ci_high"]), int(r["n"])
+        fmt = lambda v: f"{float(v):.4g}" if v else "n/a"  # noqa: E731
+        lines.append(f"  {r['controller']:<12}{n:>7}{round(rate * n):>8}{rate:>9.2%}   "
+                     f"[{lo:.2%}, {hi:.2%}]{fmt(iae.get('median')):>14}"
+                     f"{fmt(iae.get('p95')):>12}")
+    return "\n".join(lines)
+
+
+def cmd_status(args) -> int:
+    from .runner import status_line
+    from .store import open_existing
+    print(status_line(open_existing(Path(args.folder))))
+    return EXIT_OK
+
+
+def cmd_summary(args) -> int:
+    from .store import open_existing
+    from .summary import write_summary
+    paths = write_summary(open_existing(Path(args.folder)))
+    print(_failure_table(Path(args.folder)))
+    print("wrote:")
+    for p in paths:
+        print(f"  {p}")
+    return EXIT_OK
+
+
+def cmd_case(args) -> int:
+    from .toml_out import toml_text
+    plan = _plan(args)
+    if not 0 <= args.case < plan.n_cases:
+        raise InputError("--case", "", f"a case number in [0, {plan.n_cases - 1}]",
+                         str(args.case))
+    print(f"case {args.case} of {plan.spec.name}: seed {plan.seed(args.case)}")
+    for k, v in plan.overrides(args.case).items():
+        print(f"  {k} = {v!r}")
+    if args.write:
+        doc = plan.case_document(args.case)
+        plan.case_scenario(args.case)                   # it validates before it is written
+        path = Path(args.write)
+        if path.exists() and not args.overwrite:
+            raise InputError(f"--write {path}", "", "a new file (or --overwrite)",
+                             "an existing file")
+        text = toml_text(doc, f"Case {args.case} of campaign {plan.spec.name} "
+                              f"({plan.source}): run it alone with afsmc simulate")
+        try:
+            path.write_text(text)
+        except OSError as exc:
+            raise InputError(f"--write {path}", "", "a writable file path",
+                             exc.strerror or type(exc).__name__) from None
+        print(f"wrote: {path} (afsmc simulate {path} --out DIR runs it alone)")
+    return EXIT_OK
+
+
+def cmd_list(args) -> int:
+    from .shipped import shipped_campaigns
+    print("\n".join(shipped_campaigns()))
+    return EXIT_OK
+
+
+def add_parser(sub, epilog: str) -> None:
+    """The ``campaign`` command and its sub-commands."""
+    def add(parent, name, help_, description, func=None):
+        p = parent.add_parser(name, help=help_, description=textwrap.fill(description, 92),
+                              epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
+        if func is not None:
+            p.set_defaults(func=func)
+        return p
+
+    c = add(sub, "campaign", "Monte Carlo campaigns: run, status, summary, case, list",
+            "Monte Carlo campaigns (docs/campaigns.md): many seeded cases of one scenario "
+            "with factors drawn from distributions, every case under every controller, "
+            "stored as Parquet, resumable, summarised per controller.")
+    cs = c.add_subparsers(dest="campaign_command", required=True, metavar="SUBCOMMAND")
+    r = add(cs, "run", "run (or resume) a campaign file into --out",
+            "Run every case x controller of a campaign file (or a shipped campaign) into "
+            "--out: one Parquet file per chunk, manifest.json, and at the end summary.csv, "
+            "summary.md, ecdf.png and failure_map.png. Killed (Ctrl-C, SIGKILL), the same "
+            "command resumes: only the missing chunks are computed, and the table equals an "
+            "uninterrupted run's. Local by default (all cores); --scheduler or "
+            "--local-cluster runs the chunks on Dask (pip install 'afsmc[dask]').", cmd_run)
+    r.add_argument("campaign", help="campaign TOML file or shipped campaign name")
+    r.add_argument("--out", required=True, help="output folder (created, or resumed if it "
+                                                "holds this campaign)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace --out even if it holds another campaign or other files")
+    r.add_argument("--chunk-size", type=int, default=None,
+                   help="cases per chunk (default: the file's chunk_size, else 64)")
+    r.add_argument("--workers", type=int, default=None,
+                   help="threads of the local run (default: all cores)")
+    r.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the chunks on this Dask scheduler (e.g. tcp://host:8786)")
+    r.add_argument("--local-cluster", type=int, default=None, metavar="N",
+                   help="start a local Dask cluster of N worker processes for the run")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    s = add(cs, "status", "cases done of a campaign folder (runs nothing)",
+            "Show how many cases and chunks of a campaign folder are done.", cmd_status)
+    s.add_argument("folder", help="a campaign output folder")
+    m = add(cs, "summary", "(re)write summary.csv/.md and the figures of a finished campaign",
+            "Failure rate with its 95 % Wilson interval and the median, 95th percentile "
+            "(95 % bootstrap intervals) and worst of each metric per controller: summary.csv, "
+            "summary.md, ecdf.png, failure_map.png.", cmd_summary)
+    m.add_argument("folder", help="a finished campaign output folder")
+    k = add(cs, "case", "one case's seed and factor values; --write its scenario file",
+            "Print the seed and factor values of one case; --write FILE writes the case as a "
+            "scenario file that afsmc simulate runs alone with the same numbers.", cmd_case)
+    k.add_argument("campaign", help="campaign TOML file or shipped campaign name")
+    k.add_argument("--case", type=int, required=True, help="the case number (from 0)")
+    k.add_argument("--write", default=None, metavar="FILE", help="write its scenario TOML")
+    k.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
+    add(cs, "list", "list the shipped campaigns", "List the shipped campaign files.",
+        cmd_list)

@@ -1,0 +1,108 @@
+"""Where chunks run: in this process on all cores (default), or on a Dask cluster.
+
+Both call the same :func:`afsmc.campaign.chunk.run_chunk`; results are identical whichever
+runs them. An executor is an object with ``run(plan, chunks)`` that yields ``(chunk, table)``
+as chunks finish, in any order.
+"""
+from __future__ import annotations
+
+import os
+from typing import Iterator, Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from .chunk import run_chunk
+from .plan import CampaignPlan
+
+
+class LocalExecutor:
+    """Chunks one after another in this process, each on ``workers`` threads (default: all
+    cores) through the compiled batch kernel. Ctrl-C stops the chunk in flight within a few
+    milliseconds (it is discarded) and propagates."""
+
+    def __init__(self, workers: int | None = None):
+        if workers is not None and not (isinstance(workers, int) and workers >= 1):
+            raise InputError("--workers", "", "an integer >= 1", repr(workers))
+        self.workers = workers or os.cpu_count() or 1
+
+    def describe(self) -> str:
+        return f"in-process, {self.workers} thread(s)"
+
+    def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
+        stop = np.zeros(1, dtype=np.int64)
+        for c in chunks:
+            yield c, run_chunk(plan, c, workers=self.workers, stop=stop)
+
+
+def _dask_chunk(plan: CampaignPlan, chunk: int):
+    """What a Dask worker runs: one chunk on one thread (the cluster gives the parallelism),
+    and the afsmc version that computed it."""
+    return __version__, chunk, run_chunk(plan, chunk, workers=1)
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise InputError("--scheduler / --local-cluster", "", "the optional Dask extra "
+                         "(pip install 'afsmc[dask]', i.e. dask[distributed])",
+                         "dask.distributed is not installed") from None
+    return distributed
+
+
+class DaskExecutor:
+    """Chunks as tasks on a Dask distributed cluster: an existing scheduler (``address``,
+    e.g. ``tcp://10.0.0.5:8786``) or a local cluster of ``local_workers`` worker processes
+    started for the run. The workers need the same afsmc version (checked per chunk); the
+    driver writes every file, so the workers need no access to the output folder. A base
+    scenario or parameter file given by path must be readable at that path on the
+    workers."""
+
+    def __init__(self, address: str | None = None, local_workers: int | None = None):
+        if (address is None) == (local_workers is None):
+            raise InputError("--scheduler / --local-cluster", "", "one of the two", "both"
+                             if address is not None else "neither")
+        if local_workers is not None and not (isinstance(local_workers, int)
+                                              and local_workers >= 1):
+            raise InputError("--local-cluster", "", "a number of worker processes >= 1",
+                             repr(local_workers))
+        self.address, self.local_workers = address, local_workers
+        self.distributed = _import_distributed()
+
+    def describe(self) -> str:
+        return (f"Dask scheduler {self.address}" if self.address
+                else f"local Dask cluster of {self.local_workers} worker process(es)")
+
+    def _client(self):
+        d = self.distributed
+        if self.address is not None:
+            try:
+                return d.Client(self.address, timeout="20s"), None
+            except (OSError, TimeoutError) as exc:
+                raise InputError("--scheduler", "", "the address of a running Dask scheduler",
+                                 f"{self.address!r}: {exc}") from None
+        cluster = d.LocalCluster(n_workers=self.local_workers, threads_per_worker=1,
+                                 processes=True, dashboard_address=None)
+        return d.Client(cluster), cluster
+
+    def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
+        client, cluster = self._client()
+        futures = []
+        try:
+            remote = client.scatter(plan, broadcast=True)
+            futures = [client.submit(_dask_chunk, remote, c, pure=False) for c in chunks]
+            for fut in self.distributed.as_completed(futures):
+                version, c, table = fut.result()
+                if version != __version__:
+                    raise InputError("--scheduler", "", f"workers running afsmc {__version__}",
+                                     f"a worker running afsmc {version}")
+                yield c, table
+                fut.release()
+        finally:
+            for fut in futures:
+                fut.cancel()
+            client.close()
+            if cluster is not None:
+                cluster.close()

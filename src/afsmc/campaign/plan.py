@@ -1,0 +1,267 @@
+"""The planner: which cases a campaign runs, their seeds and their factor values.
+
+Seeds. Case i's seed sequence is ``SeedSequence(seed).spawn(n)[i]``, that is
+``SeedSequence(seed, spawn_key=(i,))``, so it can be made for one case alone. The scenario
+seed of the case (sensor noise, wave phases: :func:`afsmc.sim.plant.wave_generator`) is the
+first 63 bits of its state, and under ``design = "monte_carlo"`` the factor values are drawn
+from its child ``spawn_key=(i, 0)``: every random draw of a case depends on its seed alone.
+Latin hypercube and Sobol designs are point sets, not independent draws: they are made from
+the root ``SeedSequence(seed)`` for all n cases at once, and case i takes row i. Either way
+the values are a function of the campaign file alone, never of chunks, workers or executor.
+
+Values. Each design gives points u in [0, 1)^d; factor j maps u_j through its inverse
+distribution function (uniform, log-uniform, normal, truncated normal: ``scipy.stats``;
+choice: value floor(u k)). A grid design takes the product of the grids, the first factor
+slowest.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from ..errors import InputError
+from ..params import available_parameter_sets
+from ..scenario import Scenario
+from ..errors import parse_toml, read_text_file
+from ..scenario.load import scenario_path, shipped_scenarios
+from .spec import CampaignSpec, load_campaign
+
+#: spawn_key component of a case's factor draws under design = "monte_carlo".
+FACTOR_STREAM = 0
+#: Values at which a factor's range is checked against the scenario schema before a run.
+_U_EDGE = 2.0**-53
+
+
+def case_seed_sequence(seed: int, case: int) -> np.random.SeedSequence:
+    """Case ``case``'s seed sequence: ``SeedSequence(seed).spawn(n)[case]``."""
+    return np.random.SeedSequence(int(seed), spawn_key=(int(case),))
+
+
+def case_seed(seed: int, case: int) -> int:
+    """The scenario seed of case ``case`` (0 <= seed < 2**63)."""
+    return int(case_seed_sequence(seed, case).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def unit_points(spec: CampaignSpec) -> np.ndarray:
+    """(n, d) points in [0, 1) of the design (grid: indices into the grids)."""
+    n, d = spec.n_cases, len(spec.factors)
+    if spec.design == "grid":
+        sizes = [len(f.values) for f in spec.factors.values()]
+        return np.array(np.unravel_index(np.arange(n), sizes)).T.astype(float).reshape(n, d)
+    if d == 0:
+        return np.zeros((n, 0))
+    if spec.design == "monte_carlo":
+        return np.array([np.random.default_rng(np.random.SeedSequence(
+            spec.seed, spawn_key=(i, FACTOR_STREAM))).random(d) for i in range(n)])
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
+    if spec.design == "latin_hypercube":
+        return qmc.LatinHypercube(d, rng=rng).random(n)
+    with warnings.catch_warnings():          # balance needs n = 2^m; any n is still a design
+        warnings.simplefilter("ignore", UserWarning)
+        return qmc.Sobol(d, scramble=True, rng=rng).random(n)
+
+
+def factor_values(spec: CampaignSpec, u: np.ndarray) -> np.ndarray:
+    """Factor values (n, d) for the design points u (:func:`unit_points`)."""
+    out = np.empty_like(u, dtype=float)
+    for j, f in enumerate(spec.factors.values()):
+        uj = np.clip(u[:, j], _U_EDGE, 1.0 - _U_EDGE)
+        kind = f.distribution
+        if kind == "uniform":
+            out[:, j] = f.low + u[:, j] * (f.high - f.low)
+        elif kind == "log_uniform":
+            out[:, j] = np.exp(math.log(f.low) + u[:, j] * (math.log(f.high) - math.log(f.low)))
+        elif kind == "normal":
+            out[:, j] = stats.norm.ppf(uj, loc=f.mean, scale=f.std)
+        elif kind == "truncated_normal":
+            a, b = (f.low - f.mean) / f.std, (f.high - f.mean) / f.std
+            out[:, j] = np.clip(stats.truncnorm.ppf(uj, a, b, loc=f.mean, scale=f.std),
+                                f.low, f.high)
+        elif kind == "choice":
+            k = len(f.values)
+            out[:, j] = np.asarray(f.values, dtype=float)[np.minimum((u[:, j] * k).astype(int),
+                                                                     k - 1)]
+        else:                                                     # grid: u holds indices
+            out[:, j] = np.asarray(f.values, dtype=float)[u[:, j].astype(int)]
+    return out
+
+
+def _integer_factor(f) -> bool:
+    return f.distribution in ("choice", "grid") and all(
+        isinstance(v, int) and not isinstance(v, bool) for v in f.values)
+
+
+def set_key(raw: dict, path: str, value, source: str, key: str) -> None:
+    """Set the dotted ``path`` of the scenario document ``raw`` to ``value`` (in place),
+    creating tables on the way; refuse a path through a value that is not a table, or onto
+    one that is not a number."""
+    node = raw
+    parts = path.split(".")
+    for j, part in enumerate(parts[:-1]):
+        nxt = node.get(part)
+        if nxt is None:
+            nxt = node[part] = {}
+        elif not isinstance(nxt, dict):
+            raise InputError(source, key, "a dotted path through tables of the scenario to a "
+                             "numeric key", f"'{'.'.join(parts[:j + 1])}' is not a table")
+        node = nxt
+    old = node.get(parts[-1])
+    if old is not None and (isinstance(old, bool) or not isinstance(old, (int, float))):
+        kind = "a table" if isinstance(old, dict) else f"{type(old).__name__} {old!r}"
+        raise InputError(source, key, "a numeric key of the scenario", kind)
+    node[parts[-1]] = value
+
+
+def _absolute(raw: dict, folder: Path) -> dict:
+    """``raw`` with the relative file paths it names (parameter set, seabed profile) made
+    absolute, so that a case written elsewhere still finds them."""
+    out = copy.deepcopy(raw)
+    plant = out.get("plant")
+    if isinstance(plant, dict) and isinstance(plant.get("parameters"), str) and \
+            plant["parameters"] not in available_parameter_sets():
+        plant["parameters"] = str((folder / plant["parameters"]).resolve())
+    mission = out.get("mission")
+    if isinstance(mission, dict) and isinstance(mission.get("profile_csv"), str):
+        mission["profile_csv"] = str((folder / mission["profile_csv"]).resolve())
+    return out
+
+
+@dataclass(frozen=True)
+class CampaignPlan:
+    """Every case of a campaign: the spec, the base scenario document and the factor values.
+
+    Attributes
+    ----------
+    spec : CampaignSpec
+    source : str            the campaign file
+    base_raw : dict         the base scenario's TOML document, file paths made absolute
+    base_source : str       the base scenario file
+    values : ndarray (n, d) factor values, column j for ``spec.factor_names[j]``
+    """
+
+    spec: CampaignSpec
+    source: str
+    base_raw: dict
+    base_source: str
+    values: np.ndarray
+
+    @property
+    def n_cases(self) -> int:
+        return self.spec.n_cases
+
+    @property
+    def chunk_size(self) -> int:
+        return self.spec.chunk_size
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_cases // self.chunk_size)
+
+    def chunk_cases(self, chunk: int) -> range:
+        lo = chunk * self.chunk_size
+        return range(lo, min(self.n_cases, lo + self.chunk_size))
+
+    def seed(self, case: int) -> int:
+        return case_seed(self.spec.seed, case)
+
+    def overrides(self, case: int) -> dict[str, float | int]:
+        """The factor values of ``case`` by dotted key (integers where the factor's values
+        are integers)."""
+        out = {}
+        for j, (name, f) in enumerate(self.spec.factors.items()):
+            v = float(self.values[case, j])
+            out[name] = int(round(v)) if _integer_factor(f) else v
+        return out
+
+    def case_document(self, case: int) -> dict:
+        """The scenario document of ``case``: the base with the factor values and the case
+        seed (what ``afsmc campaign case`` writes)."""
+        raw = copy.deepcopy(self.base_raw)
+        for name, v in self.overrides(case).items():
+            set_key(raw, name, v, self.source, f"factors.{name}")
+        raw["seed"] = self.seed(case)
+        raw["name"] = f"{self.spec.name}_case_{case}"
+        return raw
+
+    def case_scenario(self, case: int) -> Scenario:
+        folder = Path(self.base_source).parent
+        return Scenario.from_dict(self.case_document(case), folder,
+                                  f"{self.base_source} (case {case} of {self.source})")
+
+    def fingerprint(self) -> str:
+        """sha256 of everything the results depend on: the campaign spec, the base scenario
+        document and the parameter set it names (its values)."""
+        base = Scenario.from_dict(self.base_raw, Path(self.base_source).parent,
+                                  self.base_source)
+        vehicle = base.base_vehicle()
+        payload = {"campaign": self.spec.model_dump(mode="json", exclude={"chunk_size"}),
+                   "scenario": self.base_raw,
+                   "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}
+        text = json.dumps(payload, sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def make_plan(spec: CampaignSpec, folder: Path, source: str) -> CampaignPlan:
+    """Resolve the base scenario, draw the design and check every factor against the
+    scenario schema at the smallest and largest value the cases take (InputError naming the
+    campaign file and the factor)."""
+    where = spec.scenario
+    if where in shipped_scenarios():
+        path = scenario_path(where)
+    else:
+        path = folder / where                      # an absolute ``where`` stays itself
+        if not path.is_file():
+            raise InputError(source, "scenario", "a shipped scenario (" +
+                             ", ".join(shipped_scenarios()) + ") or a scenario file (relative "
+                             "to the campaign file)", f"{where!r}: no such file") from None
+    raw = parse_toml(read_text_file(path), str(path))
+    base_raw = _absolute(raw, path.parent)
+    Scenario.from_dict(base_raw, path.parent, str(path)).check()
+    values = factor_values(spec, unit_points(spec))
+    plan = CampaignPlan(spec, source, base_raw, str(path), values)
+    values.setflags(write=False)
+    _check_factors(plan)
+    return plan
+
+
+def load_plan(path: str | Path) -> CampaignPlan:
+    """Read a campaign file (or a shipped campaign by name) and plan it."""
+    spec, folder = load_campaign(path)
+    return make_plan(spec, folder, str(path))
+
+
+def _check_factors(plan: CampaignPlan) -> None:
+    """Each factor at its extreme values over the cases, the others at the base: the
+    scenario must accept it and build every part of the run (controllers included)."""
+    spec = plan.spec
+    for j, (name, f) in enumerate(spec.factors.items()):
+        key = f"factors.{name}"
+        column = plan.values[:, j]
+        for label, v in (("smallest", float(column.min())), ("largest", float(column.max()))):
+            raw = copy.deepcopy(plan.base_raw)
+            value = int(round(v)) if _integer_factor(f) else v
+            set_key(raw, name, value, plan.source, key)
+            try:
+                scenario = Scenario.from_dict(raw, Path(plan.base_source).parent,
+                                              plan.base_source)
+                scenario.check()
+                for c in spec.controllers:
+                    scenario.controller_named(c)
+            except InputError as exc:
+                if exc.key == name and "unknown key" in exc.found:
+                    raise InputError(plan.source, key, "a numeric key of scenario "
+                                     f"'{plan.base_source}' (docs/scenarios.md)",
+                                     "a key the scenario does not have") from None
+                at = "" if exc.key == name else f" (then {exc.key}: {exc.found})"
+                raise InputError(plan.source, key, f"values the scenario accepts: "
+                                 f"{exc.expected}", f"{value!r}, the {label} value the "
+                                 f"cases take{at}") from None

@@ -1,0 +1,64 @@
+"""``afsmc campaign run``: plan, open (or resume) the folder, run the missing chunks, summarise."""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .executors import LocalExecutor
+from .plan import CampaignPlan
+from .store import CampaignStore, open_store
+
+
+@dataclass(frozen=True)
+class CampaignOutcome:
+    """What a run did: chunks computed now, chunks done before (resumed), total, the
+    folder and the files of the summary."""
+
+    computed: int
+    resumed: int
+    total: int
+    folder: Path
+    summary_files: tuple[Path, ...]
+
+
+def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = False,
+                 progress: bool = True,
+                 after_chunk: Callable[[int], None] | None = None) -> CampaignOutcome:
+    """Run every missing chunk of ``plan`` into the folder ``out`` (created, or resumed when
+    it holds this campaign) with ``executor`` (default :class:`LocalExecutor`), then write
+    the summary. ``after_chunk(c)`` is called after chunk c's file is in place (for
+    tests). Ctrl-C (KeyboardInterrupt) leaves every finished chunk in place."""
+    from tqdm import tqdm
+
+    from .summary import write_summary
+    executor = executor or LocalExecutor()
+    store, _ = open_store(Path(out), plan, overwrite)
+    done_before = store.done()
+    todo = [c for c in range(plan.n_chunks) if c not in done_before]
+    bar = tqdm(total=plan.n_cases, initial=store.cases_done(), unit="case", file=sys.stderr,
+               disable=not progress, desc=plan.spec.name, dynamic_ncols=True)
+    computed = 0
+    try:
+        for c, table in executor.run(plan, todo):
+            store.write_chunk(c, table)
+            computed += 1
+            bar.update(len(plan.chunk_cases(c)))
+            if after_chunk is not None:
+                after_chunk(c)
+    finally:
+        bar.close()
+    files = write_summary(store)
+    return CampaignOutcome(computed, len(done_before), plan.n_chunks, store.folder,
+                           tuple(files))
+
+
+def status_line(store: CampaignStore) -> str:
+    m = store.manifest
+    done = store.done()
+    return (f"{m['campaign']}: {store.cases_done():,} of {m['n_cases']:,} cases done "
+            f"({len(done)} of {m['n_chunks']} chunks of {m['chunk_size']}); controllers "
+            f"{', '.join(m['controllers'])}; seed {m['seed']}; "
+            + ("finished" if len(done) == m["n_chunks"] else "unfinished: run the same "
+               "'afsmc campaign run' again to resume"))

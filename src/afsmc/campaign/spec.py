@@ -1,0 +1,260 @@
+"""The campaign file (TOML): a base scenario, controllers, cases, a master seed and factors.
+
+Validated at the edge like scenario files: unknown keys are refused, and every mistake is an
+:class:`afsmc.errors.InputError` naming the file, the key, what was expected and what was
+found. A factor is a numeric key of the base scenario by its dotted path
+(``disturbance.waves.Hs``, ``uncertainty.coefficient_pct.M_q``, ``sensors.z.noise_std``, ...)
+with a distribution; it is written either as a quoted key, ``[factors."plant.speed"]``, or as
+nested tables, ``[factors.plant.speed]`` (a table with a ``distribution`` key is a factor).
+Whether the key exists and takes numbers is asked of the scenario schema itself
+(:mod:`afsmc.campaign.plan`). See docs/campaigns.md.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+                      model_validator)
+
+from ..errors import InputError, parse_toml, read_text_file, short_repr
+from ..scenario.controller_specs import CONTROLLER_TYPES
+from ..scenario.ranges import MAX_SEED, Name, Text
+
+#: Most cases a campaign may have (the plan holds one row of factor values per case).
+MAX_CASES = 10_000_000
+#: Most cases in one chunk (one Parquet file; the memory of a run is bounded by it).
+MAX_CHUNK = 100_000
+#: Cases per chunk when the file does not say.
+DEFAULT_CHUNK_SIZE = 64
+DESIGNS = ("monte_carlo", "latin_hypercube", "sobol", "grid")
+#: Scenario keys a factor may not vary: the case seed replaces ``seed``.
+RESERVED_KEYS = ("seed", "schema_version", "name", "description")
+
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
+# integers stay integers (a choice among integer values can drive an integer key)
+Value = Union[Annotated[int, Field(strict=True)], Number]
+Values = Annotated[list[Value], Field(min_length=1, max_length=100_000)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Uniform(_Strict):
+    """Uniform on [low, high]."""
+
+    distribution: Literal["uniform"]
+    low: Number
+    high: Number
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not self.low < self.high:
+            raise ValueError(f"low < high (found low = {self.low}, high = {self.high})")
+        return self
+
+
+class LogUniform(Uniform):
+    """log(x) uniform on [log low, log high], 0 < low < high."""
+
+    distribution: Literal["log_uniform"]
+    low: Positive
+
+
+class Normal(_Strict):
+    """Normal with mean ``mean`` and standard deviation ``std``."""
+
+    distribution: Literal["normal"]
+    mean: Number
+    std: Positive
+
+
+class TruncatedNormal(Normal):
+    """Normal(mean, std) conditioned on [low, high]."""
+
+    distribution: Literal["truncated_normal"]
+    low: Number
+    high: Number
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not self.low < self.high:
+            raise ValueError(f"low < high (found low = {self.low}, high = {self.high})")
+        return self
+
+
+class Choice(_Strict):
+    """One of ``values``, each equally likely."""
+
+    distribution: Literal["choice"]
+    values: Values
+
+
+class Grid(_Strict):
+    """Every one of ``values`` (design = "grid": the cases are the product of the grids)."""
+
+    distribution: Literal["grid"]
+    values: Values
+
+
+Factor = Annotated[Union[Uniform, LogUniform, Normal, TruncatedNormal, Choice, Grid],
+                   Field(discriminator="distribution")]
+DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "truncated_normal", "choice", "grid")
+
+
+class CampaignSpec(_Strict):
+    """A validated campaign file (docs/campaigns.md)."""
+
+    schema_version: Annotated[int, Field(strict=True, ge=1, le=1)]
+    name: Name
+    description: Text = ""
+    scenario: Annotated[str, Field(strict=True, min_length=1, max_length=4000)]
+    controllers: Annotated[list[Literal[CONTROLLER_TYPES]],  # type: ignore[valid-type]
+                           Field(min_length=1)]
+    cases: Annotated[int, Field(strict=True, ge=1, le=MAX_CASES)] | None = None
+    seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)]
+    design: Literal[DESIGNS] = "monte_carlo"  # type: ignore[valid-type]
+    chunk_size: Annotated[int, Field(strict=True, ge=1, le=MAX_CHUNK)] = DEFAULT_CHUNK_SIZE
+    feasibility: StrictBool = True
+    factors: dict[str, Factor] = {}
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if len(set(self.controllers)) != len(self.controllers):
+            raise _located("controllers", "each controller once", self.controllers)
+        grid = [k for k, f in self.factors.items() if f.distribution == "grid"]
+        if self.design == "grid":
+            if self.cases is not None:
+                raise _located("cases", "no 'cases' with design = \"grid\" (the cases are the "
+                               "product of the factors' grids)", self.cases)
+            if not self.factors:
+                raise _located("factors", "at least one factor for design = \"grid\"", {})
+            other = [k for k in self.factors if k not in grid]
+            if other:
+                raise _located(f"factors.{other[0]}.distribution", "\"grid\" (design = "
+                               "\"grid\" takes grid factors only)",
+                               self.factors[other[0]].distribution)
+            size = math.prod(len(self.factors[k].values) for k in grid)
+            if size > MAX_CASES:
+                raise _located("factors", f"grids whose product is at most {MAX_CASES:,} "
+                               "cases", f"{size:,} cases")
+        else:
+            if self.cases is None:
+                raise _located("cases", "a number of cases (required unless design = "
+                               "\"grid\")", None)
+            if grid:
+                raise _located(f"factors.{grid[0]}.distribution", "a distribution (uniform, "
+                               "log_uniform, normal, truncated_normal, choice); \"grid\" "
+                               "needs design = \"grid\"", "grid")
+        return self
+
+    @property
+    def n_cases(self) -> int:
+        if self.design == "grid":
+            return math.prod(len(f.values) for f in self.factors.values())
+        return int(self.cases)
+
+    @property
+    def factor_names(self) -> tuple[str, ...]:
+        return tuple(self.factors)
+
+
+class _Located(ValueError):
+    def __init__(self, key: str, expected: str, found):
+        self.key, self.expected, self.found = key, expected, found
+        super().__init__(expected)
+
+
+def _located(key: str, expected: str, found) -> _Located:
+    return _Located(key, expected, found)
+
+
+def _found(value) -> str:
+    return "nothing (missing)" if value is None else short_repr(value)
+
+
+def flatten_factors(table, source: str, prefix: str = "") -> dict:
+    """``{"plant": {"speed": {...}}}`` or ``{"plant.speed": {...}}`` -> ``{"plant.speed":
+    {...}}``: a table with a ``distribution`` key is a factor, any other table nests."""
+    if not isinstance(table, dict):
+        raise InputError(source, f"factors{'.' + prefix if prefix else ''}", "a table of "
+                         "factors (docs/campaigns.md)", short_repr(table))
+    out: dict = {}
+    for key, value in table.items():
+        path = f"{prefix}.{key}" if prefix else str(key)
+        if not isinstance(value, dict):
+            raise InputError(source, f"factors.{path}", "a table with a 'distribution' key ("
+                             + ", ".join(DISTRIBUTIONS) + ")", short_repr(value))
+        if "distribution" in value:
+            if path in out:
+                raise InputError(source, f"factors.{path}", "each factor once", "twice")
+            out[path] = value
+        else:
+            if not value:
+                raise InputError(source, f"factors.{path}", "a table with a 'distribution' "
+                                 "key", "an empty table")
+            for sub, v in flatten_factors(value, source, path).items():
+                if sub in out:
+                    raise InputError(source, f"factors.{sub}", "each factor once", "twice")
+                out[sub] = v
+    return out
+
+
+def parse_campaign(raw: dict, source: str) -> CampaignSpec:
+    """A campaign TOML document (parsed) -> :class:`CampaignSpec`, or an InputError."""
+    if isinstance(raw, dict) and "factors" in raw:
+        raw = {**raw, "factors": flatten_factors(raw["factors"], source)}
+        for path in raw["factors"]:
+            if path.split(".")[0] in RESERVED_KEYS:
+                raise InputError(source, f"factors.{path}", "a scenario key other than "
+                                 + ", ".join(RESERVED_KEYS) + " (each case's seed comes "
+                                 "from the campaign's seed)", path)
+    try:
+        return CampaignSpec.model_validate(raw)
+    except _Located as exc:
+        raise InputError(source, exc.key, exc.expected, _found(exc.found)) from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        if isinstance(err.get("ctx", {}).get("error"), _Located):
+            loc = err["ctx"]["error"]
+            raise InputError(source, loc.key, loc.expected, _found(loc.found)) from None
+        raise _input_error(source, err) from None
+
+
+def _input_error(source: str, err: dict) -> InputError:
+    loc = list(map(str, err["loc"]))
+    if "values" in loc:                    # ... values.1.int: the item, not the union member
+        loc = loc[:loc.index("values") + 1]
+    # drop the factor union's tag ("factors", NAME, "uniform", "low") -> factors.NAME.low
+    if len(loc) >= 3 and loc[0] == "factors" and loc[2] in DISTRIBUTIONS:
+        del loc[2]
+    key = ".".join(loc) or "<top level>"
+    kind = err["type"]
+    if kind == "missing":
+        return InputError(source, key, "a value (required key)", "nothing (missing)")
+    if kind == "extra_forbidden":
+        return InputError(source, key, "one of the documented keys (docs/campaigns.md)",
+                          "an unknown key")
+    if kind == "union_tag_invalid" or kind == "union_tag_not_found":
+        return InputError(source, f"{key}.distribution", "one of " + ", ".join(DISTRIBUTIONS),
+                          short_repr(err.get("input", {}).get("distribution")
+                                     if isinstance(err.get("input"), dict) else err.get("input")))
+    expected = err["msg"].removeprefix("Value error, ").removeprefix("Input should be ")
+    return InputError(source, key, expected, short_repr(err.get("input")))
+
+
+def load_campaign(path: str | Path) -> tuple[CampaignSpec, Path]:
+    """Read and validate a campaign file: the spec and the folder relative paths refer to."""
+    path = Path(path)
+    if not path.exists():
+        from .shipped import shipped_campaigns, shipped_path
+        if str(path) in shipped_campaigns():
+            path = shipped_path(str(path))
+        else:
+            raise InputError(str(path), "<file>", "an existing campaign TOML file or a shipped "
+                             f"campaign ({', '.join(shipped_campaigns())})", "no such file")
+    raw = parse_toml(read_text_file(path), str(path))
+    return parse_campaign(raw, str(path)), path.parent

@@ -1,0 +1,204 @@
+"""``afsmc campaign summary``: failure rates and metric distributions per controller.
+
+* Failure rate: runs whose status is not ``ok`` (diverged, or tracking lost) over all runs of
+  the controller, with the 95 % Wilson score interval
+  (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), z = Phi^-1(0.975).
+* Each metric over the runs that flew to the end (status ok or tracking lost; a diverged
+  run has no metrics): median and 95th percentile with 95 % bootstrap intervals
+  (``scipy.stats.bootstrap``, BCa, 2000 resamples, seeded from the campaign's seed), and the
+  worst (largest) value, which gets no interval: the bootstrap is not consistent for a
+  sample maximum. ``steady_state_error`` is summarised by its magnitude.
+
+Files: ``summary.csv`` (one row per controller, statistic and metric: value, ci_low,
+ci_high, n), ``summary.md`` (the same as tables), ``ecdf.png`` (empirical distribution of
+IAE and RMS depth error per controller) and ``failure_map.png`` (the cases over the two
+factors most associated with failure, coloured by status).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from ..outputs import format_number
+from .chunk import METRIC_NAMES, METRICS
+from .store import CampaignStore, load
+
+CONFIDENCE = 0.95
+BOOTSTRAP_RESAMPLES = 2000
+#: Entropy added to the campaign seed for the bootstrap's generator (not a case's stream).
+BOOTSTRAP_ENTROPY = 0xB0075
+QUANTILES = (("median", 0.5), ("p95", 0.95))
+
+
+def wilson_interval(failures: int, n: int, confidence: float = CONFIDENCE) -> tuple[float,
+                                                                                     float]:
+    """The Wilson score interval of a binomial proportion ``failures / n``."""
+    if n <= 0:
+        return math.nan, math.nan
+    z = stats.norm.ppf(0.5 + confidence / 2)
+    p = failures / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,
+                      confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """A bootstrap (BCa) interval of the q-quantile of x; (v, v) for constant data, NaN
+    for fewer than 3 values."""
+    x = np.asarray(x, dtype=float)
+    if len(x) < 3:
+        return math.nan, math.nan
+    if np.ptp(x) == 0.0:
+        return float(x[0]), float(x[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = stats.bootstrap((x,), lambda s, axis: np.quantile(s, q, axis=axis),
+                              n_resamples=BOOTSTRAP_RESAMPLES, confidence_level=confidence,
+                              method="BCa", rng=rng)
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if not (math.isfinite(lo) and math.isfinite(hi)):      # BCa undefined: percentile
+        lo, hi = (float(v) for v in np.quantile(
+            np.quantile(rng.choice(x, (BOOTSTRAP_RESAMPLES, len(x))), q, axis=1),
+            [(1 - confidence) / 2, (1 + confidence) / 2]))
+    return lo, hi
+
+
+def summarize(df, controllers, seed: int) -> list[dict]:
+    """Rows of summary.csv (module docstring) from the campaign table ``df``."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), BOOTSTRAP_ENTROPY]))
+    rows = []
+    for name in controllers:
+        sub = df[df["controller"] == name]
+        n = len(sub)
+        k = int(sub["failed"].sum())
+        lo, hi = wilson_interval(k, n)
+        rows.append(dict(controller=name, statistic="failure_rate", metric="",
+                         value=k / n if n else math.nan, ci_low=lo, ci_high=hi, n=n))
+        for metric in METRIC_NAMES:
+            x = sub[metric].to_numpy(dtype=float)
+            x = x[np.isfinite(x)]
+            if metric == "steady_state_error":
+                x = np.abs(x)
+            label = "|steady_state_error|" if metric == "steady_state_error" else metric
+            for stat, q in QUANTILES:
+                v = float(np.quantile(x, q)) if len(x) else math.nan
+                lo, hi = quantile_interval(x, q, rng) if len(x) else (math.nan, math.nan)
+                rows.append(dict(controller=name, statistic=stat, metric=label, value=v,
+                                 ci_low=lo, ci_high=hi, n=len(x)))
+            rows.append(dict(controller=name, statistic="worst", metric=label,
+                             value=float(x.max()) if len(x) else math.nan, ci_low=math.nan,
+                             ci_high=math.nan, n=len(x)))
+    return rows
+
+
+def ranked_factors(df, factors) -> list[tuple[str, float, str]]:
+    """Factors by |Spearman rank correlation| with failure (pooled over controllers), or
+    with IAE when no run failed (or every run did): (name, rho, against)."""
+    failed = df["failed"].to_numpy(dtype=float)
+    against = "failure" if 0 < failed.sum() < len(failed) else "IAE"
+    y = failed if against == "failure" else df["IAE"].to_numpy(dtype=float)
+    out = []
+    for f in factors:
+        x = df[f].to_numpy(dtype=float)
+        ok = np.isfinite(x) & np.isfinite(y)
+        if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+            rho = 0.0
+        else:
+            rho = float(stats.spearmanr(x[ok], y[ok]).statistic)
+        out.append((f, rho if math.isfinite(rho) else 0.0, against))
+    return sorted(out, key=lambda r: -abs(r[1]))
+
+
+def _csv(rows) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["controller", "statistic", "metric", "value", "ci_low", "ci_high", "n"])
+    for r in rows:
+        w.writerow([r["controller"], r["statistic"], r["metric"], format_number(r["value"]),
+                    format_number(r["ci_low"]), format_number(r["ci_high"]), r["n"]])
+    return buf.getvalue()
+
+
+def _g(v) -> str:
+    return "n/a" if not math.isfinite(v) else f"{v:.4g}"
+
+
+def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
+    m = manifest
+    units = dict(METRICS)
+    lines = [f"# Campaign {m['campaign']}", "",
+             f"{m['n_cases']:,} cases x {len(m['controllers'])} controllers; design "
+             f"{m['design']}; seed {m['seed']}; base scenario `{m['base_scenario']}`; afsmc "
+             f"{m['afsmc']}.", "", "## Factors", ""]
+    if m["spec"]["factors"]:
+        lines += ["| factor | distribution |", "|---|---|"]
+        for name, f in m["spec"]["factors"].items():
+            params = ", ".join(f"{k} = {v}" for k, v in f.items() if k != "distribution")
+            lines.append(f"| `{name}` | {f['distribution']} ({params}) |")
+    else:
+        lines.append("None: the cases differ by their seed only (noise, waves).")
+    lines += ["", "## Failures", "",
+              "A failure is any status but `ok` (diverged, or tracking lost). Interval: 95 % "
+              "Wilson score.", "",
+              "| controller | runs | failed | rate | 95 % interval | statuses |",
+              "|---|---:|---:|---:|---|---|"]
+    for r in rows:
+        if r["statistic"] == "failure_rate":
+            counts = ", ".join(f"{k} {v}" for k, v in status_counts[r["controller"]].items())
+            failed = round(r["value"] * r["n"])
+            lines.append(f"| {r['controller']} | {r['n']} | {failed} | {r['value']:.2%} | "
+                         f"[{r['ci_low']:.2%}, {r['ci_high']:.2%}] | {counts} |")
+    lines += ["", "## Metrics", "",
+              "Over the runs that flew to the end (ok or tracking lost). Median and 95th "
+              f"percentile with 95 % bootstrap intervals (BCa, {BOOTSTRAP_RESAMPLES} "
+              "resamples); the worst value has no interval (the bootstrap is not consistent "
+              "for a sample maximum). Definitions: docs/campaigns.md.", ""]
+    metrics = [r["metric"] for r in rows if r["statistic"] == "median"]
+    for metric in dict.fromkeys(metrics):
+        unit = units.get(metric.strip("|"), "")
+        lines += [f"### {metric} ({unit})", "",
+                  "| controller | n | median [95 %] | p95 [95 %] | worst |",
+                  "|---|---:|---|---|---:|"]
+        by = {}
+        for r in rows:
+            if r["metric"] == metric:
+                by.setdefault(r["controller"], {})[r["statistic"]] = r
+        for c, s in by.items():
+            md, p95, w = s["median"], s["p95"], s["worst"]
+            lines.append(f"| {c} | {md['n']} | {_g(md['value'])} [{_g(md['ci_low'])}, "
+                         f"{_g(md['ci_high'])}] | {_g(p95['value'])} [{_g(p95['ci_low'])}, "
+                         f"{_g(p95['ci_high'])}] | {_g(w['value'])} |")
+        lines.append("")
+    if ranking:
+        lines += ["## Factors that matter", "",
+                  f"|Spearman rank correlation| of each factor with {ranking[0][2]}, pooled "
+                  "over controllers (the failure map plots the first two).", "",
+                  "| factor | rho |", "|---|---:|"]
+        lines += [f"| `{f}` | {rho:+.3f} |" for f, rho, _ in ranking]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_summary(store: CampaignStore) -> list[Path]:
+    """Write summary.csv, summary.md, ecdf.png and failure_map.png into the (finished)
+    campaign folder; returns their paths. Each file is written atomically."""
+    from .figures import plot_ecdf, plot_failure_map
+    m = store.manifest
+    df = load(store.folder)
+    rows = summarize(df, m["controllers"], m["seed"])
+    ranking = ranked_factors(df, m["factors"])
+    counts = {c: df[df["controller"] == c]["status"].value_counts().sort_index().to_dict()
+              for c in m["controllers"]}
+    paths = [store.write_text("summary.csv", _csv(rows)),
+             store.write_text("summary.md", _markdown(m, rows, ranking, counts) + "\n")]
+    paths.append(plot_ecdf(df, m["controllers"], store, m["campaign"]))
+    paths.append(plot_failure_map(df, m["controllers"], [f for f, _, _ in ranking[:2]],
+                                  store, m["campaign"]))
+    return paths
