@@ -185,7 +185,7 @@ def _cmd_bench(args) -> int:
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
-        if key == "controllers":
+        if key in ("controllers", "campaign"):
             continue
         print(f"{key:<36}{fmt(value)}")
     print("per controller (nonlinear_step_remedies, 60 s, side by side, best of 3):")
@@ -193,6 +193,16 @@ def _cmd_bench(args) -> int:
     for name, v in r["controllers"].items():
         print(f"  {name:<12}{v['steps_per_s']:>14,.0f}{v['cpu_steps_per_s']:>14,.0f}"
               f"{v['cpu_per_step_vs_afsmc']:>20.3f}")
+    c = r["campaign"]
+    print(f"campaign local path against the raw batch kernel (sea_state, {c['cases']} cases "
+          f"of {c['steps_per_case']} steps, side by side, best of 2):")
+    print(f"  {'':<30}{'ctrl':>5}{'kernel scen-steps/s':>21}{'campaign':>12}"
+          f"{'vs kernel':>11}{'CPU vs kernel':>15}")
+    for name, v in c.items():
+        if isinstance(v, dict):
+            print(f"  {name:<30}{v['controllers']:>5}{v['kernel_scenario_steps_per_s']:>21,.0f}"
+                  f"{v['scenario_steps_per_s']:>12,.0f}{v['vs_kernel']:>11.3f}"
+                  f"{v['cpu_vs_kernel']:>15.3f}")
     return EXIT_OK
 
 

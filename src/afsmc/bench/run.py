@@ -138,6 +138,77 @@ def run_all(scenarios: int = 10_000) -> dict:
         "speedup_vs_skfuzzy": (a / c) if c else None,
         "cores": cores,
         "controllers": per_controller(),
+        "campaign": campaign(),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
     }
+
+
+def _campaign_plan(cases: int, controllers=None, sensor_factor: bool = True,
+                   feasibility: bool = True):
+    """The shipped sea_state campaign with ``cases`` cases in chunks of 50 (its controllers
+    unless given), without its sensor-noise factor unless ``sensor_factor`` (with it, every
+    case is a kernel call of its own: its sensors differ)."""
+    from ..campaign import make_plan
+    from ..campaign.spec import load_campaign
+    spec, folder = load_campaign("sea_state")
+    factors = {k: f for k, f in spec.factors.items() if sensor_factor or
+               not k.startswith("sensors.")}
+    spec = spec.model_copy(update={"controllers": list(controllers or spec.controllers),
+                                   "cases": cases, "chunk_size": 50, "factors": factors,
+                                   "feasibility": feasibility})
+    return make_plan(spec, folder, "sea_state (bench)")
+
+
+#: The campaign variants of (f): (controllers or None for all of sea_state's, sensor factor,
+#: feasibility trims).
+CAMPAIGN_VARIANTS = {
+    "sea_state": (None, True, True),
+    "sea_state_no_sensor_factor": (None, False, True),
+    "afsmc_alone": (["afsmc"], False, True),
+    "afsmc_alone_no_feasibility": (["afsmc"], False, False),
+}
+
+
+def campaign(cases: int = 100, rounds: int = 2) -> dict:
+    """(f) The campaign's local path against the raw batch kernel on the same cases, side by
+    side (``rounds`` alternating passes, best of each), in scenario-steps/s of wall and CPU
+    time. The kernel: one ``simulate`` of all cases per controller on all cores, inputs built
+    beforehand. A campaign: every chunk (case scenarios, feasibility trims, designs, kernel
+    calls, Parquet files) into a temporary folder, no summary; variants CAMPAIGN_VARIANTS,
+    each against the kernel time of its own controllers."""
+    import tempfile
+
+    from ..campaign import run_campaign
+    from ..campaign.chunk import design_for, simulate_group
+    base = _campaign_plan(cases, sensor_factor=False)
+    scenarios = [base.case_scenario(i) for i in range(cases)]
+    names = list(base.spec.controllers)
+    ctrls = {n: design_for(scenarios[0], n, base.fingerprint()) for n in names}
+    steps_per_case = scenarios[0].n_steps
+    plans = {k: _campaign_plan(cases, c, s, f) for k, (c, s, f) in CAMPAIGN_VARIANTS.items()}
+    kernel = {n: (math.inf, math.inf) for n in names}
+    best = {k: (math.inf, math.inf) for k in plans}
+    with tempfile.TemporaryDirectory() as tmp:
+        run_campaign(_campaign_plan(2), f"{tmp}/warm", progress=False, summary=False)
+        for r in range(rounds):
+            for n, c in ctrls.items():
+                w0, c0 = time.perf_counter(), time.process_time()
+                simulate_group(scenarios, c)
+                kernel[n] = (min(kernel[n][0], time.perf_counter() - w0),
+                             min(kernel[n][1], time.process_time() - c0))
+            for k, plan in plans.items():
+                w0, c0 = time.perf_counter(), time.process_time()
+                run_campaign(plan, f"{tmp}/{k}-{r}", progress=False, summary=False)
+                best[k] = (min(best[k][0], time.perf_counter() - w0),
+                           min(best[k][1], time.process_time() - c0))
+    out: dict = {"cases": cases, "steps_per_case": steps_per_case, "controllers": names}
+    for k, (wall, cpu) in best.items():
+        used = CAMPAIGN_VARIANTS[k][0] or names
+        k_wall = sum(kernel[n][0] for n in used)
+        k_cpu = sum(kernel[n][1] for n in used)
+        steps = cases * steps_per_case * len(used)
+        out[k] = {"controllers": len(used), "kernel_scenario_steps_per_s": steps / k_wall,
+                  "scenario_steps_per_s": steps / wall, "vs_kernel": k_wall / wall,
+                  "cpu_vs_kernel": k_cpu / cpu}
+    return out

@@ -1,9 +1,9 @@
 """The sampler: one chunk of cases x controllers through the compiled batch kernel -> a table.
 
 A chunk's cases are grouped by what one kernel call must share (plant kind and speed, fins,
-sensors, mission, duration, step, window, limits and the controller); what differs per case
-inside a group (coefficients, disturbance and waves, initial state, the paper's uncertainty,
-the seed) rides in the plant batch. Each scenario of a batch is computed on its own from its
+mission, duration, step, window, limits and the controller); what differs per case inside a
+group (coefficients, disturbance and waves, sensors, initial state, the paper's uncertainty,
+the seed) rides in the batch. Each scenario of a batch is computed on its own from its
 own inputs, so a case's numbers do not depend on its group, chunk, thread or process: the
 same function serves the local executor and Dask workers.
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import threading
+from dataclasses import dataclass
 from concurrent.futures import ThreadPoolExecutor
 from typing import Sequence
 
@@ -37,9 +38,9 @@ METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
            ("E_u", "rad^2"), ("E_s", "(s)^2"))
 METRIC_NAMES = tuple(m for m, _ in METRICS)
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
-_PER_SCENARIO = {"uncertainty", "disturbance", "seed", "name", "description"}
+_PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
 #: Scenario keys the controller design never reads.
-_NOT_DESIGN = _PER_SCENARIO | {"sensors", "mission", "tracking", "window", "duration",
+_NOT_DESIGN = _PER_SCENARIO | {"mission", "tracking", "window", "duration",
                                "log_every", "dt", "max_pitch_deg"}
 
 
@@ -122,12 +123,36 @@ def _slices(n: int, parts: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-def run_chunk(plan: CampaignPlan, chunk: int, workers: int = 1,
-              stop: np.ndarray | None = None) -> pa.Table:
-    """Run chunk ``chunk`` of ``plan``: every case of it under every controller, on
-    ``workers`` threads; returns its table (rows by case, then controller in the file's
-    order). Raises :class:`Interrupted` if ``stop[0]`` was raised meanwhile."""
-    stop = np.zeros(1, dtype=np.int64) if stop is None else stop
+def simulate_group(scenarios, controller, workers: int | None = None,
+                   stop: np.ndarray | None = None):
+    """One kernel call for scenarios that share a :func:`group_key`: metrics only, each with
+    its own parameters, disturbance, uncertainty, initial state and seed."""
+    head = scenarios[0]
+    return simulate(head.plant(), controller, np.array([s.initial_state() for s in scenarios]),
+                    0.0, [s.uncertainty() for s in scenarios],
+                    disturbance=[s.disturbance() for s in scenarios],
+                    sensors=[s.sensors() for s in scenarios],
+                    params=[s.vehicle() for s in scenarios],
+                    seeds=[s.spec.seed for s in scenarios], log=False, workers=workers,
+                    stop=stop, **head.run_options())
+
+
+@dataclass(frozen=True)
+class PreparedChunk:
+    """A chunk ready to fly: its cases' scenarios, feasibility, and the kernel calls to make
+    (``work``: (members, controller name, controller) per call)."""
+
+    chunk: int
+    cases: list
+    scenarios: list
+    feasible: list
+    notes: list
+    work: list
+
+
+def prepare_chunk(plan: CampaignPlan, chunk: int) -> PreparedChunk:
+    """Everything of chunk ``chunk`` before its kernel calls: the case scenarios, their
+    feasibility trims (``plan.spec.feasibility``), the groups and their designs."""
     fingerprint = plan.fingerprint()
     cases = list(plan.chunk_cases(chunk))
     scenarios = [plan.case_scenario(i) for i in cases]
@@ -143,40 +168,52 @@ def run_chunk(plan: CampaignPlan, chunk: int, workers: int = 1,
     groups: dict[str, list[int]] = {}
     for k, sc in enumerate(scenarios):
         groups.setdefault(group_key(sc), []).append(k)
-    results: dict[tuple[int, str], tuple] = {}
-    work = []
-    for members in groups.values():
-        head = scenarios[members[0]]
-        for name in plan.spec.controllers:
-            ctrl = design_for(head, name, fingerprint)
-            for lo, hi in _slices(len(members), workers):
-                work.append((members[lo:hi], name, ctrl))
+    work = [(members, name, design_for(scenarios[members[0]], name, fingerprint))
+            for members in groups.values() for name in plan.spec.controllers]
+    return PreparedChunk(chunk, cases, scenarios, feasible, notes, work)
+
+
+def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
+              stop: np.ndarray | None = None) -> pa.Table:
+    """The kernel calls of a prepared chunk on ``workers`` threads (each group split into
+    ``workers`` slices), then its table. Raises :class:`Interrupted` if ``stop[0]`` was
+    raised meanwhile."""
+    stop = np.zeros(1, dtype=np.int64) if stop is None else stop
+    scenarios = prepared.scenarios
+    work = [(members[lo:hi], name, ctrl) for members, name, ctrl in prepared.work
+            for lo, hi in _slices(len(members), workers)]
 
     def fly(item):
         members, name, ctrl = item
         if stop[0] != 0:
             return item, None
-        scs = [scenarios[k] for k in members]
-        head = scs[0]
-        res = simulate(head.plant(), ctrl, np.array([s.initial_state() for s in scs]), 0.0,
-                       [s.uncertainty() for s in scs],
-                       disturbance=[s.disturbance() for s in scs],
-                       params=[s.vehicle() for s in scs], seeds=[s.spec.seed for s in scs],
-                       log=False, workers=1, stop=stop, **head.run_options())
-        return item, res
+        return item, simulate_group([scenarios[k] for k in members], ctrl, 1, stop)
 
-    if workers <= 1 or len(work) == 1:
-        done = [fly(item) for item in work]
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            done = list(pool.map(fly, work))
+    pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 and len(work) > 1 else None
+    try:
+        done = list(pool.map(fly, work)) if pool else [fly(item) for item in work]
+    except BaseException:
+        stop[0] = 1               # Ctrl-C: the other threads' runs end within milliseconds
+        raise
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    results: dict[tuple[int, str], tuple] = {}
     for (members, name, _), res in done:
         if res is None or any(s is RunStatus.INTERRUPTED for s in res.status):
-            raise Interrupted(f"chunk {chunk} was stopped")
+            raise Interrupted(f"chunk {prepared.chunk} was stopped")
         step_mission = scenarios[members[0]].spec.mission.type == "constant"
         for j, k in enumerate(members):
             results[(k, name)] = (res, j, step_mission)
-    return _table(plan, cases, scenarios, feasible, notes, results)
+    return _table(plan, prepared.cases, scenarios, prepared.feasible, prepared.notes, results)
+
+
+def run_chunk(plan: CampaignPlan, chunk: int, workers: int = 1,
+              stop: np.ndarray | None = None) -> pa.Table:
+    """Run chunk ``chunk`` of ``plan``: every case of it under every controller, on
+    ``workers`` threads; returns its table (rows by case, then controller in the file's
+    order). Raises :class:`Interrupted` if ``stop[0]`` was raised meanwhile."""
+    return fly_chunk(plan, prepare_chunk(plan, chunk), workers, stop)
 
 
 def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> pa.Table:

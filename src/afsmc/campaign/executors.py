@@ -7,20 +7,22 @@ as chunks finish, in any order.
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Iterator, Sequence
 
 import numpy as np
 
 from .. import __version__
 from ..errors import InputError
-from .chunk import run_chunk
+from .chunk import fly_chunk, prepare_chunk, run_chunk
 from .plan import CampaignPlan
 
 
 class LocalExecutor:
     """Chunks one after another in this process, each on ``workers`` threads (default: all
-    cores) through the compiled batch kernel. Ctrl-C stops the chunk in flight within a few
-    milliseconds (it is discarded) and propagates."""
+    cores) through the compiled batch kernel; while a chunk flies, a helper thread prepares
+    the next (its scenarios, trims and designs), so the cores do not wait for it. Ctrl-C
+    stops the chunk in flight within a few milliseconds (it is discarded) and propagates."""
 
     def __init__(self, workers: int | None = None):
         if workers is not None and not (isinstance(workers, int) and workers >= 1):
@@ -32,8 +34,20 @@ class LocalExecutor:
 
     def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
         stop = np.zeros(1, dtype=np.int64)
-        for c in chunks:
-            yield c, run_chunk(plan, c, workers=self.workers, stop=stop)
+        chunks = list(chunks)
+        with ThreadPoolExecutor(max_workers=1) as helper:
+            ahead = helper.submit(prepare_chunk, plan, chunks[0]) if chunks else None
+            for j, c in enumerate(chunks):
+                prepared = ahead.result()
+                ahead = helper.submit(prepare_chunk, plan, chunks[j + 1]) \
+                    if j + 1 < len(chunks) else None
+                try:
+                    table = fly_chunk(plan, prepared, self.workers, stop)
+                except BaseException:
+                    if ahead is not None:
+                        ahead.cancel()
+                    raise
+                yield c, table
 
 
 def _dask_chunk(plan: CampaignPlan, chunk: int):

@@ -24,11 +24,11 @@ class CampaignOutcome:
 
 
 def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = False,
-                 progress: bool = True,
+                 progress: bool = True, summary: bool = True,
                  after_chunk: Callable[[int], None] | None = None) -> CampaignOutcome:
     """Run every missing chunk of ``plan`` into the folder ``out`` (created, or resumed when
     it holds this campaign) with ``executor`` (default :class:`LocalExecutor`), then write
-    the summary. ``after_chunk(c)`` is called after chunk c's file is in place (for
+    the summary (unless not ``summary``). ``after_chunk(c)`` is called after chunk c's file is in place (for
     tests). Ctrl-C (KeyboardInterrupt) leaves every finished chunk in place."""
     from tqdm import tqdm
 
@@ -49,7 +49,7 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
                 after_chunk(c)
     finally:
         bar.close()
-    files = write_summary(store)
+    files = write_summary(store) if summary else []
     return CampaignOutcome(computed, len(done_before), plan.n_chunks, store.folder,
                            tuple(files))
 

@@ -144,12 +144,12 @@ def _differs(old: dict, new: dict) -> str | None:
 
 def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[CampaignStore,
                                                                               bool]:
-    """Create, resume or (``overwrite``) replace the campaign folder ``out``; returns the
-    store and whether it resumed. Refuses another campaign's folder, or any other non-empty
+    """Create, resume or (``overwrite``: always) replace the campaign folder ``out``; returns
+    the store and whether it resumed. Refuses another campaign's folder, or any other non-empty
     folder, with a message (InputError)."""
     new = manifest_for(plan)
     target = check_target(Path(out), COMMAND, overwrite)
-    if (target / MANIFEST).exists():
+    if (target / MANIFEST).exists() and not overwrite:
         try:
             old = read_manifest(target)
         except InputError:
@@ -159,10 +159,9 @@ def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[
             store = CampaignStore(target, old)
             _remove_temporaries(store)
             return store, True
-        if not overwrite:
-            raise InputError(f"--out {out}", "", "a new folder, or the output of this same "
-                             "campaign to resume it (or --overwrite to replace it and all it "
-                             "holds)", f"another campaign's output: {why}")
+        raise InputError(f"--out {out}", "", "a new folder, or the output of this same "
+                         "campaign to resume it (or --overwrite to replace it and all it "
+                         "holds)", f"another campaign's output: {why}")
     if overwrite and target.exists():
         shutil.rmtree(target)
     (target / CHUNKS).mkdir(parents=True, exist_ok=True)

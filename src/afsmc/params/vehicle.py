@@ -7,6 +7,8 @@ what was expected and what was found.
 """
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -114,6 +116,13 @@ def available_parameter_sets() -> list[str]:
 def load_vehicle_params(name_or_path: str | Path) -> VehicleParams:
     """Load a shipped parameter set by name (``"chen2019"``) or a TOML file by path."""
     text, source = _read(name_or_path)
+    return _parsed(text, source)
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str, source: str) -> VehicleParams:
+    """The checked set of a file's text (cached by content: a campaign reads the same file for
+    every case; VehicleParams is frozen, so sharing it is safe)."""
     return _from_raw(parse_toml(text, source), source)
 
 

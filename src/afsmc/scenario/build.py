@@ -287,7 +287,8 @@ class Scenario:
         controller = controller if controller is not None else self.controller()
         return simulate(self.plant(), controller, self.initial_state(), 0.0,
                         self.uncertainty(), disturbance=self.disturbance(),
-                        seeds=[self.spec.seed], log=log, **self.run_options())
+                        sensors=self.sensors(), seeds=[self.spec.seed], log=log,
+                        **self.run_options())
 
     def initial_state(self) -> np.ndarray:
         """[w, q, theta, z] at t = 0."""
@@ -299,11 +300,11 @@ class Scenario:
 
     def run_options(self) -> dict:
         """The keyword arguments of :func:`afsmc.sim.simulate` that a batch of runs must share
-        (everything but the plant's parameters, disturbance, uncertainty, initial state, seed
-        and the controller): fins, sensors, mission, duration, steps, log spacing, window,
+        (everything but the plant's parameters, disturbance, uncertainty, sensors, initial
+        state, seed and the controller): fins, mission, duration, steps, log spacing, window,
         limits."""
         s = self.spec
-        return dict(fins=self.fins(), sensors=self.sensors(), mission=self.mission(),
+        return dict(fins=self.fins(), mission=self.mission(),
                     t_end=s.duration, dt=s.dt, log_every=s.log_every,
                     window=s.window if s.window is not None else (0.0, None),
                     max_pitch_deg=s.max_pitch_deg, tracking_error=s.tracking.error,

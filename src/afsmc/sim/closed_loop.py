@@ -106,7 +106,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
         if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
             status, t_div = STATUS_INTERRUPTED, t
             break
-        measure(x, k, seed, sensors, meas)
+        measure(x, k, seed, sensors, i, meas)
         z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
         th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
         if k % ratio == 0:

@@ -23,10 +23,12 @@ CHANNELS = ("w", "q", "theta", "z")
 
 
 class SensorArrays(NamedTuple):
-    sigma: np.ndarray          # (4,)
-    bias: np.ndarray           # (4,)
-    period_steps: np.ndarray   # (4,) int64
-    perfect: bool              # no noise, no bias, every step: y = x
+    """The sensors of n scenarios, row i for scenario i (:func:`sensor_batch`)."""
+
+    sigma: np.ndarray          # (n, 4)
+    bias: np.ndarray           # (n, 4)
+    period_steps: np.ndarray   # (n, 4) int64
+    perfect: bool              # every scenario: no noise, no bias, every step: y = x
 
 
 @dataclass(frozen=True)
@@ -57,12 +59,20 @@ class Sensors:
     z: Sensor = field(default_factory=Sensor)
 
     def arrays(self, dt: float) -> SensorArrays:
-        chans = [self.w, self.q, self.theta, self.z]
-        period = [_period_steps(s.rate_hz, dt) for s in chans]
-        sigma = np.array([s.noise_std for s in chans], dtype=float)
-        bias = np.array([s.bias for s in chans], dtype=float)
-        perfect = not np.any(sigma) and not np.any(bias) and all(p == 1 for p in period)
-        return SensorArrays(sigma, bias, np.array(period, dtype=np.int64), perfect)
+        """These sensors as a batch of one scenario."""
+        return sensor_batch([self], dt)
+
+
+def sensor_batch(sensors, dt: float) -> SensorArrays:
+    """The sensors of n scenarios (a sequence of :class:`Sensors`) at integration step dt."""
+    chans = [[s.w, s.q, s.theta, s.z] for s in sensors]
+    n = len(chans)
+    period = np.array([[_period_steps(c.rate_hz, dt) for c in row] for row in chans],
+                      dtype=np.int64).reshape(n, 4)
+    sigma = np.array([[c.noise_std for c in row] for row in chans], dtype=float).reshape(n, 4)
+    bias = np.array([[c.bias for c in row] for row in chans], dtype=float).reshape(n, 4)
+    perfect = not np.any(sigma) and not np.any(bias) and bool(np.all(period == 1))
+    return SensorArrays(sigma, bias, period, perfect)
 
 
 def _period_steps(rate_hz: float, dt: float) -> int:
@@ -94,15 +104,17 @@ def standard_normal(seed, channel, index):
 
 
 @njit(inline="always")
-def measure(x, k, seed, sensors, meas):
-    """Update the held measurements ``meas`` (4,) at integration step k."""
+def measure(x, k, seed, sensors, i, meas):
+    """Update the held measurements ``meas`` (4,) of scenario i at integration step k."""
     if sensors.perfect:
         for c in range(4):
             meas[c] = x[c]
         return
     for c in range(4):
-        if k % sensors.period_steps[c] == 0:
+        period = sensors.period_steps[i, c]
+        if k % period == 0:
             noise = 0.0
-            if sensors.sigma[c] > 0.0:
-                noise = sensors.sigma[c] * standard_normal(seed, c, k // sensors.period_steps[c])
-            meas[c] = x[c] + sensors.bias[c] + noise
+            sigma = sensors.sigma[i, c]
+            if sigma > 0.0:
+                noise = sigma * standard_normal(seed, c, k // period)
+            meas[c] = x[c] + sensors.bias[i, c] + noise

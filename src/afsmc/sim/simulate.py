@@ -20,7 +20,7 @@ from .actuator import Fins
 from .missions import Mission
 from .online_metrics import METRIC_NAMES
 from .plant import N_STATE, PlantKind, plant_batch
-from .sensors import Sensors
+from .sensors import Sensors, sensor_batch
 
 
 class RunStatus(str, enum.Enum):
@@ -219,7 +219,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              z_ref=0.0, uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, *,
              disturbance: Disturbance | Sequence[Disturbance] | None = None,
              params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
-             sensors: Sensors | None = None, mission: Mission | None = None,
+             sensors: Sensors | Sequence[Sensors] | None = None,
+             mission: Mission | None = None,
              rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
              t_end: float = 50.0, dt: float = 1e-3,
              log: bool = True, log_every: int = 1,
@@ -238,7 +239,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     disturbance : Disturbance or n of them: loads, vertical current, waves
     params : n VehicleParams, per-scenario coefficients (parametric uncertainty); default: the
              model's
-    fins, sensors, mission : actuator, measurement and reference (defaults: ideal, perfect, 0)
+    fins, mission : actuator and reference (defaults: ideal, constant 0)
+    sensors : Sensors or n of them (default: perfect)
     seeds : n integers, one per scenario: every random draw of scenario i (sensor noise, wave
             phases) comes from seeds[i] alone, so a scenario re-run alone with its seed gives
             the same numbers whatever the batch, its order or the number of workers
@@ -285,7 +287,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     uncs = _per_scenario(uncertainty, n, no_uncertainty(), Uncertainty, "uncertainty")
     dists = _per_scenario(disturbance, n, Disturbance(), Disturbance, "disturbance")
     prm = _per_scenario(params, n, model.params, VehicleParams, "params")
-    fins, sensors = fins or Fins(), sensors or Sensors()
+    sens_list = _per_scenario(sensors, n, Sensors(), Sensors, "sensors")
+    fins = fins or Fins()
     mission = mission or Mission.constant(0.0)
     for key, val in (("t_end", t_end), ("dt", dt), ("bound", bound),
                      ("max_pitch_deg", max_pitch_deg), ("tracking_error", tracking_error),
@@ -310,7 +313,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     n_steps = int(round(t_end / dt))
     if log:
         check_log_memory(n, n_steps, log_every)
-    sens = sensors.arrays(dt)
+    sens = sensor_batch(sens_list, dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
     seed_arr = scenario_seeds(seeds, rng, n, noisy)
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
