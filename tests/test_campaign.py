@@ -407,6 +407,19 @@ def test_bootstrap_interval_of_a_median_against_scipy_and_theory():
     assert quantile_interval(np.ones(10), 0.5, np.random.default_rng(0)) == (1.0, 1.0)
 
 
+def test_bootstrap_of_a_large_sample_is_the_percentile_method_in_bounded_batches():
+    """Beyond BCA_MAX values BCa's O(n^2) jackknife is avoided: the percentile interval, equal
+    to scipy's with the same generator (a 100,000-case campaign needs this)."""
+    from afsmc.campaign.summary import BCA_MAX
+    x = np.random.default_rng(5).exponential(size=BCA_MAX + 1000)
+    lo, hi = quantile_interval(x, 0.95, np.random.default_rng(2))
+    ref = stats.bootstrap((x,), lambda s, axis: np.quantile(s, 0.95, axis=axis),
+                          n_resamples=2000, method="percentile", rng=np.random.default_rng(2))
+    assert (lo, hi) == pytest.approx((ref.confidence_interval.low, ref.confidence_interval.high),
+                                     rel=1e-12)
+    assert lo < -math.log(0.05) < hi          # the exponential's 95th percentile, ln 20
+
+
 def test_summary_files(reference):
     path, df = reference
     out = path.parent / "out"

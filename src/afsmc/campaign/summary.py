@@ -5,7 +5,8 @@
   (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), z = Phi^-1(0.975).
 * Each metric over the runs that flew to the end (status ok or tracking lost; a diverged
   run has no metrics): median and 95th percentile with 95 % bootstrap intervals
-  (``scipy.stats.bootstrap``, BCa, 2000 resamples, seeded from the campaign's seed), and the
+  (``scipy.stats.bootstrap``, BCa up to 5,000 runs and percentile beyond, 2000 resamples,
+  seeded from the campaign's seed), and the
   worst (largest) value, which gets no interval: the bootstrap is not consistent for a
   sample maximum. ``steady_state_error`` is summarised by its magnitude.
 
@@ -34,6 +35,11 @@ BOOTSTRAP_RESAMPLES = 2000
 #: Entropy added to the campaign seed for the bootstrap's generator (not a case's stream).
 BOOTSTRAP_ENTROPY = 0xB0075
 QUANTILES = (("median", 0.5), ("p95", 0.95))
+#: Largest sample bootstrapped with BCa; its jackknife is O(n^2) in time and memory, so larger
+#: samples get the percentile method.
+BCA_MAX = 5000
+#: Values one vectorised bootstrap call may hold (resamples x n): bounds its memory (~40 MB a copy).
+BOOTSTRAP_BATCH_VALUES = 5_000_000
 
 
 def wilson_interval(failures: int, n: int, confidence: float = CONFIDENCE) -> tuple[float,
@@ -50,8 +56,8 @@ def wilson_interval(failures: int, n: int, confidence: float = CONFIDENCE) -> tu
 
 def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,
                       confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """A bootstrap (BCa) interval of the q-quantile of x; (v, v) for constant data, NaN
-    for fewer than 3 values."""
+    """A bootstrap interval of the q-quantile of x: BCa up to BCA_MAX values, percentile
+    beyond; (v, v) for constant data, NaN for fewer than 3 values."""
     x = np.asarray(x, dtype=float)
     if len(x) < 3:
         return math.nan, math.nan
@@ -61,12 +67,15 @@ def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,
         warnings.simplefilter("ignore")
         res = stats.bootstrap((x,), lambda s, axis: np.quantile(s, q, axis=axis),
                               n_resamples=BOOTSTRAP_RESAMPLES, confidence_level=confidence,
-                              method="BCa", rng=rng)
+                              method="BCa" if len(x) <= BCA_MAX else "percentile",
+                              batch=max(1, BOOTSTRAP_BATCH_VALUES // len(x)), rng=rng)
     lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
     if not (math.isfinite(lo) and math.isfinite(hi)):      # BCa undefined: percentile
-        lo, hi = (float(v) for v in np.quantile(
-            np.quantile(rng.choice(x, (BOOTSTRAP_RESAMPLES, len(x))), q, axis=1),
-            [(1 - confidence) / 2, (1 + confidence) / 2]))
+        res = stats.bootstrap((x,), lambda s, axis: np.quantile(s, q, axis=axis),
+                              n_resamples=BOOTSTRAP_RESAMPLES, confidence_level=confidence,
+                              method="percentile",
+                              batch=max(1, BOOTSTRAP_BATCH_VALUES // len(x)), rng=rng)
+        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
     return lo, hi
 
 
@@ -157,8 +166,8 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
                          f"[{r['ci_low']:.2%}, {r['ci_high']:.2%}] | {counts} |")
     lines += ["", "## Metrics", "",
               "Over the runs that flew to the end (ok or tracking lost). Median and 95th "
-              f"percentile with 95 % bootstrap intervals (BCa, {BOOTSTRAP_RESAMPLES} "
-              "resamples); the worst value has no interval (the bootstrap is not consistent "
+              f"percentile with 95 % bootstrap intervals ({BOOTSTRAP_RESAMPLES} resamples; BCa "
+              f"up to {BCA_MAX:,} runs, percentile beyond); the worst value has no interval (the bootstrap is not consistent "
               "for a sample maximum). Definitions: docs/campaigns.md.", ""]
     metrics = [r["metric"] for r in rows if r["statistic"] == "median"]
     for metric in dict.fromkeys(metrics):
