@@ -43,10 +43,7 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class Uniform(_Strict):
-    """Uniform on [low, high]."""
-
-    distribution: Literal["uniform"]
+class _Interval(_Strict):
     low: Number
     high: Number
 
@@ -57,7 +54,13 @@ class Uniform(_Strict):
         return self
 
 
-class LogUniform(Uniform):
+class Uniform(_Interval):
+    """Uniform on [low, high]."""
+
+    distribution: Literal["uniform"]
+
+
+class LogUniform(_Interval):
     """log(x) uniform on [log low, log high], 0 < low < high."""
 
     distribution: Literal["log_uniform"]
@@ -72,18 +75,12 @@ class Normal(_Strict):
     std: Positive
 
 
-class TruncatedNormal(Normal):
+class TruncatedNormal(_Interval):
     """Normal(mean, std) conditioned on [low, high]."""
 
     distribution: Literal["truncated_normal"]
-    low: Number
-    high: Number
-
-    @model_validator(mode="after")
-    def _order(self):
-        if not self.low < self.high:
-            raise ValueError(f"low < high (found low = {self.low}, high = {self.high})")
-        return self
+    mean: Number
+    std: Positive
 
 
 class Choice(_Strict):
