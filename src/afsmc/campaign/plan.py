@@ -262,6 +262,8 @@ def _check_factors(plan: CampaignPlan) -> None:
                                      f"'{plan.base_source}' (docs/scenarios.md)",
                                      "a key the scenario does not have") from None
                 at = "" if exc.key == name else f" (then {exc.key}: {exc.found})"
+                hint = " (an integer key: use a choice or grid of integers)" \
+                    if "integer" in exc.expected and isinstance(value, float) else ""
                 raise InputError(plan.source, key, f"values the scenario accepts: "
-                                 f"{exc.expected}", f"{value!r}, the {label} value the "
+                                 f"{exc.expected}{hint}", f"{value!r}, the {label} value the "
                                  f"cases take{at}") from None

@@ -194,7 +194,8 @@ def load(folder, *, as_: str = "pandas", allow_partial: bool = False):
     done = sorted(store.done())
     total = store.manifest["n_chunks"]
     if len(done) < total and not allow_partial:
-        raise InputError(str(folder), "", "a finished campaign (or allow_partial=True)",
+        raise InputError(str(folder), "", "a finished campaign (in Python, load(DIR, "
+                         "allow_partial=True) reads the finished chunks)",
                          f"{len(done)} of {total} chunks done; run the same 'afsmc campaign "
                          "run' again to finish it")
     if not done:
