@@ -59,10 +59,11 @@ def cmd_run(args) -> int:
     if outcome.resumed:
         print(f"resumed: {outcome.resumed} chunk(s) were done, {outcome.computed} computed now")
     print(_failure_table(outcome.folder))
+    out = Path(args.out)
     print("wrote:")
-    print(f"  {outcome.folder / 'chunks'} ({outcome.total} Parquet files)")
+    print(f"  {out / 'chunks'} ({outcome.total} Parquet files)")
     for p in outcome.summary_files:
-        print(f"  {p}")
+        print(f"  {out / p.name}")
     return EXIT_OK
 
 
@@ -99,7 +100,7 @@ def cmd_summary(args) -> int:
     print(_failure_table(Path(args.folder)))
     print("wrote:")
     for p in paths:
-        print(f"  {p}")
+        print(f"  {Path(args.folder) / p.name}")
     return EXIT_OK
 
 

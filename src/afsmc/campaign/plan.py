@@ -259,7 +259,7 @@ def _check_factors(plan: CampaignPlan) -> None:
             except InputError as exc:
                 if exc.key == name and "unknown key" in exc.found:
                     raise InputError(plan.source, key, "a numeric key of scenario "
-                                     f"'{plan.base_source}' (docs/scenarios.md)",
+                                     f"'{spec.scenario}' (docs/scenarios.md)",
                                      "a key the scenario does not have") from None
                 at = "" if exc.key == name else f" (then {exc.key}: {exc.found})"
                 hint = " (an integer key: use a choice or grid of integers)" \

@@ -144,7 +144,7 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
     units = dict(METRICS)
     lines = [f"# Campaign {m['campaign']}", "",
              f"{m['n_cases']:,} cases x {len(m['controllers'])} controllers; design "
-             f"{m['design']}; seed {m['seed']}; base scenario `{m['base_scenario']}`; afsmc "
+             f"{m['design']}; seed {m['seed']}; base scenario `{m['spec']['scenario']}`; afsmc "
              f"{m['afsmc']}.", "", "## Factors", ""]
     if m["spec"]["factors"]:
         lines += ["| factor | distribution |", "|---|---|"]
