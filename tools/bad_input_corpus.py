@@ -693,7 +693,8 @@ add(id="cli.help", kind="cli", args=["--help"], expect="OK", check="help",
     desc="afsmc --help")
 add(id="cli.version", kind="cli", args=["--version"], expect="OK", check="plain_ok",
     desc="afsmc --version")
-for sub in ("paper", "design", "simulate", "compare", "envelope", "bench", "scenarios"):
+for sub in ("paper", "design", "simulate", "compare", "envelope", "bench", "scenarios",
+            "campaign"):
     add(id=f"cli.help.{sub}", kind="cli", args=[sub, "--help"], expect="OK", check="help",
         desc=f"afsmc {sub} --help (has a description?)")
 add(id="cli.scenarios", kind="cli", args=["scenarios"], expect="OK", check="plain_ok",
@@ -712,6 +713,48 @@ add(id="cli.envelope_unknown_set", kind="cli", args=["envelope", "remus9000", "-
     file="remus9000", key="<file>", desc="afsmc envelope with an unknown parameter set")
 add(id="cli.envelope_ok", kind="cli", args=["envelope", "chen2019", "--out", "out"],
     expect="OK", check="plain_ok", desc="afsmc envelope chen2019 (control)")
+# afsmc campaign (Monte Carlo campaigns issue)
+CAMPAIGN_OK = """schema_version = 1
+name = "corpus"
+scenario = "paper_case2_afsmc_uncertain"
+controllers = ["smc"]
+cases = 2
+seed = 1
+[factors."uncertainty.coefficient_pct.M_uq"]
+distribution = "uniform"
+low = -10.0
+high = 10.0
+"""
+for cid, old, new, ckey in (
+        ("unknown_key", "seed = 1", "seed = 1\ncolour = 2", "colour"),
+        ("cases_string", "cases = 2", 'cases = "2"', "cases"),
+        ("cases_zero", "cases = 2", "cases = 0", "cases"),
+        ("seed_negative", "seed = 1", "seed = -1", "seed"),
+        ("controller_unknown", '["smc"]', '["hinf"]', "controllers.0"),
+        ("factor_unknown_key", "M_uq", "M_xx", "factors.uncertainty.coefficient_pct.M_xx"),
+        ("factor_low_high", "low = -10.0\nhigh = 10.0", "low = 10.0\nhigh = -10.0",
+         "factors.uncertainty.coefficient_pct.M_uq"),
+        ("factor_out_of_range", "high = 10.0", "high = 150.0",
+         "factors.uncertainty.coefficient_pct.M_uq"),
+        ("factor_nan", "high = 10.0", "high = nan", "factors.uncertainty.coefficient_pct.M_uq.high"),
+        ("factor_distribution", '"uniform"', '"cauchy"',
+         "factors.uncertainty.coefficient_pct.M_uq.distribution"),
+        ("factor_on_seed", '"uncertainty.coefficient_pct.M_uq"', '"seed"', "factors.seed"),
+        ("factor_on_string", '"uncertainty.coefficient_pct.M_uq"', '"plant.model"',
+         "factors.plant.model"),
+        ("grid_with_cases", "seed = 1", 'seed = 1\ndesign = "grid"', "cases"),
+        ("scenario_missing", '"paper_case2_afsmc_uncertain"', '"nowhere.toml"', "scenario")):
+    add(id=f"campaign.{cid}", kind="cli", args=["campaign", "run", "campaign.toml", "--out", "out"],
+        files={"campaign.toml": CAMPAIGN_OK.replace(old, new, 1)}, file="campaign.toml", key=ckey,
+        desc=f"campaign file: {cid}", timeout=240)
+for argv, ckey in ((["--workers", "0"], "--workers"), (["--chunk-size", "-3"], "--chunk-size"),
+                   (["--scheduler", "tcp://a:1", "--local-cluster", "2"], "--scheduler")):
+    add(id=f"campaign.cli{'_'.join(argv)}", kind="cli",
+        args=["campaign", "run", "campaign.toml", "--out", "out"] + argv,
+        files={"campaign.toml": CAMPAIGN_OK}, key=ckey, desc=f"afsmc campaign run {argv}",
+        timeout=240)
+add(id="campaign.status_not_a_campaign", kind="cli", args=["campaign", "status", "."],
+    key=None, desc="afsmc campaign status on a folder that is not a campaign")
 scen("cross.design_point_trim_linear", {"plant.design_point": "trim"},
      key="plant.design_point", desc="design_point = trim with the linear plant")
 add(id="cli.bench_scenarios_abc", kind="cli", args=["bench", "--scenarios", "abc"],
