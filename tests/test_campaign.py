@@ -295,6 +295,19 @@ def test_designs_are_shared_only_where_the_design_inputs_agree(tmp_path):
     assert design_key(changed, "pid") == design_key(base, "pid")
 
 
+def test_settling_and_overshoot_only_for_a_depth_step(tmp_path, reference):
+    from afsmc.campaign.chunk import is_depth_step
+    doc = tomllib.loads(BASE)
+    assert is_depth_step(Scenario.from_dict(doc, tmp_path, "a"))
+    level = {**doc, "plant": {**doc["plant"], "initial": {"z": 10.0}}}
+    assert not is_depth_step(Scenario.from_dict(level, tmp_path, "b"))
+    yoyo = {**doc, "mission": {"type": "yoyo", "top": 5.0, "bottom": 9.0,
+                               "vertical_speed": 0.3, "cycles": 1}}
+    assert not is_depth_step(Scenario.from_dict(yoyo, tmp_path, "c"))
+    _, df = reference                      # every case steps from 6, 8 or 9 m to 10 m
+    assert df.loc[~df["status"].str.startswith("diverged"), "overshoot_pct"].notna().all()
+
+
 def test_waves_of_a_scenario_do_not_depend_on_the_rest_of_the_batch():
     from afsmc.models import Disturbance, WaveField
     from afsmc.sim import simulate

@@ -101,6 +101,13 @@ def schema(plan: CampaignPlan) -> pa.Schema:
     return pa.schema(fields)
 
 
+def is_depth_step(scenario) -> bool:
+    """A constant-depth mission away from the initial depth: one step, whose settling time and
+    overshoot the kernel's online metrics give (other missions, or no step: not applicable)."""
+    m = scenario.spec.mission
+    return m.type == "constant" and m.depth != scenario.spec.plant.initial.z
+
+
 def _metrics(res, k: int, step_mission: bool) -> dict:
     """The metric columns of scenario k of a batch result (None: not applicable; every
     metric is None for a run cut short by divergence)."""
@@ -202,9 +209,8 @@ def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
     for (members, name, _), res in done:
         if res is None or any(s is RunStatus.INTERRUPTED for s in res.status):
             raise Interrupted(f"chunk {prepared.chunk} was stopped")
-        step_mission = scenarios[members[0]].spec.mission.type == "constant"
         for j, k in enumerate(members):
-            results[(k, name)] = (res, j, step_mission)
+            results[(k, name)] = (res, j, is_depth_step(scenarios[k]))
     return _table(plan, prepared.cases, scenarios, prepared.feasible, prepared.notes, results)
 
 
