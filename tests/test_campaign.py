@@ -543,3 +543,62 @@ def test_bad_command_lines(tmp_path, capsys):
     assert "[0, 13]" in capsys.readouterr().err
     assert main(["campaign", "run", "no_such_campaign", "--out", str(tmp_path / "o")]) == 2
     assert "sea_state" in capsys.readouterr().err
+
+
+# -- found in review ---------------------------------------------------------------------------
+def test_the_order_of_the_factors_is_part_of_the_fingerprint(tmp_path):
+    a = load_plan(_campaign(tmp_path, name="a.toml"))
+    text = CAMPAIGN.format(chunk=7, design="monte_carlo", extra="")
+    first = text[text.index('[factors."disturbance.waves.Hs"]'):
+                 text.index("[factors.uncertainty")]
+    (tmp_path / "b.toml").write_text(text.replace(first, "") + "\n" + first)
+    b = load_plan(tmp_path / "b.toml")
+    assert list(a.spec.factors) != list(b.spec.factors)
+    assert a.fingerprint() != b.fingerprint()
+
+
+def test_every_case_is_checked_before_anything_runs(tmp_path, capsys):
+    (tmp_path / "base.toml").write_text(BASE)
+    f = tmp_path / "bad_campaign.toml"
+    f.write_text(GOOD + '\n[factors.duration]\ndistribution = "choice"\n'
+                 'values = [4.0, 4.005, 5.0]\n')
+    assert main(["campaign", "run", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "key 'factors'" in err and "case " in err and "duration = 4.005" in err, err
+    assert not (tmp_path / "out").exists()
+    long_name = GOOD.replace('name = "small"', f'name = "{"x" * 199}"')
+    f.write_text(long_name)
+    plan = load_plan(f)                       # the case names stay within the schema's 200
+    assert len(plan.case_scenario(13).spec.name) <= 200
+
+
+def test_overwrite_puts_the_old_folder_back_when_the_run_fails_first(tmp_path, reference,
+                                                                      capsys):
+    pytest.importorskip("distributed")
+    import shutil
+    path, _ = reference
+    old = path.parent / "out"
+    out = tmp_path / "out"
+    shutil.copytree(old, out)
+    other = _campaign(tmp_path, chunk=7)
+    assert main(["campaign", "run", str(other), "--out", str(out), "--quiet", "--overwrite",
+                 "--scheduler", "foo://nowhere"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
+    assert open_existing(out).manifest == open_existing(old).manifest
+    assert sorted(p.name for p in (out / "chunks").iterdir()) == \
+        sorted(p.name for p in (old / "chunks").iterdir())
+    assert not list(tmp_path.glob(".out.old-*"))
+
+
+def test_a_second_run_into_the_same_folder_is_refused(tmp_path):
+    from afsmc.campaign.store import open_store
+    plan = load_plan(_campaign(tmp_path))
+    first, _ = open_store(tmp_path / "out", plan)
+    try:
+        with pytest.raises(InputError, match="holds its lock"):
+            open_store(tmp_path / "out", plan)
+    finally:
+        first.release()
+    second, resumed = open_store(tmp_path / "out", plan)
+    assert resumed
+    second.release()

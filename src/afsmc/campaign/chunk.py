@@ -157,14 +157,18 @@ class PreparedChunk:
     work: list
 
 
-def prepare_chunk(plan: CampaignPlan, chunk: int) -> PreparedChunk:
+def prepare_chunk(plan: CampaignPlan, chunk: int,
+                  stop: np.ndarray | None = None) -> PreparedChunk:
     """Everything of chunk ``chunk`` before its kernel calls: the case scenarios, their
-    feasibility trims (``plan.spec.feasibility``), the groups and their designs."""
+    feasibility trims (``plan.spec.feasibility``), the groups and their designs. Raises
+    :class:`Interrupted` soon after ``stop[0]`` is raised."""
     fingerprint = plan.fingerprint()
     cases = list(plan.chunk_cases(chunk))
     scenarios = [plan.case_scenario(i) for i in cases]
     feasible, notes = [], []
     for sc in scenarios:
+        if stop is not None and stop[0] != 0:
+            raise Interrupted(f"chunk {chunk} was stopped while being prepared")
         if plan.spec.feasibility and sc.spec.plant.model == "nonlinear":
             lines = sc.feasibility_warnings()
             feasible.append(not lines)

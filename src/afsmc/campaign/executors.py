@@ -35,19 +35,18 @@ class LocalExecutor:
     def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
         stop = np.zeros(1, dtype=np.int64)
         chunks = list(chunks)
-        with ThreadPoolExecutor(max_workers=1) as helper:
-            ahead = helper.submit(prepare_chunk, plan, chunks[0]) if chunks else None
+        helper = ThreadPoolExecutor(max_workers=1)
+        try:
+            ahead = helper.submit(prepare_chunk, plan, chunks[0], stop) if chunks else None
             for j, c in enumerate(chunks):
                 prepared = ahead.result()
-                ahead = helper.submit(prepare_chunk, plan, chunks[j + 1]) \
+                ahead = helper.submit(prepare_chunk, plan, chunks[j + 1], stop) \
                     if j + 1 < len(chunks) else None
-                try:
-                    table = fly_chunk(plan, prepared, self.workers, stop)
-                except BaseException:
-                    if ahead is not None:
-                        ahead.cancel()
-                    raise
-                yield c, table
+                yield c, fly_chunk(plan, prepared, self.workers, stop)
+        finally:
+            # done, Ctrl-C or an error: the next chunk's preparation stops at its next case
+            stop[0] = 1
+            helper.shutdown(wait=False, cancel_futures=True)
 
 
 def _dask_chunk(plan: CampaignPlan, chunk: int):
@@ -94,7 +93,7 @@ class DaskExecutor:
         if self.address is not None:
             try:
                 return d.Client(self.address, timeout="20s"), None
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:
                 raise InputError("--scheduler", "", "the address of a running Dask scheduler",
                                  f"{self.address!r}: {exc}") from None
         cluster = d.LocalCluster(n_workers=self.local_workers, threads_per_worker=1,

@@ -39,6 +39,9 @@ from .spec import CampaignSpec, load_campaign
 FACTOR_STREAM = 0
 #: Values at which a factor's range is checked against the scenario schema before a run.
 _U_EDGE = 2.0**-53
+#: Campaigns up to this many cases have every case's scenario checked before anything runs
+#: (about 0.3 ms a case); larger ones check each factor at its extremes.
+FULL_CHECK_CASES = 20_000
 
 
 def case_seed_sequence(seed: int, case: int) -> np.random.SeedSequence:
@@ -189,7 +192,7 @@ class CampaignPlan:
         for name, v in self.overrides(case).items():
             set_key(raw, name, v, self.source, f"factors.{name}")
         raw["seed"] = self.seed(case)
-        raw["name"] = f"{self.spec.name}_case_{case}"
+        raw["name"] = f"{self.spec.name[:150]}_case_{case}"
         return raw
 
     def case_scenario(self, case: int) -> Scenario:
@@ -198,14 +201,23 @@ class CampaignPlan:
                                   f"{self.base_source} (case {case} of {self.source})")
 
     def fingerprint(self) -> str:
-        """sha256 of everything the results depend on: the campaign spec, the base scenario
-        document and the parameter set it names (its values)."""
+        """sha256 of everything in the files the results depend on: the campaign spec (with
+        its factors' order), the base scenario document, the parameter set it names (its
+        values) and a seabed profile's bytes."""
         base = Scenario.from_dict(self.base_raw, Path(self.base_source).parent,
                                   self.base_source)
         vehicle = base.base_vehicle()
         payload = {"campaign": self.spec.model_dump(mode="json", exclude={"chunk_size"}),
+                   "factor_order": list(self.spec.factors),   # the design's columns
                    "scenario": self.base_raw,
                    "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}
+        mission = self.base_raw.get("mission")
+        if isinstance(mission, dict) and isinstance(mission.get("profile_csv"), str):
+            try:
+                payload["profile_csv"] = hashlib.sha256(
+                    Path(mission["profile_csv"]).read_bytes()).hexdigest()
+            except OSError:
+                payload["profile_csv"] = None
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -230,7 +242,22 @@ def make_plan(spec: CampaignSpec, folder: Path, source: str) -> CampaignPlan:
     plan = CampaignPlan(spec, source, base_raw, str(path), values)
     values.setflags(write=False)
     _check_factors(plan)
+    if plan.n_cases <= FULL_CHECK_CASES:
+        _check_cases(plan)
     return plan
+
+
+def _check_cases(plan: CampaignPlan) -> None:
+    """Every case's scenario and plant parameters, before anything runs: a combination of
+    factor values the scenario refuses names the case and its values."""
+    for i in range(plan.n_cases):
+        try:
+            plan.case_scenario(i).vehicle()
+        except InputError as exc:
+            values = ", ".join(f"{k} = {v!r}" for k, v in plan.overrides(i).items())
+            raise InputError(plan.source, "factors", f"factor values every case's scenario "
+                             f"accepts: {exc.key}: {exc.expected}", f"case {i} ({values}): "
+                             f"{exc.found}") from None
 
 
 def load_plan(path: str | Path) -> CampaignPlan:

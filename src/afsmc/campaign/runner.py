@@ -35,21 +35,34 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
     from .summary import write_summary
     executor = executor or LocalExecutor()
     store, _ = open_store(Path(out), plan, overwrite)
-    done_before = store.done()
-    todo = [c for c in range(plan.n_chunks) if c not in done_before]
-    bar = tqdm(total=plan.n_cases, initial=store.cases_done(), unit="case", file=sys.stderr,
-               disable=not progress, desc=plan.spec.name, dynamic_ncols=True)
-    computed = 0
+    written = False
     try:
-        for c, table in executor.run(plan, todo):
-            store.write_chunk(c, table)
-            computed += 1
-            bar.update(len(plan.chunk_cases(c)))
-            if after_chunk is not None:
-                after_chunk(c)
+        done_before = store.done()
+        todo = [c for c in range(plan.n_chunks) if c not in done_before]
+        bar = tqdm(total=plan.n_cases, initial=store.cases_done(), unit="case",
+                   file=sys.stderr, disable=not progress, desc=plan.spec.name,
+                   dynamic_ncols=True)
+        computed = 0
+        try:
+            for c, table in executor.run(plan, todo):
+                store.write_chunk(c, table)
+                if not written:
+                    written = True
+                    store.discard_previous()     # --overwrite: the old folder goes now
+                computed += 1
+                bar.update(len(plan.chunk_cases(c)))
+                if after_chunk is not None:
+                    after_chunk(c)
+        finally:
+            bar.close()
+        store.discard_previous()
+        files = write_summary(store) if summary else []
+    except BaseException:
+        if not written:
+            store.restore_previous()             # nothing new: --out as it was
+        raise
     finally:
-        bar.close()
-    files = write_summary(store) if summary else []
+        store.release()
     return CampaignOutcome(computed, len(done_before), plan.n_chunks, store.folder,
                            tuple(files))
 

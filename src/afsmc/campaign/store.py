@@ -18,6 +18,7 @@ import json
 import os
 import platform
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,11 @@ COMMAND = "campaign run"
 MANIFEST = "manifest.json"
 CHUNKS = "chunks"
 FORMAT = 1
+#: What a chunk's rows mean (columns, statuses, metric definitions); raised whenever that
+#: changes, so that a folder begun by other code is not resumed into a mixed table.
+RESULTS_VERSION = 1
+#: Libraries whose version can change a chunk's numbers (designs, distributions, kernel).
+NUMERIC_LIBRARIES = ("numpy", "scipy", "numba")
 
 
 def chunk_name(chunk: int) -> str:
@@ -50,7 +56,8 @@ def library_versions() -> dict[str, str]:
 
 def manifest_for(plan: CampaignPlan) -> dict:
     s = plan.spec
-    return {"format": FORMAT, "afsmc": __version__, "fingerprint": plan.fingerprint(),
+    return {"format": FORMAT, "results_version": RESULTS_VERSION, "afsmc": __version__,
+            "fingerprint": plan.fingerprint(),
             "campaign": s.name, "source": plan.source, "base_scenario": plan.base_source,
             "seed": s.seed, "design": s.design, "n_cases": plan.n_cases,
             "chunk_size": plan.chunk_size, "n_chunks": plan.n_chunks,
@@ -89,10 +96,29 @@ def read_manifest(folder: Path) -> dict:
 
 @dataclass(frozen=True)
 class CampaignStore:
-    """An open campaign folder."""
+    """An open campaign folder. ``previous``: the folder ``--overwrite`` replaced, kept aside
+    until the first new chunk is written (and put back if the run fails before that);
+    ``lock``: the open lock file of a run writing into the folder."""
 
     folder: Path
     manifest: dict
+    previous: Path | None = None
+    lock: object = None
+
+    def discard_previous(self) -> None:
+        if self.previous is not None and self.previous.exists():
+            shutil.rmtree(self.previous.parent, ignore_errors=True)
+
+    def restore_previous(self) -> None:
+        """Put the replaced folder back (the run failed before writing a chunk)."""
+        if self.previous is not None and self.previous.exists():
+            shutil.rmtree(self.folder, ignore_errors=True)
+            os.replace(self.previous, self.folder)
+            shutil.rmtree(self.previous.parent, ignore_errors=True)
+
+    def release(self) -> None:
+        if self.lock is not None:
+            self.lock.close()
 
     @property
     def chunk_folder(self) -> Path:
@@ -131,8 +157,14 @@ class CampaignStore:
 
 def _differs(old: dict, new: dict) -> str | None:
     """What makes the folder's campaign another one, or None."""
-    if old.get("afsmc") != new["afsmc"]:
-        return f"it was written by afsmc {old.get('afsmc')}, this is {new['afsmc']}"
+    if old.get("afsmc") != new["afsmc"] or old.get("results_version") != RESULTS_VERSION:
+        return (f"it was written by afsmc {old.get('afsmc')} (results version "
+                f"{old.get('results_version')}), this is {new['afsmc']} (results version "
+                f"{RESULTS_VERSION})")
+    for lib in NUMERIC_LIBRARIES:
+        was, now = old.get("libraries", {}).get(lib), new["libraries"][lib]
+        if was != now:
+            return f"it was computed with {lib} {was}, this is {lib} {now}"
     if old.get("fingerprint") != new["fingerprint"]:
         return ("its campaign file, base scenario or parameter set differs (fingerprint "
                 f"{str(old.get('fingerprint'))[:12]}..., now {new['fingerprint'][:12]}...)")
@@ -144,8 +176,9 @@ def _differs(old: dict, new: dict) -> str | None:
 
 def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[CampaignStore,
                                                                               bool]:
-    """Create, resume or (``overwrite``: always) replace the campaign folder ``out``; returns
-    the store and whether it resumed. Refuses another campaign's folder, or any other non-empty
+    """Create, resume or (``overwrite``: always) replace the campaign folder ``out``, and
+    lock it; returns the store and whether it resumed. A replaced folder is moved aside, not
+    deleted (:attr:`CampaignStore.previous`). Refuses another campaign's folder, or any other non-empty
     folder, with a message (InputError)."""
     new = manifest_for(plan)
     target = check_target(Path(out), COMMAND, overwrite)
@@ -156,19 +189,43 @@ def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[
             old = {}
         why = _differs(old, new)
         if why is None:
-            store = CampaignStore(target, old)
+            store = CampaignStore(target, old, lock=_lock(target, out))
             _remove_temporaries(store)
             return store, True
         raise InputError(f"--out {out}", "", "a new folder, or the output of this same "
                          "campaign to resume it (or --overwrite to replace it and all it "
                          "holds)", f"another campaign's output: {why}")
-    if overwrite and target.exists():
-        shutil.rmtree(target)
+    previous = None
+    if overwrite and target.exists() and any(target.iterdir()):
+        _lock(target, out).close()                   # not while another run writes into it
+        aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+        previous = aside / target.name
+        os.replace(target, previous)
     (target / CHUNKS).mkdir(parents=True, exist_ok=True)
     write_json(target / MARKER, {"command": COMMAND, "afsmc": __version__,
                                  "written": new["created"]})
     atomic_write_bytes(target / MANIFEST, (dumps_json(new) + "\n").encode())
-    return CampaignStore(target, new), False
+    return CampaignStore(target, new, previous, _lock(target, out)), False
+
+
+LOCK = ".lock"
+
+
+def _lock(folder: Path, out) -> object:
+    """An exclusive lock on the campaign folder (released when the file is closed), or an
+    InputError when another run holds it. Without fcntl (Windows) no lock is taken."""
+    try:
+        import fcntl
+    except ImportError:
+        return None
+    fh = open(folder / LOCK, "a")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise InputError(f"--out {out}", "", "a campaign folder no other run is writing "
+                         "into", "another 'afsmc campaign run' holds its lock") from None
+    return fh
 
 
 def _remove_temporaries(store: CampaignStore) -> None:

@@ -104,6 +104,11 @@ def summarize(df, controllers, seed: int) -> list[dict]:
             rows.append(dict(controller=name, statistic="worst", metric=label,
                              value=float(x.max()) if len(x) else math.nan, ci_low=math.nan,
                              ci_high=math.nan, n=len(x)))
+            if metric == "settling_time":          # the quantiles cover settled runs only
+                stepped = sub["overshoot_pct"].notna() & sub["settling_time"].isna()
+                rows.append(dict(controller=name, statistic="not_settled", metric=label,
+                                 value=float(stepped.sum()), ci_low=math.nan,
+                                 ci_high=math.nan, n=int(sub["overshoot_pct"].notna().sum())))
     return rows
 
 
@@ -153,9 +158,16 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
             lines.append(f"| `{name}` | {f['distribution']} ({params}) |")
     else:
         lines.append("None: the cases differ by their seed only (noise, waves).")
+    independent = m["design"] == "monte_carlo"
     lines += ["", "## Failures", "",
               "A failure is any status but `ok` (diverged, or tracking lost). Interval: 95 % "
-              "Wilson score.", "",
+              "Wilson score" + ("." if independent else
+                                f", which assumes independent random cases: under design "
+                                f"`{m['design']}` read it as an approximation" +
+                                (" (a grid is not a sample)." if m["design"] == "grid"
+                                 else ".")) + " Every controller flies the same cases: "
+              "overlapping intervals do not show that two controllers fail equally often "
+              "(that needs a paired comparison on the cases where they differ).", "",
               "| controller | runs | failed | rate | 95 % interval | statuses |",
               "|---|---:|---:|---:|---|---|"]
     for r in rows:
@@ -184,6 +196,10 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
             lines.append(f"| {c} | {md['n']} | {_g(md['value'])} [{_g(md['ci_low'])}, "
                          f"{_g(md['ci_high'])}] | {_g(p95['value'])} [{_g(p95['ci_low'])}, "
                          f"{_g(p95['ci_high'])}] | {_g(w['value'])} |")
+        unsettled = {c: s["not_settled"] for c, s in by.items() if "not_settled" in s}
+        if unsettled:
+            lines += ["", "Over the runs that settled; did not settle by the end: " + ", ".join(
+                f"{c} {int(r['value'])} of {r['n']}" for c, r in unsettled.items()) + "."]
         lines.append("")
     if ranking:
         lines += ["## Factors that matter", "",
