@@ -15,7 +15,7 @@ from scipy import stats
 
 from afsmc.campaign import (LocalExecutor, case_seed, load, load_plan, make_plan, open_existing,
                             parse_campaign, run_campaign, wilson_interval)
-from afsmc.campaign.chunk import design_for, run_chunk
+from afsmc.campaign.chunk import design_for
 from afsmc.campaign.plan import unit_points
 from afsmc.campaign.summary import quantile_interval
 from afsmc.campaign.toml_out import toml_text
