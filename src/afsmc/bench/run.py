@@ -180,9 +180,10 @@ def campaign(cases: int = 100, rounds: int = 2) -> dict:
     import tempfile
 
     from ..campaign import run_campaign
-    from ..campaign.chunk import design_for, simulate_group
+    from ..campaign.chunk import case_inputs, design_for, simulate_group
     base = _campaign_plan(cases, sensor_factor=False)
     scenarios = [base.case_scenario(i) for i in range(cases)]
+    inputs = [case_inputs(s) for s in scenarios]
     names = list(base.spec.controllers)
     ctrls = {n: design_for(scenarios[0], n, base.fingerprint()) for n in names}
     steps_per_case = scenarios[0].n_steps
@@ -194,7 +195,7 @@ def campaign(cases: int = 100, rounds: int = 2) -> dict:
         for r in range(rounds):
             for n, c in ctrls.items():
                 w0, c0 = time.perf_counter(), time.process_time()
-                simulate_group(scenarios, c)
+                simulate_group(scenarios[0], inputs, c)
                 kernel[n] = (min(kernel[n][0], time.perf_counter() - w0),
                              min(kernel[n][1], time.process_time() - c0))
             for k, plan in plans.items():

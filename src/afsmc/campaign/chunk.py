@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
 from concurrent.futures import ThreadPoolExecutor
-from typing import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import pyarrow as pa
@@ -130,28 +130,43 @@ def _slices(n: int, parts: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-def simulate_group(scenarios, controller, workers: int | None = None,
+class CaseInputs(NamedTuple):
+    """What one case brings to a kernel call (built once, flown under every controller)."""
+
+    x0: np.ndarray
+    uncertainty: object
+    disturbance: object
+    sensors: object
+    params: object
+    seed: int
+
+
+def case_inputs(scenario) -> CaseInputs:
+    return CaseInputs(scenario.initial_state(), scenario.uncertainty(), scenario.disturbance(),
+                      scenario.sensors(), scenario.vehicle(), scenario.spec.seed)
+
+
+def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int | None = None,
                    stop: np.ndarray | None = None):
-    """One kernel call for scenarios that share a :func:`group_key`: metrics only, each with
-    its own parameters, disturbance, uncertainty, initial state and seed."""
-    head = scenarios[0]
-    return simulate(head.plant(), controller, np.array([s.initial_state() for s in scenarios]),
-                    0.0, [s.uncertainty() for s in scenarios],
-                    disturbance=[s.disturbance() for s in scenarios],
-                    sensors=[s.sensors() for s in scenarios],
-                    params=[s.vehicle() for s in scenarios],
-                    seeds=[s.spec.seed for s in scenarios], log=False, workers=workers,
-                    stop=stop, **head.run_options())
+    """One kernel call for cases that share ``head``'s :func:`group_key`: metrics only, each
+    with its own parameters, disturbance, uncertainty, sensors, initial state and seed."""
+    return simulate(head.plant(), controller, np.array([c.x0 for c in inputs]), 0.0,
+                    [c.uncertainty for c in inputs],
+                    disturbance=[c.disturbance for c in inputs],
+                    sensors=[c.sensors for c in inputs], params=[c.params for c in inputs],
+                    seeds=[c.seed for c in inputs], log=False, workers=workers, stop=stop,
+                    **head.run_options())
 
 
 @dataclass(frozen=True)
 class PreparedChunk:
-    """A chunk ready to fly: its cases' scenarios, feasibility, and the kernel calls to make
-    (``work``: (members, controller name, controller) per call)."""
+    """A chunk ready to fly: its cases' scenarios and kernel inputs, feasibility, and the
+    kernel calls to make (``work``: (members, controller name, controller) per call)."""
 
     chunk: int
     cases: list
     scenarios: list
+    inputs: list
     feasible: list
     notes: list
     work: list
@@ -181,7 +196,8 @@ def prepare_chunk(plan: CampaignPlan, chunk: int,
         groups.setdefault(group_key(sc), []).append(k)
     work = [(members, name, design_for(scenarios[members[0]], name, fingerprint))
             for members in groups.values() for name in plan.spec.controllers]
-    return PreparedChunk(chunk, cases, scenarios, feasible, notes, work)
+    inputs = [case_inputs(sc) for sc in scenarios]
+    return PreparedChunk(chunk, cases, scenarios, inputs, feasible, notes, work)
 
 
 def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
@@ -198,7 +214,8 @@ def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
         members, name, ctrl = item
         if stop[0] != 0:
             return item, None
-        return item, simulate_group([scenarios[k] for k in members], ctrl, 1, stop)
+        return item, simulate_group(scenarios[members[0]],
+                                    [prepared.inputs[k] for k in members], ctrl, 1, stop)
 
     pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 and len(work) > 1 else None
     try:

@@ -28,10 +28,9 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
-from ..errors import InputError
+from ..errors import InputError, parse_toml, read_text_file
 from ..params import available_parameter_sets
 from ..scenario import Scenario
-from ..errors import parse_toml, read_text_file
 from ..scenario.load import scenario_path, shipped_scenarios
 from .spec import CampaignSpec, load_campaign
 

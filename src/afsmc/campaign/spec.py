@@ -20,6 +20,7 @@ from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
 
 from ..errors import InputError, parse_toml, read_text_file, short_repr
 from ..scenario.controller_specs import CONTROLLER_TYPES
+from ..scenario.load import error_at
 from ..scenario.ranges import MAX_SEED, Name, Text
 
 #: Most cases a campaign may have (the plan holds one row of factor values per case).
@@ -229,18 +230,12 @@ def _input_error(source: str, err: dict) -> InputError:
     if len(loc) >= 3 and loc[0] == "factors" and loc[2] in DISTRIBUTIONS:
         del loc[2]
     key = ".".join(loc) or "<top level>"
-    kind = err["type"]
-    if kind == "missing":
-        return InputError(source, key, "a value (required key)", "nothing (missing)")
-    if kind == "extra_forbidden":
-        return InputError(source, key, "one of the documented keys (docs/campaigns.md)",
-                          "an unknown key")
-    if kind == "union_tag_invalid" or kind == "union_tag_not_found":
+    if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        value = err.get("input")
         return InputError(source, f"{key}.distribution", "one of " + ", ".join(DISTRIBUTIONS),
-                          short_repr(err.get("input", {}).get("distribution")
-                                     if isinstance(err.get("input"), dict) else err.get("input")))
-    expected = err["msg"].removeprefix("Value error, ").removeprefix("Input should be ")
-    return InputError(source, key, expected, short_repr(err.get("input")))
+                          short_repr(value.get("distribution") if isinstance(value, dict)
+                                     else value))
+    return error_at(source, key, err, "docs/campaigns.md")
 
 
 def load_campaign(path: str | Path) -> tuple[CampaignSpec, Path]:

@@ -62,16 +62,20 @@ def _input_error(source: str, exc: ValidationError) -> InputError:
             tag_dropped = True                 # the controller union's tag (once: the
             continue                           # AFSMC's [controller.afsmc] follows it)
         loc.append(part)
-    key = ".".join(loc) or "<top level>"
+    return error_at(source, ".".join(loc) or "<top level>", err, "docs/scenarios.md")
+
+
+def error_at(source: str, key: str, err: dict, docs: str) -> InputError:
+    """The InputError of one pydantic error ``err`` located at the dotted ``key`` of the file
+    ``source`` (a missing key, an unknown key (see ``docs``), or a refused value with its TOML
+    type)."""
     kind = err["type"]
     if kind == "missing":
         return InputError(source, key, "a value (required key)", "nothing (missing)")
     if kind == "extra_forbidden":
-        return InputError(source, key, "one of the documented keys (docs/scenarios.md)",
+        return InputError(source, key, f"one of the documented keys ({docs})",
                           "an unknown key")
-    expected = err["msg"].removeprefix("Value error, ")
-    if expected.startswith("Input should be "):
-        expected = expected.removeprefix("Input should be ")
+    expected = err["msg"].removeprefix("Value error, ").removeprefix("Input should be ")
     value = err.get("input")
     found = (f"a table with keys {short_repr(sorted(value))}" if isinstance(value, dict)
              else f"{short_repr(value)} ({_toml_type(value)})")
