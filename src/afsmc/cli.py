@@ -62,11 +62,16 @@ def _cmd_paper(args) -> int:
     return EXIT_OK
 
 
+def _gains(args):
+    from .scenario import load_gains
+    return load_gains(args.gains) if getattr(args, "gains", None) else None
+
+
 def _cmd_design(args) -> int:
     from .analysis.paper_report import design_record
     from .outputs import dumps_json
     from .scenario import Scenario
-    print(dumps_json(design_record(Scenario.load(args.scenario))))
+    print(dumps_json(design_record(Scenario.load(args.scenario, _gains(args)))))
     return EXIT_OK
 
 
@@ -75,7 +80,7 @@ def _cmd_simulate(args) -> int:
     from .outputs import output_folder
     from .scenario import Scenario
     from .sim.simulate import log_bytes
-    scenario = Scenario.load(args.scenario)
+    scenario = Scenario.load(args.scenario, _gains(args))
     scenario.check()
     warnings = _warn_feasibility(scenario)
     spec = scenario.spec
@@ -104,7 +109,7 @@ def _cmd_compare(args) -> int:
     from .scenario import Scenario
     from .sim.simulate import log_bytes
     names = parse_controllers(args.controllers)
-    scenario = Scenario.load(args.scenario)
+    scenario = Scenario.load(args.scenario, _gains(args))
     scenario.check()
     built = build_controllers(scenario, names)          # every design before any run
     scenario.check_log(len(built))
@@ -222,6 +227,13 @@ def _out_options(p, default: str) -> None:
                         "(a previous output of the same command is always replaced)")
 
 
+def _gains_option(p) -> None:
+    p.add_argument("--gains", default=None, metavar="FILE",
+                   help="a gains overlay ([controllers.NAME] tables, e.g. a tuning's "
+                        "best.toml): each replaces the scenario's table of that type, and its "
+                        "[controller] when of a type the file holds")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     parser = argparse.ArgumentParser(prog="afsmc", description=DESCRIPTION, epilog=EPILOG,
@@ -240,12 +252,14 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("scenario", nargs="?", default="paper_case2_afsmc_uncertain",
                    help="scenario file or shipped scenario name "
                         "(default: paper_case2_afsmc_uncertain)")
+    _gains_option(d)
     r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
              "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
              "and response.png. Exit status 1 when the vehicle diverged or lost tracking (files "
              "still written).",
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
+    _gains_option(r)
     _out_options(r, "run")
     c = _add(sub, "compare", "every controller on one scenario: comparison.csv/.json/.md, "
              "figures",
@@ -262,6 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--controllers", default=",".join(DEFAULT_COMPARED),
                    help="comma-separated names from afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, "
                         f"adrc (default: {','.join(DEFAULT_COMPARED)})")
+    _gains_option(c)
     _out_options(c, "comparison")
     b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",
              "Measure the compiled single run, the hand-written NumPy loop, a scikit-fuzzy unit "
@@ -295,6 +310,8 @@ def build_parser() -> argparse.ArgumentParser:
     _out_options(e, "envelope")
     from .campaign.commands import add_parser as add_campaign_parser
     add_campaign_parser(sub, EPILOG)
+    from .tune.commands import add_parser as add_tune_parser
+    add_tune_parser(sub, EPILOG)
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "
          "scenario file is expected).", _cmd_scenarios)

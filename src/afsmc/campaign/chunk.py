@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -34,8 +34,10 @@ STATUS_CODES = {RunStatus.OK: "ok", RunStatus.DIVERGED_NONFINITE: "diverged_nonf
 #: Metric columns, in order, with their unit (docs/campaigns.md).
 METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
            ("steady_state_error", "m"), ("settling_time", "s"), ("overshoot_pct", "%"),
-           ("peak_fin", "rad"), ("fin_total_variation", "rad"), ("E_z", "m^2"),
-           ("E_u", "rad^2"), ("E_s", "(s)^2"))
+           ("peak_fin", "rad"), ("fin_total_variation", "rad"), ("rms_fin", "rad"),
+           ("rms_fin_rate", "rad/s"), ("fin_limit_pct", "%"), ("fin_reversal_rate", "1/s"),
+           ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"), ("ISE_w", "m^2/s"),
+           ("ISE_q", "rad^2/s"), ("ISE_theta", "rad^2 s"), ("ISU", "rad^2 s"))
 METRIC_NAMES = tuple(m for m, _ in METRICS)
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
 _PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
@@ -108,7 +110,7 @@ def is_depth_step(scenario) -> bool:
     return m.type == "constant" and m.depth != scenario.spec.plant.initial.z
 
 
-def _metrics(res, k: int, step_mission: bool) -> dict:
+def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
     """The metric columns of scenario k of a batch result (None: not applicable; every
     metric is None for a run cut short by divergence)."""
     st = res.status[k]
@@ -121,8 +123,13 @@ def _metrics(res, k: int, step_mission: bool) -> dict:
             "settling_time": m["settling_time"] if settled else None,
             "overshoot_pct": m["overshoot_pct"] if step_mission else None,
             "peak_fin": m["max_abs_u"], "fin_total_variation": m["total_variation_u"],
+            "rms_fin": m["rms_u"], "rms_fin_rate": m["rms_u_rate"],
+            "fin_limit_pct": m["limit_pct"] if fin_limited else None,
+            "fin_reversal_rate": m["reversals_per_s"],
             "E_z": m["E_z"], "E_u": m["E_u"],
-            "E_s": m["E_s"] if res.sliding_variable else None}
+            "E_s": m["E_s"] if res.sliding_variable else None,
+            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
+            "ISU": m["ISU"]}
 
 
 def _slices(n: int, parts: int) -> list[tuple[int, int]]:
@@ -161,7 +168,8 @@ def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int 
 @dataclass(frozen=True)
 class PreparedChunk:
     """A chunk ready to fly: its cases' scenarios and kernel inputs, feasibility, and the
-    kernel calls to make (``work``: (members, controller name, controller) per call)."""
+    kernel calls to make (``work``: (members, controller name, controller) per call;
+    ``groups``: the members of each kernel group)."""
 
     chunk: int
     cases: list
@@ -170,20 +178,24 @@ class PreparedChunk:
     feasible: list
     notes: list
     work: list
+    groups: list
 
 
-def prepare_chunk(plan: CampaignPlan, chunk: int,
-                  stop: np.ndarray | None = None) -> PreparedChunk:
-    """Everything of chunk ``chunk`` before its kernel calls: the case scenarios, their
-    feasibility trims (``plan.spec.feasibility``), the groups and their designs. Raises
-    :class:`Interrupted` soon after ``stop[0]`` is raised."""
+def prepare_cases(plan: CampaignPlan, cases: Sequence[int], label,
+                  stop: np.ndarray | None = None, controllers: dict | None = None
+                  ) -> PreparedChunk:
+    """Everything of the cases ``cases`` before their kernel calls: the case scenarios,
+    their feasibility trims (``plan.spec.feasibility``), the groups and their designs (of
+    ``plan.spec.controllers``, or no designs when ``controllers`` is ``{}``: pair them
+    later with :func:`with_controllers`). Raises :class:`Interrupted` soon after ``stop[0]``
+    is raised; ``label`` names the chunk in that message."""
     fingerprint = plan.fingerprint()
-    cases = list(plan.chunk_cases(chunk))
+    cases = list(cases)
     scenarios = [plan.case_scenario(i) for i in cases]
     feasible, notes = [], []
     for sc in scenarios:
         if stop is not None and stop[0] != 0:
-            raise Interrupted(f"chunk {chunk} was stopped while being prepared")
+            raise Interrupted(f"chunk {label} was stopped while being prepared")
         if plan.spec.feasibility and sc.spec.plant.model == "nonlinear":
             lines = sc.feasibility_warnings()
             feasible.append(not lines)
@@ -194,10 +206,28 @@ def prepare_chunk(plan: CampaignPlan, chunk: int,
     groups: dict[str, list[int]] = {}
     for k, sc in enumerate(scenarios):
         groups.setdefault(group_key(sc), []).append(k)
+    names = plan.spec.controllers if controllers is None else list(controllers)
     work = [(members, name, design_for(scenarios[members[0]], name, fingerprint))
-            for members in groups.values() for name in plan.spec.controllers]
+            for members in groups.values() for name in names]
     inputs = [case_inputs(sc) for sc in scenarios]
-    return PreparedChunk(chunk, cases, scenarios, inputs, feasible, notes, work)
+    return PreparedChunk(label, cases, scenarios, inputs, feasible, notes, work,
+                         list(groups.values()))
+
+
+def prepare_chunk(plan: CampaignPlan, chunk: int,
+                  stop: np.ndarray | None = None) -> PreparedChunk:
+    """:func:`prepare_cases` for the cases of chunk ``chunk``."""
+    return prepare_cases(plan, plan.chunk_cases(chunk), chunk, stop)
+
+
+def with_controllers(prepared: PreparedChunk, build) -> PreparedChunk:
+    """``prepared`` with its kernel calls re-paired: ``build(k)`` gives the {name:
+    controller} to fly for the group whose first case is ``prepared.cases[k]``."""
+    work = []
+    for members in prepared.groups:
+        for name, ctrl in build(members[0]).items():
+            work.append((members, name, ctrl))
+    return replace(prepared, work=work)
 
 
 def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
@@ -261,6 +291,7 @@ def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> p
             cols["t_diverged"].append(td if math.isfinite(td) else None)
             cols["feasible"].append(feasible[k])
             cols["warnings"].append(notes[k])
-            for m, v in _metrics(res, j, step_mission).items():
+            limited = math.isfinite(scenarios[k].spec.fins.max_deg)
+            for m, v in _metrics(res, j, step_mission, limited).items():
                 cols[m].append(v)
     return pa.table(cols, schema=schema(plan))

@@ -9,6 +9,13 @@ from pathlib import Path
 from ..errors import InputError
 
 EXIT_OK, EXIT_INTERRUPTED = 0, 130
+GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.toml) laid over "
+              "the base scenario")
+
+
+def _gains(args):
+    from ..scenario import load_gains
+    return load_gains(args.gains) if getattr(args, "gains", None) else None
 
 
 def _plan(args):
@@ -20,7 +27,7 @@ def _plan(args):
             raise InputError("--chunk-size", "", "an integer in [1, 100000]",
                              str(args.chunk_size))
         spec = spec.model_copy(update={"chunk_size": args.chunk_size})
-    return make_plan(spec, folder, str(args.campaign))
+    return make_plan(spec, folder, str(args.campaign), _gains(args))
 
 
 def _executor(args):
@@ -172,6 +179,7 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--local-cluster", type=int, default=None, metavar="N",
                    help="start a local Dask cluster of N worker processes for the run")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
     s = add(cs, "status", "cases done of a campaign folder (runs nothing)",
             "Show how many cases and chunks of a campaign folder are done.", cmd_status)
     s.add_argument("folder", help="a campaign output folder")
@@ -187,5 +195,6 @@ def add_parser(sub, epilog: str) -> None:
     k.add_argument("--case", type=int, required=True, help="the case number (from 0)")
     k.add_argument("--write", default=None, metavar="FILE", help="write its scenario TOML")
     k.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
+    k.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
     add(cs, "list", "list the shipped campaigns", "List the shipped campaign files.",
         cmd_list)

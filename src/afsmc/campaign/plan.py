@@ -30,7 +30,7 @@ from scipy.stats import qmc
 
 from ..errors import InputError, parse_toml, read_text_file
 from ..params import available_parameter_sets
-from ..scenario import Scenario
+from ..scenario import Gains, Scenario, apply_gains
 from ..scenario.load import scenario_path, shipped_scenarios
 from .spec import CampaignSpec, load_campaign
 
@@ -206,7 +206,8 @@ class CampaignPlan:
         base = Scenario.from_dict(self.base_raw, Path(self.base_source).parent,
                                   self.base_source)
         vehicle = base.base_vehicle()
-        payload = {"campaign": self.spec.model_dump(mode="json", exclude={"chunk_size"}),
+        payload = {"campaign": self.spec.model_dump(mode="json",
+                                                       exclude={"chunk_size", "tuning"}),
                    "factor_order": list(self.spec.factors),   # the design's columns
                    "scenario": self.base_raw,
                    "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}
@@ -221,10 +222,11 @@ class CampaignPlan:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def make_plan(spec: CampaignSpec, folder: Path, source: str) -> CampaignPlan:
-    """Resolve the base scenario, draw the design and check every factor against the
-    scenario schema at the smallest and largest value the cases take (InputError naming the
-    campaign file and the factor)."""
+def make_plan(spec: CampaignSpec, folder: Path, source: str,
+              gains: Gains | None = None) -> CampaignPlan:
+    """Resolve the base scenario (with the overlay ``gains`` laid over it), draw the design
+    and check every factor against the scenario schema at the smallest and largest value the
+    cases take (InputError naming the campaign file and the factor)."""
     where = spec.scenario
     if where in shipped_scenarios():
         path = scenario_path(where)
@@ -235,8 +237,9 @@ def make_plan(spec: CampaignSpec, folder: Path, source: str) -> CampaignPlan:
                              ", ".join(shipped_scenarios()) + ") or a scenario file (relative "
                              "to the campaign file)", f"{where!r}: no such file") from None
     raw = parse_toml(read_text_file(path), str(path))
-    base_raw = _absolute(raw, path.parent)
-    Scenario.from_dict(base_raw, path.parent, str(path)).check()
+    base_raw = apply_gains(_absolute(raw, path.parent), gains)
+    base_source = str(path) if gains is None else f"{path} with gains {gains.source}"
+    Scenario.from_dict(base_raw, path.parent, base_source).check()
     values = factor_values(spec, unit_points(spec))
     plan = CampaignPlan(spec, source, base_raw, str(path), values)
     values.setflags(write=False)
@@ -259,10 +262,11 @@ def _check_cases(plan: CampaignPlan) -> None:
                              f"{exc.found}") from None
 
 
-def load_plan(path: str | Path) -> CampaignPlan:
-    """Read a campaign file (or a shipped campaign by name) and plan it."""
+def load_plan(path: str | Path, gains: Gains | None = None) -> CampaignPlan:
+    """Read a campaign file (or a shipped campaign by name) and plan it (``gains``: an
+    overlay laid over its base scenario)."""
     spec, folder = load_campaign(path)
-    return make_plan(spec, folder, str(path))
+    return make_plan(spec, folder, str(path), gains)
 
 
 def _check_factors(plan: CampaignPlan) -> None:

@@ -118,6 +118,8 @@ class CampaignSpec(_Strict):
     chunk_size: Annotated[int, Field(strict=True, ge=1, le=MAX_CHUNK)] = DEFAULT_CHUNK_SIZE
     feasibility: StrictBool = True
     factors: dict[str, Factor] = {}
+    #: The ``[tuning]`` table, read by ``afsmc tune`` (afsmc.tune.spec), not by campaigns.
+    tuning: dict | None = None
 
     @model_validator(mode="after")
     def _consistent(self):

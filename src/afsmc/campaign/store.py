@@ -34,7 +34,7 @@ CHUNKS = "chunks"
 FORMAT = 1
 #: What a chunk's rows mean (columns, statuses, metric definitions); raised whenever that
 #: changes, so that a folder begun by other code is not resumed into a mixed table.
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2
 #: Libraries whose version can change a chunk's numbers (designs, distributions, kernel).
 NUMERIC_LIBRARIES = ("numpy", "scipy", "numba")
 
@@ -62,7 +62,7 @@ def manifest_for(plan: CampaignPlan) -> dict:
             "seed": s.seed, "design": s.design, "n_cases": plan.n_cases,
             "chunk_size": plan.chunk_size, "n_chunks": plan.n_chunks,
             "controllers": list(s.controllers), "factors": list(s.factor_names),
-            "spec": s.model_dump(mode="json"), "scenario": plan.base_raw,
+            "spec": s.model_dump(mode="json", exclude={"tuning"}), "scenario": plan.base_raw,
             "libraries": library_versions(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
 
@@ -189,7 +189,7 @@ def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[
             old = {}
         why = _differs(old, new)
         if why is None:
-            store = CampaignStore(target, old, lock=_lock(target, out))
+            store = CampaignStore(target, old, lock=lock_folder(target, out))
             _remove_temporaries(store)
             return store, True
         raise InputError(f"--out {out}", "", "a new folder, or the output of this same "
@@ -197,7 +197,7 @@ def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[
                          "holds)", f"another campaign's output: {why}")
     previous = None
     if overwrite and target.exists() and any(target.iterdir()):
-        _lock(target, out).close()                   # not while another run writes into it
+        lock_folder(target, out).close()                   # not while another run writes into it
         aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
         previous = aside / target.name
         os.replace(target, previous)
@@ -205,14 +205,14 @@ def open_store(out: Path, plan: CampaignPlan, overwrite: bool = False) -> tuple[
     write_json(target / MARKER, {"command": COMMAND, "afsmc": __version__,
                                  "written": new["created"]})
     atomic_write_bytes(target / MANIFEST, (dumps_json(new) + "\n").encode())
-    return CampaignStore(target, new, previous, _lock(target, out)), False
+    return CampaignStore(target, new, previous, lock_folder(target, out)), False
 
 
 LOCK = ".lock"
 
 
-def _lock(folder: Path, out) -> object:
-    """An exclusive lock on the campaign folder (released when the file is closed), or an
+def lock_folder(folder: Path, out, command: str = COMMAND) -> object:
+    """An exclusive lock on the output folder (released when the file is closed), or an
     InputError when another run holds it. Without fcntl (Windows) no lock is taken."""
     try:
         import fcntl
@@ -223,8 +223,8 @@ def _lock(folder: Path, out) -> object:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         fh.close()
-        raise InputError(f"--out {out}", "", "a campaign folder no other run is writing "
-                         "into", "another 'afsmc campaign run' holds its lock") from None
+        raise InputError(f"--out {out}", "", "a folder no other run is writing into",
+                         f"another 'afsmc {command}' holds its lock") from None
     return fh
 
 

@@ -13,7 +13,7 @@ from pydantic import TypeAdapter
 from ..control import Controller
 from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..design.trim import MAX_TRIM_ANGLE
-from ..errors import InputError
+from ..errors import InputError, parse_toml, read_text_file
 from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, WaveField,
                       linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
@@ -21,7 +21,8 @@ from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
 from ..sim.simulate import check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                ControllerSpec, _SlidingBase)
-from .load import load_scenario, validate_scenario
+from .gains import Gains, apply_gains
+from .load import load_scenario, scenario_path, validate_scenario
 from .schema import ScenarioSpec
 
 
@@ -39,9 +40,16 @@ class Scenario:
     source: str
 
     @classmethod
-    def load(cls, name_or_path) -> "Scenario":
-        spec, folder = load_scenario(name_or_path)
-        return cls(spec, folder, str(name_or_path))
+    def load(cls, name_or_path, gains: Gains | None = None) -> "Scenario":
+        """A shipped scenario by name or a file; ``gains``: an overlay laid over it
+        (:mod:`afsmc.scenario.gains`)."""
+        if gains is None:
+            spec, folder = load_scenario(name_or_path)
+            return cls(spec, folder, str(name_or_path))
+        path = scenario_path(name_or_path)
+        raw = apply_gains(parse_toml(read_text_file(path), str(path)), gains)
+        source = f"{name_or_path} with gains {gains.source}"
+        return cls(validate_scenario(raw, source), path.parent, source)
 
     @classmethod
     def from_dict(cls, raw: dict, folder, source: str) -> "Scenario":
@@ -169,11 +177,9 @@ class Scenario:
         """The controller of the ``[controller]`` table."""
         return self.spec.controller.build(self, "controller")
 
-    def controller_named(self, name: str) -> tuple[Controller, str]:
-        """The controller of type ``name`` for a comparison, and where its gains come from:
-        ``[controllers.NAME]`` if the file has it, else ``[controller]`` if that is of this
-        type, else the type's preset (sliding-mode types on the ``[controller]`` surface
-        when that is a sliding-mode one; period and anti_windup from ``[controller]``)."""
+    def _named_spec(self, name: str):
+        """(spec, key, where, defaulted) of :meth:`controller_named`: ``defaulted`` when the
+        table is not in the file (a preset or the ``[controller]`` surface)."""
         if name not in CONTROLLER_TYPES:
             raise InputError("--controllers", "", "names from " + ", ".join(CONTROLLER_TYPES),
                              repr(name))
@@ -181,10 +187,10 @@ class Scenario:
             table = self.spec.controllers[name]
             where = f"[controllers.{name}]" + (f" on preset {table.preset_name}"
                                                 if table.preset_name else "")
-            return table.build(self, f"controllers.{name}"), where
+            return table, f"controllers.{name}", where, False
         base = self.spec.controller
         if base.type == name:
-            return self.controller(), "[controller]"
+            return base, "controller", "[controller]", False
         common = {"type": name, "period": base.period, "anti_windup": base.anti_windup}
         if name in SLIDING_TYPES:
             if isinstance(base, _SlidingBase):
@@ -198,10 +204,28 @@ class Scenario:
         spec = TypeAdapter(ControllerSpec).validate_python(keys)
         if spec.preset_name:
             where = f"preset {spec.preset_name}"
+        return spec, f"controllers.{name}", where, True
+
+    def controller_table(self, name: str) -> tuple[dict, str]:
+        """The controller table :meth:`controller_named` flies for ``name`` (as a
+        ``[controllers.NAME]`` entry would give it: keys left to a preset stay out) and where
+        its gains come from."""
+        spec, _, where, _ = self._named_spec(name)
+        return spec.model_dump(exclude_none=True), where
+
+    def controller_named(self, name: str) -> tuple[Controller, str]:
+        """The controller of type ``name`` for a comparison, and where its gains come from:
+        ``[controllers.NAME]`` if the file has it, else ``[controller]`` if that is of this
+        type, else the type's preset (sliding-mode types on the ``[controller]`` surface
+        when that is a sliding-mode one; period and anti_windup from ``[controller]``)."""
+        spec, key, where, defaulted = self._named_spec(name)
+        if not defaulted:
+            return spec.build(self, key), where
+        base = self.spec.controller
         try:
-            return spec.build(self, f"controllers.{name}"), where
+            return spec.build(self, key), where
         except InputError as exc:
-            raise InputError(self.source, f"controllers.{name}", f"gains for {name} that work "
+            raise InputError(self.source, key, f"gains for {name} that work "
                              f"in this scenario: the {where} (period {base.period} s from "
                              "[controller]) does not; give a [controllers."
                              f"{name}] table", exc.found) from None

@@ -115,7 +115,8 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
                 status, t_div = STATUS_NONFINITE, t
                 break
         delta = fin_update(delta, u_cmd, dt, fin)
-        metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, t0, t1)
+        metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
+                       fin.max_angle, t0, t1)
         e_abs = abs(z_ref - x[3])
         if e_abs > limits.track_error:
             if t_out < 0.0 or e_abs <= e_out - limits.track_error:

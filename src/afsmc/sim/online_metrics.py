@@ -5,6 +5,13 @@ E_z = mean (z_ref - z)^2, E_s = mean s^2 (s_d = 0), E_u = mean (u - mean u)^2 (u
 window mean of u, reading R13). Over the whole run: IAE = int |e| dt, ISE = int e^2 dt,
 max |u|, total variation sum |u_k - u_k-1| (chattering), 2 % settling time (last time |e|
 exceeds 2 % of the step), overshoot in % of the step, steady-state error (window mean of e).
+Fin use over the whole run, u the fin angle sampled every integration step: RMS of u, RMS of
+its rate (u_k - u_k-1) / dt, the share of samples with |u| at the fin limit u_max (within
+1e-9), and reversals per second (a reversal: the fin turns back by more than
+``REVERSAL_BAND`` from its last extreme; smaller dither does not count). With the state:
+ISE_w = int w^2 dt, ISE_q, ISE_theta likewise and ISU = int u^2 dt, so that a weighted sum
+of ISE_w, ISE_q, ISE_theta, ISE and ISU is the quadratic cost int x'Q x + R u^2 dt of a
+diagonal Q (eq. LQ-1's cost, docs/controllers.md).
 The step is z_ref(end) - z(0) (for a raw step it equals e(0)); for a mission without a net
 depth change (step 0) the band is 0.02 m and the overshoot is reported as 0.
 """
@@ -16,10 +23,19 @@ import numpy as np
 from ..jit import njit
 
 (N_WIN, SUM_EZ2, SUM_S2, U_MEAN, U_M2, IAE, ISE, MAX_U, TV_U, U_PREV, LAST_OUT, OVERSHOOT,
- SUM_E, E0, COUNT, ACC_SIZE) = range(16)
+ SUM_E, E0, COUNT, SUM_U2, SUM_DU2, N_LIMIT, REV_N, REV_DIR, REV_EXT, ISE_W, ISE_Q, ISE_TH, ISU,
+ ACC_SIZE) = range(26)
 
 METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_pct",
-                "steady_state_error", "max_abs_u", "total_variation_u", "window_samples")
+                "steady_state_error", "max_abs_u", "total_variation_u", "window_samples",
+                "rms_u", "rms_u_rate", "limit_pct", "reversals_per_s", "ISE_w", "ISE_q",
+                "ISE_theta", "ISU")
+(M_EZ, M_EU, M_ES, M_IAE, M_ISE, M_SETTLING, M_OVERSHOOT, M_SSE, M_MAX_U, M_TV_U, M_WINDOW,
+ M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU) = range(19)
+assert len(METRIC_NAMES) == M_ISU + 1
+#: A fin reversal counts once the fin has turned back by more than this from its last
+#: extreme (rad; 0.1 deg): sensor-noise dither below it is not chattering.
+REVERSAL_BAND = math.radians(0.1)
 
 
 @njit
@@ -31,14 +47,43 @@ def metrics_init(acc, step):
 
 
 @njit(inline="always")
-def metrics_update(acc, t, dt, e, s, u, t0, t1):
-    """Add the sample (t, e = z_ref - z, s, u); dt is the sample spacing (for the integrals)."""
+def _reversal_update(acc, u):
+    """Count a reversal when u turns back by more than REVERSAL_BAND from its last extreme."""
+    d = acc[REV_DIR]
+    if d == 0.0:
+        if abs(u - acc[REV_EXT]) > REVERSAL_BAND:
+            acc[REV_DIR] = 1.0 if u > acc[REV_EXT] else -1.0
+            acc[REV_EXT] = u
+    elif (u - acc[REV_EXT]) * d >= 0.0:
+        acc[REV_EXT] = u                            # still moving the same way: new extreme
+    elif abs(u - acc[REV_EXT]) > REVERSAL_BAND:
+        acc[REV_N] += 1.0
+        acc[REV_DIR] = -d
+        acc[REV_EXT] = u
+
+
+@njit(inline="always")
+def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
+    """Add the sample (t, e = z_ref - z, s, fin angle u, state w, q, theta); dt is the sample
+    spacing (for the integrals), u_max the fin limit (inf: none)."""
     if acc[COUNT] > 0.0:
-        acc[TV_U] += abs(u - acc[U_PREV])
+        du = u - acc[U_PREV]
+        acc[TV_U] += abs(du)
+        acc[SUM_DU2] += du * du
         acc[IAE] += abs(e) * dt
         acc[ISE] += e * e * dt
+        acc[ISE_W] += w * w * dt
+        acc[ISE_Q] += q * q * dt
+        acc[ISE_TH] += theta * theta * dt
+        acc[ISU] += u * u * dt
+        _reversal_update(acc, u)
+    else:
+        acc[REV_EXT] = u
     acc[U_PREV] = u
     acc[COUNT] += 1.0
+    acc[SUM_U2] += u * u
+    if abs(u) >= u_max * (1.0 - 1e-9):
+        acc[N_LIMIT] += 1.0
     if abs(u) > acc[MAX_U]:
         acc[MAX_U] = abs(u)
     band = 0.02 * abs(acc[E0]) if acc[E0] != 0.0 else 0.02
@@ -64,31 +109,46 @@ def metrics_finalize(acc, dt, t_last, out):
     outside the 2 % band at the last sample t_last: settling time inf."""
     n = acc[N_WIN]
     inf = math.inf
-    out[0] = acc[SUM_EZ2] / n if n > 0 else inf
-    out[1] = acc[U_M2] / n if n > 0 else inf
-    out[2] = acc[SUM_S2] / n if n > 0 else inf
-    out[3] = acc[IAE]
-    out[4] = acc[ISE]
+    out[M_EZ] = acc[SUM_EZ2] / n if n > 0 else inf
+    out[M_EU] = acc[U_M2] / n if n > 0 else inf
+    out[M_ES] = acc[SUM_S2] / n if n > 0 else inf
+    out[M_IAE] = acc[IAE]
+    out[M_ISE] = acc[ISE]
     if acc[LAST_OUT] >= t_last:
-        out[5] = inf
+        out[M_SETTLING] = inf
     else:
-        out[5] = acc[LAST_OUT] + dt if acc[LAST_OUT] >= 0.0 else 0.0
-    out[6] = 100.0 * acc[OVERSHOOT]
-    out[7] = acc[SUM_E] / n if n > 0 else inf
-    out[8] = acc[MAX_U]
-    out[9] = acc[TV_U]
-    out[10] = n
+        out[M_SETTLING] = acc[LAST_OUT] + dt if acc[LAST_OUT] >= 0.0 else 0.0
+    out[M_OVERSHOOT] = 100.0 * acc[OVERSHOOT]
+    out[M_SSE] = acc[SUM_E] / n if n > 0 else inf
+    out[M_MAX_U] = acc[MAX_U]
+    out[M_TV_U] = acc[TV_U]
+    out[M_WINDOW] = n
+    count = acc[COUNT]
+    out[M_RMS_U] = math.sqrt(acc[SUM_U2] / count) if count > 0 else inf
+    out[M_RMS_RATE] = math.sqrt(acc[SUM_DU2] / (count - 1)) / dt if count > 1 and dt > 0 \
+        else inf
+    out[M_LIMIT] = 100.0 * acc[N_LIMIT] / count if count > 0 else inf
+    out[M_REVERSALS] = acc[REV_N] / t_last if t_last > 0 else 0.0
+    out[M_ISE_W] = acc[ISE_W]
+    out[M_ISE_Q] = acc[ISE_Q]
+    out[M_ISE_TH] = acc[ISE_TH]
+    out[M_ISU] = acc[ISU]
 
 
-def metrics_of_series(t, e, s, u, t0, t1, step=None) -> dict[str, float]:
+def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=None,
+                      u_max=math.inf) -> dict[str, float]:
     """The same metrics over logged arrays (uniform spacing), for data from anywhere.
-    ``step`` defaults to e[0] (a raw step reference)."""
+    ``step`` defaults to e[0] (a raw step reference); the states w, q, theta (for ISE_w,
+    ISE_q, ISE_theta) default to zeros, the fin limit ``u_max`` to none."""
     t, e, s, u = (np.asarray(a, dtype=float) for a in (t, e, s, u))
+    w, q, theta = (np.zeros_like(t) if a is None else np.asarray(a, dtype=float)
+                   for a in (w, q, theta))
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     acc = np.empty(ACC_SIZE)
     metrics_init(acc, float(e[0]) if step is None else float(step))
     for k in range(len(t)):
-        metrics_update(acc, t[k], dt, e[k], s[k], u[k], t0, t1)
+        metrics_update(acc, t[k], dt, e[k], s[k], u[k], w[k], q[k], theta[k], float(u_max),
+                       t0, t1)
     out = np.empty(len(METRIC_NAMES))
     metrics_finalize(acc, dt, t[-1] if len(t) else 0.0, out)
     return dict(zip(METRIC_NAMES, out.tolist()))

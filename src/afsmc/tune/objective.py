@@ -1,0 +1,122 @@
+"""A trial's score: per-case cost, a risk measure over the ensemble, constraints, penalty.
+
+Per case i (docs/tuning.md):
+
+    J_i = sum_m w_m * c_m(i)                                                     (T-1)
+
+where c_m(i) is the campaign metric m of case i (docs/campaigns.md), with these readings so
+that every flown case has a number: a settling time not reached is the run's duration, the
+overshoot of a case without a depth step and the time at the fin limit with unlimited fins
+are 0, the steady-state error is taken in magnitude. A failed case (diverged, or tracking
+lost) costs ``failure_cost`` instead. Over the ensemble of n cases, with J sorted ascending:
+
+    mean:      rho(J) = (1/n) sum_i J_i                                           (T-2)
+    quantile:  rho(J) = the ``level`` quantile of J (linear interpolation)
+    CVaR:      rho(J) = mean of the worst ceil((1 - level) n) values of J
+
+Constraints: the share of failed cases <= ``max_failure_pct``; for any other metric m with a
+bound b_m, rho(c_m) over the cases that did not fail <= b_m. A violation v = (value - bound)
+/ max(bound, 1) > 0 makes the trial infeasible; the sampler is given
+
+    value = rho(J) + penalty * sum_k max(0, v_k)                                 (T-3)
+
+and the best trial is the feasible one with the least rho(J) (the least value (T-3) when no
+trial is feasible). The numbers are finite by construction: never NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+
+from .spec import TuningSpec
+
+#: Metric readings for a case that flew: null -> this (a function of the run's duration).
+_NULL_AS = {"settling_time": "duration", "overshoot_pct": 0.0, "fin_limit_pct": 0.0}
+
+
+@dataclass(frozen=True)
+class Score:
+    """The score of one evaluation (one candidate on one ensemble).
+
+    Attributes
+    ----------
+    objective : float           rho(J), eq. (T-2)
+    value : float               objective + penalty (T-3): what the sampler minimises
+    feasible : bool
+    constraints : dict          constraint name -> (value, bound)
+    n_cases, n_failed : int
+    costs : ndarray             J_i per case (T-1)
+    """
+
+    objective: float
+    value: float
+    feasible: bool
+    constraints: dict
+    n_cases: int
+    n_failed: int
+    costs: np.ndarray
+
+    @property
+    def violations(self) -> list[float]:
+        """v_k of each constraint (> 0: violated), in the file's order."""
+        return [(v - b) / max(b, 1.0) for v, b in self.constraints.values()]
+
+
+def risk(values: np.ndarray, kind: str, level: float) -> float:
+    """rho of eq. (T-2) over ``values`` (1-D, finite); nan for no values."""
+    x = np.sort(np.asarray(values, dtype=float))
+    if x.size == 0:
+        return math.nan
+    if kind == "mean":
+        return float(x.mean())
+    if kind == "quantile":
+        return float(np.quantile(x, level))
+    tail = max(1, math.ceil((1.0 - level) * x.size - 1e-9))
+    return float(x[-tail:].mean())
+
+
+def metric_values(table: pa.Table, metric: str, durations: np.ndarray) -> np.ndarray:
+    """c_m(i) for every row (NaN for a failed row), with the readings of (T-1)."""
+    col = table.column(metric).to_numpy(zero_copy_only=False).astype(float)
+    failed = table.column("failed").to_numpy(zero_copy_only=False).astype(bool)
+    null = np.isnan(col) & ~failed
+    fill = _NULL_AS.get(metric)
+    if fill == "duration":
+        col[null] = durations[null]
+    elif fill is not None:
+        col[null] = fill
+    if metric == "steady_state_error":
+        col = np.abs(col)
+    col[failed] = np.nan
+    return col
+
+
+def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
+    """Eqs. (T-1)-(T-3) for the rows of ``table`` (one controller, one row per case)."""
+    failed = table.column("failed").to_numpy(zero_copy_only=False).astype(bool)
+    n = len(failed)
+    obj = spec.objective
+    costs = np.zeros(n)
+    for m, w in obj.weights.items():
+        if w > 0:
+            costs += w * np.nan_to_num(metric_values(table, m, durations), nan=0.0)
+    costs[failed] = spec.failure_cost
+    bad = ~np.isfinite(costs)                  # a metric overflowed: cost it as a failure
+    costs[bad] = spec.failure_cost
+    objective = risk(costs, obj.risk, obj.level)
+    constraints = {}
+    for name, bound in spec.constraints.items():
+        if name == "max_failure_pct":
+            constraints[name] = (100.0 * float(failed.sum()) / max(n, 1), float(bound))
+            continue
+        vals = metric_values(table, name, durations)
+        vals = vals[np.isfinite(vals)]
+        value = risk(vals, obj.risk, obj.level) if vals.size else 0.0
+        constraints[name] = (value, float(bound))
+    s = Score(objective, objective, True, constraints, n, int(failed.sum()), costs)
+    excess = sum(max(0.0, v) for v in s.violations)
+    return Score(objective, objective + spec.penalty * excess, excess == 0.0, constraints, n,
+                 int(failed.sum()), costs)

@@ -1,0 +1,370 @@
+"""A tuning folder's files: the best gains, every trial, the held-out check, the figures.
+
+Every file is written into a temporary folder inside ``DIR`` and moved into place at the
+end, so an interrupted run leaves the previous files (or none), never half of them.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .. import __version__
+from ..campaign.store import library_versions
+from ..campaign.summary import wilson_interval
+from ..campaign.toml_out import toml_text
+from ..outputs import dumps_json
+from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
+from .objective import score
+from .space import describe, values_of
+from .spec import describe_objective
+from .study import best_trial, done_trials
+
+ENSEMBLES = ("tuning", "held-out")
+GAINS = ("tuned", "given")
+
+
+def write_outputs(setup, studies, target: Path, workers: int, ensemble,
+                  progress: bool) -> list[Path]:
+    """Evaluate the best and the given gains of every controller on both ensembles and write
+    the folder's files (module docstring of :mod:`afsmc.tune.runner`)."""
+    from .runner import holdout_plan
+    best = {n: best_trial(s) for n, s in studies.items()}
+    held = prepare_ensemble(holdout_plan(setup), range(setup.n_holdout), "held-out")
+    ensembles = {"tuning": ensemble, "held-out": held}
+    tables, scores, refused = [], {}, {}
+    for name, cand in setup.candidates.items():
+        gains = {"given": cand.table}
+        if best[name] is not None:
+            gains["tuned"] = best[name].user_attrs["table"]
+        for label, table in gains.items():
+            for ens_name, ens in ensembles.items():
+                if progress:
+                    print(f"  evaluating {name} ({label} gains) on the {ens_name} ensemble "
+                          f"({len(ens.cases)} cases)", file=sys.stderr)
+                try:
+                    t = evaluate(ens, name, table, workers)
+                except InvalidCandidate as exc:
+                    refused[(name, label)] = exc.reason
+                    break
+                scores[(name, label, ens_name)] = score(t, setup.tuning, ens.durations)
+                n = t.num_rows
+                t = t.append_column("ensemble", pa.array([ens_name] * n))
+                tables.append(t.append_column("gains", pa.array([label] * n)))
+    with tempfile.TemporaryDirectory(dir=target, prefix=".tune-") as tmp:
+        tmp = Path(tmp)
+        files = [_write_best(tmp, setup, best),
+                 _write_trials(tmp, setup, studies),
+                 _write_parquet(tmp, tables),
+                 *_write_summary(tmp, setup, studies, best, scores, refused),
+                 _plot_convergence(tmp, setup, studies),
+                 _plot_importance(tmp, setup, studies),
+                 _write_manifest(tmp, setup, studies, best, held)]
+        out = []
+        for p in files:
+            dest = target / p.name
+            shutil.move(str(p), str(dest))
+            out.append(dest)
+    return out
+
+
+def _write_best(tmp: Path, setup, best) -> Path:
+    tuning = setup.tuning
+    lines = [f"# Gains tuned by afsmc tune {__version__} on campaign {setup.plan.spec.name} "
+             f"({setup.source}), first {setup.n_tuning} cases",
+             f"# objective: {describe_objective(tuning)}",
+             f"# sampler {tuning.sampler}, seed {tuning.sampler_seed}; use with "
+             "--gains FILE (afsmc simulate / compare / campaign run)"]
+    tables = {}
+    for name, t in best.items():
+        if t is None:
+            lines.append(f"# {name}: no finished trial, no gains")
+            continue
+        status = "feasible" if t.user_attrs.get("feasible") else "NO FEASIBLE TRIAL: least " \
+            "penalised"
+        lines.append(f"# {name}: trial {t.number}, objective {t.user_attrs['objective']:.6g} "
+                     f"({status})")
+        tables[name] = t.user_attrs["table"]
+    text = "\n".join(lines) + "\n\n" + (toml_text({"controllers": tables}) if tables else "")
+    path = tmp / "best.toml"
+    path.write_text(text)
+    return path
+
+
+def _trial_rows(setup, studies) -> list[dict]:
+    rows = []
+    for name, study in studies.items():
+        params = setup.candidates[name].params
+        for t in study.get_trials(deepcopy=False):
+            row = {"controller": name, "trial": t.number, "state": t.state.name.lower(),
+                   "value": t.value, "objective": t.user_attrs.get("objective"),
+                   "feasible": t.user_attrs.get("feasible"),
+                   "n_failed": t.user_attrs.get("n_failed"),
+                   "n_cases": t.user_attrs.get("n_cases")}
+            for k, (v, _) in t.user_attrs.get("constraints", {}).items():
+                row[f"constraint:{k}"] = v
+            if t.params:
+                try:
+                    row.update(values_of(t.params, params))
+                except KeyError:
+                    pass
+            row["seconds"] = t.user_attrs.get("seconds")
+            row["cpu_seconds"] = t.user_attrs.get("cpu_seconds")
+            row["pruned_reason"] = t.user_attrs.get("pruned_reason", "")
+            rows.append(row)
+    return rows
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:.10g}" if math.isfinite(v) else ""
+    return str(v)
+
+
+def _write_trials(tmp: Path, setup, studies) -> Path:
+    rows = _trial_rows(setup, studies)
+    head = ["controller", "trial", "state", "value", "objective", "feasible", "n_failed",
+            "n_cases"]
+    rest = []
+    for r in rows:
+        for k in r:
+            if k not in head and k not in rest and k not in ("seconds", "cpu_seconds",
+                                                            "pruned_reason"):
+                rest.append(k)
+    cols = head + rest + ["seconds", "cpu_seconds", "pruned_reason"]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in cols])
+    path = tmp / "trials.csv"
+    path.write_text(buf.getvalue())
+    return path
+
+
+def _write_parquet(tmp: Path, tables) -> Path:
+    path = tmp / "evaluation.parquet"
+    if tables:
+        pq.write_table(pa.concat_tables(tables), path, compression="zstd")
+    else:
+        pq.write_table(pa.table({"controller": pa.array([], pa.string())}), path)
+    return path
+
+
+def summary_rows(setup, studies, best, scores) -> list[dict]:
+    """Rows of summary.csv: one per controller, gains (tuned / given) and ensemble."""
+    rows = []
+    for name in setup.candidates:
+        done = done_trials(studies[name])
+        pruned = sum(t.state.name == "PRUNED" for t in done)
+        for gains in GAINS:
+            for ens in ENSEMBLES:
+                s = scores.get((name, gains, ens))
+                if s is None:
+                    continue
+                lo, hi = wilson_interval(s.n_failed, s.n_cases)
+                row = {"controller": name, "gains": gains, "ensemble": ens,
+                       "trials": len(done), "pruned": pruned,
+                       "best_trial": best[name].number if best[name] is not None else None,
+                       "objective": s.objective, "value": s.value, "feasible": s.feasible,
+                       "n_cases": s.n_cases, "n_failed": s.n_failed,
+                       "failure_pct": 100.0 * s.n_failed / max(s.n_cases, 1),
+                       "failure_pct_ci_low": 100.0 * lo, "failure_pct_ci_high": 100.0 * hi}
+                for k, (v, b) in s.constraints.items():
+                    row[f"constraint:{k}"] = v
+                rows.append(row)
+    return rows
+
+
+def _write_summary(tmp: Path, setup, studies, best, scores, refused) -> list[Path]:
+    rows = summary_rows(setup, studies, best, scores)
+    cols = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in cols])
+    csv_path = tmp / "summary.csv"
+    csv_path.write_text(buf.getvalue())
+    md_path = tmp / "summary.md"
+    md_path.write_text(_markdown(setup, studies, best, scores, refused))
+    return [csv_path, md_path]
+
+
+def _g(v) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
+
+
+def _markdown(setup, studies, best, scores, refused) -> str:
+    t = setup.tuning
+    spec = setup.plan.spec
+    budgets = {n: len(done_trials(s)) for n, s in studies.items()}
+    equal = len(set(budgets.values())) == 1
+    cons = ", ".join(f"{k} <= {v:g}" for k, v in t.constraints.items()) or "none"
+    out = [f"# Tuning on campaign {spec.name}", "",
+           f"- objective: {describe_objective(t)}",
+           f"- constraints: {cons} (a metric bound applies to the same risk measure over the "
+           f"cases that did not fail); a failed case costs {t.failure_cost:g}",
+           f"- sampler: {t.sampler}, seed {t.sampler_seed}"
+           + (f", {t.startup_trials} random start-up trials" if t.sampler == "tpe" else ""),
+           f"- budget: " + ", ".join(f"{n} {k} trials" for n, k in budgets.items())
+           + (" (equal)" if equal else " (UNEQUAL: run the same command again to complete)"),
+           f"- tuning ensemble: the first {setup.n_tuning} cases of the campaign (seed "
+           f"{spec.seed}, design {spec.design}); held-out ensemble: {setup.n_holdout} fresh "
+           f"cases of the same factors (seed {setup.holdout_seed}), never seen in tuning",
+           "", "J: the objective above (lower is better). Held-out / tuning > 1 by much more "
+           "than the given gains' ratio is the sign of gains fitted to the tuning cases.", "",
+           "| controller | best trial | J tuning, tuned | J held-out, tuned | held-out / "
+           "tuning | J held-out, given gains | held-out failures, tuned (95 % CI) | "
+           "given |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+
+    def key(name):
+        s = scores.get((name, "tuned", "held-out"))
+        return (s is None, s.value if s else 0.0)
+    for name in sorted(setup.candidates, key=key):
+        tt, th = scores.get((name, "tuned", "tuning")), scores.get((name, "tuned", "held-out"))
+        gh = scores.get((name, "given", "held-out"))
+        ratio = th.objective / tt.objective if tt and th and tt.objective > 0 else None
+        fails = "n/a"
+        if th:
+            lo, hi = wilson_interval(th.n_failed, th.n_cases)
+            fails = f"{th.n_failed}/{th.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)"
+        given = f"{gh.n_failed}/{gh.n_cases}" if gh else \
+            f"refused: {refused.get((name, 'given'), 'n/a')}"
+        b = best[name]
+        out.append(f"| {name} | {b.number if b else 'none'} | {_g(tt.objective if tt else None)}"
+                   f"{'' if not tt or tt.feasible else ' (infeasible)'} | "
+                   f"{_g(th.objective if th else None)}"
+                   f"{'' if not th or th.feasible else ' (infeasible)'} | {_g(ratio)} | "
+                   f"{_g(gh.objective if gh else None)} | {fails} | {given} |")
+    out += ["", "## Search spaces and the gains found", ""]
+    for name, cand in setup.candidates.items():
+        b = best[name]
+        out.append(f"**{name}** (given gains from {setup.gains_from[name]}; "
+                   f"{budgets[name]} trials)")
+        out += [f"- {line}" for line in describe(cand.params)]
+        if b is not None:
+            vals = values_of(b.params, cand.params)
+            out.append("- best: " + ", ".join(f"{k} = {v:.4g}" for k, v in vals.items()))
+        reasons: dict[str, int] = {}
+        for tr in done_trials(studies[name]):
+            r = tr.user_attrs.get("pruned_reason")
+            if r:
+                reasons[r] = reasons.get(r, 0) + 1
+        for r, k in sorted(reasons.items(), key=lambda kv: -kv[1])[:5]:
+            out.append(f"- pruned {k}x: {r}")
+        out.append("")
+    return "\n".join(out) + "\n"
+
+
+def _completed(study):
+    return [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
+
+
+def _plot_convergence(tmp: Path, setup, studies) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    for name, study in studies.items():
+        done = _completed(study)
+        if not done:
+            continue
+        k = np.array([t.number for t in done])
+        obj = np.array([t.user_attrs["objective"] for t in done])
+        feas = np.array([bool(t.user_attrs.get("feasible")) for t in done])
+        line = ax.plot([], [], label=name)[0]
+        ax.scatter(k, obj, s=8, alpha=0.35, color=line.get_color())
+        best = np.minimum.accumulate(np.where(feas, obj, np.inf))
+        ax.step(k, best, where="post", color=line.get_color())
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective J (dots: each trial; line: best feasible so far)")
+    ax.set_title(f"Tuning convergence, campaign {setup.plan.spec.name}", fontsize=10)
+    ax.legend(fontsize=8)
+    path = tmp / "convergence.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def importances(study) -> dict[str, float] | str:
+    """PED-ANOVA importances of the study's parameters (Optuna's evaluator: how much each
+    parameter's distribution differs between the best 10 % of trials and all of them), or
+    why there are none."""
+    import optuna
+    if len(_completed(study)) < 4:
+        return "fewer than 4 finished trials"
+    try:
+        return optuna.importance.get_param_importances(
+            study, evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+    except (RuntimeError, ValueError) as exc:
+        return str(exc)
+
+
+def _plot_importance(tmp: Path, setup, studies) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = len(studies)
+    fig, axes = plt.subplots(n, 1, figsize=(7, 1.2 + 1.6 * n), layout="constrained",
+                             squeeze=False)
+    for ax, (name, study) in zip(axes[:, 0], studies.items()):
+        imp = importances(study)
+        ax.set_title(name, fontsize=9, loc="left")
+        if isinstance(imp, str):
+            ax.text(0.5, 0.5, f"no importances: {imp}", ha="center", va="center",
+                    transform=ax.transAxes, fontsize=8)
+            ax.set_axis_off()
+            continue
+        names = [k.replace(" magnitude", " (magnitude)") for k in imp]
+        ax.barh(names[::-1], list(imp.values())[::-1])
+        ax.tick_params(labelsize=7)
+        ax.set_xlim(0, 1)
+    axes[-1, 0].set_xlabel("importance (PED-ANOVA, normalised to sum 1)")
+    path = tmp / "importance.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _write_manifest(tmp: Path, setup, studies, best, held) -> Path:
+    rec = {"command": "tune", "afsmc": __version__, "libraries": library_versions(),
+           "campaign": setup.plan.spec.name, "source": setup.source,
+           "campaign_fingerprint": setup.plan.fingerprint(),
+           "fingerprints": setup.fingerprints,
+           "tuning": setup.tuning.model_dump(mode="json"),
+           "objective": describe_objective(setup.tuning),
+           "tuning_cases": setup.n_tuning, "holdout_cases": setup.n_holdout,
+           "holdout_seed": setup.holdout_seed,
+           "holdout_fingerprint": held.plan.fingerprint(),
+           "trials": {n: len(done_trials(s)) for n, s in studies.items()},
+           "best": {n: (None if b is None else {"trial": b.number,
+                                                "objective": b.user_attrs["objective"],
+                                                "feasible": b.user_attrs["feasible"],
+                                                "table": b.user_attrs["table"]})
+                    for n, b in best.items()},
+           "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    path = tmp / "tuning.json"
+    path.write_text(dumps_json(rec) + "\n")
+    return path
+
+
+def read_manifest(folder: Path) -> dict:
+    return json.loads((Path(folder) / "tuning.json").read_text())

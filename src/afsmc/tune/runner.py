@@ -1,0 +1,173 @@
+"""``afsmc tune``: set up, search every controller with the same budget, then check the best
+gains on a held-out ensemble and write the folder.
+
+The folder (docs/tuning.md): ``study.db`` (the Optuna studies, one per controller: the
+resumable state), and, rewritten whole at the end of every run, ``best.toml`` (the gains
+overlay), ``trials.csv``, ``evaluation.parquet`` (every case of the tuning and held-out
+ensembles under the tuned and the given gains), ``summary.csv``, ``summary.md``,
+``convergence.png``, ``importance.png`` and ``tuning.json``.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..campaign.plan import CampaignPlan, make_plan
+from ..campaign.spec import load_campaign
+from ..campaign.store import lock_folder
+from ..errors import InputError
+from ..scenario import Gains, Scenario
+from ..scenario.controller_specs import CONTROLLER_TYPES
+from .ensemble import Ensemble, prepare_ensemble
+from .space import search_space
+from .spec import TuningSpec, parse_tuning
+from .study import STUDY_FILE, Candidate, done_trials, fingerprint, open_study, run_trials
+
+COMMAND = "tune"
+MARKER_FILES = (STUDY_FILE, "tuning.json")
+
+
+@dataclass(frozen=True)
+class TuningSetup:
+    """A validated tuning: the campaign plan, the ``[tuning]`` table, what each controller's
+    study tunes, and the ensembles' sizes and held-out seed."""
+
+    plan: CampaignPlan
+    tuning: TuningSpec
+    source: str
+    folder: Path
+    gains: Gains | None
+    candidates: dict
+    gains_from: dict
+    n_tuning: int
+    n_holdout: int
+    holdout_seed: int
+    fingerprints: dict = field(default_factory=dict)
+
+
+def parse_names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in CONTROLLER_TYPES]
+    if not names or bad:
+        raise InputError("--controllers", "", "comma-separated names from " +
+                         ", ".join(CONTROLLER_TYPES), repr(bad[0] if bad else text))
+    if len(set(names)) != len(names):
+        raise InputError("--controllers", "", "each controller once", text)
+    return names
+
+
+def load_setup(campaign: str, names: list[str], sampler: str | None = None,
+               seed: int | None = None, gains: Gains | None = None) -> TuningSetup:
+    """Read the campaign file and its ``[tuning]`` table, plan the campaign, and resolve
+    each controller's base table and search space (InputError on any mistake)."""
+    spec, folder = load_campaign(campaign)
+    tuning = parse_tuning(spec, str(campaign))
+    update = {}
+    if sampler is not None:
+        update["sampler"] = sampler
+    if seed is not None:
+        if not 0 <= seed < 2**32:
+            raise InputError("--seed", "", "an integer in [0, 2**32)", str(seed))
+        update["sampler_seed"] = seed
+    if update:
+        tuning = tuning.model_copy(update=update)
+    plan = make_plan(spec, folder, str(campaign), gains)
+    base = Scenario.from_dict(plan.base_raw, Path(plan.base_source).parent, plan.base_source)
+    candidates, where = {}, {}
+    for name in names:
+        table, where[name] = base.controller_table(name)
+        candidates[name] = Candidate(name, table, search_space(name, table, tuning,
+                                                               str(campaign)))
+    n_tuning = tuning.cases or plan.n_cases
+    n_holdout = tuning.holdout_cases or n_tuning
+    setup = TuningSetup(plan, tuning, str(campaign), folder, gains, candidates, where,
+                        n_tuning, n_holdout, tuning.holdout_seed_for(spec.seed))
+    fps = {n: fingerprint(plan.fingerprint(), tuning, c, n_tuning)
+           for n, c in candidates.items()}
+    return TuningSetup(**{**vars(setup), "fingerprints": fps})
+
+
+def holdout_plan(setup: TuningSetup) -> CampaignPlan:
+    """The held-out ensemble: the campaign's factors and design with the held-out seed
+    (fresh factor values and case seeds) and ``holdout_cases`` cases."""
+    spec = setup.plan.spec
+    update = {"seed": setup.holdout_seed}
+    if spec.design != "grid":
+        update["cases"] = setup.n_holdout
+    return make_plan(spec.model_copy(update=update), setup.folder, setup.source, setup.gains)
+
+
+def check_folder(out: Path, overwrite: bool) -> Path:
+    """``out`` must be new, empty, or a tuning folder (``study.db``/``tuning.json``);
+    another folder is refused unless ``overwrite``."""
+    target = Path(os.path.abspath(out))
+    if target.exists() and not target.is_dir():
+        raise InputError(f"--out {out}", "", "a folder (new, or a previous afsmc tune "
+                         "output)", "an existing file")
+    if target.is_dir() and any(target.iterdir()) and not overwrite and \
+            not any((target / m).exists() for m in MARKER_FILES):
+        raise InputError(f"--out {out}", "", "a new or empty folder, or a previous output of "
+                         "'afsmc tune' (or pass --overwrite)", "a non-empty folder that "
+                         "afsmc tune did not write")
+    target.mkdir(parents=True, exist_ok=True)
+    return target
+
+
+@dataclass
+class TuningOutcome:
+    folder: Path
+    trials: dict
+    files: list
+
+
+def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = None,
+               overwrite: bool = False, progress: bool = True) -> TuningOutcome:
+    """Tune every controller of ``setup`` to ``n_trials`` trials (continuing the studies in
+    ``out``), evaluate the best gains on the held-out ensemble and write the folder."""
+    from .report import write_outputs
+    if not 1 <= n_trials <= 100_000:
+        raise InputError("--trials", "", "an integer in [1, 100000]", str(n_trials))
+    workers = max(1, workers or os.cpu_count() or 1)
+    target = check_folder(Path(out), overwrite)
+    lock = lock_folder(target, out, COMMAND)
+    try:
+        storage = f"sqlite:///{target / STUDY_FILE}"
+        studies = {n: open_study(storage, n, setup.fingerprints[n], overwrite,
+                                 f"--out {out}") for n in setup.candidates}
+        ensemble = None
+        for name, candidate in setup.candidates.items():
+            study = studies[name]
+            if len(done_trials(study)) >= n_trials:
+                continue
+            if ensemble is None:
+                ensemble = tuning_ensemble(setup)
+            run_trials(study, candidate, ensemble, setup.tuning, n_trials, workers,
+                       on_trial=_progress(name, n_trials, study) if progress else None)
+            if progress:
+                print(file=sys.stderr)
+        files = write_outputs(setup, studies, target, workers,
+                              ensemble or tuning_ensemble(setup), progress)
+    finally:
+        if lock is not None:
+            lock.close()
+    return TuningOutcome(target, {n: len(done_trials(s)) for n, s in studies.items()}, files)
+
+
+def tuning_ensemble(setup: TuningSetup) -> Ensemble:
+    return prepare_ensemble(setup.plan, range(setup.n_tuning), "tuning")
+
+
+def _progress(name: str, n_trials: int, study):
+    from .study import best_trial
+    start = len(done_trials(study))
+
+    def show(study, score) -> None:
+        k = len(done_trials(study))
+        best = best_trial(study)
+        text = f"best {best.user_attrs['objective']:.4g} (trial {best.number})" if best \
+            else "no finished trial yet"
+        print(f"\r  {name}: trial {k}/{n_trials} ({k - start} this run), {text}   ",
+              end="", file=sys.stderr, flush=True)
+    return show

@@ -1,0 +1,138 @@
+"""The ``[tuning]`` table of a campaign file: objective, risk measure, constraints, search
+space overrides, sampler and the ensembles (docs/tuning.md).
+
+Validated at the edge into frozen objects: unknown keys are refused and every mistake is an
+:class:`afsmc.errors.InputError` naming the campaign file, the key (``tuning....``), what was
+expected and what was found. The defaults are declared here and only here.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, model_validator
+
+from ..campaign.chunk import METRIC_NAMES
+from ..campaign.spec import CampaignSpec, MAX_CASES
+from ..errors import InputError
+from ..scenario.controller_specs import CONTROLLER_TYPES
+from ..scenario.load import error_at
+from ..scenario.ranges import MAX_SEED
+
+Number = Annotated[float, Field(strict=False, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(strict=False, allow_inf_nan=False, ge=0)]
+#: Metrics an objective or a constraint may use: every campaign metric but E_s, which only
+#: sliding-mode laws have (a comparison across laws could not use it).
+OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES if m != "E_s")
+RISKS = ("mean", "quantile", "cvar")
+SAMPLERS = ("tpe", "cmaes")
+#: A tuning without an objective table minimises the mean IAE.
+DEFAULT_WEIGHTS = {"IAE": 1.0}
+#: Tag mixed into the campaign seed for the held-out ensemble's default seed.
+HOLDOUT_TAG = 0x484F4C44                                    # "HOLD"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ObjectiveSpec(_Strict):
+    """J_i = sum_m weights[m] * metric_m(case i) per case; the trial's objective is the
+    ``risk`` of J over the ensemble (mean; the ``level`` quantile; or CVaR: the mean of the
+    worst (1 - level) share of cases)."""
+
+    weights: dict[Literal[OBJECTIVE_METRICS], NonNeg] = DEFAULT_WEIGHTS  # type: ignore
+    risk: Literal[RISKS] = "mean"  # type: ignore[valid-type]
+    level: Annotated[float, Field(strict=False, gt=0.0, lt=1.0)] = 0.9
+
+    @model_validator(mode="after")
+    def _some_weight(self):
+        if not any(v > 0 for v in self.weights.values()):
+            raise ValueError("at least one metric with a weight > 0")
+        return self
+
+
+class ParamSpec(_Strict):
+    """A search-space entry: bounds (a list key such as ``poles`` or ``Q`` takes them for
+    each of its values), log scale (bounds of one sign; a negative range is searched on the
+    log of its magnitude), or ``search = false`` to leave a shipped entry out."""
+
+    low: Number | None = None
+    high: Number | None = None
+    log: StrictBool | None = None
+    search: StrictBool = True
+
+    @model_validator(mode="after")
+    def _bounds(self):
+        if not self.search:
+            if self.low is not None or self.high is not None or self.log is not None:
+                raise ValueError("no bounds with search = false")
+            return self
+        if self.low is not None and self.high is not None and not self.low < self.high:
+            raise ValueError(f"low < high (found low = {self.low}, high = {self.high})")
+        return self
+
+
+class TuningSpec(_Strict):
+    """A validated ``[tuning]`` table (docs/tuning.md)."""
+
+    cases: Annotated[int, Field(strict=True, ge=1, le=MAX_CASES)] | None = None
+    holdout_cases: Annotated[int, Field(strict=True, ge=1, le=MAX_CASES)] | None = None
+    holdout_seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] | None = None
+    sampler: Literal[SAMPLERS] = "tpe"  # type: ignore[valid-type]
+    sampler_seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] = 0
+    startup_trials: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 10
+    failure_cost: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
+    penalty: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
+    objective: ObjectiveSpec = ObjectiveSpec()
+    constraints: dict[Literal[("max_failure_pct", *OBJECTIVE_METRICS)],  # type: ignore
+                      NonNeg] = {"max_failure_pct": 0.0}
+    space: dict[Literal[CONTROLLER_TYPES], dict[str, ParamSpec]] = {}  # type: ignore
+
+    @model_validator(mode="after")
+    def _pct(self):
+        if self.constraints.get("max_failure_pct", 0.0) > 100.0:
+            raise ValueError("max_failure_pct in [0, 100]")
+        return self
+
+    def holdout_seed_for(self, campaign_seed: int) -> int:
+        """The held-out ensemble's seed: ``holdout_seed``, else one derived from the
+        campaign's seed (never the campaign's seed itself)."""
+        if self.holdout_seed is not None:
+            return self.holdout_seed
+        state = np.random.SeedSequence([int(campaign_seed), HOLDOUT_TAG]).generate_state(
+            1, np.uint64)[0]
+        return int(state >> np.uint64(1)) % (MAX_SEED + 1)
+
+
+def parse_tuning(campaign: CampaignSpec, source: str) -> TuningSpec:
+    """The campaign's ``[tuning]`` table (defaults when the file has none), checked against
+    the campaign: ``cases`` at most the campaign's."""
+    raw = campaign.tuning or {}
+    try:
+        spec = TuningSpec.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = [str(p) for p in err["loc"]]
+        loc = [p for p in loc if p != "[key]"]
+        raise error_at(source, ".".join(["tuning", *loc]), err, "docs/tuning.md") from None
+    if spec.cases is not None and spec.cases > campaign.n_cases:
+        raise InputError(source, "tuning.cases", f"at most the campaign's {campaign.n_cases} "
+                         "cases (the tuning ensemble is its first cases)", str(spec.cases))
+    return spec
+
+
+def describe_objective(spec: TuningSpec) -> str:
+    """One line: "mean of IAE + 2 rms_fin_rate"."""
+    terms = " + ".join((f"{w:g} " if w != 1 else "") + m
+                       for m, w in spec.objective.weights.items() if w > 0)
+    risk = spec.objective.risk
+    if risk == "mean":
+        head = "mean"
+    elif risk == "quantile":
+        head = f"{spec.objective.level:g} quantile"
+    else:
+        head = f"CVaR at {spec.objective.level:g} (mean of the worst " \
+               f"{100 * (1 - spec.objective.level):.3g} %)"
+    return f"{head} over the cases of J = {terms}"
+
