@@ -22,6 +22,10 @@ bound b_m, rho(c_m) over the cases that did not fail <= b_m. A violation v = (va
 
 and the best trial is the feasible one with the least rho(J) (the least value (T-3) when no
 trial is feasible). The numbers are finite by construction: never NaN.
+
+With ``skip_infeasible`` (the default) the cases whose trim is infeasible (the campaign's
+``feasible`` column is false: no gains can fly them) are left out of all of this; their
+number is reported beside the score.
 """
 from __future__ import annotations
 
@@ -47,8 +51,9 @@ class Score:
     value : float               objective + penalty (T-3): what the sampler minimises
     feasible : bool
     constraints : dict          constraint name -> (value, bound)
-    n_cases, n_failed : int
-    costs : ndarray             J_i per case (T-1)
+    n_cases, n_failed : int     cases scored, and of them failed
+    costs : ndarray             J_i per scored case (T-1)
+    n_skipped : int             cases left out as infeasible (``skip_infeasible``)
     """
 
     objective: float
@@ -58,6 +63,7 @@ class Score:
     n_cases: int
     n_failed: int
     costs: np.ndarray
+    n_skipped: int = 0
 
     @property
     def violations(self) -> list[float]:
@@ -96,6 +102,12 @@ def metric_values(table: pa.Table, metric: str, durations: np.ndarray) -> np.nda
 
 def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
     """Eqs. (T-1)-(T-3) for the rows of ``table`` (one controller, one row per case)."""
+    n_all = table.num_rows
+    if spec.skip_infeasible and "feasible" in table.column_names:
+        keep = np.array([v is not False for v in table.column("feasible").to_pylist()])
+        if keep.any():
+            table = table.filter(pa.array(keep))
+            durations = np.asarray(durations)[keep]
     failed = table.column("failed").to_numpy(zero_copy_only=False).astype(bool)
     n = len(failed)
     obj = spec.objective
@@ -119,4 +131,4 @@ def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
     s = Score(objective, objective, True, constraints, n, int(failed.sum()), costs)
     excess = sum(max(0.0, v) for v in s.violations)
     return Score(objective, objective + spec.penalty * excess, excess == 0.0, constraints, n,
-                 int(failed.sum()), costs)
+                 int(failed.sum()), costs, n_all - n)

@@ -182,6 +182,7 @@ def summary_rows(setup, studies, best, scores) -> list[dict]:
                        "best_trial": best[name].number if best[name] is not None else None,
                        "objective": s.objective, "value": s.value, "feasible": s.feasible,
                        "n_cases": s.n_cases, "n_failed": s.n_failed,
+                       "n_skipped_infeasible": s.n_skipped,
                        "failure_pct": 100.0 * s.n_failed / max(s.n_cases, 1),
                        "failure_pct_ci_low": 100.0 * lo, "failure_pct_ci_high": 100.0 * hi}
                 for k, (v, b) in s.constraints.items():
@@ -220,10 +221,11 @@ def _markdown(setup, studies, best, scores, refused) -> str:
     out = [f"# Tuning on campaign {spec.name}", "",
            f"- objective: {describe_objective(t)}",
            f"- constraints: {cons} (a metric bound applies to the same risk measure over the "
-           f"cases that did not fail); a failed case costs {t.failure_cost:g}",
+           f"cases that did not fail); a failed case costs {t.failure_cost:g}"
+           + ("; cases without a feasible trim are not scored" if t.skip_infeasible else ""),
            f"- sampler: {t.sampler}, seed {t.sampler_seed}"
            + (f", {t.startup_trials} random start-up trials" if t.sampler == "tpe" else ""),
-           f"- budget: " + ", ".join(f"{n} {k} trials" for n, k in budgets.items())
+           "- budget: " + ", ".join(f"{n} {k} trials" for n, k in budgets.items())
            + (" (equal)" if equal else " (UNEQUAL: run the same command again to complete)"),
            f"- tuning ensemble: the first {setup.n_tuning} cases of the campaign (seed "
            f"{spec.seed}, design {spec.design}); held-out ensemble: {setup.n_holdout} fresh "
@@ -244,7 +246,8 @@ def _markdown(setup, studies, best, scores, refused) -> str:
         fails = "n/a"
         if th:
             lo, hi = wilson_interval(th.n_failed, th.n_cases)
-            fails = f"{th.n_failed}/{th.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)"
+            fails = f"{th.n_failed}/{th.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)" + (
+                f", {th.n_skipped} infeasible not scored" if th.n_skipped else "")
         given = f"{gh.n_failed}/{gh.n_cases}" if gh else \
             f"refused: {refused.get((name, 'given'), 'n/a')}"
         b = best[name]

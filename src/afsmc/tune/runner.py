@@ -21,7 +21,7 @@ from ..errors import InputError
 from ..scenario import Gains, Scenario
 from ..scenario.controller_specs import CONTROLLER_TYPES
 from .ensemble import Ensemble, prepare_ensemble
-from .space import search_space
+from .space import given_values, search_space
 from .spec import TuningSpec, parse_tuning
 from .study import STUDY_FILE, Candidate, done_trials, fingerprint, open_study, run_trials
 
@@ -78,8 +78,8 @@ def load_setup(campaign: str, names: list[str], sampler: str | None = None,
     candidates, where = {}, {}
     for name in names:
         table, where[name] = base.controller_table(name)
-        candidates[name] = Candidate(name, table, search_space(name, table, tuning,
-                                                               str(campaign)))
+        params = search_space(name, table, tuning, str(campaign))
+        candidates[name] = Candidate(name, table, params, given_values(name, table, params))
     n_tuning = tuning.cases or plan.n_cases
     n_holdout = tuning.holdout_cases or n_tuning
     setup = TuningSetup(plan, tuning, str(campaign), folder, gains, candidates, where,

@@ -159,6 +159,35 @@ def _check_key(name: str, param: Param, table: dict, source: str, where: str) ->
                                  f"{err['msg']}") from None
 
 
+def given_values(name: str, table: dict, params: list[Param]) -> dict[str, float] | None:
+    """The values the base ``table`` gives the searched keys (a PID preset's, Bryson's
+    weights where the table leaves them to the type), as sampler parameters; None when one
+    of them lies outside its bounds (or is not a number)."""
+    from pydantic import TypeAdapter
+    from ..scenario.controller_specs import ControllerSpec
+    spec = TypeAdapter(ControllerSpec).validate_python(table)
+    resolved = copy.deepcopy(table)
+    if name == "pid":
+        resolved.update(spec.gains())
+    elif name in ("lqr", "lqi"):
+        resolved["Q"], resolved["R"] = spec.weights()
+    out = {}
+    for p in params:
+        v = _get(resolved, p.key)
+        vals = v if isinstance(v, list) else [v]
+        if len(vals) != p.size or not all(isinstance(x, (int, float)) and
+                                          not isinstance(x, bool) for x in vals):
+            return None
+        for n, x in zip(p.names(), vals):
+            if not p.low <= x <= p.high:
+                return None
+            if p.log and p.high < 0:
+                out[n + " magnitude"] = -float(x)
+            else:
+                out[n] = float(x)
+    return out
+
+
 def suggest(trial, params: list[Param]) -> dict[str, float]:
     """The sampler's values for ``params`` (one float per name of each)."""
     out = {}

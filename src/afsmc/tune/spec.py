@@ -83,6 +83,10 @@ class TuningSpec(_Strict):
     sampler_seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] = 0
     startup_trials: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 10
     failure_cost: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
+    #: Score only the cases whose trim is feasible (the campaign's ``feasible`` column): a
+    #: case the vehicle cannot fly (no trim within the fin and pitch limits) fails under any
+    #: gains and would only add the same failure cost to every trial.
+    skip_infeasible: StrictBool = True
     penalty: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
     objective: ObjectiveSpec = ObjectiveSpec()
     constraints: dict[Literal[("max_failure_pct", *OBJECTIVE_METRICS)],  # type: ignore

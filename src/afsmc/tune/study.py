@@ -1,5 +1,8 @@
 """The search: an Optuna study per controller in ``DIR/study.db``, trial by trial.
 
+Trial 0 flies the given gains (the table the campaign would fly, when its values lie inside
+the bounds), so the best trial is never worse than them on the tuning ensemble.
+
 Reproducible and resumable. The sampler is made afresh for each trial with a seed that
 depends only on ``sampler_seed`` and the number of trials already done (finished or pruned;
 a trial cut short by Ctrl-C is marked failed and does not count), so a study interrupted
@@ -61,6 +64,7 @@ class Candidate:
     name: str
     table: dict
     params: list[Param]
+    start: dict | None = None
 
     def table_for(self, values: dict[str, float]) -> dict:
         return apply_values(self.table, self.params, values)
@@ -73,10 +77,10 @@ def fingerprint(plan_fingerprint: str, tuning: TuningSpec, candidate: Candidate,
     the search space. The held-out settings are not part of it."""
     payload = {"campaign": plan_fingerprint, "cases": cases, "controller": candidate.name,
                "table": candidate.table,
-               "space": [vars(p) for p in candidate.params],
+               "space": [vars(p) for p in candidate.params], "start": candidate.start,
                "tuning": tuning.model_dump(mode="json", include={
                    "sampler", "sampler_seed", "startup_trials", "failure_cost", "penalty",
-                   "objective", "constraints"})}
+                   "skip_infeasible", "objective", "constraints"})}
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -107,17 +111,21 @@ def done_trials(study) -> list:
             if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
 
 
-def record(trial, s: Score, table: dict, seconds: float, cpu: float) -> None:
-    """Store the score on the trial: user attributes for the files, and each constraint's
-    violation as an Optuna constraint (> 0: infeasible; TPE takes them into account)."""
-    for name, v in zip(s.constraints, s.violations):
-        trial.set_constraint(name, v)
+def record(trial, s: Score, table: dict, seconds: float, cpu: float,
+           constraints: bool = True) -> None:
+    """Store the score on the trial: user attributes for the files, and (``constraints``)
+    each constraint's violation as an Optuna constraint (> 0: infeasible), which TPE takes
+    into account (CMA-ES does not: it sees the penalty only)."""
+    if constraints:
+        for name, v in zip(s.constraints, s.violations):
+            trial.set_constraint(name, v)
     trial.set_user_attr("objective", s.objective)
     trial.set_user_attr("feasible", s.feasible)
     trial.set_user_attr("violations", s.violations)
     trial.set_user_attr("constraints", {k: list(v) for k, v in s.constraints.items()})
     trial.set_user_attr("n_failed", s.n_failed)
     trial.set_user_attr("n_cases", s.n_cases)
+    trial.set_user_attr("n_skipped", s.n_skipped)
     trial.set_user_attr("table", table)
     trial.set_user_attr("seconds", seconds)
     trial.set_user_attr("cpu_seconds", cpu)
@@ -136,6 +144,8 @@ def run_trials(study, candidate: Candidate, ensemble: Ensemble, tuning: TuningSp
         if k >= n_trials:
             return
         study.sampler = make_sampler(tuning, trial_seed(tuning.sampler_seed, k))
+        if k == 0 and candidate.start is not None:
+            study.enqueue_trial(candidate.start)     # trial 0: the given gains
         trial = study.ask()
         t0, c0 = time.perf_counter(), time.process_time()
         try:
@@ -151,7 +161,8 @@ def run_trials(study, candidate: Candidate, ensemble: Ensemble, tuning: TuningSp
                     on_trial(study, None)
                 continue
             s = score(result, tuning, durations)
-            record(trial, s, table, time.perf_counter() - t0, time.process_time() - c0)
+            record(trial, s, table, time.perf_counter() - t0, time.process_time() - c0,
+                   constraints=tuning.sampler == "tpe")
         except BaseException:
             study.tell(trial, state=TrialState.FAIL)
             raise
