@@ -182,7 +182,7 @@ def test_online_metrics_equal_series_metrics(model, design):
                    window=(5.0, None))
     ser = res.series(0)
     again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 5.0,
-                              20.0)
+                              20.0, w=ser["w"], q=ser["q"], theta=ser["theta"])
     assert again == pytest.approx(res.scenario_metrics(0), rel=1e-12)
 
 
@@ -213,3 +213,50 @@ def test_bad_simulation_inputs(model, design):
     from afsmc.models import Disturbance
     with pytest.raises(InputError, match="heave_force"):
         Disturbance(heave_force=np.nan)
+
+
+def test_fin_use_and_quadratic_metrics_on_known_series():
+    import math
+    t = np.arange(0, 10.001, 0.01)
+    n = len(t)
+    u = np.where(np.arange(n) % 100 < 50, 0.2, -0.2)     # a square wave: 1 Hz, +-0.2 rad
+    m = metrics_of_series(t, np.zeros(n), np.zeros(n), u, 0.0, 10.0, step=1.0,
+                          w=np.full(n, 2.0), q=np.full(n, 0.5), theta=np.zeros(n), u_max=0.2)
+    assert m["rms_u"] == pytest.approx(0.2)
+    # 20 jumps of 0.4 rad (at k = 50, 100, ..., 1000) over 1000 steps of 0.01 s
+    assert m["rms_u_rate"] == pytest.approx(math.sqrt(20 * 0.4**2 / (n - 1)) / 0.01)
+    assert m["limit_pct"] == 100.0
+    assert m["reversals_per_s"] == pytest.approx(19 / 10.0)   # the first jump is no reversal
+    assert m["ISE_w"] == pytest.approx(4.0 * 10.0) and m["ISE_q"] == pytest.approx(2.5)
+    assert m["ISU"] == pytest.approx(0.04 * 10.0)
+    dither = metrics_of_series(t, np.zeros(n), np.zeros(n), 1e-3 * np.sin(40 * t), 0.0, 10.0)
+    assert dither["reversals_per_s"] == 0.0                  # below the 0.1 deg band
+    assert dither["limit_pct"] == 0.0                        # no fin limit
+
+
+def test_online_fin_metrics_equal_the_comparison_metrics():
+    """With every step logged, the kernel's online rms_fin, rms_fin_rate and fin_limit_pct
+    (the campaign's and the tuning's) equal afsmc compare's metrics of the log; the other
+    online ones equal metrics_of_series of the log."""
+    import math
+    import tomllib
+    from afsmc.analysis.metrics import run_metrics
+    from afsmc.scenario import Scenario
+    from afsmc.scenario.load import scenario_path
+    path = scenario_path("nonlinear_step_remedies")
+    raw = tomllib.loads(path.read_text())
+    raw.update(duration=30.0, window=[10.0, 30.0])
+    raw["fins"]["max_deg"] = 12.0                        # at the limit part of the time
+    res = Scenario.from_dict(raw, path.parent, "test").run(warn=False)
+    online = res.scenario_metrics(0)
+    logged, _ = run_metrics(res, 0, fin_max=math.radians(12.0))
+    assert 0.0 < logged["fin_limit_pct"] < 100.0
+    assert online["limit_pct"] == pytest.approx(logged["fin_limit_pct"], rel=1e-12)
+    assert online["rms_u"] == pytest.approx(logged["rms_fin"], rel=1e-12)
+    assert online["rms_u_rate"] == pytest.approx(logged["rms_fin_rate"], rel=1e-9)
+    ser = res.series(0)
+    again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 10.0,
+                              30.0, step=raw["mission"]["depth"] - ser["z"][0], w=ser["w"],
+                              q=ser["q"], theta=ser["theta"], u_max=math.radians(12.0))
+    for k in ("ISE_w", "ISE_q", "ISE_theta", "ISU", "reversals_per_s"):
+        assert again[k] == pytest.approx(online[k], rel=1e-12), k

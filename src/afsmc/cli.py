@@ -190,7 +190,7 @@ def _cmd_bench(args) -> int:
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
-        if key in ("controllers", "campaign"):
+        if key in ("controllers", "campaign", "tune_trial"):
             continue
         print(f"{key:<36}{fmt(value)}")
     print("per controller (nonlinear_step_remedies, 60 s, side by side, best of 3):")
@@ -208,6 +208,10 @@ def _cmd_bench(args) -> int:
             print(f"  {name:<30}{v['controllers']:>5}{v['kernel_scenario_steps_per_s']:>21,.0f}"
                   f"{v['scenario_steps_per_s']:>12,.0f}{v['vs_kernel']:>11.3f}"
                   f"{v['cpu_vs_kernel']:>15.3f}")
+    t = r["tune_trial"]
+    print(f"one tuning trial (afsmc, {t['cases']} cases of {t['steps_per_case']:,} steps, "
+          f"{t['workers']} threads, best of 3): {t['trial_wall_s']:.2f} s wall, "
+          f"{t['trial_cpu_s']:.2f} s CPU")
     return EXIT_OK
 
 

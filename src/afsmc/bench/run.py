@@ -118,6 +118,46 @@ def per_controller(rounds: int = 3) -> dict[str, dict[str, float]]:
             for name, (wall, cpu) in best.items()}
 
 
+#: (g) the tuning trial of the speed target: 256 cases of nonlinear_step_remedies (nonlinear
+#: REMUS, real fins, 60 s at dt = 1 ms) with +-20 % on M_uw and an unknown net buoyancy.
+TUNE_BENCH = {"schema_version": 1, "name": "bench_tune", "scenario": "nonlinear_step_remedies",
+              "controllers": ["afsmc"], "seed": 5, "design": "sobol",
+              "factors": {"uncertainty.coefficient_pct.M_uw":
+                          {"distribution": "uniform", "low": -20.0, "high": 20.0},
+                          "disturbance.heave_force":
+                          {"distribution": "normal", "mean": 0.0, "std": 2.0}}}
+
+
+def tune_trial(cases: int = 256, repeats: int = 3) -> dict:
+    """(g) One tuning trial (design, kernel calls on every core, table, score) of the AFSMC's
+    given gains on ``cases`` cases, after a warm-up trial: best wall and CPU seconds."""
+    from pathlib import Path
+
+    from ..campaign.plan import make_plan
+    from ..campaign.spec import parse_campaign
+    from ..tune.ensemble import evaluate, prepare_ensemble
+    from ..tune.objective import score
+    from ..tune.spec import parse_tuning
+    from ..scenario import Scenario
+    spec = parse_campaign({**TUNE_BENCH, "cases": cases}, "<bench>")
+    plan = make_plan(spec, Path("."), "<bench>")
+    tuning = parse_tuning(spec, "<bench>")
+    ens = prepare_ensemble(plan, range(cases), "bench")
+    base = Scenario.from_dict(plan.base_raw, Path(plan.base_source).parent, plan.base_source)
+    table, _ = base.controller_table("afsmc")
+    workers = os.cpu_count() or 1
+    walls, cpus = [], []
+    for _ in range(repeats + 1):
+        t0, c0 = time.perf_counter(), time.process_time()
+        result = evaluate(ens, "afsmc", table, workers)
+        score(result, tuning, ens.durations)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    steps = int(round(base.spec.duration / base.spec.dt))
+    return {"cases": cases, "steps_per_case": steps, "trial_wall_s": min(walls[1:]),
+            "trial_cpu_s": min(cpus[1:]), "workers": workers}
+
+
 def run_all(scenarios: int = 10_000) -> dict:
     a, z_a = single()
     b, z_b = reference()
@@ -139,6 +179,7 @@ def run_all(scenarios: int = 10_000) -> dict:
         "cores": cores,
         "controllers": per_controller(),
         "campaign": campaign(),
+        "tune_trial": tune_trial(),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
     }
