@@ -755,6 +755,53 @@ for argv, ckey in ((["--workers", "0"], "--workers"), (["--chunk-size", "-3"], "
         timeout=240)
 add(id="campaign.status_not_a_campaign", kind="cli", args=["campaign", "status", "."],
     key=None, desc="afsmc campaign status on a folder that is not a campaign")
+# afsmc tune and --gains (tuning issue)
+for tid, extra, tkey in (
+        ("unknown_key", "[tuning]\nbogus = 1\n", "tuning.bogus"),
+        ("metric_unknown", "[tuning.objective]\nweights = { IAEE = 1.0 }\n",
+         "tuning.objective.weights"),
+        ("weights_zero", "[tuning.objective]\nweights = { IAE = 0.0 }\n", "tuning.objective"),
+        ("level_one", "[tuning.objective]\nrisk = \"cvar\"\nlevel = 1.0\n",
+         "tuning.objective.level"),
+        ("risk_unknown", "[tuning.objective]\nrisk = \"worst\"\n", "tuning.objective.risk"),
+        ("cases_too_many", "[tuning]\ncases = 3\n", "tuning.cases"),
+        ("constraint_negative", "[tuning.constraints]\nIAE = -1.0\n", "tuning.constraints.IAE"),
+        ("failure_pct_over_100", "[tuning.constraints]\nmax_failure_pct = 150.0\n", "tuning"),
+        ("space_unknown_key", "[tuning.space.smc.gain]\nlow = 1.0\nhigh = 2.0\n",
+         "tuning.space.smc.gain"),
+        ("space_string_key", "[tuning.space.smc.transform]\nlow = 1.0\nhigh = 2.0\n",
+         "tuning.space.smc.transform"),
+        ("space_reversed", "[tuning.space.smc.rho]\nlow = 2.0\nhigh = 1.0\n",
+         "tuning.space.smc.rho"),
+        ("space_log_sign", "[tuning.space.smc.K_star]\nlow = -1.0\nhigh = 1.0\nlog = true\n",
+         "tuning.space.smc.K_star"),
+        ("space_controller_unknown", "[tuning.space.hinf.x]\nlow = 1.0\nhigh = 2.0\n",
+         "tuning.space.hinf")):
+    add(id=f"tune.{tid}", kind="cli",
+        args=["tune", "campaign.toml", "--controller", "smc", "--trials", "2", "--out", "out"],
+        files={"campaign.toml": CAMPAIGN_OK + extra}, file="campaign.toml", key=tkey,
+        desc=f"tuning table: {tid}", timeout=240)
+for argv, tkey in ((["--controller", "smc", "--trials", "0"], "--trials"),
+                   (["--controller", "smc", "--controllers", "smc,pid"], "--controller"),
+                   (["--controllers", "smc,hinf", "--trials", "2"], "--controllers"),
+                   (["--controller", "smc", "--trials", "2", "--seed", "-1"], "--seed"),
+                   (["--controller", "smc", "--trials", "2", "--workers", "0"], "--workers")):
+    add(id=f"tune.cli{'_'.join(argv)}", kind="cli",
+        args=["tune", "campaign.toml", "--out", "out"] + argv,
+        files={"campaign.toml": CAMPAIGN_OK}, key=tkey, desc=f"afsmc tune {argv}", timeout=240)
+for gid, text, gkey in (
+        ("not_controllers", "[controller]\ntype = \"smc\"\n", "controller"),
+        ("empty", "", "controllers"),
+        ("type_mismatch", "[controllers.smc]\ntype = \"pid\"\n", "controllers.smc.type"),
+        ("bad_value", "[controllers.smc]\ntransform = \"qr\"\npoles = [0.5, -1.0, -2.0]\n",
+         "controllers.smc.poles.0"),
+        ("unknown_controller", "[controllers.hinf]\ngamma = 1.0\n", "controllers.hinf")):
+    add(id=f"gains.{gid}", kind="cli",
+        args=["simulate", "paper_case1_smc_uncertain", "--gains", "g.toml", "--out", "out"],
+        files={"g.toml": text}, file="g.toml", key=gkey, desc=f"--gains file: {gid}")
+add(id="gains.missing_file", kind="cli",
+    args=["simulate", "paper_case1_smc_uncertain", "--gains", "nowhere.toml", "--out", "out"],
+    file="nowhere.toml", key="<file>", desc="--gains with a missing file")
 scen("cross.design_point_trim_linear", {"plant.design_point": "trim"},
      key="plant.design_point", desc="design_point = trim with the linear plant")
 add(id="cli.bench_scenarios_abc", kind="cli", args=["bench", "--scenarios", "abc"],

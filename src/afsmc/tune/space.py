@@ -139,6 +139,12 @@ def _check_key(name: str, param: Param, table: dict, source: str, where: str) ->
     which prune it with its reason)."""
     from pydantic import TypeAdapter, ValidationError
     from ..scenario.controller_specs import ControllerSpec
+    current = _get(table, param.key)
+    values = current if isinstance(current, list) else [current]
+    if current is not None and not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                       for v in values):
+        raise InputError(source, where, "a key of the controller table that takes numbers",
+                         f"{param.key} = {current!r}")
     probe = {n: param.low + (param.high - param.low) * (j + 1) / (param.size + 1)
              for j, n in enumerate(param.names())}
     try:
@@ -153,7 +159,7 @@ def _check_key(name: str, param: Param, table: dict, source: str, where: str) ->
                 raise InputError(source, where, f"a key of the {name} controller table "
                                  "(docs/scenarios.md)", "a key the table does not have"
                                  ) from None
-            if err["type"].endswith("_type"):
+            if err["type"].endswith("_type") or err["type"] == "literal_error":
                 raise InputError(source, where, "a key of the controller table that takes "
                                  f"{'numbers' if param.size > 1 else 'a number'}",
                                  f"{err['msg']}") from None
