@@ -14,7 +14,7 @@ from afsmc.scenario import Scenario, load_gains
 from afsmc.tune import load_setup, risk, run_tuning
 from afsmc.tune.ensemble import evaluate
 from afsmc.tune.objective import score
-from afsmc.tune.runner import holdout_plan, tuning_ensemble
+from afsmc.tune.runner import tuning_ensemble
 
 #: Q0 = diag(1, 1, 1, 100), R0 = 1: far from Bryson's weights (the given Q here), so that the
 #: given gains are not the optimum (they cost 2.9 times as much).
@@ -118,8 +118,8 @@ def test_tuning_folder_has_every_output(lq_tuned):
 
 def test_held_out_cases_are_fresh(lq_tuned):
     setup, _ = lq_tuned
-    held = holdout_plan(setup)
-    assert held.n_cases == 3
+    held = setup.holdout
+    assert held.n_cases == 3 and setup.fresh_holdout_values
     tuning_seeds = {setup.plan.seed(i) for i in range(setup.n_tuning)}
     assert not tuning_seeds & {held.seed(i) for i in range(3)}
     assert not np.isin(held.values, setup.plan.values[:setup.n_tuning]).any()
@@ -160,6 +160,74 @@ def test_resumed_study_continues_and_asks_the_same_trials(tmp_path):
     other = _files(tmp_path, campaign=LQ_CAMPAIGN.replace("ISU = 1.0", "ISU = 10.0"))
     with pytest.raises(InputError, match="different setup"):
         run_tuning(load_setup(str(other), ["lqr"]), tmp_path / "a", 8, progress=False)
+
+
+def test_an_interrupted_trial_does_not_count_and_changes_nothing(tmp_path):
+    """Ctrl-C marks the running trial failed; the continued study asks the trials an
+    uninterrupted one asks (TPE)."""
+    import optuna
+    from optuna.trial import TrialState
+    camp = _files(tmp_path)
+    setup = load_setup(str(camp), ["lqr"])
+    run_tuning(setup, tmp_path / "a", 3, workers=1, progress=False)
+    study = optuna.load_study(study_name="lqr", storage=f"sqlite:///{tmp_path / 'a' / 'study.db'}")
+    cut = study.ask()                                  # what a trial cut short leaves behind
+    study.tell(cut, state=TrialState.FAIL)
+    run_tuning(setup, tmp_path / "a", 6, workers=1, progress=False)
+    run_tuning(setup, tmp_path / "b", 6, workers=1, progress=False)
+    a, b = (list(csv.DictReader(open(tmp_path / o / "trials.csv"))) for o in ("a", "b"))
+    done = [r for r in a if r["state"] != "fail"]
+    assert len(done) == 6 and sum(r["state"] == "fail" for r in a) == 1
+    keys = [k for k in b[0] if k.startswith("Q[") or k == "objective"]
+    assert [[r[k] for k in keys] for r in done] == [[r[k] for k in keys] for r in b]
+
+
+def test_a_study_file_of_another_tool_is_refused_untouched(tmp_path):
+    import sqlite3
+    camp = _files(tmp_path)
+    setup = load_setup(str(camp), ["lqr"])
+    out = tmp_path / "out"
+    out.mkdir()
+    con = sqlite3.connect(out / "study.db")
+    con.execute("CREATE TABLE mine (x)")
+    con.commit()
+    con.close()
+    before = (out / "study.db").read_bytes()
+    with pytest.raises(InputError, match="without Optuna's tables"):
+        run_tuning(setup, out, 2, progress=False)
+    assert (out / "study.db").read_bytes() == before
+    (out / "study.db").write_text("not a database")
+    with pytest.raises(InputError, match="not an SQLite database"):
+        run_tuning(setup, out, 2, progress=False)
+
+
+def test_campaign_factors_on_the_controller_are_carried_or_refused(tmp_path):
+    """A factor on a key the tuning does not search reaches every candidate (as in the
+    campaign); one on a searched key is refused."""
+    carried = """
+        [factors."controller.R"]
+        distribution = "uniform"
+        low = 0.5
+        high = 2.0
+        """
+    camp = _files(tmp_path, campaign=LQ_CAMPAIGN.split("[tuning]")[0] + textwrap.dedent(
+        carried) + "[tuning]\nholdout_cases = 2\n")
+    setup = load_setup(str(camp), ["lqr"])
+    ens = tuning_ensemble(setup)
+    r_values = setup.plan.values[:, list(setup.plan.spec.factor_names).index("controller.R")]
+    table = {**setup.candidates["lqr"].table, "Q": Q0}
+    got = evaluate(ens, "lqr", table, 1).column("ISU").to_pylist()
+    for case in range(4):                  # each case flies its own R, like the campaign
+        doc = setup.plan.case_document(case)
+        doc["controller"]["Q"] = Q0
+        alone = Scenario.from_dict(doc, tmp_path, "case").run(log=False, warn=False)
+        assert alone.scenario_metrics(0)["ISU"] == got[case]
+        assert doc["controller"]["R"] == r_values[case]
+    camp = _files(tmp_path, campaign=LQ_CAMPAIGN.split("[tuning]")[0] + textwrap.dedent(
+        carried) + "[tuning.space.lqr.R]\nlow = 0.1\nhigh = 10.0\nlog = true\n")
+    with pytest.raises(InputError, match="does not search") as info:
+        load_setup(str(camp), ["lqr"])
+    assert info.value.key == "factors.controller.R"
 
 
 def test_cmaes_sampler_is_reproducible(tmp_path):
@@ -223,6 +291,7 @@ def test_equal_budget_for_every_controller(tmp_path):
 # -- the objective ---------------------------------------------------------------------------
 def test_risk_measures_on_known_values():
     x = np.array([5.0, 1.0, 3.0, 2.0, 4.0, 10.0, 6.0, 7.0, 8.0, 9.0])
+    assert risk(x, "cvar", 0.5) == pytest.approx(8.0)     # the worst 5
     assert risk(x, "mean", 0.9) == pytest.approx(5.5)
     assert risk(x, "quantile", 0.5) == pytest.approx(5.5)
     assert risk(x, "quantile", 0.9) == pytest.approx(9.1)
@@ -231,11 +300,28 @@ def test_risk_measures_on_known_values():
     assert risk(x, "cvar", 0.75) == pytest.approx(9.0)    # ceil(2.5) = 3 worst
 
 
+def test_a_constraint_can_have_its_own_risk_measure():
+    import pyarrow as pa
+    from afsmc.tune.spec import TuningSpec
+    table = pa.table({"IAE": [1.0, 2.0, 3.0, 10.0], "failed": [False] * 4,
+                      "fin_limit_pct": [0.0, 0.0, 0.0, 40.0]})
+    spec = TuningSpec.model_validate({"objective": {"risk": "cvar", "level": 0.75},
+                                      "constraints": {"fin_limit_pct": {"max": 20.0,
+                                                                        "risk": "mean"},
+                                                      "IAE": 5.0}})
+    s = score(table, spec, np.full(4, 60.0))
+    assert s.objective == 10.0                               # the worst quarter
+    assert s.constraints["fin_limit_pct"] == (10.0, 20.0)    # its own risk: the mean
+    assert s.constraints["IAE"] == (10.0, 5.0)               # the objective's: CVaR 0.75
+    assert not s.feasible and s.value == pytest.approx(10.0 + 1000.0 * (10.0 - 5.0) / 5.0)
+
+
 def test_a_diverged_case_costs_failure_cost_never_nan():
     import pyarrow as pa
     from afsmc.tune.spec import TuningSpec
     table = pa.table({"IAE": [1.0, None, 3.0], "failed": [False, True, False],
-                      "settling_time": [None, None, 5.0], "fin_limit_pct": [None, None, 20.0]})
+                      "settling_time": [None, None, 5.0], "fin_limit_pct": [None, None, 20.0],
+                      "overshoot_pct": [3.0, None, 1.0]})
     spec = TuningSpec.model_validate({"objective": {"weights": {"IAE": 1.0,
                                                                 "settling_time": 0.1}},
                                       "constraints": {"max_failure_pct": 10.0,
@@ -247,6 +333,12 @@ def test_a_diverged_case_costs_failure_cost_never_nan():
     assert s.constraints["max_failure_pct"][0] == pytest.approx(100 / 3)
     assert s.constraints["fin_limit_pct"][0] == pytest.approx(10.0)   # null (no limit) -> 0
     assert not s.feasible and s.value > s.objective and math.isfinite(s.value)
+    inf = pa.table({"IAE": [1.0, math.inf], "failed": [False, False],
+                    "settling_time": [None, None], "fin_limit_pct": [None, None],
+                    "overshoot_pct": [None, None]})
+    s = score(inf, spec, np.array([60.0, 60.0]))
+    # no depth step (overshoot null): the settling time counts 0; an infinite cost: a failure
+    assert s.costs.tolist() == [1.0, 1000.0] and math.isfinite(s.value)
 
 
 # -- bad input ---------------------------------------------------------------------------
@@ -267,12 +359,26 @@ def test_a_diverged_case_costs_failure_cost_never_nan():
     ("[tuning.space.lqr.R]\nsearch = false\n", "tuning.space.lqr.R", "shipped space"),
     ("[tuning.space.lqr.Q]\nsearch = false\n", "tuning.space.lqr", "at least one key"),
     ("[tuning.constraints]\nfin_rate = 1.0\n", "tuning.constraints", "max_failure_pct"),
+    ("[tuning.constraints]\nmax_failure_pct = 101.0\n", "tuning.constraints", "[0, 100]"),
+    ("[tuning.objective]\nweights = { IAE = \"2\" }\n", "tuning.objective.weights.IAE",
+     "number"),
+    ("[tuning]\nholdout_seed = 1\n", "tuning.holdout_seed", "other than the campaign's"),
+    ("[tuning.constraints]\nIAE = { max = 1.0, risk = \"worst\" }\n",
+     "tuning.constraints.IAE", "mean"),
+    ("[tuning.constraints]\nmax_failure_pct = { max = 1.0 }\n", "tuning.constraints",
+     "not a risk measure"),
+    ("[tuning.space.smc.C1]\nlow = -1.0\nhigh = 1.0\n", "tuning.space.smc.C1", "not both"),
 ])
 def test_bad_tuning_tables_are_refused(tmp_path, extra, key, text):
     base = LQ_CAMPAIGN.split("[tuning]")[0]
+    if "smc" in extra:
+        base = base.replace('["lqr"]', '["smc"]')
+        (tmp_path / "lq.toml").write_text(textwrap.dedent(SMC_SCENARIO))
     camp = _files(tmp_path, campaign=base, campaign_extra=extra)
+    if "smc" in extra:
+        (tmp_path / "lq.toml").write_text(textwrap.dedent(SMC_SCENARIO))
     with pytest.raises(InputError) as info:
-        load_setup(str(camp), ["lqr"])
+        load_setup(str(camp), ["smc" if "smc" in extra else "lqr"])
     assert info.value.source == str(camp)
     assert info.value.key.startswith(key), info.value.key
     assert text in str(info.value)

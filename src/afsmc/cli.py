@@ -63,8 +63,8 @@ def _cmd_paper(args) -> int:
 
 
 def _gains(args):
-    from .scenario import load_gains
-    return load_gains(args.gains) if getattr(args, "gains", None) else None
+    from .scenario.gains import gains_option
+    return gains_option(args.gains)
 
 
 def _cmd_design(args) -> int:
@@ -232,10 +232,8 @@ def _out_options(p, default: str) -> None:
 
 
 def _gains_option(p) -> None:
-    p.add_argument("--gains", default=None, metavar="FILE",
-                   help="a gains overlay ([controllers.NAME] tables, e.g. a tuning's "
-                        "best.toml): each replaces the scenario's table of that type, and its "
-                        "[controller] when of a type the file holds")
+    from .scenario.gains import GAINS_HELP
+    p.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
 
 
 def build_parser() -> argparse.ArgumentParser:

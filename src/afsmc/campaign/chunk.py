@@ -167,11 +167,12 @@ def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int 
 
 @dataclass(frozen=True)
 class PreparedChunk:
-    """A chunk ready to fly: its cases' scenarios and kernel inputs, feasibility, and the
+    """A chunk ready to fly (``label``: "chunk 3", or what else the cases are): its cases'
+    scenarios and kernel inputs, feasibility, and the
     kernel calls to make (``work``: (members, controller name, controller) per call;
     ``groups``: the members of each kernel group)."""
 
-    chunk: int
+    label: str
     cases: list
     scenarios: list
     inputs: list
@@ -188,14 +189,14 @@ def prepare_cases(plan: CampaignPlan, cases: Sequence[int], label,
     their feasibility trims (``plan.spec.feasibility``), the groups and their designs (of
     ``plan.spec.controllers``, or no designs when ``controllers`` is ``{}``: pair them
     later with :func:`with_controllers`). Raises :class:`Interrupted` soon after ``stop[0]``
-    is raised; ``label`` names the chunk in that message."""
+    is raised; ``label`` names the cases in that message ("chunk 3")."""
     fingerprint = plan.fingerprint()
     cases = list(cases)
     scenarios = [plan.case_scenario(i) for i in cases]
     feasible, notes = [], []
     for sc in scenarios:
         if stop is not None and stop[0] != 0:
-            raise Interrupted(f"chunk {label} was stopped while being prepared")
+            raise Interrupted(f"{label} was stopped while being prepared")
         if plan.spec.feasibility and sc.spec.plant.model == "nonlinear":
             lines = sc.feasibility_warnings()
             feasible.append(not lines)
@@ -217,7 +218,7 @@ def prepare_cases(plan: CampaignPlan, cases: Sequence[int], label,
 def prepare_chunk(plan: CampaignPlan, chunk: int,
                   stop: np.ndarray | None = None) -> PreparedChunk:
     """:func:`prepare_cases` for the cases of chunk ``chunk``."""
-    return prepare_cases(plan, plan.chunk_cases(chunk), chunk, stop)
+    return prepare_cases(plan, plan.chunk_cases(chunk), f"chunk {chunk}", stop)
 
 
 def with_controllers(prepared: PreparedChunk, build) -> PreparedChunk:
@@ -259,7 +260,7 @@ def fly_chunk(plan: CampaignPlan, prepared: PreparedChunk, workers: int = 1,
     results: dict[tuple[int, str], tuple] = {}
     for (members, name, _), res in done:
         if res is None or any(s is RunStatus.INTERRUPTED for s in res.status):
-            raise Interrupted(f"chunk {prepared.chunk} was stopped")
+            raise Interrupted(f"{prepared.label} was stopped")
         for j, k in enumerate(members):
             results[(k, name)] = (res, j, is_depth_step(scenarios[k]))
     return _table(plan, prepared.cases, scenarios, prepared.feasible, prepared.notes, results)

@@ -7,15 +7,9 @@ import textwrap
 from pathlib import Path
 
 from ..errors import InputError
+from ..scenario.gains import GAINS_HELP, gains_option
 
 EXIT_OK, EXIT_INTERRUPTED = 0, 130
-GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.toml) laid over "
-              "the base scenario")
-
-
-def _gains(args):
-    from ..scenario import load_gains
-    return load_gains(args.gains) if getattr(args, "gains", None) else None
 
 
 def _plan(args):
@@ -27,7 +21,8 @@ def _plan(args):
             raise InputError("--chunk-size", "", "an integer in [1, 100000]",
                              str(args.chunk_size))
         spec = spec.model_copy(update={"chunk_size": args.chunk_size})
-    return make_plan(spec, folder, str(args.campaign), _gains(args))
+    return make_plan(spec, folder, str(args.campaign), gains_option(getattr(args, "gains",
+                                                                             None)))
 
 
 def _executor(args):

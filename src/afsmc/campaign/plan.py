@@ -199,15 +199,15 @@ class CampaignPlan:
         return Scenario.from_dict(self.case_document(case), folder,
                                   f"{self.base_source} (case {case} of {self.source})")
 
-    def fingerprint(self) -> str:
+    def fingerprint(self, exclude: tuple[str, ...] = ()) -> str:
         """sha256 of everything in the files the results depend on: the campaign spec (with
         its factors' order), the base scenario document, the parameter set it names (its
-        values) and a seabed profile's bytes."""
+        values) and a seabed profile's bytes; ``exclude``: campaign keys left out."""
         base = Scenario.from_dict(self.base_raw, Path(self.base_source).parent,
                                   self.base_source)
         vehicle = base.base_vehicle()
-        payload = {"campaign": self.spec.model_dump(mode="json",
-                                                       exclude={"chunk_size", "tuning"}),
+        payload = {"campaign": self.spec.model_dump(
+                       mode="json", exclude={"chunk_size", "tuning", *exclude}),
                    "factor_order": list(self.spec.factors),   # the design's columns
                    "scenario": self.base_raw,
                    "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}

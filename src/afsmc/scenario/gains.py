@@ -26,6 +26,10 @@ from ..errors import InputError, parse_toml, read_text_file
 from .controller_specs import CONTROLLER_TYPES, ControllerSpec
 from .load import error_at
 
+#: The ``--gains`` option's help, for every command that takes it.
+GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.toml): each "
+              "replaces the scenario's table of that type, and its [controller] when of a type "
+              "the file holds")
 #: Top-level keys an overlay may have besides ``[controllers]``.
 _HEADER_KEYS = ("schema_version",)
 
@@ -82,6 +86,11 @@ def load_gains(path: str | Path) -> Gains:
     """Read and validate an overlay file."""
     raw = parse_toml(read_text_file(path), str(path))
     return parse_gains(raw, str(path))
+
+
+def gains_option(path: str | Path | None) -> Gains | None:
+    """The overlay of a ``--gains`` option (None when not given)."""
+    return load_gains(path) if path else None
 
 
 def apply_gains(raw: dict, gains: Gains | None) -> dict:

@@ -9,9 +9,10 @@ Fin use over the whole run, u the fin angle sampled every integration step: RMS 
 its rate (u_k - u_k-1) / dt, the share of samples with |u| at the fin limit u_max (within
 1e-9), and reversals per second (a reversal: the fin turns back by more than
 ``REVERSAL_BAND`` from its last extreme; smaller dither does not count). With the state:
-ISE_w = int w^2 dt, ISE_q, ISE_theta likewise and ISU = int u^2 dt, so that a weighted sum
-of ISE_w, ISE_q, ISE_theta, ISE and ISU is the quadratic cost int x'Q x + R u^2 dt of a
-diagonal Q (eq. LQ-1's cost, docs/controllers.md).
+ISE_w = int w^2 dt, ISE_q, ISE_theta likewise and ISU = int u^2 dt (the plant's state and
+fin angle as they are, not relative to a trim), so that about the origin a weighted sum of
+ISE_w, ISE_q, ISE_theta, ISE and ISU is the quadratic cost int x'Q x + R u^2 dt of a
+diagonal Q (the cost of eq. LQ-1, afsmc.design.lqr).
 The step is z_ref(end) - z(0) (for a raw step it equals e(0)); for a mission without a net
 depth change (step 0) the band is 0.02 m and the overshoot is reported as 0.
 """

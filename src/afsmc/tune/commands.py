@@ -21,7 +21,7 @@ DESCRIPTION = (
 
 
 def cmd_tune(args) -> int:
-    from ..scenario import load_gains
+    from ..scenario.gains import gains_option
     from .runner import load_setup, parse_names, run_tuning
     if (args.controller is None) == (args.controllers is None):
         raise InputError("--controller / --controllers", "", "exactly one of the two",
@@ -32,8 +32,7 @@ def cmd_tune(args) -> int:
                          args.controller)
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", "", "an integer >= 1", str(args.workers))
-    gains = load_gains(args.gains) if args.gains else None
-    setup = load_setup(args.campaign, names, args.sampler, args.seed, gains)
+    setup = load_setup(args.campaign, names, args.sampler, args.seed, gains_option(args.gains))
     if not args.quiet:
         t = setup.tuning
         print(f"{setup.plan.spec.name}: tuning {', '.join(names)} with {args.trials} trials "

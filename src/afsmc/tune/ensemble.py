@@ -8,6 +8,7 @@ and seeds (common random numbers).
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
@@ -16,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..campaign.chunk import PreparedChunk, fly_chunk, prepare_cases, with_controllers
-from ..campaign.plan import CampaignPlan
+from ..campaign.plan import CampaignPlan, set_key
 from ..errors import InputError
 from ..scenario import Scenario
 
@@ -58,7 +59,13 @@ def build_candidate(plan: CampaignPlan, case: int, name: str, table: dict):
     tables = doc.get("controllers")
     if not isinstance(tables, dict):
         tables = doc["controllers"] = {}
-    tables[name] = table
+    tables[name] = copy.deepcopy(table)
+    own = doc.get("controller")
+    own_type = own.get("type") if isinstance(own, dict) else None
+    overrides = plan.overrides(case)
+    for factor, sub in controller_factors(plan.spec.factor_names, name, own_type):
+        set_key(doc, f"controllers.{name}.{sub}", overrides[factor], plan.source,
+                f"factors.{factor}")               # the case's own value, as in the campaign
     try:
         scenario = Scenario.from_dict(doc, Path(plan.base_source).parent,
                                       f"candidate for {name}")
@@ -66,6 +73,21 @@ def build_candidate(plan: CampaignPlan, case: int, name: str, table: dict):
     except InputError as exc:
         raise InvalidCandidate(f"{exc.key}: expected {exc.expected}; found {exc.found}"
                                ) from None
+
+
+def controller_factors(factors, name: str, own_type: str | None) -> list[tuple[str, str]]:
+    """(factor, key inside the controller table) of the factors that vary controller
+    ``name``'s table: ``controllers.NAME.KEY``, or ``controller.KEY`` when the scenario's
+    ``[controller]`` is of type ``name`` (the candidate replaces that table, so the factor
+    is carried over onto it)."""
+    out = []
+    for f in factors:
+        parts = f.split(".")
+        if parts[0] == "controllers" and len(parts) > 2 and parts[1] == name:
+            out.append((f, ".".join(parts[2:])))
+        elif parts[0] == "controller" and len(parts) > 1 and own_type == name:
+            out.append((f, ".".join(parts[1:])))
+    return out
 
 
 def evaluate(ensemble: Ensemble, name: str, table: dict, workers: int = 1,

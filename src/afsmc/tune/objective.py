@@ -5,17 +5,19 @@ Per case i (docs/tuning.md):
     J_i = sum_m w_m * c_m(i)                                                     (T-1)
 
 where c_m(i) is the campaign metric m of case i (docs/campaigns.md), with these readings so
-that every flown case has a number: a settling time not reached is the run's duration, the
-overshoot of a case without a depth step and the time at the fin limit with unlimited fins
-are 0, the steady-state error is taken in magnitude. A failed case (diverged, or tracking
-lost) costs ``failure_cost`` instead. Over the ensemble of n cases, with J sorted ascending:
+that every flown case has a number: a settling time not reached is the run's duration; the
+settling time and overshoot of a case without a depth step and the time at the fin limit
+with unlimited fins are 0; the steady-state error is taken in magnitude. A failed case
+(diverged, or tracking lost), or one whose cost is not a finite number, costs
+``failure_cost`` instead. Over the ensemble of n cases, with J sorted ascending:
 
     mean:      rho(J) = (1/n) sum_i J_i                                           (T-2)
     quantile:  rho(J) = the ``level`` quantile of J (linear interpolation)
     CVaR:      rho(J) = mean of the worst ceil((1 - level) n) values of J
 
 Constraints: the share of failed cases <= ``max_failure_pct``; for any other metric m with a
-bound b_m, rho(c_m) over the cases that did not fail <= b_m. A violation v = (value - bound)
+bound b_m, rho_m(c_m) over the cases that did not fail <= b_m, where rho_m is the
+objective's risk measure or the constraint's own (``{ max = b, risk = "mean" }``). A violation v = (value - bound)
 / max(bound, 1) > 0 makes the trial infeasible; the sampler is given
 
     value = rho(J) + penalty * sum_k max(0, v_k)                                 (T-3)
@@ -37,7 +39,8 @@ import pyarrow as pa
 
 from .spec import TuningSpec
 
-#: Metric readings for a case that flew: null -> this (a function of the run's duration).
+#: Metric readings for a case that flew: null -> this ("duration": the run's duration when
+#: the case has a depth step, else 0).
 _NULL_AS = {"settling_time": "duration", "overshoot_pct": 0.0, "fin_limit_pct": 0.0}
 
 
@@ -90,8 +93,10 @@ def metric_values(table: pa.Table, metric: str, durations: np.ndarray) -> np.nda
     failed = table.column("failed").to_numpy(zero_copy_only=False).astype(bool)
     null = np.isnan(col) & ~failed
     fill = _NULL_AS.get(metric)
-    if fill == "duration":
-        col[null] = durations[null]
+    if fill == "duration":           # overshoot is null exactly when there is no depth step
+        stepped = ~np.isnan(table.column("overshoot_pct").to_numpy(
+            zero_copy_only=False).astype(float))
+        col[null] = np.where(stepped[null], durations[null], 0.0)
     elif fill is not None:
         col[null] = fill
     if metric == "steady_state_error":
@@ -114,21 +119,20 @@ def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
     costs = np.zeros(n)
     for m, w in obj.weights.items():
         if w > 0:
-            costs += w * np.nan_to_num(metric_values(table, m, durations), nan=0.0)
-    costs[failed] = spec.failure_cost
-    bad = ~np.isfinite(costs)                  # a metric overflowed: cost it as a failure
-    costs[bad] = spec.failure_cost
+            costs += w * metric_values(table, m, durations)
+    costs[failed | ~np.isfinite(costs)] = spec.failure_cost   # never NaN, never inf
     objective = risk(costs, obj.risk, obj.level)
     constraints = {}
-    for name, bound in spec.constraints.items():
+    for name in spec.constraints:
+        bound, kind, level = spec.constraint(name)
         if name == "max_failure_pct":
             constraints[name] = (100.0 * float(failed.sum()) / max(n, 1), float(bound))
             continue
-        vals = metric_values(table, name, durations)
-        vals = vals[np.isfinite(vals)]
-        value = risk(vals, obj.risk, obj.level) if vals.size else 0.0
+        vals = metric_values(table, name, durations)[~failed]
+        value = risk(vals, kind, level) if vals.size else 0.0
+        if not math.isfinite(value):              # a metric that is inf: violated, finitely
+            value = 10.0 * max(bound, 1.0) + bound
         constraints[name] = (value, float(bound))
-    s = Score(objective, objective, True, constraints, n, int(failed.sum()), costs)
-    excess = sum(max(0.0, v) for v in s.violations)
+    excess = sum(max(0.0, (v - b) / max(b, 1.0)) for v, b in constraints.values())
     return Score(objective, objective + spec.penalty * excess, excess == 0.0, constraints, n,
                  int(failed.sum()), costs, n_all - n)

@@ -1,13 +1,13 @@
 """A tuning folder's files: the best gains, every trial, the held-out check, the figures.
 
-Every file is written into a temporary folder inside ``DIR`` and moved into place at the
-end, so an interrupted run leaves the previous files (or none), never half of them.
+Every file is written whole into a temporary folder inside ``DIR`` first, then each is
+renamed into place, ``tuning.json`` last: a file is never half written, and a
+``tuning.json`` as new as the others marks a complete set.
 """
 from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import shutil
 import sys
@@ -38,9 +38,8 @@ def write_outputs(setup, studies, target: Path, workers: int, ensemble,
                   progress: bool) -> list[Path]:
     """Evaluate the best and the given gains of every controller on both ensembles and write
     the folder's files (module docstring of :mod:`afsmc.tune.runner`)."""
-    from .runner import holdout_plan
     best = {n: best_trial(s) for n, s in studies.items()}
-    held = prepare_ensemble(holdout_plan(setup), range(setup.n_holdout), "held-out")
+    held = prepare_ensemble(setup.holdout, range(setup.n_holdout), "the held-out ensemble")
     ensembles = {"tuning": ensemble, "held-out": held}
     tables, scores, refused = [], {}, {}
     for name, cand in setup.candidates.items():
@@ -61,6 +60,8 @@ def write_outputs(setup, studies, target: Path, workers: int, ensemble,
                 n = t.num_rows
                 t = t.append_column("ensemble", pa.array([ens_name] * n))
                 tables.append(t.append_column("gains", pa.array([label] * n)))
+    for old in target.glob(".tune-*"):                 # left by a run that was killed
+        shutil.rmtree(old, ignore_errors=True)
     with tempfile.TemporaryDirectory(dir=target, prefix=".tune-") as tmp:
         tmp = Path(tmp)
         files = [_write_best(tmp, setup, best),
@@ -106,6 +107,8 @@ def _trial_rows(setup, studies) -> list[dict]:
     for name, study in studies.items():
         params = setup.candidates[name].params
         for t in study.get_trials(deepcopy=False):
+            if t.state.name not in ("COMPLETE", "PRUNED", "FAIL"):
+                continue                              # waiting or running: not a trial yet
             row = {"controller": name, "trial": t.number, "state": t.state.name.lower(),
                    "value": t.value, "objective": t.user_attrs.get("objective"),
                    "feasible": t.user_attrs.get("feasible"),
@@ -131,7 +134,7 @@ def _cell(v) -> str:
     if isinstance(v, bool):
         return str(v).lower()
     if isinstance(v, float):
-        return f"{v:.10g}" if math.isfinite(v) else ""
+        return repr(v) if math.isfinite(v) else ""
     return str(v)
 
 
@@ -217,45 +220,61 @@ def _markdown(setup, studies, best, scores, refused) -> str:
     spec = setup.plan.spec
     budgets = {n: len(done_trials(s)) for n, s in studies.items()}
     equal = len(set(budgets.values())) == 1
-    cons = ", ".join(f"{k} <= {v:g}" for k, v in t.constraints.items()) or "none"
+    def con(k):
+        bound, kind, level = t.constraint(k)
+        if k == "max_failure_pct":
+            return f"failed cases <= {bound:g} %"
+        how = "mean" if kind == "mean" else f"{kind} {level:g}"
+        return f"{how} of {k} <= {bound:g}"
+    cons = ", ".join(con(k) for k in t.constraints) or "none"
     out = [f"# Tuning on campaign {spec.name}", "",
            f"- objective: {describe_objective(t)}",
-           f"- constraints: {cons} (a metric bound applies to the same risk measure over the "
-           f"cases that did not fail); a failed case costs {t.failure_cost:g}"
+           f"- constraints: {cons} (a metric's over the cases that did not fail); a failed "
+           f"case costs {t.failure_cost:g}"
            + ("; cases without a feasible trim are not scored" if t.skip_infeasible else ""),
            f"- sampler: {t.sampler}, seed {t.sampler_seed}"
            + (f", {t.startup_trials} random start-up trials" if t.sampler == "tpe" else ""),
            "- budget: " + ", ".join(f"{n} {k} trials" for n, k in budgets.items())
            + (" (equal)" if equal else " (UNEQUAL: run the same command again to complete)"),
            f"- tuning ensemble: the first {setup.n_tuning} cases of the campaign (seed "
-           f"{spec.seed}, design {spec.design}); held-out ensemble: {setup.n_holdout} fresh "
-           f"cases of the same factors (seed {setup.holdout_seed}), never seen in tuning",
-           "", "J: the objective above (lower is better). Held-out / tuning > 1 by much more "
-           "than the given gains' ratio is the sign of gains fitted to the tuning cases.", "",
-           "| controller | best trial | J tuning, tuned | J held-out, tuned | held-out / "
-           "tuning | J held-out, given gains | held-out failures, tuned (95 % CI) | "
-           "given |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+           f"{spec.seed}, design {spec.design}); held-out ensemble: {setup.n_holdout} "
+           + (f"fresh cases of the same factors (seed {setup.holdout_seed}), never seen in "
+              "tuning" if setup.fresh_holdout_values else f"cases: the same grid of factor "
+              f"values with fresh case seeds (seed {setup.holdout_seed}: sensor noise and "
+              "wave phases)"),
+           "", "J: the objective above (lower is better); *given*: the gains the campaign "
+           "flies without tuning (trial 0). A held-out / tuning ratio of the tuned gains well "
+           "above the given gains' ratio is the sign of gains fitted to the tuning cases.", "",
+           "| controller | best trial | J tuning, tuned | J tuning, given | J held-out, tuned "
+           "| J held-out, given | held-out / tuning, tuned | given | held-out failures, tuned "
+           "(95 % CI) | given |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
 
     def key(name):
         s = scores.get((name, "tuned", "held-out"))
         return (s is None, s.value if s else 0.0)
+    def ratio(a, b):
+        return b.objective / a.objective if a and b and a.objective > 0 else None
+
+    def fails(sc):
+        if not sc:
+            return "n/a"
+        lo, hi = wilson_interval(sc.n_failed, sc.n_cases)
+        return f"{sc.n_failed}/{sc.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)"
+
+    def j(sc):
+        return "n/a" if not sc else _g(sc.objective) + ("" if sc.feasible else " (infeasible)")
     for name in sorted(setup.candidates, key=key):
         tt, th = scores.get((name, "tuned", "tuning")), scores.get((name, "tuned", "held-out"))
-        gh = scores.get((name, "given", "held-out"))
-        ratio = th.objective / tt.objective if tt and th and tt.objective > 0 else None
-        fails = "n/a"
-        if th:
-            lo, hi = wilson_interval(th.n_failed, th.n_cases)
-            fails = f"{th.n_failed}/{th.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)" + (
-                f", {th.n_skipped} infeasible not scored" if th.n_skipped else "")
-        given = f"{gh.n_failed}/{gh.n_cases}" if gh else \
-            f"refused: {refused.get((name, 'given'), 'n/a')}"
+        gt, gh = scores.get((name, "given", "tuning")), scores.get((name, "given", "held-out"))
+        given = fails(gh) if gh else f"refused: {refused.get((name, 'given'), 'n/a')}"
         b = best[name]
-        out.append(f"| {name} | {b.number if b else 'none'} | {_g(tt.objective if tt else None)}"
-                   f"{'' if not tt or tt.feasible else ' (infeasible)'} | "
-                   f"{_g(th.objective if th else None)}"
-                   f"{'' if not th or th.feasible else ' (infeasible)'} | {_g(ratio)} | "
-                   f"{_g(gh.objective if gh else None)} | {fails} | {given} |")
+        out.append(f"| {name} | {b.number if b else 'none'} | {j(tt)} | {j(gt)} | {j(th)} | "
+                   f"{j(gh)} | {_g(ratio(tt, th))} | {_g(ratio(gt, gh))} | {fails(th)} | "
+                   f"{given} |")
+    skipped = {sc.n_skipped for (_, _, ens), sc in scores.items() if ens == "held-out"}
+    if skipped - {0}:
+        out += ["", f"Cases without a feasible trim, not scored: {max(skipped)} of the "
+                f"held-out ensemble."]
     out += ["", "## Search spaces and the gains found", ""]
     for name, cand in setup.candidates.items():
         b = best[name]
@@ -356,6 +375,7 @@ def _write_manifest(tmp: Path, setup, studies, best, held) -> Path:
            "objective": describe_objective(setup.tuning),
            "tuning_cases": setup.n_tuning, "holdout_cases": setup.n_holdout,
            "holdout_seed": setup.holdout_seed,
+           "holdout_fresh_factor_values": setup.fresh_holdout_values,
            "holdout_fingerprint": held.plan.fingerprint(),
            "trials": {n: len(done_trials(s)) for n, s in studies.items()},
            "best": {n: (None if b is None else {"trial": b.number,
@@ -368,6 +388,3 @@ def _write_manifest(tmp: Path, setup, studies, best, held) -> Path:
     path.write_text(dumps_json(rec) + "\n")
     return path
 
-
-def read_manifest(folder: Path) -> dict:
-    return json.loads((Path(folder) / "tuning.json").read_text())

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..campaign.plan import CampaignPlan, make_plan
@@ -23,7 +23,9 @@ from ..scenario.controller_specs import CONTROLLER_TYPES
 from .ensemble import Ensemble, prepare_ensemble
 from .space import given_values, search_space
 from .spec import TuningSpec, parse_tuning
-from .study import STUDY_FILE, Candidate, done_trials, fingerprint, open_study, run_trials
+from .ensemble import controller_factors
+from .study import (STUDY_FILE, Candidate, check_storage, done_trials, fingerprint, open_study,
+                    run_trials)
 
 COMMAND = "tune"
 MARKER_FILES = (STUDY_FILE, "tuning.json")
@@ -32,19 +34,30 @@ MARKER_FILES = (STUDY_FILE, "tuning.json")
 @dataclass(frozen=True)
 class TuningSetup:
     """A validated tuning: the campaign plan, the ``[tuning]`` table, what each controller's
-    study tunes, and the ensembles' sizes and held-out seed."""
+    study tunes (``candidates``) and where its given gains come from, the tuning ensemble's
+    size, the held-out plan, and each study's fingerprint."""
 
     plan: CampaignPlan
     tuning: TuningSpec
     source: str
-    folder: Path
-    gains: Gains | None
     candidates: dict
     gains_from: dict
     n_tuning: int
-    n_holdout: int
-    holdout_seed: int
-    fingerprints: dict = field(default_factory=dict)
+    holdout: CampaignPlan
+    fingerprints: dict
+
+    @property
+    def n_holdout(self) -> int:
+        return self.holdout.n_cases
+
+    @property
+    def holdout_seed(self) -> int:
+        return self.holdout.spec.seed
+
+    @property
+    def fresh_holdout_values(self) -> bool:
+        """False for a grid design: the held-out ensemble is the same grid, fresh seeds."""
+        return self.plan.spec.design != "grid"
 
 
 def parse_names(text: str) -> list[str]:
@@ -60,8 +73,9 @@ def parse_names(text: str) -> list[str]:
 
 def load_setup(campaign: str, names: list[str], sampler: str | None = None,
                seed: int | None = None, gains: Gains | None = None) -> TuningSetup:
-    """Read the campaign file and its ``[tuning]`` table, plan the campaign, and resolve
-    each controller's base table and search space (InputError on any mistake)."""
+    """Read the campaign file and its ``[tuning]`` table, plan the campaign and the held-out
+    ensemble, and resolve each controller's base table and search space (InputError on any
+    mistake, before anything flies)."""
     spec, folder = load_campaign(campaign)
     tuning = parse_tuning(spec, str(campaign))
     update = {}
@@ -72,46 +86,54 @@ def load_setup(campaign: str, names: list[str], sampler: str | None = None,
             raise InputError("--seed", "", "an integer in [0, 2**32)", str(seed))
         update["sampler_seed"] = seed
     if update:
-        tuning = tuning.model_copy(update=update)
+        tuning = TuningSpec.model_validate({**tuning.model_dump(), **update})
     plan = make_plan(spec, folder, str(campaign), gains)
     base = Scenario.from_dict(plan.base_raw, Path(plan.base_source).parent, plan.base_source)
+    own = plan.base_raw.get("controller", {}).get("type")
     candidates, where = {}, {}
     for name in names:
         table, where[name] = base.controller_table(name)
         params = search_space(name, table, tuning, str(campaign))
+        _check_factors(spec.factor_names, name, own, params, str(campaign))
         candidates[name] = Candidate(name, table, params, given_values(name, table, params))
     n_tuning = tuning.cases or plan.n_cases
-    n_holdout = tuning.holdout_cases or n_tuning
-    setup = TuningSetup(plan, tuning, str(campaign), folder, gains, candidates, where,
-                        n_tuning, n_holdout, tuning.holdout_seed_for(spec.seed))
-    fps = {n: fingerprint(plan.fingerprint(), tuning, c, n_tuning)
-           for n, c in candidates.items()}
-    return TuningSetup(**{**vars(setup), "fingerprints": fps})
+    n_holdout = plan.n_cases if spec.design == "grid" else (tuning.holdout_cases or n_tuning)
+    hseed = tuning.holdout_seed_for(spec.seed)
+    update = {"seed": hseed} if spec.design == "grid" else {"seed": hseed, "cases": n_holdout}
+    held = make_plan(spec.model_copy(update=update), folder, str(campaign), gains)
+    fps = {n: fingerprint(plan, tuning, c, n_tuning) for n, c in candidates.items()}
+    return TuningSetup(plan, tuning, str(campaign), candidates, where, n_tuning, held, fps)
 
 
-def holdout_plan(setup: TuningSetup) -> CampaignPlan:
-    """The held-out ensemble: the campaign's factors and design with the held-out seed
-    (fresh factor values and case seeds) and ``holdout_cases`` cases."""
-    spec = setup.plan.spec
-    update = {"seed": setup.holdout_seed}
-    if spec.design != "grid":
-        update["cases"] = setup.n_holdout
-    return make_plan(spec.model_copy(update=update), setup.folder, setup.source, setup.gains)
+def _check_factors(factors, name: str, own_type, params, source: str) -> None:
+    """A campaign factor may vary a key of the tuned controller's table (it is carried onto
+    each candidate), but not one the search varies."""
+    for factor, sub in controller_factors(factors, name, own_type):
+        for p in params:
+            if sub == p.key or sub.startswith(p.key + ".") or p.key.startswith(sub + "."):
+                raise InputError(source, f"factors.{factor}", f"a factor on a key the tuning "
+                                 f"of {name} does not search (or [tuning.space.{name}."
+                                 f"{p.key}] search = false)", f"{name}'s {p.key} is searched")
 
 
 def check_folder(out: Path, overwrite: bool) -> Path:
     """``out`` must be new, empty, or a tuning folder (``study.db``/``tuning.json``);
     another folder is refused unless ``overwrite``."""
     target = Path(os.path.abspath(out))
-    if target.exists() and not target.is_dir():
-        raise InputError(f"--out {out}", "", "a folder (new, or a previous afsmc tune "
-                         "output)", "an existing file")
-    if target.is_dir() and any(target.iterdir()) and not overwrite and \
-            not any((target / m).exists() for m in MARKER_FILES):
-        raise InputError(f"--out {out}", "", "a new or empty folder, or a previous output of "
-                         "'afsmc tune' (or pass --overwrite)", "a non-empty folder that "
-                         "afsmc tune did not write")
-    target.mkdir(parents=True, exist_ok=True)
+    try:
+        if target.exists() and not target.is_dir():
+            raise InputError(f"--out {out}", "", "a folder (new, or a previous afsmc tune "
+                             "output)", "an existing file")
+        if target.is_dir() and any(target.iterdir()) and not overwrite and \
+                not any((target / m).exists() for m in MARKER_FILES):
+            raise InputError(f"--out {out}", "", "a new or empty folder, or a previous output "
+                             "of 'afsmc tune' (or pass --overwrite)", "a non-empty folder "
+                             "that afsmc tune did not write")
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}", "", "a location where a folder can be written",
+                         f"{exc.filename or out}: {exc.strerror or type(exc).__name__}"
+                         ) from None
     return target
 
 
@@ -133,6 +155,7 @@ def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = Non
     target = check_folder(Path(out), overwrite)
     lock = lock_folder(target, out, COMMAND)
     try:
+        check_storage(target / STUDY_FILE, overwrite, f"--out {out}")
         storage = f"sqlite:///{target / STUDY_FILE}"
         studies = {n: open_study(storage, n, setup.fingerprints[n], overwrite,
                                  f"--out {out}") for n in setup.candidates}
@@ -156,7 +179,16 @@ def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = Non
 
 
 def tuning_ensemble(setup: TuningSetup) -> Ensemble:
-    return prepare_ensemble(setup.plan, range(setup.n_tuning), "tuning")
+    """The tuning ensemble, prepared; refused when ``skip_infeasible`` would leave no case
+    to score."""
+    ens = prepare_ensemble(setup.plan, range(setup.n_tuning), "the tuning ensemble")
+    if setup.tuning.skip_infeasible and ens.prepared.feasible and \
+            all(f is False for f in ens.prepared.feasible):
+        raise InputError(setup.source, "tuning.cases", "a tuning ensemble with at least one "
+                         "case whose trim is feasible (or tuning.skip_infeasible = false)",
+                         f"all {setup.n_tuning} cases infeasible: "
+                         f"{ens.prepared.notes[0]}")
+    return ens
 
 
 def _progress(name: str, n_trials: int, study):

@@ -116,6 +116,13 @@ def search_space(name: str, table: dict, tuning: TuningSpec, source: str) -> lis
     if not merged:
         raise InputError(source, f"tuning.space.{name}", "at least one key to search",
                          "every key left out")
+    for key, other in _ALTERNATIVES.items():
+        if key in merged and other in merged:
+            added = key if key not in DEFAULT_SPACES[name] else other
+            kept = other if added == key else key
+            raise InputError(source, f"tuning.space.{name}.{added}", f"{added} or {kept}, not "
+                             f"both (they define the same surface: set [tuning.space.{name}."
+                             f"{kept}] search = false)", "both searched")
     params = []
     for key, e in merged.items():
         where = f"tuning.space.{name}.{key}"

@@ -10,7 +10,8 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+                      field_validator, model_validator)
 
 from ..campaign.chunk import METRIC_NAMES
 from ..campaign.spec import CampaignSpec, MAX_CASES
@@ -19,8 +20,8 @@ from ..scenario.controller_specs import CONTROLLER_TYPES
 from ..scenario.load import error_at
 from ..scenario.ranges import MAX_SEED
 
-Number = Annotated[float, Field(strict=False, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(strict=False, allow_inf_nan=False, ge=0)]
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: Metrics an objective or a constraint may use: every campaign metric but E_s, which only
 #: sliding-mode laws have (a comparison across laws could not use it).
 OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES if m != "E_s")
@@ -43,7 +44,7 @@ class ObjectiveSpec(_Strict):
 
     weights: dict[Literal[OBJECTIVE_METRICS], NonNeg] = DEFAULT_WEIGHTS  # type: ignore
     risk: Literal[RISKS] = "mean"  # type: ignore[valid-type]
-    level: Annotated[float, Field(strict=False, gt=0.0, lt=1.0)] = 0.9
+    level: Annotated[float, Field(strict=True, gt=0.0, lt=1.0)] = 0.9
 
     @model_validator(mode="after")
     def _some_weight(self):
@@ -73,6 +74,15 @@ class ParamSpec(_Strict):
         return self
 
 
+class ConstraintSpec(_Strict):
+    """A bound on a metric's risk measure over the cases that did not fail: ``max``, with
+    its own ``risk`` and ``level`` (default: the objective's)."""
+
+    max: NonNeg
+    risk: Literal[RISKS] | None = None  # type: ignore[valid-type]
+    level: Annotated[float, Field(strict=True, gt=0.0, lt=1.0)] | None = None
+
+
 class TuningSpec(_Strict):
     """A validated ``[tuning]`` table (docs/tuning.md)."""
 
@@ -82,22 +92,35 @@ class TuningSpec(_Strict):
     sampler: Literal[SAMPLERS] = "tpe"  # type: ignore[valid-type]
     sampler_seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] = 0
     startup_trials: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 10
-    failure_cost: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
+    failure_cost: Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)] = 1000.0
     #: Score only the cases whose trim is feasible (the campaign's ``feasible`` column): a
     #: case the vehicle cannot fly (no trim within the fin and pitch limits) fails under any
     #: gains and would only add the same failure cost to every trial.
     skip_infeasible: StrictBool = True
-    penalty: Annotated[float, Field(strict=False, gt=0, allow_inf_nan=False)] = 1000.0
+    penalty: Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)] = 1000.0
     objective: ObjectiveSpec = ObjectiveSpec()
     constraints: dict[Literal[("max_failure_pct", *OBJECTIVE_METRICS)],  # type: ignore
-                      NonNeg] = {"max_failure_pct": 0.0}
+                      NonNeg | ConstraintSpec] = {"max_failure_pct": 0.0}
     space: dict[Literal[CONTROLLER_TYPES], dict[str, ParamSpec]] = {}  # type: ignore
 
-    @model_validator(mode="after")
-    def _pct(self):
-        if self.constraints.get("max_failure_pct", 0.0) > 100.0:
-            raise ValueError("max_failure_pct in [0, 100]")
-        return self
+    @field_validator("constraints")
+    @classmethod
+    def _pct(cls, v):
+        pct = v.get("max_failure_pct", 0.0)
+        if not isinstance(pct, float):
+            raise ValueError("max_failure_pct a number in [0, 100] (a share of the cases, "
+                             "not a risk measure)")
+        if pct > 100.0:
+            raise ValueError(f"max_failure_pct in [0, 100], not {pct}")
+        return v
+
+    def constraint(self, name: str) -> tuple[float, str, float]:
+        """(bound, risk, level) of the constraint ``name`` (defaults: the objective's)."""
+        c = self.constraints[name]
+        if isinstance(c, float):
+            return c, self.objective.risk, self.objective.level
+        return (c.max, c.risk or self.objective.risk,
+                c.level if c.level is not None else self.objective.level)
 
     def holdout_seed_for(self, campaign_seed: int) -> int:
         """The held-out ensemble's seed: ``holdout_seed``, else one derived from the
@@ -116,13 +139,24 @@ def parse_tuning(campaign: CampaignSpec, source: str) -> TuningSpec:
     try:
         spec = TuningSpec.model_validate(raw)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = [str(p) for p in err["loc"]]
-        loc = [p for p in loc if p != "[key]"]
+        errs = exc.errors()
+        # a constraint is a number or a table: report the member the value was meant for
+        err = next((e for e in errs if not ("constrained-float" in map(str, e["loc"])
+                                            and isinstance(e.get("input"), dict))), errs[0])
+        loc = [p for p in map(str, err["loc"])
+               if p not in ("[key]", "constrained-float", "ConstraintSpec")]
         raise error_at(source, ".".join(["tuning", *loc]), err, "docs/tuning.md") from None
     if spec.cases is not None and spec.cases > campaign.n_cases:
         raise InputError(source, "tuning.cases", f"at most the campaign's {campaign.n_cases} "
                          "cases (the tuning ensemble is its first cases)", str(spec.cases))
+    if spec.holdout_seed is not None and spec.holdout_seed == campaign.seed:
+        raise InputError(source, "tuning.holdout_seed", "a seed other than the campaign's "
+                         "(the held-out cases must not be the tuning cases)",
+                         str(spec.holdout_seed))
+    if campaign.design == "grid" and spec.holdout_cases is not None:
+        raise InputError(source, "tuning.holdout_cases", "no holdout_cases with design = "
+                         "\"grid\" (the held-out ensemble is the same grid with fresh case "
+                         "seeds)", str(spec.holdout_cases))
     return spec
 
 

@@ -5,20 +5,23 @@ the bounds), so the best trial is never worse than them on the tuning ensemble.
 
 Reproducible and resumable. The sampler is made afresh for each trial with a seed that
 depends only on ``sampler_seed`` and the number of trials already done (finished or pruned;
-a trial cut short by Ctrl-C is marked failed and does not count), so a study interrupted
-and continued asks for exactly the trials an uninterrupted one would. ``--trials N`` is the
+a trial cut short by Ctrl-C is marked failed and does not count), so a TPE study
+interrupted and continued asks for exactly the trials an uninterrupted one would. (CMA-ES:
+Optuna seeds each of its samples with the trial's number, which counts the interrupted
+trial too; after an interruption a CMA-ES study continues, but with other trials than an
+uninterrupted one.) A candidate whose evaluation raises any other error is pruned with the
+error as its reason, so that one bad point cannot block the study. ``--trials N`` is the
 study's total: running the same command again continues until N trials are done.
 
 Samplers: TPE (``optuna.samplers.TPESampler``, multivariate, the first ``startup_trials``
-trials drawn at random, told each constraint's violation by ``Trial.set_constraint``) or CMA-ES (``optuna.samplers.CmaEsSampler``,
-through the ``cmaes`` package). Both minimise the penalised value (T-3) of
+trials drawn at random, told each constraint's violation by ``Trial.set_constraint``) or
+CMA-ES (``optuna.samplers.CmaEsSampler``, through the ``cmaes`` package). Both minimise the penalised value (T-3) of
 :mod:`afsmc.tune.objective`.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -70,14 +73,23 @@ class Candidate:
         return apply_values(self.table, self.params, values)
 
 
-def fingerprint(plan_fingerprint: str, tuning: TuningSpec, candidate: Candidate,
-                cases: int) -> str:
-    """sha256 of everything a study's trials depend on: the campaign's fingerprint, the
-    tuning ensemble, the objective, constraints, sampler and its seed, the base table and
-    the search space. The held-out settings are not part of it."""
-    payload = {"campaign": plan_fingerprint, "cases": cases, "controller": candidate.name,
-               "table": candidate.table,
+def fingerprint(plan, tuning: TuningSpec, candidate: Candidate, cases: int) -> str:
+    """sha256 of everything a study's trials depend on: the campaign's factors, design and
+    seed, the base scenario and parameter set (:meth:`CampaignPlan.fingerprint`, without the
+    campaign's name, description and controller list), the tuning ensemble, the objective,
+    constraints, sampler and its seed, the base table and the search space, and the versions
+    that can change a trial's numbers (afsmc, its results version, numpy, scipy, numba,
+    optuna). The held-out settings are not part of it."""
+    from .. import __version__
+    from ..campaign.store import RESULTS_VERSION, library_versions
+    import optuna
+    versions = {k: v for k, v in library_versions().items()
+                if k in ("numpy", "scipy", "numba")}
+    payload = {"campaign": plan.fingerprint(exclude=("name", "description", "controllers")),
+               "cases": cases, "controller": candidate.name, "table": candidate.table,
                "space": [vars(p) for p in candidate.params], "start": candidate.start,
+               "versions": {"afsmc": __version__, "results": RESULTS_VERSION,
+                            "optuna": optuna.__version__, **versions},
                "tuning": tuning.model_dump(mode="json", include={
                    "sampler", "sampler_seed", "startup_trials", "failure_cost", "penalty",
                    "skip_infeasible", "objective", "constraints"})}
@@ -85,11 +97,46 @@ def fingerprint(plan_fingerprint: str, tuning: TuningSpec, candidate: Candidate,
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def check_storage(path, overwrite: bool, source: str) -> None:
+    """``path`` (``DIR/study.db``) must be absent or an Optuna storage; anything else is
+    refused, or removed with ``overwrite``. Read-only: nothing is written into a file that is
+    not a study."""
+    import sqlite3
+    from pathlib import Path
+    path = Path(path)
+    if not path.exists():
+        return
+    reason = None
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        try:
+            tables = {r[0] for r in con.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        finally:
+            con.close()
+        if not {"studies", "trials", "version_info"} <= tables:
+            reason = "an SQLite file without Optuna's tables"
+    except sqlite3.Error as exc:
+        reason = f"not an SQLite database ({exc})"
+    if reason is None:
+        return
+    if overwrite:
+        path.unlink()
+        return
+    raise InputError(source, STUDY_FILE, "an Optuna study storage written by afsmc tune (or "
+                     "pass --overwrite to replace it, or another --out)", reason)
+
+
 def open_study(storage: str, name: str, fp: str, overwrite: bool, source: str):
     """The controller's study in ``storage``: created, or continued when its fingerprint
     matches; a study of another setup is refused (or deleted with ``overwrite``)."""
     optuna = _optuna()
-    names = {s.study_name for s in optuna.get_all_study_summaries(storage)}
+    try:
+        names = {s.study_name for s in optuna.get_all_study_summaries(storage)}
+    except Exception as exc:             # noqa: BLE001 - e.g. a storage of a newer Optuna
+        raise InputError(source, STUDY_FILE, "an Optuna study storage this Optuna can read "
+                         "(or pass --overwrite, or another --out)",
+                         f"{type(exc).__name__}: {str(exc).splitlines()[0][:160]}") from None
     if name in names:
         study = optuna.load_study(study_name=name, storage=storage)
         if study.user_attrs.get("fingerprint") == fp:
@@ -144,31 +191,36 @@ def run_trials(study, candidate: Candidate, ensemble: Ensemble, tuning: TuningSp
         if k >= n_trials:
             return
         study.sampler = make_sampler(tuning, trial_seed(tuning.sampler_seed, k))
-        if k == 0 and candidate.start is not None:
+        waiting = any(t.state is TrialState.WAITING for t in study.get_trials(deepcopy=False))
+        if k == 0 and candidate.start is not None and not waiting:
             study.enqueue_trial(candidate.start)     # trial 0: the given gains
         trial = study.ask()
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             values = suggest(trial, candidate.params)
             table = candidate.table_for(values)
+            trial.set_user_attr("table", table)
             try:
                 result = evaluate(ensemble, candidate.name, table, workers, stop)
+                s = score(result, tuning, durations)
             except InvalidCandidate as exc:
-                trial.set_user_attr("pruned_reason", exc.reason)
-                trial.set_user_attr("table", table)
-                study.tell(trial, state=TrialState.PRUNED)
-                if on_trial:
-                    on_trial(study, None)
-                continue
-            s = score(result, tuning, durations)
-            record(trial, s, table, time.perf_counter() - t0, time.process_time() - c0,
-                   constraints=tuning.sampler == "tpe")
-        except BaseException:
+                reason = exc.reason
+            except Exception as exc:                 # noqa: BLE001 - kept as the reason
+                reason = f"error: {type(exc).__name__}: {exc}"
+            else:
+                reason = None
+        except BaseException:                        # Ctrl-C: the trial does not count
             study.tell(trial, state=TrialState.FAIL)
             raise
-        study.tell(trial, s.value if math.isfinite(s.value) else tuning.failure_cost * 1e6)
+        if reason is not None:
+            trial.set_user_attr("pruned_reason", reason)
+            study.tell(trial, state=TrialState.PRUNED)
+        else:
+            record(trial, s, table, time.perf_counter() - t0, time.process_time() - c0,
+                   constraints=tuning.sampler == "tpe")
+            study.tell(trial, s.value)
         if on_trial:
-            on_trial(study, s)
+            on_trial(study, None if reason else s)
 
 
 def best_trial(study):
