@@ -112,6 +112,7 @@ def test_tuning_folder_has_every_output(lq_tuned):
                    ("given", "held-out")}
     md = (out / "summary.md").read_text()
     assert "held-out / tuning" in md and "budget: lqr 60 trials" in md
+    assert "gives its recorded objective: lqr yes" in md        # flown again: the same
     ev = pq.read_table(out / "evaluation.parquet").to_pandas()
     assert len(ev) == 2 * (4 + 3)
 

@@ -21,16 +21,18 @@ import pyarrow.parquet as pq
 
 from .. import __version__
 from ..campaign.store import library_versions
-from ..campaign.summary import wilson_interval
+from ..campaign.summary import BOOTSTRAP_RESAMPLES, wilson_interval
 from ..campaign.toml_out import toml_text
 from ..outputs import dumps_json
 from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
-from .objective import score
+from .objective import risk, score
 from .space import describe, values_of
 from .spec import describe_objective
 from .study import best_trial, done_trials
 
 ENSEMBLES = ("tuning", "held-out")
+#: Tag mixed into the held-out seed for the paired bootstrap's random numbers.
+PAIRED_TAG = 0x50414952                                   # "PAIR"
 GAINS = ("tuned", "given")
 
 
@@ -70,7 +72,7 @@ def write_outputs(setup, studies, target: Path, workers: int, ensemble,
                  *_write_summary(tmp, setup, studies, best, scores, refused),
                  _plot_convergence(tmp, setup, studies),
                  _plot_importance(tmp, setup, studies),
-                 _write_manifest(tmp, setup, studies, best, held)]
+                 _write_manifest(tmp, setup, studies, best, held, scores)]
         out = []
         for p in files:
             dest = target / p.name
@@ -271,6 +273,26 @@ def _markdown(setup, studies, best, scores, refused) -> str:
         out.append(f"| {name} | {b.number if b else 'none'} | {j(tt)} | {j(gt)} | {j(th)} | "
                    f"{j(gh)} | {_g(ratio(tt, th))} | {_g(ratio(gt, gh))} | {fails(th)} | "
                    f"{given} |")
+    pairs = paired_table(setup, scores)
+    if pairs:
+        ref = pairs[0][1]
+        out += ["", f"Paired on the held-out cases (same cases, same seeds), tuned gains: J of "
+                f"each controller minus J of {ref}, with a 95 % bootstrap interval over the "
+                "cases (an interval that excludes 0: the difference is not the luck of the "
+                "draw):", "", f"| controller | J - J({ref}) | 95 % interval |",
+                "|---|---:|---|"]
+        out += [f"| {n} | {d:+.4g} | [{lo:+.4g}, {hi:+.4g}] |" for n, _, d, lo, hi in pairs]
+    gains = tuned_vs_given(setup, scores)
+    if gains:
+        out += ["", "Tuned minus given gains, paired on the held-out cases (negative: tuning "
+                "helped):", "", "| controller | J tuned - J given | 95 % interval |",
+                "|---|---:|---|"]
+        out += [f"| {n} | {d:+.4g} | [{lo:+.4g}, {hi:+.4g}] |" for n, d, lo, hi in gains]
+    again = reproduced(best, scores)
+    if again:
+        out += ["", "Each best trial flown again on the tuning ensemble gives its recorded "
+                "objective: " + ", ".join(f"{n} {'yes' if ok else 'NO'}"
+                                          for n, ok in again.items()) + "."]
     skipped = {sc.n_skipped for (_, _, ens), sc in scores.items() if ens == "held-out"}
     if skipped - {0}:
         out += ["", f"Cases without a feasible trim, not scored: {max(skipped)} of the "
@@ -295,6 +317,59 @@ def _markdown(setup, studies, best, scores, refused) -> str:
     return "\n".join(out) + "\n"
 
 
+def paired_difference(a: np.ndarray, b: np.ndarray, kind: str, level: float, seed: int,
+                      resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float, float]:
+    """rho(a) - rho(b) over paired cases (the same cases and seeds under two controllers) and
+    its 95 % percentile-bootstrap interval, resampling the cases."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), PAIRED_TAG]))
+    n = len(a)
+    diffs = np.empty(resamples)
+    for r in range(resamples):
+        idx = rng.integers(0, n, n)
+        diffs[r] = risk(a[idx], kind, level) - risk(b[idx], kind, level)
+    lo, hi = np.quantile(diffs, [0.025, 0.975])
+    return risk(a, kind, level) - risk(b, kind, level), float(lo), float(hi)
+
+
+def paired_table(setup, scores) -> list[tuple[str, str, float, float, float]]:
+    """(controller, reference, delta J, low, high) on the held-out ensemble, tuned gains:
+    each controller against the one with the least held-out value (T-3)."""
+    held = {n: sc for (n, g, e), sc in scores.items() if g == "tuned" and e == "held-out"}
+    if len(held) < 2:
+        return []
+    ref = min(held, key=lambda n: (held[n].value, n))
+    obj = setup.tuning.objective
+    out = []
+    for n, sc in held.items():
+        if n == ref or len(sc.costs) != len(held[ref].costs):
+            continue
+        d, lo, hi = paired_difference(sc.costs, held[ref].costs, obj.risk, obj.level,
+                                      setup.holdout_seed)
+        out.append((n, ref, d, lo, hi))
+    return out
+
+
+def tuned_vs_given(setup, scores) -> list[tuple[str, float, float, float]]:
+    """(controller, delta J, low, high): tuned minus given gains on the held-out cases,
+    paired."""
+    obj = setup.tuning.objective
+    out = []
+    for n in setup.candidates:
+        t, g = scores.get((n, "tuned", "held-out")), scores.get((n, "given", "held-out"))
+        if t is not None and g is not None and len(t.costs) == len(g.costs):
+            out.append((n, *paired_difference(t.costs, g.costs, obj.risk, obj.level,
+                                              setup.holdout_seed)))
+    return out
+
+
+def reproduced(best, scores) -> dict[str, bool]:
+    """Whether each best trial, flown again on the tuning ensemble, gives the objective it
+    recorded (bit for bit)."""
+    return {n: scores[(n, "tuned", "tuning")].objective == b.user_attrs["objective"]
+            for n, b in best.items()
+            if b is not None and (n, "tuned", "tuning") in scores}
+
+
 def _completed(study):
     return [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
 
@@ -311,7 +386,7 @@ def _plot_convergence(tmp: Path, setup, studies) -> Path:
         k = np.array([t.number for t in done])
         obj = np.array([t.user_attrs["objective"] for t in done])
         feas = np.array([bool(t.user_attrs.get("feasible")) for t in done])
-        line = ax.plot([], [], label=name)[0]
+        line = ax.plot([], [], label=name if feas.any() else f"{name} (no feasible trial)")[0]
         ax.scatter(k, obj, s=8, alpha=0.35, color=line.get_color())
         best = np.minimum.accumulate(np.where(feas, obj, np.inf))
         ax.step(k, best, where="post", color=line.get_color())
@@ -366,7 +441,7 @@ def _plot_importance(tmp: Path, setup, studies) -> Path:
     return path
 
 
-def _write_manifest(tmp: Path, setup, studies, best, held) -> Path:
+def _write_manifest(tmp: Path, setup, studies, best, held, scores) -> Path:
     rec = {"command": "tune", "afsmc": __version__, "libraries": library_versions(),
            "campaign": setup.plan.spec.name, "source": setup.source,
            "campaign_fingerprint": setup.plan.fingerprint(),
@@ -383,6 +458,7 @@ def _write_manifest(tmp: Path, setup, studies, best, held) -> Path:
                                                 "feasible": b.user_attrs["feasible"],
                                                 "table": b.user_attrs["table"]})
                     for n, b in best.items()},
+           "best_reproduced": reproduced(best, scores),
            "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     path = tmp / "tuning.json"
     path.write_text(dumps_json(rec) + "\n")

@@ -20,10 +20,9 @@ from ..campaign.store import lock_folder
 from ..errors import InputError
 from ..scenario import Gains, Scenario
 from ..scenario.controller_specs import CONTROLLER_TYPES
-from .ensemble import Ensemble, prepare_ensemble
+from .ensemble import Ensemble, controller_factors, prepare_ensemble
 from .space import given_values, search_space
 from .spec import TuningSpec, parse_tuning
-from .ensemble import controller_factors
 from .study import (STUDY_FILE, Candidate, check_storage, done_trials, fingerprint, open_study,
                     run_trials)
 
