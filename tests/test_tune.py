@@ -414,3 +414,21 @@ def test_gains_overlay_is_validated(tmp_path):
     bad.write_text("[controller]\ntype = \"lqr\"\n")
     with pytest.raises(InputError, match="only \\[controllers.NAME\\]"):
         load_gains(bad)
+
+
+def test_design_and_compare_take_the_gains_overlay(tmp_path, capsys):
+    """--gains reaches afsmc design (the scenario's [controller] is of a type the file holds)
+    and afsmc compare (its [controllers.NAME] entry)."""
+    import json
+    from afsmc.cli import main
+    from afsmc.scenario import Scenario
+    g = tmp_path / "g.toml"
+    g.write_text('[controllers.smc]\ntype = "smc"\ntransform = "qr"\n'
+                 'poles = [-0.3, -0.6, -0.9]\nperiod = 0.001\n')
+    assert main(["design", "paper_case1_smc_uncertain", "--gains", str(g)]) == 0
+    poles = sorted(p[0] for p in json.loads(capsys.readouterr().out)["sliding_poles"])
+    assert poles == pytest.approx([-0.9, -0.6, -0.3])
+    scenario = Scenario.load("paper_case2_afsmc_uncertain", load_gains(g))
+    assert scenario.spec.controller.type == "afsmc"          # not the overlay's type: kept
+    assert scenario.controller_named("smc")[1] == "[controllers.smc]"
+    assert "with gains" in scenario.source
