@@ -71,7 +71,12 @@ class Score:
     @property
     def violations(self) -> list[float]:
         """v_k of each constraint (> 0: violated), in the file's order."""
-        return [(v - b) / max(b, 1.0) for v, b in self.constraints.values()]
+        return [violation(v, b) for v, b in self.constraints.values()]
+
+
+def violation(value: float, bound: float) -> float:
+    """v = (value - bound) / max(bound, 1) of (T-3): > 0 when the constraint is violated."""
+    return (value - bound) / max(bound, 1.0)
 
 
 def risk(values: np.ndarray, kind: str, level: float) -> float:
@@ -133,6 +138,6 @@ def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
         if not math.isfinite(value):              # a metric that is inf: violated, finitely
             value = 10.0 * max(bound, 1.0) + bound
         constraints[name] = (value, float(bound))
-    excess = sum(max(0.0, (v - b) / max(b, 1.0)) for v, b in constraints.values())
+    excess = sum(max(0.0, violation(v, b)) for v, b in constraints.values())
     return Score(objective, objective + spec.penalty * excess, excess == 0.0, constraints, n,
                  int(failed.sum()), costs, n_all - n)

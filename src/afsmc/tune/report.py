@@ -150,13 +150,16 @@ def _write_trials(tmp: Path, setup, studies) -> Path:
             if k not in head and k not in rest and k not in ("seconds", "cpu_seconds",
                                                             "pruned_reason"):
                 rest.append(k)
-    cols = head + rest + ["seconds", "cpu_seconds", "pruned_reason"]
+    return _write_csv(tmp / "trials.csv", rows,
+                      head + rest + ["seconds", "cpu_seconds", "pruned_reason"])
+
+
+def _write_csv(path: Path, rows: list[dict], cols: list[str]) -> Path:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in cols])
-    path = tmp / "trials.csv"
     path.write_text(buf.getvalue())
     return path
 
@@ -201,13 +204,7 @@ def _write_summary(tmp: Path, setup, studies, best, scores, refused) -> list[Pat
     cols = []
     for r in rows:
         cols += [k for k in r if k not in cols]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in rows:
-        w.writerow([_cell(r.get(c)) for c in cols])
-    csv_path = tmp / "summary.csv"
-    csv_path.write_text(buf.getvalue())
+    csv_path = _write_csv(tmp / "summary.csv", rows, cols)
     md_path = tmp / "summary.md"
     md_path.write_text(_markdown(setup, studies, best, scores, refused))
     return [csv_path, md_path]
