@@ -287,6 +287,10 @@ def test_equal_budget_for_every_controller(tmp_path):
     gains = load_gains(tmp_path / "out" / "best.toml")
     assert gains.names == ["lqr", "pid"]
     assert "(equal)" in (tmp_path / "out" / "summary.md").read_text()
+    # one controller again into the same folder: the other study is named, not dropped silently
+    run_tuning(load_setup(str(camp), ["lqr"]), tmp_path / "out", 3, workers=1, progress=False)
+    assert "not in this run" in (tmp_path / "out" / "summary.md").read_text()
+    assert load_gains(tmp_path / "out" / "best.toml").names == ["lqr"]
 
 
 # -- the objective ---------------------------------------------------------------------------

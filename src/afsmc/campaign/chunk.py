@@ -167,10 +167,9 @@ def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int 
 
 @dataclass(frozen=True)
 class PreparedChunk:
-    """A chunk ready to fly (``label``: "chunk 3", or what else the cases are): its cases'
-    scenarios and kernel inputs, feasibility, and the
-    kernel calls to make (``work``: (members, controller name, controller) per call;
-    ``groups``: the members of each kernel group)."""
+    """Cases ready to fly (``label`` names them: "chunk 3", "the tuning ensemble"): their
+    scenarios and kernel inputs, feasibility, the members of each kernel group (``groups``)
+    and the kernel calls to make (``work``: (members, controller name, controller))."""
 
     label: str
     cases: list

@@ -51,7 +51,9 @@ def wilson_interval(failures: int, n: int, confidence: float = CONFIDENCE) -> tu
     p = failures / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if failures == 0 else max(0.0, centre - half)    # exact at the ends, not 1e-16
+    hi = 1.0 if failures == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,

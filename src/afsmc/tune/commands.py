@@ -17,21 +17,25 @@ DESCRIPTION = (
     "gets the same number of trials. The best gains are then flown on a held-out ensemble of "
     "fresh cases. Writes best.toml (a gains overlay for --gains), trials.csv, summary.md/.csv, "
     "evaluation.parquet, convergence.png, importance.png, tuning.json; the studies live in "
-    "DIR/study.db, and running the same command again continues them up to --trials.")
+    "DIR/study.db, and running the same command again continues them up to --trials. "
+    "Controllers: afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, adrc.")
 
 
 def cmd_tune(args) -> int:
     from ..scenario.gains import gains_option
-    from .runner import load_setup, parse_names, run_tuning
+    from .runner import check_folder, check_trials, load_setup, parse_names, run_tuning
     if (args.controller is None) == (args.controllers is None):
         raise InputError("--controller / --controllers", "", "exactly one of the two",
                          "both" if args.controller else "neither")
-    names = parse_names(args.controller or args.controllers)
+    option = "--controller" if args.controller is not None else "--controllers"
+    names = parse_names(args.controller or args.controllers, option)
     if args.controller is not None and len(names) != 1:
         raise InputError("--controller", "", "one name (--controllers for several)",
                          args.controller)
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", "", "an integer >= 1", str(args.workers))
+    check_trials(args.trials)
+    check_folder(Path(args.out), args.overwrite, create=False)   # before planning anything
     setup = load_setup(args.campaign, names, args.sampler, args.seed, gains_option(args.gains))
     if not args.quiet:
         t = setup.tuning

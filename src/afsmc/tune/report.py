@@ -37,7 +37,7 @@ GAINS = ("tuned", "given")
 
 
 def write_outputs(setup, studies, target: Path, workers: int, ensemble,
-                  progress: bool) -> list[Path]:
+                  progress: bool, others: list[str] = ()) -> list[Path]:
     """Evaluate the best and the given gains of every controller on both ensembles and write
     the folder's files (module docstring of :mod:`afsmc.tune.runner`)."""
     best = {n: best_trial(s) for n, s in studies.items()}
@@ -69,7 +69,7 @@ def write_outputs(setup, studies, target: Path, workers: int, ensemble,
         files = [_write_best(tmp, setup, best),
                  _write_trials(tmp, setup, studies),
                  _write_parquet(tmp, tables),
-                 *_write_summary(tmp, setup, studies, best, scores, refused),
+                 *_write_summary(tmp, setup, studies, best, scores, refused, others),
                  _plot_convergence(tmp, setup, studies),
                  _plot_importance(tmp, setup, studies),
                  _write_manifest(tmp, setup, studies, best, held, scores)]
@@ -87,14 +87,14 @@ def _write_best(tmp: Path, setup, best) -> Path:
              f"({setup.source}), first {setup.n_tuning} cases",
              f"# objective: {describe_objective(tuning)}",
              f"# sampler {tuning.sampler}, seed {tuning.sampler_seed}; use with "
-             "--gains FILE (afsmc simulate / compare / campaign run)"]
+             "--gains FILE (afsmc simulate / compare / design / campaign run / campaign case)"]
     tables = {}
     for name, t in best.items():
         if t is None:
             lines.append(f"# {name}: no finished trial, no gains")
             continue
-        status = "feasible" if t.user_attrs.get("feasible") else "NO FEASIBLE TRIAL: least " \
-            "penalised"
+        status = "feasible on the tuning cases" if t.user_attrs.get("feasible") else \
+            "NO FEASIBLE TRIAL: least penalised"
         lines.append(f"# {name}: trial {t.number}, objective {t.user_attrs['objective']:.6g} "
                      f"({status})")
         tables[name] = t.user_attrs["table"]
@@ -135,8 +135,8 @@ def _cell(v) -> str:
         return ""
     if isinstance(v, bool):
         return str(v).lower()
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ""
+    if isinstance(v, float):                       # numpy floats too: plain digits
+        return repr(float(v)) if math.isfinite(v) else ""
     return str(v)
 
 
@@ -199,14 +199,15 @@ def summary_rows(setup, studies, best, scores) -> list[dict]:
     return rows
 
 
-def _write_summary(tmp: Path, setup, studies, best, scores, refused) -> list[Path]:
+def _write_summary(tmp: Path, setup, studies, best, scores, refused,
+                   others) -> list[Path]:
     rows = summary_rows(setup, studies, best, scores)
     cols = []
     for r in rows:
         cols += [k for k in r if k not in cols]
     csv_path = _write_csv(tmp / "summary.csv", rows, cols)
     md_path = tmp / "summary.md"
-    md_path.write_text(_markdown(setup, studies, best, scores, refused))
+    md_path.write_text(_markdown(setup, studies, best, scores, refused, others))
     return [csv_path, md_path]
 
 
@@ -214,7 +215,7 @@ def _g(v) -> str:
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
 
-def _markdown(setup, studies, best, scores, refused) -> str:
+def _markdown(setup, studies, best, scores, refused, others=()) -> str:
     t = setup.tuning
     spec = setup.plan.spec
     budgets = {n: len(done_trials(s)) for n, s in studies.items()}
@@ -241,12 +242,16 @@ def _markdown(setup, studies, best, scores, refused) -> str:
               "tuning" if setup.fresh_holdout_values else f"cases: the same grid of factor "
               f"values with fresh case seeds (seed {setup.holdout_seed}: sensor noise and "
               "wave phases)"),
+           *([f"- **also in study.db, not in this run** (and not in best.toml): "
+              f"{', '.join(others)}; run with --controllers {','.join([*setup.candidates, *others])} "
+              "to report them together"] if others else []),
            "", "J: the objective above (lower is better); *given*: the gains the campaign "
            "flies without tuning (trial 0). A held-out / tuning ratio of the tuned gains well "
            "above the given gains' ratio is the sign of gains fitted to the tuning cases.", "",
-           "| controller | best trial | J tuning, tuned | J tuning, given | J held-out, tuned "
-           "| J held-out, given | held-out / tuning, tuned | given | held-out failures, tuned "
-           "(95 % CI) | given |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+           "| controller | best trial | feasible trials | J tuning, tuned | J tuning, given | "
+           "J held-out, tuned | J held-out, given | held-out / tuning, tuned | held-out / "
+           "tuning, given | held-out failures, tuned (95 % CI) | held-out failures, given |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
 
     def key(name):
         s = scores.get((name, "tuned", "held-out"))
@@ -267,9 +272,11 @@ def _markdown(setup, studies, best, scores, refused) -> str:
         gt, gh = scores.get((name, "given", "tuning")), scores.get((name, "given", "held-out"))
         given = fails(gh) if gh else f"refused: {refused.get((name, 'given'), 'n/a')}"
         b = best[name]
-        out.append(f"| {name} | {b.number if b else 'none'} | {j(tt)} | {j(gt)} | {j(th)} | "
-                   f"{j(gh)} | {_g(ratio(tt, th))} | {_g(ratio(gt, gh))} | {fails(th)} | "
-                   f"{given} |")
+        done = [t for t in _completed(studies[name])]
+        feas = f"{sum(bool(t.user_attrs.get('feasible')) for t in done)} / {budgets[name]}"
+        out.append(f"| {name} | {b.number if b else 'none'} | {feas} | {j(tt)} | {j(gt)} | "
+                   f"{j(th)} | {j(gh)} | {_g(ratio(tt, th))} | {_g(ratio(gt, gh))} | "
+                   f"{fails(th)} | {given} |")
     pairs = paired_table(setup, scores)
     if pairs:
         ref = pairs[0][1]
@@ -285,15 +292,21 @@ def _markdown(setup, studies, best, scores, refused) -> str:
                 "helped):", "", "| controller | J tuned - J given | 95 % interval |",
                 "|---|---:|---|"]
         out += [f"| {n} | {d:+.4g} | [{lo:+.4g}, {hi:+.4g}] |" for n, d, lo, hi in gains]
+        worse = [n for n, d, lo, hi in gains if lo > 0]
+        if worse:
+            out += ["", "**The tuned gains are worse than the given ones on the held-out cases "
+                    f"for {', '.join(worse)}** (the interval excludes 0): keep the given gains "
+                    "for them, or search again with more trials or other bounds."]
     again = reproduced(best, scores)
     if again:
         out += ["", "Each best trial flown again on the tuning ensemble gives its recorded "
                 "objective: " + ", ".join(f"{n} {'yes' if ok else 'NO'}"
                                           for n, ok in again.items()) + "."]
-    skipped = {sc.n_skipped for (_, _, ens), sc in scores.items() if ens == "held-out"}
-    if skipped - {0}:
-        out += ["", f"Cases without a feasible trim, not scored: {max(skipped)} of the "
-                f"held-out ensemble."]
+    skipped = {ens: max((sc.n_skipped for (_, _, e), sc in scores.items() if e == ens),
+                        default=0) for ens in ENSEMBLES}
+    if any(skipped.values()):
+        out += ["", f"Cases without a feasible trim, not scored: {skipped['tuning']} of the "
+                f"tuning ensemble, {skipped['held-out']} of the held-out ensemble."]
     out += ["", "## Search spaces and the gains found", ""]
     for name, cand in setup.candidates.items():
         b = best[name]
@@ -384,12 +397,16 @@ def _plot_convergence(tmp: Path, setup, studies) -> Path:
         obj = np.array([t.user_attrs["objective"] for t in done])
         feas = np.array([bool(t.user_attrs.get("feasible")) for t in done])
         line = ax.plot([], [], label=name if feas.any() else f"{name} (no feasible trial)")[0]
-        ax.scatter(k, obj, s=8, alpha=0.35, color=line.get_color())
+        ax.scatter(k[feas], obj[feas], s=9, alpha=0.45, color=line.get_color())
+        ax.scatter(k[~feas], obj[~feas], s=9, alpha=0.45, facecolors="none",
+                   edgecolors=line.get_color())
         best = np.minimum.accumulate(np.where(feas, obj, np.inf))
         ax.step(k, best, where="post", color=line.get_color())
     ax.set_yscale("log")
     ax.set_xlabel("trial")
-    ax.set_ylabel("objective J (dots: each trial; line: best feasible so far)")
+    ax.set_ylabel("objective J (dot: a trial, hollow: infeasible;\nline: best feasible so far)")
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(f"Tuning convergence, campaign {setup.plan.spec.name}", fontsize=10)
     ax.legend(fontsize=8)
     path = tmp / "convergence.png"

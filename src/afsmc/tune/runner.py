@@ -24,7 +24,7 @@ from .ensemble import Ensemble, controller_factors, prepare_ensemble
 from .space import given_values, search_space
 from .spec import TuningSpec, parse_tuning
 from .study import (STUDY_FILE, Candidate, check_storage, done_trials, fingerprint, open_study,
-                    run_trials)
+                    run_trials, study_names)
 
 COMMAND = "tune"
 MARKER_FILES = (STUDY_FILE, "tuning.json")
@@ -59,14 +59,16 @@ class TuningSetup:
         return self.plan.spec.design != "grid"
 
 
-def parse_names(text: str) -> list[str]:
+def parse_names(text: str, option: str = "--controllers") -> list[str]:
+    """Controller names from ``--controllers a,b`` (or ``--controller a``)."""
     names = [n.strip() for n in text.split(",") if n.strip()]
     bad = [n for n in names if n not in CONTROLLER_TYPES]
     if not names or bad:
-        raise InputError("--controllers", "", "comma-separated names from " +
-                         ", ".join(CONTROLLER_TYPES), repr(bad[0] if bad else text))
+        what = "a name" if option == "--controller" else "comma-separated names"
+        raise InputError(option, "", f"{what} from " + ", ".join(CONTROLLER_TYPES),
+                         repr(bad[0] if bad else text))
     if len(set(names)) != len(names):
-        raise InputError("--controllers", "", "each controller once", text)
+        raise InputError(option, "", "each controller once", repr(text))
     return names
 
 
@@ -115,9 +117,14 @@ def _check_factors(factors, name: str, own_type, params, source: str) -> None:
                                  f"{p.key}] search = false)", f"{name}'s {p.key} is searched")
 
 
-def check_folder(out: Path, overwrite: bool) -> Path:
+def check_trials(n_trials: int) -> None:
+    if not 1 <= n_trials <= 100_000:
+        raise InputError("--trials", "", "an integer in [1, 100000]", str(n_trials))
+
+
+def check_folder(out: Path, overwrite: bool, create: bool = True) -> Path:
     """``out`` must be new, empty, or a tuning folder (``study.db``/``tuning.json``);
-    another folder is refused unless ``overwrite``."""
+    another folder is refused unless ``overwrite``. Created when ``create``."""
     target = Path(os.path.abspath(out))
     try:
         if target.exists() and not target.is_dir():
@@ -128,7 +135,8 @@ def check_folder(out: Path, overwrite: bool) -> Path:
             raise InputError(f"--out {out}", "", "a new or empty folder, or a previous output "
                              "of 'afsmc tune' (or pass --overwrite)", "a non-empty folder "
                              "that afsmc tune did not write")
-        target.mkdir(parents=True, exist_ok=True)
+        if create:
+            target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {out}", "", "a location where a folder can be written",
                          f"{exc.filename or out}: {exc.strerror or type(exc).__name__}"
@@ -148,8 +156,7 @@ def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = Non
     """Tune every controller of ``setup`` to ``n_trials`` trials (continuing the studies in
     ``out``), evaluate the best gains on the held-out ensemble and write the folder."""
     from .report import write_outputs
-    if not 1 <= n_trials <= 100_000:
-        raise InputError("--trials", "", "an integer in [1, 100000]", str(n_trials))
+    check_trials(n_trials)
     workers = max(1, workers or os.cpu_count() or 1)
     target = check_folder(Path(out), overwrite)
     lock = lock_folder(target, out, COMMAND)
@@ -158,10 +165,17 @@ def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = Non
         storage = f"sqlite:///{target / STUDY_FILE}"
         studies = {n: open_study(storage, n, setup.fingerprints[n], overwrite,
                                  f"--out {out}") for n in setup.candidates}
+        others = sorted(set(study_names(storage)) - set(setup.candidates))
+        if others and progress:
+            print(f"  note: {STUDY_FILE} also holds studies of {', '.join(others)}, not in "
+                  "this run (nor in best.toml)", file=sys.stderr)
         ensemble = None
         for name, candidate in setup.candidates.items():
             study = studies[name]
             if len(done_trials(study)) >= n_trials:
+                if progress:
+                    print(f"  {name}: {len(done_trials(study))} trials done (--trials "
+                          f"{n_trials}): nothing to search", file=sys.stderr)
                 continue
             if ensemble is None:
                 ensemble = tuning_ensemble(setup)
@@ -170,7 +184,7 @@ def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = Non
             if progress:
                 print(file=sys.stderr)
         files = write_outputs(setup, studies, target, workers,
-                              ensemble or tuning_ensemble(setup), progress)
+                              ensemble or tuning_ensemble(setup), progress, others)
     finally:
         if lock is not None:
             lock.close()

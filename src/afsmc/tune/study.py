@@ -127,12 +127,18 @@ def check_storage(path, overwrite: bool, source: str) -> None:
                      "pass --overwrite to replace it, or another --out)", reason)
 
 
+def study_names(storage: str) -> list[str]:
+    """The studies in ``storage`` (a checked Optuna storage)."""
+    optuna = _optuna()
+    return [s.study_name for s in optuna.get_all_study_summaries(storage)]
+
+
 def open_study(storage: str, name: str, fp: str, overwrite: bool, source: str):
     """The controller's study in ``storage``: created, or continued when its fingerprint
     matches; a study of another setup is refused (or deleted with ``overwrite``)."""
     optuna = _optuna()
     try:
-        names = {s.study_name for s in optuna.get_all_study_summaries(storage)}
+        names = set(study_names(storage))
     except Exception as exc:             # noqa: BLE001 - e.g. a storage of a newer Optuna
         raise InputError(source, STUDY_FILE, "an Optuna study storage this Optuna can read "
                          "(or pass --overwrite, or another --out)",
