@@ -436,3 +436,15 @@ def test_design_and_compare_take_the_gains_overlay(tmp_path, capsys):
     assert scenario.spec.controller.type == "afsmc"          # not the overlay's type: kept
     assert scenario.controller_named("smc")[1] == "[controllers.smc]"
     assert "with gains" in scenario.source
+
+
+def test_campaign_run_refuses_a_bad_tuning_table(tmp_path, capsys):
+    """afsmc campaign run does not use [tuning], but a mistake in it is still refused (the
+    file is validated at the edge), before anything runs or is written."""
+    from afsmc.cli import main
+    camp = _files(tmp_path, campaign_extra="[tuning.objective]\nrisk = \"worst\"\n",
+                  campaign=LQ_CAMPAIGN.split("[tuning]")[0])
+    assert main(["campaign", "run", str(camp), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "tuning.objective.risk" in err and str(camp) in err
+    assert not (tmp_path / "out").exists()

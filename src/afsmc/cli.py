@@ -329,9 +329,22 @@ def _silence_stdout() -> None:
         pass
 
 
+def _check_tuning_table(args) -> None:
+    """``afsmc campaign run``: the campaign layer does not read the file's ``[tuning]``
+    table (afsmc tune does), so a mistake in it is refused here, before anything runs."""
+    if getattr(args, "command", None) == "campaign" and \
+            getattr(args, "campaign_command", None) == "run":
+        from .campaign.spec import load_campaign
+        from .tune.spec import parse_tuning
+        spec, _ = load_campaign(args.campaign)
+        if spec.tuning is not None:
+            parse_tuning(spec, str(args.campaign))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        _check_tuning_table(args)
         status = args.func(args)
         sys.stdout.flush()              # a closed pipe shows here, not at interpreter exit
         return status
