@@ -65,6 +65,11 @@ def write_json(path: Path, obj) -> Path:
     return path
 
 
+def short_number(x) -> str:
+    """A number in a Markdown table: 4 significant digits; "n/a" for None or non-finite."""
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.4g}"
+
+
 def format_number(x: float) -> str:
     """A CSV cell: 12 significant digits, exact for what they show, never ``inf`` for a
     finite number; non-finite values are an empty cell."""

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from ..outputs import format_number
+from ..outputs import format_number, short_number
 from .chunk import METRIC_NAMES, METRICS
 from .store import CampaignStore, load
 
@@ -142,10 +142,6 @@ def _csv(rows) -> str:
     return buf.getvalue()
 
 
-def _g(v) -> str:
-    return "n/a" if not math.isfinite(v) else f"{v:.4g}"
-
-
 def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
     m = manifest
     units = dict(METRICS)
@@ -181,8 +177,9 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
     lines += ["", "## Metrics", "",
               "Over the runs that flew to the end (ok or tracking lost). Median and 95th "
               f"percentile with 95 % bootstrap intervals ({BOOTSTRAP_RESAMPLES} resamples; BCa "
-              f"up to {BCA_MAX:,} runs, percentile beyond); the worst value has no interval (the bootstrap is not consistent "
-              "for a sample maximum). Definitions: docs/campaigns.md.", ""]
+              f"up to {BCA_MAX:,} runs, percentile beyond); the worst value has no interval "
+              "(the bootstrap is not consistent for a sample maximum). Definitions: "
+              "docs/campaigns.md.", ""]
     metrics = [r["metric"] for r in rows if r["statistic"] == "median"]
     for metric in dict.fromkeys(metrics):
         unit = units.get(metric.strip("|"), "")
@@ -195,9 +192,10 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
                 by.setdefault(r["controller"], {})[r["statistic"]] = r
         for c, s in by.items():
             md, p95, w = s["median"], s["p95"], s["worst"]
-            lines.append(f"| {c} | {md['n']} | {_g(md['value'])} [{_g(md['ci_low'])}, "
-                         f"{_g(md['ci_high'])}] | {_g(p95['value'])} [{_g(p95['ci_low'])}, "
-                         f"{_g(p95['ci_high'])}] | {_g(w['value'])} |")
+            g = short_number
+            lines.append(f"| {c} | {md['n']} | {g(md['value'])} [{g(md['ci_low'])}, "
+                         f"{g(md['ci_high'])}] | {g(p95['value'])} [{g(p95['ci_low'])}, "
+                         f"{g(p95['ci_high'])}] | {g(w['value'])} |")
         unsettled = {c: s["not_settled"] for c, s in by.items() if "not_settled" in s}
         if unsettled:
             lines += ["", "Over the runs that settled; did not settle by the end: " + ", ".join(

@@ -17,8 +17,9 @@ with unlimited fins are 0; the steady-state error is taken in magnitude. A faile
 
 Constraints: the share of failed cases <= ``max_failure_pct``; for any other metric m with a
 bound b_m, rho_m(c_m) over the cases that did not fail <= b_m, where rho_m is the
-objective's risk measure or the constraint's own (``{ max = b, risk = "mean" }``). A violation v = (value - bound)
-/ max(bound, 1) > 0 makes the trial infeasible; the sampler is given
+objective's risk measure or the constraint's own (``{ max = b, risk = "mean" }``). A
+violation v = (value - bound) / max(bound, 1) > 0 makes the trial infeasible; the sampler
+is given
 
     value = rho(J) + penalty * sum_k max(0, v_k)                                 (T-3)
 

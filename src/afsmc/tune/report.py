@@ -23,12 +23,12 @@ from .. import __version__
 from ..campaign.store import library_versions
 from ..campaign.summary import BOOTSTRAP_RESAMPLES, wilson_interval
 from ..campaign.toml_out import toml_text
-from ..outputs import dumps_json
+from ..outputs import dumps_json, short_number
 from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
 from .objective import risk, score
 from .space import describe, values_of
 from .spec import describe_objective
-from .study import best_trial, done_trials
+from .study import best_trial, completed_trials, done_trials
 
 ENSEMBLES = ("tuning", "held-out")
 #: Tag mixed into the held-out seed for the paired bootstrap's random numbers.
@@ -211,10 +211,6 @@ def _write_summary(tmp: Path, setup, studies, best, scores, refused,
     return [csv_path, md_path]
 
 
-def _g(v) -> str:
-    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
-
-
 def _markdown(setup, studies, best, scores, refused, others=()) -> str:
     t = setup.tuning
     spec = setup.plan.spec
@@ -243,7 +239,8 @@ def _markdown(setup, studies, best, scores, refused, others=()) -> str:
               f"values with fresh case seeds (seed {setup.holdout_seed}: sensor noise and "
               "wave phases)"),
            *([f"- **also in study.db, not in this run** (and not in best.toml): "
-              f"{', '.join(others)}; run with --controllers {','.join([*setup.candidates, *others])} "
+              f"{', '.join(others)}; run with --controllers "
+              f"{','.join([*setup.candidates, *others])} "
               "to report them together"] if others else []),
            "", "J: the objective above (lower is better); *given*: the gains the campaign "
            "flies without tuning (trial 0). A held-out / tuning ratio of the tuned gains well "
@@ -266,16 +263,20 @@ def _markdown(setup, studies, best, scores, refused, others=()) -> str:
         return f"{sc.n_failed}/{sc.n_cases} ({100 * lo:.2g}-{100 * hi:.2g} %)"
 
     def j(sc):
-        return "n/a" if not sc else _g(sc.objective) + ("" if sc.feasible else " (infeasible)")
+        if not sc:
+            return "n/a"
+        return short_number(sc.objective) + ("" if sc.feasible else " (infeasible)")
     for name in sorted(setup.candidates, key=key):
         tt, th = scores.get((name, "tuned", "tuning")), scores.get((name, "tuned", "held-out"))
         gt, gh = scores.get((name, "given", "tuning")), scores.get((name, "given", "held-out"))
         given = fails(gh) if gh else f"refused: {refused.get((name, 'given'), 'n/a')}"
         b = best[name]
-        done = [t for t in _completed(studies[name])]
-        feas = f"{sum(bool(t.user_attrs.get('feasible')) for t in done)} / {budgets[name]}"
+        n_feasible = sum(bool(t.user_attrs.get("feasible"))
+                         for t in completed_trials(studies[name]))
+        feas = f"{n_feasible} / {budgets[name]}"
         out.append(f"| {name} | {b.number if b else 'none'} | {feas} | {j(tt)} | {j(gt)} | "
-                   f"{j(th)} | {j(gh)} | {_g(ratio(tt, th))} | {_g(ratio(gt, gh))} | "
+                   f"{j(th)} | {j(gh)} | {short_number(ratio(tt, th))} | "
+                   f"{short_number(ratio(gt, gh))} | "
                    f"{fails(th)} | {given} |")
     pairs = paired_table(setup, scores)
     if pairs:
@@ -380,17 +381,13 @@ def reproduced(best, scores) -> dict[str, bool]:
             if b is not None and (n, "tuned", "tuning") in scores}
 
 
-def _completed(study):
-    return [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
-
-
 def _plot_convergence(tmp: Path, setup, studies) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
     for name, study in studies.items():
-        done = _completed(study)
+        done = completed_trials(study)
         if not done:
             continue
         k = np.array([t.number for t in done])
@@ -420,7 +417,7 @@ def importances(study) -> dict[str, float] | str:
     parameter's distribution differs between the best 10 % of trials and all of them), or
     why there are none."""
     import optuna
-    if len(_completed(study)) < 4:
+    if len(completed_trials(study)) < 4:
         return "fewer than 4 finished trials"
     try:
         return optuna.importance.get_param_importances(

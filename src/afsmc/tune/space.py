@@ -63,10 +63,19 @@ class Param:
     is_list: bool = False
 
     def names(self) -> list[str]:
-        """The sampler's parameter names: ``key``, or ``key[0]``, ``key[1]``, ... ."""
+        """The parameter names: ``key``, or ``key[0]``, ``key[1]``, ... ."""
         if not self.is_list:
             return [self.key]
         return [f"{self.key}[{j}]" for j in range(self.size)]
+
+    @property
+    def on_magnitude(self) -> bool:
+        """A negative range on a log scale: the sampler searches the log of the magnitude."""
+        return self.log and self.high < 0
+
+    def sampler_name(self, name: str) -> str:
+        """The sampler's name for value ``name``: "poles[0] magnitude" when on_magnitude."""
+        return f"{name} magnitude" if self.on_magnitude else name
 
 
 def _is_list(key: str, name: str) -> bool:
@@ -80,6 +89,10 @@ def _list_size(key: str, name: str, table: dict) -> int:
     if key == "Q" and name in ("lqr", "lqi"):
         return 5 if name == "lqi" else 4
     return 1
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _get(table: dict, key: str):
@@ -148,8 +161,7 @@ def _check_key(name: str, param: Param, table: dict, source: str, where: str) ->
     from ..scenario.controller_specs import ControllerSpec
     current = _get(table, param.key)
     values = current if isinstance(current, list) else [current]
-    if current is not None and not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                       for v in values):
+    if current is not None and not all(_is_number(v) for v in values):
         raise InputError(source, where, "a key of the controller table that takes numbers",
                          f"{param.key} = {current!r}")
     probe = {n: param.low + (param.high - param.low) * (j + 1) / (param.size + 1)
@@ -188,16 +200,12 @@ def given_values(name: str, table: dict, params: list[Param]) -> dict[str, float
     for p in params:
         v = _get(resolved, p.key)
         vals = v if isinstance(v, list) else [v]
-        if len(vals) != p.size or not all(isinstance(x, (int, float)) and
-                                          not isinstance(x, bool) for x in vals):
+        if len(vals) != p.size or not all(_is_number(x) for x in vals):
             return None
         for n, x in zip(p.names(), vals):
             if not p.low <= x <= p.high:
                 return None
-            if p.log and p.high < 0:
-                out[n + " magnitude"] = -float(x)
-            else:
-                out[n] = float(x)
+            out[p.sampler_name(n)] = -float(x) if p.on_magnitude else float(x)
     return out
 
 
@@ -206,19 +214,19 @@ def suggest(trial, params: list[Param]) -> dict[str, float]:
     out = {}
     for p in params:
         for n in p.names():
-            if p.log and p.high < 0:               # a negative range: log of the magnitude
-                out[n] = -trial.suggest_float(n + " magnitude", -p.high, -p.low, log=True)
+            if p.on_magnitude:
+                out[n] = -trial.suggest_float(p.sampler_name(n), -p.high, -p.low, log=True)
             else:
                 out[n] = trial.suggest_float(n, p.low, p.high, log=p.log)
     return out
 
 
-def apply_values(table: dict, params: list[Param], values: dict[str, float] | None) -> dict:
-    """A copy of ``table`` with each parameter set to its value (``values=None``: each at
-    its low bound, for checks). A searched ``poles`` drops ``C1`` and the other way round."""
+def apply_values(table: dict, params: list[Param], values: dict[str, float]) -> dict:
+    """A copy of ``table`` with each parameter set to its value. A searched ``poles`` drops
+    ``C1`` and the other way round."""
     out = copy.deepcopy(table)
     for p in params:
-        vals = [p.low if values is None else float(values[n]) for n in p.names()]
+        vals = [float(values[n]) for n in p.names()]
         parts = p.key.split(".")
         node = out
         for part in parts[:-1]:
@@ -235,10 +243,8 @@ def values_of(trial_params: dict[str, float], params: list[Param]) -> dict[str, 
     out = {}
     for p in params:
         for n in p.names():
-            if n in trial_params:
-                out[n] = float(trial_params[n])
-            else:
-                out[n] = -float(trial_params[n + " magnitude"])
+            v = float(trial_params[p.sampler_name(n)])
+            out[n] = -v if p.on_magnitude else v
     return out
 
 
@@ -247,7 +253,7 @@ def describe(params: list[Param]) -> list[str]:
     lines = []
     for p in params:
         size = f" ({p.size} values)" if p.size > 1 else ""
-        scale = ", log scale" + (" of the magnitude" if p.high < 0 else "") if p.log else ""
+        scale = ", log scale" + (" of the magnitude" if p.on_magnitude else "") if p.log else ""
         lines.append(f"{p.key}{size} in [{p.low:g}, {p.high:g}]{scale}")
     return lines
 

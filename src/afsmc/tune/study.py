@@ -15,8 +15,8 @@ study's total: running the same command again continues until N trials are done.
 
 Samplers: TPE (``optuna.samplers.TPESampler``, multivariate, the first ``startup_trials``
 trials drawn at random, told each constraint's violation by ``Trial.set_constraint``) or
-CMA-ES (``optuna.samplers.CmaEsSampler``, through the ``cmaes`` package). Both minimise the penalised value (T-3) of
-:mod:`afsmc.tune.objective`.
+CMA-ES (``optuna.samplers.CmaEsSampler``, through the ``cmaes`` package). Both minimise
+the penalised value (T-3) of :mod:`afsmc.tune.objective`.
 """
 from __future__ import annotations
 
@@ -157,11 +157,18 @@ def open_study(storage: str, name: str, fp: str, overwrite: bool, source: str):
     return study
 
 
-def done_trials(study) -> list:
-    """The trials that count toward the budget: finished or pruned."""
+def done_trials(study, trials: list | None = None) -> list:
+    """The trials that count toward the budget: finished or pruned (of ``trials``, the
+    study's trials already read, or read now)."""
     from optuna.trial import TrialState
-    return [t for t in study.get_trials(deepcopy=False)
-            if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
+    trials = study.get_trials(deepcopy=False) if trials is None else trials
+    return [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
+
+
+def completed_trials(study) -> list:
+    """The trials that flew and were scored (not pruned, not cut short)."""
+    from optuna.trial import TrialState
+    return [t for t in study.get_trials(deepcopy=False) if t.state is TrialState.COMPLETE]
 
 
 def record(trial, s: Score, table: dict, seconds: float, cpu: float,
@@ -193,11 +200,12 @@ def run_trials(study, candidate: Candidate, ensemble: Ensemble, tuning: TuningSp
     durations = ensemble.durations
     stop = np.zeros(1, dtype=np.int64)
     while True:
-        k = len(done_trials(study))
+        trials = study.get_trials(deepcopy=False)
+        k = len(done_trials(study, trials))
         if k >= n_trials:
             return
         study.sampler = make_sampler(tuning, trial_seed(tuning.sampler_seed, k))
-        waiting = any(t.state is TrialState.WAITING for t in study.get_trials(deepcopy=False))
+        waiting = any(t.state is TrialState.WAITING for t in trials)
         if k == 0 and candidate.start is not None and not waiting:
             study.enqueue_trial(candidate.start)     # trial 0: the given gains
         trial = study.ask()
@@ -232,8 +240,7 @@ def run_trials(study, candidate: Candidate, ensemble: Ensemble, tuning: TuningSp
 def best_trial(study):
     """The feasible finished trial with the least objective; without one, the finished
     trial with the least penalised value; None without finished trials."""
-    from optuna.trial import TrialState
-    done = [t for t in study.get_trials(deepcopy=False) if t.state is TrialState.COMPLETE]
+    done = completed_trials(study)
     if not done:
         return None
     feasible = [t for t in done if t.user_attrs.get("feasible")]
