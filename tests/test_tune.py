@@ -448,3 +448,9 @@ def test_campaign_run_refuses_a_bad_tuning_table(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "tuning.objective.risk" in err and str(camp) in err
     assert not (tmp_path / "out").exists()
+
+
+def test_every_controller_type_ships_a_search_space():
+    from afsmc.scenario.controller_specs import CONTROLLER_TYPES
+    from afsmc.tune import DEFAULT_SPACES
+    assert set(DEFAULT_SPACES) == set(CONTROLLER_TYPES)

@@ -107,13 +107,14 @@ def _get(table: dict, key: str):
 def search_space(name: str, table: dict, tuning: TuningSpec, source: str) -> list[Param]:
     """The parameters tuned for controller ``name`` (its base ``table``): the shipped space
     with the file's ``[tuning.space.NAME]`` laid over it; InputError for a bad entry."""
-    merged = {k: dict(v) for k, v in DEFAULT_SPACES[name].items()}
+    shipped = DEFAULT_SPACES.get(name, {})    # a law added without a space: the file's only
+    merged = {k: dict(v) for k, v in shipped.items()}
     for key, p in tuning.space.get(name, {}).items():
         where = f"tuning.space.{name}.{key}"
         if not p.search:
             if key not in merged:
                 raise InputError(source, where, "search = false only for a key of the shipped "
-                                 f"space of {name} ({', '.join(DEFAULT_SPACES[name])})", key)
+                                 f"space of {name} ({', '.join(shipped) or 'none'})", key)
             del merged[key]
             continue
         entry = merged.get(key, {})
@@ -127,11 +128,12 @@ def search_space(name: str, table: dict, tuning: TuningSpec, source: str) -> lis
         entry.setdefault("log", False)
         merged[key] = entry
     if not merged:
-        raise InputError(source, f"tuning.space.{name}", "at least one key to search",
-                         "every key left out")
+        raise InputError(source, f"tuning.space.{name}", "at least one key to search (a "
+                         "[tuning.space.NAME.KEY] table with low and high)",
+                         "every key left out" if shipped else f"{name} ships no search space")
     for key, other in _ALTERNATIVES.items():
         if key in merged and other in merged:
-            added = key if key not in DEFAULT_SPACES[name] else other
+            added = key if key not in shipped else other
             kept = other if added == key else key
             raise InputError(source, f"tuning.space.{name}.{added}", f"{added} or {kept}, not "
                              f"both (they define the same surface: set [tuning.space.{name}."
