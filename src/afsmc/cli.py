@@ -53,8 +53,11 @@ def _cmd_paper(args) -> int:
     from .analysis.paper_report import format_table, run_paper
     from .outputs import output_folder
     out = Path(args.out)
-    with output_folder(out, "paper", args.overwrite, need_bytes=5 * 2**20) as tmp:
+    with output_folder(out, "paper", args.overwrite, need_bytes=12 * 2**20) as tmp:
         rows, paths = run_paper(tmp)
+        if not args.no_report:
+            from .report import write_report
+            paths.append(write_report(tmp, kind="paper"))
     print("Table 3 (E_z m^2, E_u, E_s; window t in [15, 50] s, see docs/paper-reading.md)")
     print(format_table(rows))
     print()
@@ -245,8 +248,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = _add(sub, "paper", "reproduce the paper: Figures 3-6, Table 3, design.json",
              "Reproduce Chen et al. (2019) from the shipped paper scenarios: Figures 3-6, the "
              "control surface, Table 3 beside the paper's values (table3.csv, table3.json), the "
-             "full design (design.json) and real_fins.png.", _cmd_paper)
+             "full design (design.json), the design's checks (checks.json), manifest.json, "
+             "real_fins.png and report.html, the evidence report of all of it.", _cmd_paper)
     _out_options(p, "results")
+    p.add_argument("--no-report", action="store_true",
+                   help="do not write report.html (the evidence report, docs/report.md)")
     d = _add(sub, "design", "print a scenario's design as JSON (M, blocks, C1, K, L, P, poles)",
              "Print the design of a scenario (model matrices, transform M, regular-form blocks, "
              "C1, K, H, L, P, Riccati residual, sliding and open-loop poles) as JSON.",
@@ -314,6 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_campaign_parser(sub, EPILOG)
     from .tune.commands import add_parser as add_tune_parser
     add_tune_parser(sub, EPILOG)
+    from .report.commands import add_parser as add_report_parser
+    add_report_parser(sub, EPILOG)
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "
          "scenario file is expected).", _cmd_scenarios)
@@ -329,22 +337,34 @@ def _silence_stdout() -> None:
         pass
 
 
-def _check_tuning_table(args) -> None:
-    """``afsmc campaign run``: the campaign layer does not read the file's ``[tuning]``
-    table (afsmc tune does), so a mistake in it is refused here, before anything runs."""
-    if getattr(args, "command", None) == "campaign" and \
-            getattr(args, "campaign_command", None) == "run":
+def _check_tables(args) -> None:
+    """Tables the layer that runs a file does not read are checked here, before anything
+    runs: the ``[tuning]`` table of ``afsmc campaign run``'s file (afsmc tune reads it) and
+    the ``[requirements]`` table of a scenario or campaign file (afsmc report reads it)."""
+    command = getattr(args, "command", None)
+    if command in ("simulate", "compare"):
+        from .report.requirements import parse_requirements
+        from .scenario.load import load_scenario
+        spec, _ = load_scenario(args.scenario)
+        parse_requirements(spec.requirements, str(args.scenario))
+    if command == "campaign" and getattr(args, "campaign_command", None) == "run" or \
+            command == "tune":
         from .campaign.spec import load_campaign
+        from .report.requirements import parse_requirements
         from .tune.spec import parse_tuning
         spec, _ = load_campaign(args.campaign)
-        if spec.tuning is not None:
+        parse_requirements(spec.requirements, str(args.campaign))
+        if spec.tuning is not None and command == "campaign":
             parse_tuning(spec, str(args.campaign))
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .outputs import set_command_line
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    set_command_line(argv)
     try:
-        _check_tuning_table(args)
+        _check_tables(args)
         status = args.func(args)
         sys.stdout.flush()              # a closed pipe shows here, not at interpreter exit
         return status

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import platform
 import shutil
 import tempfile
 import time
@@ -63,6 +64,32 @@ def dumps_json(obj) -> str:
 def write_json(path: Path, obj) -> Path:
     path.write_text(dumps_json(obj) + "\n")
     return path
+
+
+_COMMAND_LINE: list[str | None] = [None]
+
+
+def set_command_line(argv: list[str]) -> None:
+    """Record the command line being run (the CLI does, once), for the manifests."""
+    import shlex
+    _COMMAND_LINE[0] = shlex.join(["afsmc", *argv])
+
+
+def command_line() -> str | None:
+    """The ``afsmc ...`` command line being run, or None outside the CLI."""
+    return _COMMAND_LINE[0]
+
+
+def library_versions() -> dict[str, str]:
+    """The versions of Python and of the libraries a result depends on (for manifests)."""
+    import numba
+    import numpy
+    import pyarrow
+    import pydantic
+    import scipy
+    return {"python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "numba": numba.__version__,
+            "pyarrow": pyarrow.__version__, "pydantic": pydantic.__version__}
 
 
 def short_number(x) -> str:

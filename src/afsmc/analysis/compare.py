@@ -19,7 +19,9 @@ from ..errors import InputError
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
+from .evidence import checks_document, scenario_checks
 from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics
+from .provenance import run_manifest
 
 @dataclass(frozen=True)
 class ComparisonRow:
@@ -104,7 +106,9 @@ def _notes_lines(rows: list[ComparisonRow]) -> list[str]:
 
 
 def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -> list[Path]:
-    """comparison.csv / .json / .md and the two figures."""
+    """comparison.csv / .json / .md, checks.json (the designs' checks,
+    :mod:`afsmc.analysis.evidence`), manifest.json (:mod:`afsmc.analysis.provenance`) and
+    the two figures."""
     from .plots import plot_metric_bars, plot_overlay
     out.mkdir(parents=True, exist_ok=True)
     header = ["controller", "gains_from", "status", "t_diverged", *METRIC_NAMES]
@@ -133,6 +137,10 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
         "definitions": "docs/metrics.md",
     }
     json_path = write_json(out / "comparison.json", record)
+    checks = write_json(out / "checks.json", checks_document([scenario_checks(
+        scenario, [(r.name, r.controller, r.result) for r in rows])]))
+    manifest = write_json(out / "manifest.json",
+                          run_manifest("compare", [(spec.name, scenario)]))
     md_path = out / "comparison.md"
     cols = ["controller", "gains from", "status", *METRIC_NAMES]
     lines = [f"# {spec.name}: controller comparison", "",
@@ -149,5 +157,5 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
                          f"{spec.name}: depth, pitch and fin angle"),
             plot_metric_bars([(r.name, r.metrics) for r in rows], out / "metrics.png",
                              f"{spec.name}: each metric / the largest value (lower is better)")]
-    return [csv_path, json_path, md_path, *figs]
+    return [csv_path, json_path, checks, manifest, md_path, *figs]
 

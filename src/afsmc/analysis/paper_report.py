@@ -5,46 +5,32 @@ import csv
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..fuzzy.paper_units import aux_unit, main_unit
 from ..outputs import write_json
 from ..sim import SimResult
 from ..scenario import Scenario
 from ..scenario.controller_specs import SLIDING_TYPES
+from .evidence import checks_document, model_record, scenario_checks, sliding_record
 from .paper_setup import CASES, PUBLISHED, paper_scenario
 from .plots import plot_control_surface, plot_membership, plot_responses
+from .provenance import run_manifest
 
 ERRORS = ("E_z", "E_u", "E_s")
-
-
-def _pairs(z) -> list[list[float]]:
-    return [[float(np.real(p)), float(np.imag(p))] for p in np.ravel(z)]
 
 
 def design_record(scenario: Scenario) -> dict:
     """Everything design.json holds: model, transform, blocks, gains, diagnostics. For a
     controller that is not a sliding-mode one: the model and the controller's gains."""
-    model = scenario.design_model()
+    model = model_record(scenario.design_model())
     if scenario.spec.controller.type not in SLIDING_TYPES:
-        return {"U": model.U, "parameter_set": model.params.name,
-                "state": ["w", "q", "theta", "z"], "A": model.A.tolist(), "B": model.B.tolist(),
-                "open_loop_poles": _pairs(np.sort_complex(np.linalg.eigvals(model.A))),
-                "controller": scenario.controller().describe()}
-    d = scenario.design()
-    c = scenario.spec.controller
+        return {**model, "controller": scenario.controller().describe()}
     rf = scenario.regular_form()
     return {
-        "U": model.U, "parameter_set": model.params.name, "state": ["w", "q", "theta", "z"],
-        "A": model.A.tolist(), "B": model.B.tolist(), "M": rf.M.tolist(),
+        **model, "M": rf.M.tolist(),
         "A11": rf.A11.tolist(), "A12": rf.A12.ravel().tolist(), "A21": rf.A21.ravel().tolist(),
-        "A22": float(rf.A22[0, 0]), "B2": float(rf.B2[0, 0]), "C1": d.C1.ravel().tolist(),
-        "integral_action": c.integral_action,
-        "K": float(d.K[0, 0]), "H": d.H.tolist(), "L": d.L.ravel().tolist(),
-        "K_star": float(d.K_star[0, 0]), "Q": float(d.Q[0, 0]), "P": float(d.P[0, 0]),
-        "riccati_residual": d.riccati_residual, "rho": d.rho, "sigma": d.sigma, "r_D2": d.r_D2,
-        "sliding_poles": _pairs(d.sliding_poles),
-        "open_loop_poles": _pairs(np.sort_complex(np.linalg.eigvals(model.A))),
+        "A22": float(rf.A22[0, 0]), "B2": float(rf.B2[0, 0]),
+        "integral_action": scenario.spec.controller.integral_action,
+        **sliding_record(scenario.design()),
         "orthogonality_residual": rf.orthogonality_residual,
         "transform": rf.method,
         "controller": scenario.controller().describe(),
@@ -108,12 +94,21 @@ def _fmt(v) -> str:
 
 
 def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
-    """Run the paper's cases (the shipped paper scenarios) and write every artefact."""
+    """Run the paper's cases (the shipped paper scenarios) and write every artefact: Table 3,
+    design.json, checks.json (:mod:`afsmc.analysis.evidence`), manifest.json
+    (:mod:`afsmc.analysis.provenance`) and the figures."""
     out.mkdir(parents=True, exist_ok=True)
-    results = {(c, m): paper_scenario(c, m).run() for _, c, m in CASES}
+    scenarios = {(c, m): paper_scenario(c, m) for _, c, m in CASES}
+    results = {key: s.run() for key, s in scenarios.items()}
     rows = table3_rows(results)
     paths = list(write_table3(rows, out))
     paths.append(write_json(out / "design.json", design_record(paper_scenario())))
+    labels = {(c, m): f"Case {case}: {c.upper()}, {m} model" for case, c, m in CASES}
+    paths.append(write_json(out / "checks.json", checks_document([
+        scenario_checks(s, [(labels[key], s.controller(), results[key])])
+        for key, s in scenarios.items()])))
+    paths.append(write_json(out / "manifest.json", run_manifest(
+        "paper", [(labels[key], s) for key, s in scenarios.items()])))
     paths.append(plot_responses([("SMC, nominal model", results[("smc", "nominal")]),
                                  ("SMC, uncertain model", results[("smc", "uncertain")])],
                                 out / "fig5.png", "Figure 5: SMC (eq. 30), nominal and uncertain"))

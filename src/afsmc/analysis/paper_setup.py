@@ -14,6 +14,31 @@ PUBLISHED = {
     ("afsmc", "uncertain"): {"E_z": 7.9704e-06, "E_u": 2.0950e-04, "E_s": 1.7104e-05},
 }
 
+#: The readings of docs/paper-reading.md (the text lives there, once): tag, its bold title
+#: there, and the numbers of ``afsmc paper`` it acts on ("" for a finding that changes none).
+#: A test checks each tag and title against the document and that no reading is missing.
+READINGS = (
+    ("R1", "A' entry (1,2)", "A: every run"),
+    ("R2", "coefficient names", "A and B: every run"),
+    ("R3", "B'", "B: every run"),
+    ("R4", "forward speed", "A and B at U = 1.5 m/s: every run"),
+    ("R5", "the transform M (eq. 6)", "M, hence s, the sliding poles and E_s"),
+    ("R6", "C1 (eq. 9)", "the sliding surface of both laws"),
+    ("R7", "L (eq. 10)", "the equivalent control of both laws"),
+    ("R8", "rho (eq. 14)", "the SMC's robust term (Case 1)"),
+    ("R9", "main unit breakpoints", "the AFSMC's main fuzzy unit (Case 2, Figure 3)"),
+    ("R10", "auxiliary unit", "the AFSMC's scale factor (Case 2, Figure 4)"),
+    ("R11", "s_dot", "the fuzzy units' second input (Case 2)"),
+    ("R12", "steps", "the integration of every run (1 kHz RK4)"),
+    ("R13", "the window and u_d of eq. (32)", "E_z, E_u, E_s of Table 3"),
+    ("R14", "which Case-1 run Table 3 reports", "which Case-1 row is set beside the paper's"),
+    ("R15", "Figure 6 undershoots by 31 %, although the paper says the AFSMC \"performs "
+            "extremely well in overshoots elimination\"", ""),
+    ("R16", "with the `prestero2001` set the paper's disturbance is no longer matched", ""),
+    ("R17", "the reaching condition checked along a run (eqs. 16, 25)",
+     "the reaching check of the report (not Table 3)"),
+)
+
 CASES = (("1", "smc", "nominal"), ("1", "smc", "uncertain"), ("2", "afsmc", "uncertain"))
 SCENARIOS = {("smc", "nominal"): "paper_case1_smc_nominal",
              ("smc", "uncertain"): "paper_case1_smc_uncertain",

@@ -1,4 +1,5 @@
-"""Files of one scenario run: timeseries.csv, metrics.json, response.png."""
+"""Files of one scenario run: timeseries.csv, metrics.json, checks.json, manifest.json,
+response.png."""
 from __future__ import annotations
 
 import csv
@@ -10,7 +11,9 @@ import numpy as np
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
+from .evidence import checks_document, scenario_checks
 from .plots import plot_responses
+from .provenance import run_manifest
 
 CSV_CHUNK = 100_000
 #: The plant's and the reference's columns; the controller's internals follow, by name.
@@ -21,7 +24,9 @@ TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "u_cmd", "u_fin", "x
 def write_run(scenario: Scenario, result: SimResult, out: Path,
               warnings: list[str] | None = None) -> list[Path]:
     """timeseries.csv, metrics.json (with the feasibility ``warnings``, default: the
-    scenario's) and response.png for scenario 0 of ``result``."""
+    scenario's), checks.json (the design's checks, :mod:`afsmc.analysis.evidence`),
+    manifest.json (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of
+    ``result``."""
     out.mkdir(parents=True, exist_ok=True)
     ser = result.series(0)
     ts = out / "timeseries.csv"
@@ -45,6 +50,10 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
                      "lose tracking; "
                      "settling_time: never inside the 2 % band; E_*: empty window)"}
     mj = write_json(out / "metrics.json", info)
+    checks = write_json(out / "checks.json", checks_document([scenario_checks(
+        scenario, [(scenario.spec.name, scenario.controller(), result)])]))
+    manifest = write_json(out / "manifest.json",
+                          run_manifest("simulate", [(scenario.spec.name, scenario)]))
     fig = plot_responses([(scenario.spec.name, result)], out / "response.png",
                          scenario.spec.description or scenario.spec.name)
-    return [ts, mj, fig]
+    return [ts, mj, checks, manifest, fig]

@@ -39,6 +39,11 @@ METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
            ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"), ("ISE_w", "m^2/s"),
            ("ISE_q", "rad^2/s"), ("ISE_theta", "rad^2 s"), ("ISU", "rad^2 s"))
 METRIC_NAMES = tuple(m for m, _ in METRICS)
+#: Campaign columns that are an online metric of the kernel (afsmc.sim.online_metrics) under
+#: another name (as in ``metrics.json`` of ``afsmc simulate``).
+ONLINE_NAMES = {"peak_fin": "max_abs_u", "fin_total_variation": "total_variation_u",
+                "rms_fin": "rms_u", "rms_fin_rate": "rms_u_rate",
+                "fin_reversal_rate": "reversals_per_s"}
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
 _PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
 #: Scenario keys the controller design never reads.
@@ -118,18 +123,17 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
         return {m: None for m in METRIC_NAMES}
     m = res.scenario_metrics(k)
     settled = step_mission and math.isfinite(m["settling_time"])
-    return {"IAE": m["IAE"], "ISE": m["ISE"], "rms_depth_error": math.sqrt(m["E_z"]),
-            "steady_state_error": m["steady_state_error"],
-            "settling_time": m["settling_time"] if settled else None,
-            "overshoot_pct": m["overshoot_pct"] if step_mission else None,
-            "peak_fin": m["max_abs_u"], "fin_total_variation": m["total_variation_u"],
-            "rms_fin": m["rms_u"], "rms_fin_rate": m["rms_u_rate"],
-            "fin_limit_pct": m["limit_pct"] if fin_limited else None,
-            "fin_reversal_rate": m["reversals_per_s"],
-            "E_z": m["E_z"], "E_u": m["E_u"],
-            "E_s": m["E_s"] if res.sliding_variable else None,
-            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
-            "ISU": m["ISU"]}
+    out = {"IAE": m["IAE"], "ISE": m["ISE"], "rms_depth_error": math.sqrt(m["E_z"]),
+           "steady_state_error": m["steady_state_error"],
+           "settling_time": m["settling_time"] if settled else None,
+           "overshoot_pct": m["overshoot_pct"] if step_mission else None,
+           **{name: m[online] for name, online in ONLINE_NAMES.items()},
+           "fin_limit_pct": m["limit_pct"] if fin_limited else None,
+           "E_z": m["E_z"], "E_u": m["E_u"],
+           "E_s": m["E_s"] if res.sliding_variable else None,
+           "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
+           "ISU": m["ISU"]}
+    return {name: out[name] for name in METRIC_NAMES}         # the columns' order
 
 
 def _slices(n: int, parts: int) -> list[tuple[int, int]]:

@@ -207,9 +207,10 @@ class CampaignPlan:
                                   self.base_source)
         vehicle = base.base_vehicle()
         payload = {"campaign": self.spec.model_dump(
-                       mode="json", exclude={"chunk_size", "tuning", *exclude}),
+                       mode="json", exclude={"chunk_size", "tuning", "requirements", *exclude}),
                    "factor_order": list(self.spec.factors),   # the design's columns
-                   "scenario": self.base_raw,
+                   "scenario": {k: v for k, v in self.base_raw.items()
+                                if k != "requirements"},
                    "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}
         mission = self.base_raw.get("mission")
         if isinstance(mission, dict) and isinstance(mission.get("profile_csv"), str):
@@ -297,3 +298,16 @@ def _check_factors(plan: CampaignPlan) -> None:
                 raise InputError(plan.source, key, f"values the scenario accepts: "
                                  f"{exc.expected}{hint}", f"{value!r}, the {label} value the "
                                  f"cases take{at}") from None
+
+
+def plan_from_manifest(manifest: dict) -> CampaignPlan:
+    """The plan of a campaign folder, rebuilt from its manifest alone (the spec and the base
+    scenario document it recorded; the design is drawn again from the spec's seed): what a
+    report needs to fly one of its cases again. The caller compares
+    :meth:`CampaignPlan.fingerprint` with the manifest's to know that the files it depends
+    on (a parameter set, a seabed profile) did not change since."""
+    spec = CampaignSpec.model_validate(manifest["spec"])
+    values = factor_values(spec, unit_points(spec))
+    values.setflags(write=False)
+    return CampaignPlan(spec, manifest["source"], manifest["scenario"],
+                        manifest["base_scenario"], values)

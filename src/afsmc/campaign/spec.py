@@ -120,6 +120,9 @@ class CampaignSpec(_Strict):
     factors: dict[str, Factor] = {}
     #: The ``[tuning]`` table, read by ``afsmc tune`` (afsmc.tune.spec), not by campaigns.
     tuning: dict | None = None
+    #: The ``[requirements]`` table, read by ``afsmc report`` (afsmc.report.requirements):
+    #: pass/fail bounds on the summary; not part of the results (nor of the fingerprint).
+    requirements: dict | None = None
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import shutil
 import tempfile
 import time
@@ -25,7 +24,8 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import InputError
-from ..outputs import MARKER, check_target, dumps_json, write_json
+from ..outputs import (MARKER, check_target, command_line, dumps_json, library_versions,
+                       write_json)
 from .plan import CampaignPlan
 
 COMMAND = "campaign run"
@@ -43,17 +43,6 @@ def chunk_name(chunk: int) -> str:
     return f"chunk-{chunk:06d}.parquet"
 
 
-def library_versions() -> dict[str, str]:
-    import numba
-    import numpy
-    import pyarrow
-    import pydantic
-    import scipy
-    return {"python": platform.python_version(), "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "numba": numba.__version__,
-            "pyarrow": pyarrow.__version__, "pydantic": pydantic.__version__}
-
-
 def manifest_for(plan: CampaignPlan) -> dict:
     s = plan.spec
     return {"format": FORMAT, "results_version": RESULTS_VERSION, "afsmc": __version__,
@@ -63,7 +52,7 @@ def manifest_for(plan: CampaignPlan) -> dict:
             "chunk_size": plan.chunk_size, "n_chunks": plan.n_chunks,
             "controllers": list(s.controllers), "factors": list(s.factor_names),
             "spec": s.model_dump(mode="json", exclude={"tuning"}), "scenario": plan.base_raw,
-            "libraries": library_versions(),
+            "libraries": library_versions(), "command_line": command_line(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
 
 

@@ -219,6 +219,9 @@ class ScenarioSpec(_Strict):
     sensors: SensorsSpec = SensorsSpec()
     disturbance: DisturbanceSpec = DisturbanceSpec()
     mission: MissionSpec = ConstantMission(type="constant", depth=0.0)
+    #: The ``[requirements]`` table: pass/fail bounds a report checks (afsmc.report.requirements,
+    #: validated at the CLI edge); the run does not read it.
+    requirements: dict | None = None
 
     @model_validator(mode="before")
     @classmethod

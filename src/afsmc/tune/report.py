@@ -20,10 +20,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
-from ..campaign.store import library_versions
 from ..campaign.summary import BOOTSTRAP_RESAMPLES, wilson_interval
 from ..campaign.toml_out import toml_text
-from ..outputs import dumps_json, short_number
+from ..outputs import command_line, dumps_json, library_versions, short_number
 from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
 from .objective import risk, score
 from .space import describe, values_of
@@ -454,6 +453,7 @@ def _plot_importance(tmp: Path, setup, studies) -> Path:
 
 def _write_manifest(tmp: Path, setup, studies, best, held, scores) -> Path:
     rec = {"command": "tune", "afsmc": __version__, "libraries": library_versions(),
+           "command_line": command_line(),
            "campaign": setup.plan.spec.name, "source": setup.source,
            "campaign_fingerprint": setup.plan.fingerprint(),
            "fingerprints": setup.fingerprints,

@@ -1,0 +1,71 @@
+"""``afsmc report DIR``: one self-contained HTML page from an output folder."""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..errors import InputError, parse_toml, read_text_file
+from .folder import open_folder
+
+REPORT = "report.html"
+
+
+def _pages():
+    from .campaign_page import campaign_page
+    from .runs import compare_page, paper_page, simulate_page
+    from .tuning_page import tune_page
+    return {"paper": paper_page, "simulate": simulate_page, "compare": compare_page,
+            "campaign": campaign_page, "tune": tune_page}
+
+
+def load_requirements_file(path) -> tuple[dict, str]:
+    """The ``[requirements]`` table of a TOML file (a scenario, a campaign, or a file with
+    only that table), and the file's name for messages."""
+    text = read_text_file(Path(path))
+    doc = parse_toml(text, str(path))
+    if "requirements" not in doc:
+        raise InputError(str(path), "requirements", "a [requirements] table "
+                         "(docs/report.md)", "a file without one")
+    return doc["requirements"], str(path)
+
+
+def render(title: str, sections, folder: Path) -> str:
+    import jinja2
+    env = jinja2.Environment(loader=jinja2.PackageLoader("afsmc.report", "templates"),
+                             autoescape=True, undefined=jinja2.StrictUndefined,
+                             trim_blocks=True, lstrip_blocks=True)
+    return env.get_template("report.html.j2").render(
+        title=title, subtitle=f"Evidence report of the folder {folder.name}",
+        sections=[s for s in sections if s.blocks], version=__version__, folder=str(folder),
+        written=time.strftime("%Y-%m-%d %H:%M:%S %Z"))
+
+
+def write_report(folder, requirements: tuple[dict, str] | None = None,
+                 resimulate: bool = True, kind: str | None = None) -> Path:
+    """Write ``folder/report.html`` from the folder's files (written to a temporary name and
+    renamed: never half-written). ``requirements``: a ``[requirements]`` table and its
+    source, used instead of the folder's own; ``resimulate``: a campaign's worst and median
+    cases are flown again and plotted (off: the page says so); ``kind``: the command that
+    wrote the folder, when its marker is not written yet (``afsmc paper`` writes its report
+    before the folder is moved into place)."""
+    f = open_folder(folder, kind)
+    if requirements is not None and f.kind == "paper":
+        raise InputError("--requirements", "", "a folder of simulate, compare or campaign (the "
+                         "paper's folder is checked against the paper)", "a paper folder")
+    page = _pages()[f.kind]
+    kwargs = {"requirements": requirements}
+    if f.kind == "campaign":
+        kwargs["resimulate"] = resimulate
+    title, sections = page(f, **kwargs)
+    html = render(title, sections, f.path)
+    target = f.path / REPORT
+    tmp = f.path / f".{REPORT}.tmp-{os.getpid()}"
+    try:
+        tmp.write_text(html, encoding="utf-8")
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target

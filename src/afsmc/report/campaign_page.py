@@ -1,0 +1,215 @@
+"""The page of a ``campaign`` folder: failures and metric distributions with their intervals,
+the figures, the worst and the median case of each controller flown again, the design's
+checks on the base scenario, and the requirements."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..campaign.chunk import METRICS
+from .common import (design_section, provenance_section, ref, requirements_section,
+                     scenario_rows)
+from .document import Figure, Para, Section, num, png_figure, png_uri, table, text
+from .folder import Folder
+from .requirements import FAILURE, judge_statistic, parse_requirements
+
+UNITS = dict(METRICS)
+#: The metric that ranks the cases for "worst" and "median".
+RANK_METRIC = "IAE"
+
+
+def _summary(folder: Folder) -> dict[tuple[str, str, str], dict]:
+    """summary.csv by (controller, statistic, metric), values as floats (None: empty)."""
+    out = {}
+    for r in folder.csv_rows("summary.csv"):
+        vals = {k: (float(r[k]) if r[k] != "" else None) for k in ("value", "ci_low",
+                                                                   "ci_high")}
+        out[(r["controller"], r["statistic"], r["metric"])] = {**vals, "n": int(r["n"])}
+    return out
+
+
+def _sref(c: str, stat: str, metric: str, field: str) -> str:
+    return ref("summary.csv", c, stat, metric or "-", field)
+
+
+def _failures_table(summary, controllers):
+    rows = []
+    for c in controllers:
+        s = summary[(c, "failure_rate", "")]
+        rows.append((c, num(s["n"]), num(s["value"], _sref(c, "failure_rate", "", "value")),
+                     num(s["ci_low"], _sref(c, "failure_rate", "", "ci_low")),
+                     num(s["ci_high"], _sref(c, "failure_rate", "", "ci_high"))))
+    return table(("controller", "runs", "failure rate (share)", "95 % Wilson low", "high"),
+                 rows, "Failures: any status but ok (diverged, or tracking lost)",
+                 "summary.csv")
+
+
+def _metrics_table(summary, controllers):
+    metrics = list(dict.fromkeys(m for (_, st, m) in summary if st == "median"))
+    rows = []
+    for m in metrics:
+        for c in controllers:
+            md, p95, w = (summary.get((c, st, m)) for st in ("median", "p95", "worst"))
+            if md is None:
+                continue
+            rows.append((f"{m}, {UNITS.get(m.strip('|'), '')}", c, num(md["n"]),
+                         *[num(s[f], _sref(c, st, m, f)) for st, s in (("median", md),
+                                                                      ("p95", p95))
+                           for f in ("value", "ci_low", "ci_high")],
+                         num(w["value"], _sref(c, "worst", m, "value"))))
+    return table(("metric", "controller", "runs", "median", "95 % low", "high", "p95",
+                  "95 % low", "high", "worst"), rows,
+                 "Metrics over the runs that flew to the end: median and 95th percentile "
+                 "with 95 % bootstrap intervals, and the worst value (no interval: the "
+                 "bootstrap is not consistent for a maximum)", "summary.csv")
+
+
+def _requirements(manifest, summary, controllers, override) -> Section:
+    if override is not None:
+        reqs, source = parse_requirements(*override), override[1]
+    else:
+        source = manifest["source"]
+        reqs = parse_requirements(manifest["spec"].get("requirements"), source)
+    verdicts = []
+    for r in reqs:
+        for c in controllers:
+            if r.metric == FAILURE:
+                s = summary[(c, "failure_rate", "")]
+                v = judge_statistic(r, c, 100 * s["value"], 100 * s["ci_high"])
+            else:
+                m = "|steady_state_error|" if r.metric == "steady_state_error" else r.metric
+                s = summary.get((c, r.statistic, m)) or {"value": None, "ci_high": None}
+                v = judge_statistic(r, c, s["value"], s["ci_high"],
+                                    _sref(c, r.statistic, m, "value"))
+            verdicts.append(v)
+    return requirements_section(verdicts, True, source)
+
+
+def _pick_cases(df, controller: str) -> list[tuple[str, int]]:
+    """("worst", case) and ("median", case) of ``controller`` by RANK_METRIC among the runs
+    that flew to the end; a failed run, if any, is the worst."""
+    sub = df[df["controller"] == controller]
+    failed = sub[sub["failed"]]
+    flown = sub[np.isfinite(sub[RANK_METRIC].to_numpy(dtype=float))]
+    out = []
+    if len(failed):
+        out.append(("worst (failed)", int(failed["case"].iloc[0])))
+    elif len(flown):
+        out.append(("worst", int(flown.loc[flown[RANK_METRIC].idxmax(), "case"])))
+    if len(flown):
+        order = flown.sort_values([RANK_METRIC, "case"], kind="stable")
+        out.append(("median", int(order["case"].iloc[(len(order) - 1) // 2])))
+    return out
+
+
+def _fly_again(plan, df, controller: str, what: str, case: int):
+    """One case of one controller flown again with logging: its table row and the run."""
+    scenario = plan.case_scenario(case)
+    ctrl, _ = scenario.controller_named(controller)
+    res = scenario.run(controller=ctrl, warn=False)
+    row = df[(df["controller"] == controller) & (df["case"] == case)].iloc[0]
+    stored = float(row[RANK_METRIC]) if row[RANK_METRIC] is not None else math.nan
+    flew = res.status[0].name in ("OK", "TRACKING_LOST")
+    again = res.scenario_metrics(0)[RANK_METRIC] if flew else math.nan
+    same = str(row["status"]) == res.status[0].name.lower() and (
+        stored == again or (math.isnan(stored) and math.isnan(again)))
+    cells = (controller, what, num(case), num(row["seed"]), text(row["status"]),
+             num(stored, ref("chunks", controller, case, RANK_METRIC)), text(res.message(0)),
+             num(again), text("yes, exactly" if same else "NO", "pass" if same else "fail"))
+    return cells, (f"{controller}, {what} case {case}", ctrl, res)
+
+
+def _resimulated(manifest, df, controllers) -> tuple[Section, dict | None]:
+    """Fly the worst and median case of each controller again (logged) and plot them; the
+    table says whether each run reproduces the campaign's numbers exactly."""
+    from ..analysis.evidence import checks_document, scenario_checks
+    from ..campaign.plan import plan_from_manifest
+    sec = Section("The worst and the median case, flown again", "cases")
+    plan = plan_from_manifest(manifest)
+    if plan.fingerprint() != manifest["fingerprint"]:
+        sec.add(Para("The files this campaign depends on (a parameter set, a seabed profile) "
+                     "changed since it ran: the cases below are flown with today's files and "
+                     "may not reproduce the table.", "bad"))
+    rows, runs, figures = [], [], []
+    for c in controllers:
+        flown = [_fly_again(plan, df, c, what, case) for what, case in _pick_cases(df, c)]
+        rows += [cells for cells, _ in flown]
+        runs += [run for _, run in flown]
+        if flown:
+            figures.append(_plot([(label, res) for _, (label, _, res) in flown],
+                                 f"{c}: the worst and the median case by {RANK_METRIC}"))
+    sec.add(table(("controller", "case", "number", "seed", "status in the table",
+                   f"{RANK_METRIC} in the table", "status flown again",
+                   f"{RANK_METRIC} flown again", "reproduced"), rows,
+                  f"Cases flown again (ranked by {RANK_METRIC}); the table's numbers are read "
+                  "from the campaign's Parquet files", "chunks/*.parquet"), *figures)
+    checks = checks_document([scenario_checks(plan.case_scenario(0), runs)]) if runs else None
+    return sec, checks
+
+
+def _plot(runs, title) -> Figure:
+    """plot_responses into an inlined PNG (it writes a file: a temporary one)."""
+    import tempfile
+    from pathlib import Path
+
+    from ..analysis.plots import plot_responses
+    with tempfile.TemporaryDirectory() as tmp:
+        path = plot_responses(runs, Path(tmp) / "cases.png", title)
+        return Figure(png_uri(path.read_bytes()), title)
+
+
+def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
+    from ..campaign.store import load
+    manifest = folder.json("manifest.json")
+    if not folder.has("summary.csv"):
+        from ..errors import InputError
+        raise InputError(str(folder.path / "summary.csv"), "", "a finished campaign (its "
+                         "summary is written at the end of afsmc campaign run)",
+                         "no summary.csv: run the same command again to finish it")
+    summary = _summary(folder)
+    controllers = manifest["controllers"]
+    spec = manifest["spec"]
+    head = Section("Campaign", "campaign").add(
+        Para(f"{manifest['n_cases']:,} cases x {len(controllers)} controllers "
+             f"({', '.join(controllers)}); design {manifest['design']}, seed "
+             f"{manifest['seed']}; base scenario {spec['scenario']}. Every controller flies "
+             "the same cases with the same seeds (common random numbers)."))
+    if spec.get("factors"):
+        head.add(table(("factor", "distribution", "parameters"),
+                       [(k, f["distribution"], ", ".join(f"{p} = {v}" for p, v in f.items()
+                                                         if p != "distribution"))
+                        for k, f in spec["factors"].items()], "Factors", "manifest.json"))
+    res = Section("Results", "results").add(
+        _failures_table(summary, controllers), _metrics_table(summary, controllers),
+        png_figure(folder.path / "ecdf.png", "Empirical distribution functions"),
+        png_figure(folder.path / "failure_map.png", "The cases over the two factors most "
+                                                    "associated with failure (or IAE)"))
+    sections = [_requirements(manifest, summary, controllers, requirements), head, res]
+    if resimulate:
+        cases, checks = _resimulated(manifest, load(folder.path), controllers)
+        sections.append(cases)
+        if checks is not None:
+            design = design_section(checks, "flown again by this report")
+            design.blocks.insert(0, Para("The design of each controller on the campaign's "
+                                         "first case, and the reaching check along the "
+                                         "worst and median runs flown above (computed by "
+                                         "this report with afsmc.analysis.evidence; no file "
+                                         "of the folder holds them)."))
+            sections.append(design)
+    else:
+        sections.append(Section("The worst and the median case", "cases").add(Para(
+            "Not flown again (--no-resimulate): no design checks or case plots.", "note")))
+    sections.append(Section("Base scenario", "scenario").add(
+        table(("setting", "value"), scenario_rows(_validated(manifest)),
+              f"Base scenario: {manifest['base_scenario']}", "manifest.json")))
+    sections.append(provenance_section(manifest, "manifest.json", None))
+    return f"afsmc campaign: {manifest['campaign']}", sections
+
+
+def _validated(manifest) -> dict:
+    """The base scenario document with every default filled in (as the runs saw it)."""
+    from ..analysis.provenance import spec_document
+    from ..campaign.plan import plan_from_manifest
+    return spec_document(plan_from_manifest(manifest).case_scenario(0)) | {
+        "name": manifest["scenario"].get("name"), "seed": manifest["scenario"].get("seed", 0)}
