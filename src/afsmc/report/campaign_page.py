@@ -83,7 +83,7 @@ def _requirements(manifest, summary, controllers, override) -> Section:
                 v = judge_statistic(r, c, s["value"], s["ci_high"],
                                     _sref(c, r.statistic, m, "value"))
             verdicts.append(v)
-    return requirements_section(verdicts, True, source)
+    return requirements_section(verdicts, True, source, "summary.csv")
 
 
 def _pick_cases(df, controller: str) -> list[tuple[str, int]]:

@@ -13,13 +13,14 @@ def ref(source: str, *path) -> str:
     return f"{source}:" + "/".join(str(p) for p in path)
 
 
-def _flat(value) -> str:
+def flat(value) -> str:
+    """A value as short text: numbers to 6 digits, lists in brackets, tables as k = v."""
     if isinstance(value, float):
         return f"{value:.6g}"
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_flat(v) for v in value) + "]"
+        return "[" + ", ".join(flat(v) for v in value) + "]"
     if isinstance(value, dict):
-        return ", ".join(f"{k} = {_flat(v)}" for k, v in value.items())
+        return ", ".join(f"{k} = {flat(v)}" for k, v in value.items())
     return "n/a" if value is None else str(value)
 
 
@@ -28,7 +29,7 @@ def provenance_section(manifest: dict | None, source: str, marker: dict | None) 
     sec = Section("Provenance", "provenance")
     if manifest is None:
         sec.add(Para(f"This folder has no {source} (written by afsmc before reports existed): "
-                     "only its marker is known: " + _flat(marker or {}) + ".", "note"))
+                     "only its marker is known: " + flat(marker or {}) + ".", "note"))
         return sec
     rows = [("afsmc", manifest.get("afsmc")),
             ("command line", manifest.get("command_line") or "not recorded"),
@@ -55,18 +56,18 @@ def scenario_rows(spec: dict) -> list[tuple[str, str]]:
     mission = spec.get("mission") or {}
     noise = {k: v.get("noise_std") for k, v in sens.items() if isinstance(v, dict)}
     return [("name", spec.get("name")), ("description", spec.get("description")),
-            ("duration, s / dt, s", f"{_flat(spec.get('duration'))} / {_flat(spec.get('dt'))}"),
+            ("duration, s / dt, s", f"{flat(spec.get('duration'))} / {flat(spec.get('dt'))}"),
             ("seed", spec.get("seed")),
-            ("plant", f"{p.get('model')} ({p.get('parameters')}), U = {_flat(p.get('speed'))} "
+            ("plant", f"{p.get('model')} ({p.get('parameters')}), U = {flat(p.get('speed'))} "
                       f"m/s, design point {p.get('design_point')}"),
-            ("uncertainty", _flat(spec.get("uncertainty"))),
-            ("fins", f"max {_flat(f.get('max_deg'))} deg (n/a: none), rate "
-                     f"{_flat(f.get('rate_deg_s'))} deg/s, tau {_flat(f.get('tau'))} s"),
-            ("sensor noise std", _flat(noise)),
-            ("waves", _flat(waves) if waves else "none"),
-            ("other disturbance", _flat({k: v for k, v in d.items() if k != "waves"})),
-            ("mission", _flat(mission)),
-            ("controller", _flat(spec.get("controller")))]
+            ("uncertainty", flat(spec.get("uncertainty"))),
+            ("fins", f"max {flat(f.get('max_deg'))} deg (n/a: none), rate "
+                     f"{flat(f.get('rate_deg_s'))} deg/s, tau {flat(f.get('tau'))} s"),
+            ("sensor noise std", flat(noise)),
+            ("waves", flat(waves) if waves else "none"),
+            ("other disturbance", flat({k: v for k, v in d.items() if k != "waves"})),
+            ("mission", flat(mission)),
+            ("controller", flat(spec.get("controller")))]
 
 
 def matrix_table(rows, caption: str, source: str, key: tuple, labels=STATE,
@@ -121,14 +122,14 @@ def _controller_blocks(run: dict, source: str, key: tuple) -> list:
     s = run.get("sliding")
     if s is None:
         gains = run["gains"]
-        out.append(table(("gain", "value"), [(k, text(_flat(v), "mono"))
+        out.append(table(("gain", "value"), [(k, text(flat(v), "mono"))
                                              for k, v in gains.items()],
                          f"{run['label']}: {run['type']} gains", source))
         return out
-    rows = [("C1 (eq. 9)", text(_flat(s["C1"]), "mono")),
+    rows = [("C1 (eq. 9)", text(flat(s["C1"]), "mono")),
             ("sliding poles eig(A11 - A12 C1)", text(_poles(s["sliding_poles"]), "mono")),
-            ("H = A11 - A12 C1 (eq. 10)", text(_flat(s["H"]), "mono")),
-            ("L = A21 - A22 C1 + C1 H (eq. 10, R7)", text(_flat(s["L"]), "mono"))]
+            ("H = A11 - A12 C1 (eq. 10)", text(flat(s["H"]), "mono")),
+            ("L = A21 - A22 C1 + C1 H (eq. 10, R7)", text(flat(s["L"]), "mono"))]
     rows += [(what, num(s[k], ref(source, *key, "sliding", k))) for k, what in SLIDING_KEYS]
     out.append(table(("quantity", "value"), rows,
                      f"{run['label']}: {run['type']} sliding-mode design (eqs. 6-15)", source))
@@ -182,8 +183,10 @@ def _trim_blocks(sc: dict, source: str, key: tuple) -> list:
                   source)]
 
 
-def requirements_section(verdicts: list[Verdict], campaign: bool, source: str) -> Section:
-    """The requirements with pass/fail (and, for a campaign, at 95 % confidence)."""
+def requirements_section(verdicts: list[Verdict], campaign: bool, source: str,
+                         data: str) -> Section:
+    """The requirements of the file ``source`` with pass/fail (and, for a campaign, at 95 %
+    confidence), the values read from ``data``."""
     sec = Section("Requirements", "requirements")
     if not verdicts:
         return sec.add(Para("The file declares no [requirements] table (docs/report.md shows "
@@ -209,7 +212,7 @@ def requirements_section(verdicts: list[Verdict], campaign: bool, source: str) -
         if campaign:
             row.append(verdict(v.passed_confident))
         rows.append(row)
-    sec.add(table(cols, rows, "Requirements of the file, checked", source))
+    sec.add(table(cols, rows, f"The requirements of {source}, checked", data))
     if any(v.requirement.metric == FAILURE for v in verdicts) and campaign:
         sec.add(Items(("The failure rate's interval is the 95 % Wilson score interval; a "
                        "median's or p95's the 95 % bootstrap interval of the summary; the "

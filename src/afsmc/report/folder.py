@@ -57,6 +57,7 @@ def open_folder(path, kind: str | None = None) -> Folder:
         kind = kind or json.loads((path / MARKER).read_text()).get("command")
     except (OSError, ValueError, AttributeError):
         pass
+    kind = kind.split()[0] if isinstance(kind, str) and kind else None  # "campaign run"
     if kind is None and (path / "tuning.json").is_file():
         kind = "tune"
     if kind not in KINDS:

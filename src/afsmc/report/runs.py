@@ -6,7 +6,7 @@ from ..analysis.paper_setup import READINGS
 from ..campaign.chunk import ONLINE_NAMES
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
-from .document import Para, Section, num, png_figure, table, text
+from .document import Items, Para, Section, num, png_figure, table, text
 from .folder import Folder
 from .requirements import NOT_MEASURED, judge_run, parse_requirements
 
@@ -38,17 +38,17 @@ def _common_tail(folder: Folder, manifest) -> list[Section]:
     return out
 
 
-def _requirements(manifest, judge, override) -> Section:
+def _requirements(manifest, judge, override, data: str) -> Section:
     """The first scenario's [requirements] (or ``override``: a table and its source), judged
     by ``judge(requirement)``."""
-    reqs = ()
+    reqs, source = (), "the scenario file"
     if override is not None:
-        reqs = parse_requirements(*override)
+        reqs, source = parse_requirements(*override), override[1]
     elif manifest is not None and manifest["scenarios"]:
         s = manifest["scenarios"][0]
-        reqs = parse_requirements(s["spec"].get("requirements"), s["source"])
-    return requirements_section([v for r in reqs for v in judge(r)], False,
-                                override[1] if override else "manifest.json")
+        source = s["source"]
+        reqs = parse_requirements(s["spec"].get("requirements"), source)
+    return requirements_section([v for r in reqs for v in judge(r)], False, source, data)
 
 
 def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]:
@@ -74,7 +74,8 @@ def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]
         png_figure(folder.path / "response.png", "Depth, sliding variable (or pitch) and fin "
                                                  "angle against time"))
     return (f"afsmc simulate: {info['scenario']}",
-            [_requirements(manifest, judge, requirements), res, *_common_tail(folder, manifest)])
+            [_requirements(manifest, judge, requirements, "metrics.json"), res,
+             *_common_tail(folder, manifest)])
 
 
 def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]:
@@ -89,12 +90,15 @@ def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]
     def judge(r):
         return [judge_run(r, c["name"], c["status"] == "ok",
                           value(c, r.metric) if r.metric in c["metrics"] else NOT_MEASURED,
-                          ref("comparison.json", "controllers", i, "metrics", r.metric))
+                          cell(i, c, r.metric).ref if r.metric in c["metrics"] else None)
                 for i, c in enumerate(ctrls)]
 
-    rows = [(f"{k}, {RUN_UNITS[k]}", *[num(value(c, k), ref("comparison.json", "controllers",
-                                                           i, "metrics", k))
-                                       for i, c in enumerate(ctrls)])
+    def cell(i, c, k):
+        steps = isinstance(c["metrics"].get(k), list)          # the worst of its steps
+        return num(value(c, k), ref("comparison.json", "controllers", i, "metrics", k,
+                                    *(["worst-step"] if steps else [])))
+
+    rows = [(f"{k}, {RUN_UNITS[k]}", *[cell(i, c, k) for i, c in enumerate(ctrls)])
             for k in RUN_UNITS]
     res = Section("Results", "results").add(
         Para(f"Every controller flew scenario {rec['scenario']} with seed {rec['seed']}: "
@@ -111,9 +115,10 @@ def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]
         png_figure(folder.path / "metrics.png", "Each metric over the largest value"))
     notes = [f"{c['name']}: {k}: {t}" for c in ctrls for k, t in c.get("notes", {}).items()]
     if notes:
-        res.add(*[Para(n, "note") for n in notes])
+        res.add(Para("Notes of the comparison:"), Items(tuple(notes)))
     return (f"afsmc compare: {rec['scenario']}",
-            [_requirements(manifest, judge, requirements), res, *_common_tail(folder, manifest)])
+            [_requirements(manifest, judge, requirements, "comparison.json"), res,
+             *_common_tail(folder, manifest)])
 
 
 TABLE3 = ("E_z", "E_u", "E_s")

@@ -3,7 +3,7 @@ the tuning and the held-out ensemble, the convergence, the best gains."""
 from __future__ import annotations
 
 from ..errors import InputError
-from .common import provenance_section, ref
+from .common import flat, provenance_section, ref
 from .document import Para, Pre, Section, num, png_figure, table, text, verdict
 from .folder import Folder
 
@@ -25,7 +25,7 @@ def tune_page(folder: Folder, requirements=None):
              f"{rec['holdout_cases']} cases, seed {rec['holdout_seed']}"
              + (" (fresh factor values)" if rec.get("holdout_fresh_factor_values") else
                 " (the same factor values, fresh case seeds)") + "."),
-        table(("constraint", "bound"), [(k, text(v)) for k, v in t["constraints"].items()],
+        table(("constraint", "bound"), [(k, text(flat(v))) for k, v in t["constraints"].items()],
               "Constraints (a trial that breaks one is infeasible)", "tuning.json"),
         table(("controller", "trials", "best trial", "best objective (tuning cases)",
                "feasible", "best reproduced when flown again"),
@@ -42,7 +42,7 @@ def tune_page(folder: Folder, requirements=None):
         key = (r["controller"], r["gains"], r["ensemble"])
         body.append((*key, num(_number(r["objective"]), ref("summary.csv", *key, "objective")),
                      num(_number(r["value"]), ref("summary.csv", *key, "value")),
-                     verdict(r["feasible"] == "True"),
+                     verdict(r["feasible"].lower() == "true"),
                      num(_number(r["n_cases"])), num(_number(r["n_failed"])),
                      num(_number(r["failure_pct"]), ref("summary.csv", *key, "failure_pct")),
                      num(_number(r["failure_pct_ci_high"]),
