@@ -14,7 +14,8 @@ def test_paper_writes_everything(tmp_path, capsys):
     assert main(["paper", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     for name in ("fig3.png", "fig4.png", "fig5.png", "fig6.png", "main_unit_surface.png",
-                 "table3.csv", "table3.json", "design.json"):
+                 "table3.csv", "table3.json", "design.json", "checks.json", "manifest.json",
+                 "report.html"):
         assert (tmp_path / name).stat().st_size > 0, name
         assert name in printed
     rows = json.loads((tmp_path / "table3.json").read_text())

@@ -21,8 +21,8 @@ from afsmc.campaign import load
 from afsmc.cli import main
 from afsmc.design import SMCDesign
 from afsmc.errors import InputError
-from afsmc.outputs import short_number
 from afsmc.report import write_report
+from afsmc.report.document import shown
 from afsmc.report.requirements import parse_requirements
 
 from test_campaign import BASE, CAMPAIGN, SENSOR_FACTOR
@@ -106,21 +106,22 @@ def _file_value(folder: Path, ref: str):
 
 
 def check_numbers(folder: Path, minimum: int) -> int:
-    """Every cell with a data-ref equals its file's number (exactly) and shows it as
-    short_number does; returns the count of cells checked."""
+    """Every cell with a data-ref equals its file's number (exactly) and shows it as the
+    report's one formatter does (4 significant digits; integers in full); returns the count
+    of cells checked."""
     checked = 0
-    for ref, value, _, shown in _parse(folder / "report.html").cells:
+    for ref, value, _, text in _parse(folder / "report.html").cells:
         if ref is None:
             continue
         expected = _file_value(folder, ref)
         if expected == "not a file":
             continue
         if expected is None:
-            assert value is None and shown == "n/a", ref
+            assert value is None and text == "n/a", ref
         else:
             assert value is not None and float(value) == float(expected), (ref, value,
                                                                            expected)
-            assert shown == short_number(float(expected)), (ref, shown)
+            assert text == shown(expected), (ref, text)
         checked += 1
     assert checked >= minimum, checked
     return checked
@@ -197,6 +198,13 @@ def test_paper_writes_its_report_by_default(paper):
     assert cells["table3.json:1/paper_E_z"] == "0.0201"
     assert cells["table3.json:2/paper_E_u"] == "0.0002095"
     assert n > 0
+
+
+def test_paper_no_report(paper, tmp_path):
+    assert main(["paper", "--out", str(tmp_path / "r"), "--no-report"]) == 0
+    assert not (tmp_path / "r" / "report.html").exists()
+    assert main(["report", str(tmp_path / "r")]) == 0            # written afterwards
+    assert (tmp_path / "r" / "report.html").read_text().count("<img") == 6
 
 
 def test_simulate_report(simulated):

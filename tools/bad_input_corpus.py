@@ -802,6 +802,26 @@ for gid, text, gkey in (
 add(id="gains.missing_file", kind="cli",
     args=["simulate", "paper_case1_smc_uncertain", "--gains", "nowhere.toml", "--out", "out"],
     file="nowhere.toml", key="<file>", desc="--gains with a missing file")
+# afsmc report and [requirements] (report issue)
+for rid, extra, rkey in (
+        ("unknown_metric", "[requirements]\novershot = 10.0\n", "requirements.overshot"),
+        ("bool_bound", "[requirements]\nIAE = true\n", "requirements.IAE"),
+        ("statistic_unknown", "[requirements]\nIAE = { max = 1.0, statistic = \"mean\" }\n",
+         "requirements.IAE.statistic"),
+        ("failure_over_100", "[requirements]\nfailure_pct = 150.0\n",
+         "requirements.failure_pct"),
+        ("not_a_table", "requirements = 3\n", "requirements")):
+    add(id=f"report.campaign_{rid}", kind="cli",
+        args=["campaign", "run", "campaign.toml", "--out", "out"],
+        files={"campaign.toml": CAMPAIGN_OK + extra}, file="campaign.toml", key=rkey,
+        desc=f"campaign [requirements]: {rid}", timeout=240)
+add(id="report.not_an_output_folder", kind="cli", args=["report", "."], key=None,
+    desc="afsmc report on a folder afsmc did not write")
+add(id="report.missing_folder", kind="cli", args=["report", "nowhere"], file="nowhere",
+    key=None, desc="afsmc report on a folder that does not exist")
+add(id="report.requirements_missing_file", kind="cli",
+    args=["report", ".", "--requirements", "nowhere.toml"], file="nowhere.toml", key=None,
+    desc="afsmc report --requirements with a missing file")
 scen("cross.design_point_trim_linear", {"plant.design_point": "trim"},
      key="plant.design_point", desc="design_point = trim with the linear plant")
 add(id="cli.bench_scenarios_abc", kind="cli", args=["bench", "--scenarios", "abc"],

@@ -57,7 +57,7 @@ def _cmd_paper(args) -> int:
         rows, paths = run_paper(tmp)
         if not args.no_report:
             from .report import write_report
-            paths.append(write_report(tmp, kind="paper"))
+            paths.append(write_report(tmp, kind="paper", shown_as=out))
     print("Table 3 (E_z m^2, E_u, E_s; window t in [15, 50] s, see docs/paper-reading.md)")
     print(format_table(rows))
     print()

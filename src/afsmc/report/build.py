@@ -37,19 +37,21 @@ def render(title: str, sections, folder: Path) -> str:
                              autoescape=True, undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True)
     return env.get_template("report.html.j2").render(
-        title=title, subtitle=f"Evidence report of the folder {folder.name}",
+        title=title, subtitle=f"Evidence report of the folder {folder}",
         sections=[s for s in sections if s.blocks], version=__version__, folder=str(folder),
         written=time.strftime("%Y-%m-%d %H:%M:%S %Z"))
 
 
 def write_report(folder, requirements: tuple[dict, str] | None = None,
-                 resimulate: bool = True, kind: str | None = None) -> Path:
+                 resimulate: bool = True, kind: str | None = None,
+                 shown_as: Path | None = None) -> Path:
     """Write ``folder/report.html`` from the folder's files (written to a temporary name and
     renamed: never half-written). ``requirements``: a ``[requirements]`` table and its
     source, used instead of the folder's own; ``resimulate``: a campaign's worst and median
     cases are flown again and plotted (off: the page says so); ``kind``: the command that
     wrote the folder, when its marker is not written yet (``afsmc paper`` writes its report
-    before the folder is moved into place)."""
+    before the folder is moved into place) and ``shown_as`` the folder's name on the page
+    then (its final place, not the temporary one)."""
     f = open_folder(folder, kind)
     if requirements is not None and f.kind == "paper":
         raise InputError("--requirements", "", "a folder of simulate, compare or campaign (the "
@@ -59,7 +61,7 @@ def write_report(folder, requirements: tuple[dict, str] | None = None,
     if f.kind == "campaign":
         kwargs["resimulate"] = resimulate
     title, sections = page(f, **kwargs)
-    html = render(title, sections, f.path)
+    html = render(title, sections, Path(shown_as) if shown_as is not None else f.path)
     target = f.path / REPORT
     tmp = f.path / f".{REPORT}.tmp-{os.getpid()}"
     try:

@@ -190,7 +190,7 @@ def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
         cases, checks = _resimulated(manifest, load(folder.path), controllers)
         sections.append(cases)
         if checks is not None:
-            design = design_section(checks, "flown again by this report")
+            design = design_section(checks, "the cases flown again (computed by this report)")
             design.blocks.insert(0, Para("The design of each controller on the campaign's "
                                          "first case, and the reaching check along the "
                                          "worst and median runs flown above (computed by "
@@ -208,8 +208,11 @@ def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
 
 
 def _validated(manifest) -> dict:
-    """The base scenario document with every default filled in (as the runs saw it)."""
+    """The base scenario document with every default filled in (as the runs saw it, before
+    the factors)."""
+    from pathlib import Path
+
     from ..analysis.provenance import spec_document
-    from ..campaign.plan import plan_from_manifest
-    return spec_document(plan_from_manifest(manifest).case_scenario(0)) | {
-        "name": manifest["scenario"].get("name"), "seed": manifest["scenario"].get("seed", 0)}
+    from ..scenario import Scenario
+    where = manifest["base_scenario"]
+    return spec_document(Scenario.from_dict(manifest["scenario"], Path(where).parent, where))

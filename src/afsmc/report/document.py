@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +24,7 @@ class Cell:
     ``ref`` the file and key it was read from; ``cls`` a CSS class (pass, fail, ...)."""
 
     text: str
-    value: float | None = None
+    value: float | int | None = None
     ref: str | None = None
     cls: str = ""
 
@@ -31,14 +32,25 @@ class Cell:
     def data_value(self) -> str | None:
         if self.value is None:
             return None
+        if isinstance(self.value, int):
+            return str(self.value)
         return repr(float(self.value)) if math.isfinite(self.value) else str(self.value)
+
+
+def shown(value) -> str:
+    """How a number is shown: an integer (a count, a seed) in full, anything else to 4
+    significant digits ("n/a" for None or non-finite)."""
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    return short_number(None if value is None else float(value))
 
 
 def num(value, ref: str | None = None, cls: str = "") -> Cell:
     """A number cell ("n/a" for None or a non-finite value)."""
     if value is None or isinstance(value, bool):
         return Cell("n/a" if value is None else str(value), None, ref, cls)
-    return Cell(short_number(float(value)), float(value), ref, cls)
+    exact = int(value) if isinstance(value, numbers.Integral) else float(value)
+    return Cell(shown(value), exact, ref, cls)
 
 
 def text(value, cls: str = "") -> Cell:
