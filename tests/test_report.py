@@ -138,6 +138,18 @@ def check_self_contained(path: Path) -> None:
     assert not re.search(r"https?://|@import|url\(|//[a-z0-9.-]+\.[a-z]{2,}/", html, re.I)
 
 
+@pytest.mark.parametrize("snippet", [
+    '<img src="https://example.org/a.png">', '<link rel="stylesheet" href="s.css">',
+    '<script src="x.js"></script>', '<p style="background: url(a.png)">x</p>',
+    '<a href="http://example.org">x</a>', "<style>@import 'x.css';</style>"])
+def test_the_self_containment_check_catches_each_kind_of_external_reference(tmp_path,
+                                                                            snippet):
+    page = tmp_path / "p.html"
+    page.write_text(f"<html><body><table><tr><td>1</td></tr></table>{snippet}</body></html>")
+    with pytest.raises(AssertionError):
+        check_self_contained(page)
+
+
 # -- folders ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory):
