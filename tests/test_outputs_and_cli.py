@@ -178,8 +178,12 @@ def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
             .replace("window = [15.0, 50.0]", "log_every = 10000"))
     scen = tmp_path / "long.toml"
     scen.write_text(long)
+    # Ctrl-C as in a terminal: SIGINT at its default disposition in the child. A suite started
+    # as a background job (``.ci/run &``) inherits SIGINT ignored, and Python then installs
+    # no KeyboardInterrupt handler; a user's shell never runs afsmc that way.
     proc = subprocess.Popen(CLI + ["simulate", str(scen), "--out", str(tmp_path / "run")],
-                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while not any(".partial-" in p.name for p in tmp_path.iterdir()):   # the run has started
         assert proc.poll() is None and time.time() < deadline, proc.stderr.read()
