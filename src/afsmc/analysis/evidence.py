@@ -27,6 +27,8 @@ from ..design import SMCDesign, Trim
 from ..scenario import Scenario
 from ..sim import SimResult
 
+FORMAT = "afsmc-checks-1"
+
 
 def _pairs(z) -> list[list[float]]:
     return [[float(np.real(p)), float(np.imag(p))] for p in np.ravel(z)]
@@ -99,9 +101,6 @@ def controller_checks(controller, result: SimResult | None = None, i: int = 0) -
     if warnings:
         out["design_warnings"] = warnings
     return out
-
-
-FORMAT = "afsmc-checks-1"
 
 
 def checks_document(scenarios: list[dict]) -> dict:

@@ -71,8 +71,12 @@ def scenario_rows(spec: dict) -> list[tuple[str, str]]:
 
 
 def matrix_table(rows, caption: str, source: str, key: tuple, labels=STATE,
-                 columns=None) -> object:
-    """A matrix (list of lists, or a vector as one column) with its cells' refs."""
+                 columns=None, row_vector: bool = False) -> object:
+    """A matrix (list of lists), a vector as one column, or (``row_vector``) a vector as one
+    row, with its cells' refs (``key/i/j`` of a matrix, ``key/i`` of a vector)."""
+    if row_vector:
+        body = [[text(labels[0])] + [num(v, ref(source, *key, j)) for j, v in enumerate(rows)]]
+        return table(columns, body, caption, source)
     mat = [r if isinstance(r, list) else [r] for r in rows]
     columns = columns or (["row"] + (list(labels[:len(mat[0])]) if len(mat[0]) > 1
                                      else ["value"]))
@@ -122,22 +126,33 @@ def _controller_blocks(run: dict, source: str, key: tuple) -> list:
     s = run.get("sliding")
     if s is None:
         gains = run["gains"]
-        out.append(table(("gain", "value"), [(k, text(flat(v), "mono"))
+        out.append(table(("gain", "value"), [(k, _gain_cell(v, source, (*key, "gains", k)))
                                              for k, v in gains.items()],
                          f"{run['label']}: {run['type']} gains", source))
         return out
-    rows = [("C1 (eq. 9)", text(flat(s["C1"]), "mono")),
-            ("sliding poles eig(A11 - A12 C1)", text(_poles(s["sliding_poles"]), "mono")),
-            ("H = A11 - A12 C1 (eq. 10)", text(flat(s["H"]), "mono")),
-            ("L = A21 - A22 C1 + C1 H (eq. 10, R7)", text(flat(s["L"]), "mono"))]
+    rows = [("sliding poles eig(A11 - A12 C1)", text(_poles(s["sliding_poles"]), "mono"))]
     rows += [(what, num(s[k], ref(source, *key, "sliding", k))) for k, what in SLIDING_KEYS]
     out.append(table(("quantity", "value"), rows,
                      f"{run['label']}: {run['type']} sliding-mode design (eqs. 6-15)", source))
+    x1 = [f"x_hat{r + 1}" for r in range(len(s["C1"]))]
+    for name, what in (("C1", "C1 (eq. 9)"), ("L", "L = A21 - A22 C1 + C1 H (eq. 10, R7)")):
+        out.append(matrix_table(s[name], f"{run['label']}: {what}", source,
+                                (*key, "sliding", name), labels=[name],
+                                columns=["row", *x1], row_vector=True))
+    out.append(matrix_table(s["H"], f"{run['label']}: H = A11 - A12 C1 (eq. 10)", source,
+                            (*key, "sliding", "H"), labels=x1, columns=["row", *x1]))
     out.append(matrix_table(s["M"], f"{run['label']}: transform M (eq. 6, R5); rows: "
                             "x1_hat, x2_hat", source, (*key, "sliding", "M"),
                             labels=[f"x_hat{r + 1}" for r in range(len(s["M"]))],
                             columns=["row", *STATE, *(["zeta"] if len(s["M"]) == 5 else [])]))
     return out
+
+
+def _gain_cell(value, source: str, key: tuple):
+    """A gain: a number cell with its ref, or text (a list, a table, a name)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return num(value, ref(source, *key))
+    return text(flat(value), "mono")
 
 
 def _checks_table(sc: dict, source: str, key: tuple):
