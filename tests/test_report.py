@@ -26,6 +26,7 @@ from afsmc.report.document import shown
 from afsmc.report.requirements import parse_requirements
 
 from test_campaign import BASE, CAMPAIGN, SENSOR_FACTOR
+from test_compare import SHORT
 
 REPO = Path(__file__).resolve().parents[1]
 REQUIREMENTS = """
@@ -177,9 +178,12 @@ def simulated(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
+    """test_compare's short noisy step on the nonlinear REMUS (kernels it compiles)."""
     tmp = tmp_path_factory.mktemp("cmp")
-    assert main(["compare", str(_scenario_with_requirements(tmp)), "--controllers",
-                 "afsmc,smc,pid", "--out", str(tmp / "cmp")]) == 0
+    path = tmp / "short_req.toml"
+    path.write_text(SHORT + REQUIREMENTS)
+    assert main(["compare", str(path), "--controllers", "afsmc,pid,lqi", "--out",
+                 str(tmp / "cmp")]) == 0
     assert main(["report", str(tmp / "cmp")]) == 0
     return tmp / "cmp"
 
@@ -212,7 +216,18 @@ def test_paper_writes_its_report_by_default(paper):
     assert n > 0
 
 
-def test_paper_no_report(paper, tmp_path):
+def test_paper_no_report(paper, tmp_path, monkeypatch):
+    """--no-report: the paper's files without the page (their run replaced by the fixture's
+    files, so the paper is not flown twice); afsmc report writes it afterwards."""
+    import shutil as sh
+
+    def copy_of_the_paper(out):
+        for f in paper.iterdir():
+            if f.name not in ("report.html", ".afsmc-output.json"):
+                sh.copy(f, out / f.name)
+        return [], [out / "table3.json"]
+
+    monkeypatch.setattr("afsmc.analysis.paper_report.run_paper", copy_of_the_paper)
     assert main(["paper", "--out", str(tmp_path / "r"), "--no-report"]) == 0
     assert not (tmp_path / "r" / "report.html").exists()
     assert main(["report", str(tmp_path / "r")]) == 0            # written afterwards
@@ -249,9 +264,12 @@ def test_compare_report(compared):
     check_numbers(compared, minimum=45)
     html = (compared / "report.html").read_text()
     assert html.count("<img") == 2
-    # each sliding-mode controller gets its reaching check, pid does not
-    checks = json.loads((compared / "checks.json").read_text())["scenarios"][0]["runs"]
-    assert [("reaching" in r) for r in checks] == [True, True, False]
+    # the sliding-mode controller gets its reaching check, pid and lqi do not; the trims
+    # of the nonlinear plant are there with their fin authority
+    checks = json.loads((compared / "checks.json").read_text())["scenarios"][0]
+    assert [("reaching" in r) for r in checks["runs"]] == [True, False, False]
+    assert checks["trim"] and all(0 < t["fin_margin_deg"] <= 15 for t in checks["trim"])
+    assert len(_rows(compared / "report.html", "flight")) == len(checks["trim"])
 
 
 def test_campaign_report_flies_the_worst_and_median_cases_again(campaign):
