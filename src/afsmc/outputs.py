@@ -92,6 +92,21 @@ def library_versions() -> dict[str, str]:
             "pyarrow": pyarrow.__version__, "pydantic": pydantic.__version__}
 
 
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary name beside ``path``, fsync, rename: ``path`` is the old
+    file or the new one, never a part of it."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def short_number(x) -> str:
     """A number in a Markdown table: 4 significant digits; "n/a" for None or non-finite."""
     return "n/a" if x is None or not math.isfinite(x) else f"{x:.4g}"

@@ -24,8 +24,8 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import InputError
-from ..outputs import (MARKER, check_target, command_line, dumps_json, library_versions,
-                       write_json)
+from ..outputs import (MARKER, atomic_write_bytes, check_target, command_line, dumps_json,
+                       library_versions, write_json)
 from .plan import CampaignPlan
 
 COMMAND = "campaign run"
@@ -54,19 +54,6 @@ def manifest_for(plan: CampaignPlan) -> dict:
             "spec": s.model_dump(mode="json", exclude={"tuning"}), "scenario": plan.base_raw,
             "libraries": library_versions(), "command_line": command_line(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def read_manifest(folder: Path) -> dict:

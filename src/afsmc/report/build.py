@@ -1,12 +1,12 @@
 """``afsmc report DIR``: one self-contained HTML page from an output folder."""
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
 from .. import __version__
 from ..errors import InputError, parse_toml, read_text_file
+from ..outputs import atomic_write_bytes
 from .folder import open_folder
 
 REPORT = "report.html"
@@ -63,11 +63,5 @@ def write_report(folder, requirements: tuple[dict, str] | None = None,
     title, sections = page(f, **kwargs)
     html = render(title, sections, Path(shown_as) if shown_as is not None else f.path)
     target = f.path / REPORT
-    tmp = f.path / f".{REPORT}.tmp-{os.getpid()}"
-    try:
-        tmp.write_text(html, encoding="utf-8")
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(target, html.encode("utf-8"))
     return target
