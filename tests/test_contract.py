@@ -85,7 +85,7 @@ class ConstantParams(NamedTuple):
 
 
 @register_law(ConstantParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def constant_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     info[0] = y[2]
     return p.u

@@ -45,7 +45,8 @@ def test_eq5_compiled_rhs_matches_matrix_form(model, rng):
     for _ in range(20):
         t, x, u = rng.uniform(0, 50), rng.normal(size=4), rng.normal()
         expected = (model.A + unc.delta_A(t)) @ x + (model.B + unc.dB) * u + unc.N * unc.n(t)
-        got = linear_plant_rhs(t, np.r_[x, 0.0], u, pb.rows[0], pb.waves, 0, np.empty(5))
+        got = np.empty(5)
+        linear_plant_rhs(t, np.r_[x, 0.0], u, pb.rows[0], pb.waves, 0, got)
         assert np.abs(got[:4] - expected).max() < 1e-13 and got[4] == model.U
     # the paper's single time-varying entry 0.1 sin t at (4, 1)
     assert unc.delta_A(np.pi / 2)[3, 0] == pytest.approx(0.1)

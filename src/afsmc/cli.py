@@ -15,6 +15,7 @@ import textwrap
 from pathlib import Path
 
 from .errors import DesignError, InputError
+from .options import add_gains_option
 
 EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: What ``afsmc compare`` flies when --controllers is not given.
@@ -174,7 +175,7 @@ def _cmd_envelope(args) -> int:
 
 
 def _cmd_scenarios(args) -> int:
-    from .scenario import shipped_scenarios
+    from .scenario.shipped import shipped_scenarios
     print("\n".join(shipped_scenarios()))
     return EXIT_OK
 
@@ -234,11 +235,6 @@ def _out_options(p, default: str) -> None:
                         "(a previous output of the same command is always replaced)")
 
 
-def _gains_option(p) -> None:
-    from .scenario.gains import GAINS_HELP
-    p.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
-
-
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     parser = argparse.ArgumentParser(prog="afsmc", description=DESCRIPTION, epilog=EPILOG,
@@ -260,14 +256,14 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("scenario", nargs="?", default="paper_case2_afsmc_uncertain",
                    help="scenario file or shipped scenario name "
                         "(default: paper_case2_afsmc_uncertain)")
-    _gains_option(d)
+    add_gains_option(d)
     r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
              "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
              "and response.png. Exit status 1 when the vehicle diverged or lost tracking (files "
              "still written).",
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
-    _gains_option(r)
+    add_gains_option(r)
     _out_options(r, "run")
     c = _add(sub, "compare", "every controller on one scenario: comparison.csv/.json/.md, "
              "figures",
@@ -284,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--controllers", default=",".join(DEFAULT_COMPARED),
                    help="comma-separated names from afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, "
                         f"adrc (default: {','.join(DEFAULT_COMPARED)})")
-    _gains_option(c)
+    add_gains_option(c)
     _out_options(c, "comparison")
     b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",
              "Measure the compiled single run, the hand-written NumPy loop, a scikit-fuzzy unit "

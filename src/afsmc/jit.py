@@ -232,10 +232,49 @@ def _attach_cache(dispatcher: Dispatcher) -> None:
                "without it")
 
 
+#: numba options this module passes on only when numba knows them: ``_nrt`` is undocumented
+#: (it turns numba's reference counting off; see afsmc.sim.closed_loop).
+_NRT_OPTION = "_nrt"
+
+
+def nrt_option_supported() -> bool:
+    """Whether this numba accepts ``_nrt=False`` (numba 0.54-0.68 do)."""
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:
+        return False
+    return hasattr(CPUTargetOptions, _NRT_OPTION)
+
+
+#: Measured on the development machine (BENCHMARKS.md): the batch kernel with reference
+#: counting, relative to without.
+NRT_SLOWDOWN = "about 2x slower per step"
+
+
+def checked_options(options: dict) -> dict:
+    """``options`` without the ones this numba does not know (with a notice)."""
+    if _NRT_OPTION in options and not nrt_option_supported():
+        options = {k: v for k, v in options.items() if k != _NRT_OPTION}
+        notice(f"numba {numba.__version__} does not accept the option {_NRT_OPTION}=False; the "
+               f"simulation kernel is compiled with reference counting ({NRT_SLOWDOWN})")
+    return options
+
+
 def njit(*args, **options):
     """``numba.njit`` with the package's cache (see the module docstring). Same options as
-    numba's, except ``cache``, which this module decides."""
+    numba's, except ``cache``, which this module decides, and two conventions:
+
+    * ``forceinline=True`` marks a part of the simulation kernel: LLVM inlines it into its
+      caller (the function is typed once per signature; numba's own IR inlining,
+      ``inline="always"``, re-types a copy at every call site and made the kernel's first
+      compile take minutes). Such a part is compiled without reference counting
+      (``_nrt=False``) whoever calls it first, so the kernel never links a reference-counting
+      build of it; it must not allocate.
+    * ``_nrt`` is dropped, with a notice, on a numba that does not know it."""
     options.pop("cache", None)
+    if options.get("forceinline"):
+        options.setdefault(_NRT_OPTION, False)
+    options = checked_options(options)
 
     def decorate(fn):
         compiled = numba.njit(**options)(fn)

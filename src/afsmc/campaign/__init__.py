@@ -6,13 +6,24 @@ file per chunk, resume, :func:`load`), executors (:mod:`.executors`: local threa
 and the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
 the metrics, figures).
 """
-from .executors import DaskExecutor, LocalExecutor
-from .plan import CampaignPlan, case_seed, load_plan, make_plan
-from .runner import CampaignOutcome, run_campaign
-from .spec import CampaignSpec, load_campaign, parse_campaign
-from .store import load, open_existing
-from .summary import wilson_interval
+from .._lazy import lazy_exports
 
 __all__ = ["CampaignOutcome", "CampaignPlan", "CampaignSpec", "DaskExecutor", "LocalExecutor",
            "case_seed", "load", "load_campaign", "load_plan", "make_plan", "open_existing",
            "parse_campaign", "run_campaign", "wilson_interval"]
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "DaskExecutor": "executors",
+    "LocalExecutor": "executors",
+    "CampaignPlan": "plan",
+    "case_seed": "plan",
+    "load_plan": "plan",
+    "make_plan": "plan",
+    "CampaignOutcome": "runner",
+    "run_campaign": "runner",
+    "CampaignSpec": "spec",
+    "load_campaign": "spec",
+    "parse_campaign": "spec",
+    "load": "store",
+    "open_existing": "store",
+    "wilson_interval": "summary",
+})

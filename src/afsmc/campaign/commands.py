@@ -7,7 +7,7 @@ import textwrap
 from pathlib import Path
 
 from ..errors import InputError
-from ..scenario.gains import GAINS_HELP, gains_option
+from ..options import add_gains_option
 
 EXIT_OK, EXIT_INTERRUPTED = 0, 130
 
@@ -15,6 +15,7 @@ EXIT_OK, EXIT_INTERRUPTED = 0, 130
 def _plan(args):
     from .plan import make_plan
     from .spec import load_campaign
+    from ..scenario.gains import gains_option
     spec, folder = load_campaign(args.campaign)
     if getattr(args, "chunk_size", None) is not None:
         if not 1 <= args.chunk_size <= 100_000:
@@ -174,7 +175,7 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--local-cluster", type=int, default=None, metavar="N",
                    help="start a local Dask cluster of N worker processes for the run")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
+    add_gains_option(r)
     s = add(cs, "status", "cases done of a campaign folder (runs nothing)",
             "Show how many cases and chunks of a campaign folder are done.", cmd_status)
     s.add_argument("folder", help="a campaign output folder")
@@ -190,6 +191,6 @@ def add_parser(sub, epilog: str) -> None:
     k.add_argument("--case", type=int, required=True, help="the case number (from 0)")
     k.add_argument("--write", default=None, metavar="FILE", help="write its scenario TOML")
     k.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
-    k.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
+    add_gains_option(k)
     add(cs, "list", "list the shipped campaigns", "List the shipped campaign files.",
         cmd_list)

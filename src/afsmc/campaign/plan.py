@@ -31,7 +31,7 @@ from scipy.stats import qmc
 from ..errors import InputError, parse_toml, read_text_file
 from ..params import available_parameter_sets
 from ..scenario import Gains, Scenario, apply_gains
-from ..scenario.load import scenario_path, shipped_scenarios
+from ..scenario.shipped import scenario_path, shipped_scenarios
 from .spec import CampaignSpec, load_campaign
 
 #: spawn_key component of a case's factor draws under design = "monte_carlo".

@@ -41,7 +41,7 @@ class AdrcParams(NamedTuple):
 
 
 @register_law(AdrcParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def adrc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """(ADRC-1), (ADRC-2) and one forward-Euler step of both observers, in deviations from
     the operating point: theta - theta0, u = fin0 + the ADRC command."""

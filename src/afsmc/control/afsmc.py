@@ -23,7 +23,7 @@ class AfsmcParams(NamedTuple):
 
 
 @register_law(AfsmcParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the operating point), then
     u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of

@@ -30,7 +30,7 @@ class BlSmcParams(NamedTuple):
 
 
 @register_law(BlSmcParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def bl_smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_eq - r_D2^-1 [B2 P s + rho sign(B2 P) sat(s / phi)] (module docstring)."""
     sa = p.sa

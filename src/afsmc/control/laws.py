@@ -87,7 +87,7 @@ def _frozen(a) -> np.ndarray:
     return out
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def sliding_variable(sa, e, zeta, x1):
     """x_hat = M [e, zeta] (eq. (6); zeta only with integral action, n = 5) into x1 (the first
     n - 1 components); returns s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
@@ -108,7 +108,7 @@ def sliding_variable(sa, e, zeta, x1):
     return s + x2
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def equivalent_control(sa, x1, s):
     """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
     acc = (sa.K - sa.K_star) * s
@@ -117,14 +117,14 @@ def equivalent_control(sa, x1, s):
     return -acc / sa.B2
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def robust_control(sa, s):
     """u_cr = -r_D2^-1 (1 + rho / (|B2^T P s| + sigma)) B2^T P s   (eq. (14))."""
     v = sa.B2 * sa.P * s
     return -(1.0 + sa.rho / (abs(v) + sa.sigma)) * v / sa.r_D2
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def filtered_s_dot(s, dt, tau, state):
     """s_dot from the measured s: backward difference through a first-order low-pass filter
     of time constant tau (discretised by backward Euler; reading R11). Updates state."""
@@ -148,7 +148,7 @@ def fuzzy_scratch_size(main: FisArrays, aux: FisArrays) -> int:
     return SCRATCH_FREE + max(scratch_size(main), scratch_size(aux))
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def fuzzy_rate(ap, B2, s, s_dot, scratch):
     """u_cr' = sign(B2) k3 a3 W1^T Phi1(k1 s, k2 s_dot), a3 = W2^T Phi2(a1 s, a2 s_dot)
     (eq. (29) with the reading R10 of how k3 and a3 combine). sign(B2) makes the law
@@ -159,7 +159,7 @@ def fuzzy_rate(ap, B2, s, s_dot, scratch):
     return math.copysign(1.0, B2) * g.k3 * a3 * y
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state, scratch):
     """The error state e = y - [w0, 0, theta0 + theta_ref, z_ref] (into scratch[:4]; w0,
     theta0: the operating point ``sa.op``), the sliding
@@ -178,7 +178,7 @@ def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state, scratch):
     return s, u_eq, s_dot
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def integrate_depth_error(sa, u, u_limit, dt, e_z, state):
     """With integral action (n = 5): zeta <- zeta + dt (z - z_ref), held while |u| >= u_limit
     (anti-windup by conditional integration)."""
@@ -186,7 +186,7 @@ def integrate_depth_error(sa, u, u_limit, dt, e_z, state):
         state[INT_Z] += dt * e_z
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def log_sliding(info, s, u_eq, u_cr, s_dot):
     """info = [s, u_eq, u_cr, s_dot] (the names in SLIDING_INFO)."""
     info[INFO_S] = s

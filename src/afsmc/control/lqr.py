@@ -30,7 +30,7 @@ class LqrParams(NamedTuple):
 
 
 @register_law(LqrParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def lqr_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 - K [w - w0, q, theta - theta0 - theta_ref, z - z_ref(, zeta)]."""
     e_z = y[3] - z_ref

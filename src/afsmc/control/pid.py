@@ -41,7 +41,7 @@ class PidParams(NamedTuple):
 
 
 @register_law(PidParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """(PID-1), (PID-2) with the filters and the anti-windup of the module docstring."""
     if state[STARTED] == 0.0:

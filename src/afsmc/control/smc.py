@@ -22,7 +22,7 @@ class SmcParams(NamedTuple):
 
 
 @register_law(SmcParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_eq + u_cr (eqs. (11), (12), (14), (30)); the depth integral of a design
     with integral action is held while |u| >= u_limit."""

@@ -36,7 +36,7 @@ class StsmcParams(NamedTuple):
 
 
 @register_law(StsmcParams)
-@njit(inline="always")
+@njit(forceinline=True)
 def stsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_n + B2^-1 (-k1 |s|^(1/2) sign(s) + v), v' = -k2 sign(s) (module docstring)."""
     sa = p.sa

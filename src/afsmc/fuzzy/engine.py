@@ -48,13 +48,13 @@ def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
                 and np.all(mf[:-1, 2] < mf[:-1, 3]))
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _and(fis, a, b):
     """Rule strength from the two antecedent degrees: product (eq. (27)) or minimum."""
     return a * b if fis.and_method == AND_PRODUCT else min(a, b)
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _degree(mf, j, x):
     return trapezoid(x, mf[j, 0], mf[j, 1], mf[j, 2], mf[j, 3])
 
@@ -79,7 +79,7 @@ def firing_strengths(fis, x1, x2, w):
     return total
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _active(mf, partition, x):
     """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
     two adjacent terms around x (found by a scan of the plateau ends); otherwise all terms."""
@@ -94,7 +94,7 @@ def _active(mf, partition, x):
     return j, 1
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _weighted_centre(fis, x1, x2, m2):
     """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
     the strength table: only terms with a non-zero degree are visited. ``m2`` (scratch)
@@ -126,10 +126,11 @@ def scratch_size(fis) -> int:
     return fis.out_mf.shape[0] + fis.in2.shape[0]
 
 
-@njit(inline="always")
+@njit(forceinline=False, _nrt=False)
 def _centroid(fis, x1, x2, level):
     """Mamdani: min implication, max aggregation, centroid over the sampled output universe.
-    ``level`` (scratch, one entry per output term) receives each term's activation."""
+    ``level`` (scratch, one entry per output term) receives each term's activation.
+    A call, not inlined into the kernel: the paper's units never take this path."""
     no = fis.out_mf.shape[0]
     for k in range(no):
         level[k] = 0.0
@@ -165,7 +166,7 @@ def _centroid(fis, x1, x2, level):
     return num / den
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def evaluate(fis, x1, x2, scratch):
     """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
     where no rule fires gives ``fis.fallback``. ``scratch``: a vector of at least

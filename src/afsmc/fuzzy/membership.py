@@ -15,7 +15,7 @@ from ..jit import njit
 from ..errors import InputError
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def trapezoid(x, a, b, c, d):
     """Trapezoidal membership (eq. (26)); the triangle is the case b == c. Never divides by 0."""
     if x < a or x > d:

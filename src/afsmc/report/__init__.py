@@ -5,6 +5,10 @@ writes ``DIR/report.html`` from the folder's own files: the provenance, the desi
 checks, the results with their intervals and figures, and the file's requirements with
 pass/fail. Layer: above campaign and tune, below the CLI.
 """
-from .build import REPORT, write_report
+from .._lazy import lazy_exports
 
 __all__ = ["REPORT", "write_report"]
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "REPORT": "build",
+    "write_report": "build",
+})

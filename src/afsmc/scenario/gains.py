@@ -27,9 +27,6 @@ from .controller_specs import CONTROLLER_TYPES, ControllerSpec
 from .load import error_at
 
 #: The ``--gains`` option's help, for every command that takes it.
-GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.toml): each "
-              "replaces the scenario's table of that type, and its [controller] when of a type "
-              "the file holds")
 #: Top-level keys an overlay may have besides ``[controllers]``.
 _HEADER_KEYS = ("schema_version",)
 

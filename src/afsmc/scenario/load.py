@@ -1,7 +1,6 @@
 """Reading scenario files: TOML -> :class:`ScenarioSpec`, every mistake an InputError."""
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -9,24 +8,9 @@ from pydantic import ValidationError
 from ..errors import InputError, parse_toml, read_text_file, short_repr
 from .controller_specs import CONTROLLER_TYPES
 from .schema import MISSION_TYPES, ScenarioSpec
+from .shipped import scenario_path
 
 
-def shipped_scenarios() -> list[str]:
-    """Names of the example scenarios shipped in the package."""
-    folder = resources.files("afsmc") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def scenario_path(name_or_path: str | Path) -> Path:
-    """A shipped scenario by name, or a file path."""
-    name = str(name_or_path)
-    if name in shipped_scenarios():
-        return Path(str(resources.files("afsmc") / "scenarios" / f"{name}.toml"))
-    path = Path(name)
-    if not path.exists():
-        raise InputError(name, "<file>", "an existing scenario TOML file or a shipped scenario "
-                         f"({', '.join(shipped_scenarios())})", "no such file")
-    return path
 
 
 def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:

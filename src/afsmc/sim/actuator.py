@@ -50,7 +50,7 @@ class Fins:
         return math.isinf(self.max_deg) and math.isinf(self.rate_deg_s) and self.tau == 0.0
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def fin_update(delta, command, dt, fin):
     """The fin angle after one step (see module docstring)."""
     c = min(max(command, -fin.max_angle), fin.max_angle)

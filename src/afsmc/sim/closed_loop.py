@@ -9,7 +9,9 @@ metric functions as the rest of the package; there is no second copy of any equa
 The kernel allocates nothing: its vectors live in a workspace the caller passes (rows ``W_*``),
 and it is compiled without numba's reference counting (``_nrt=False``). Reference counting of
 the array arguments of every inlined call cost about 80 ns per call, more than the arithmetic
-(BENCHMARKS.md).
+(BENCHMARKS.md). The functions it calls are declared ``forceinline`` (:func:`afsmc.jit.njit`):
+each is typed once and LLVM inlines it, so the kernel has no call in its hot loop
+(``tests/test_kernel_build.py`` checks the machine code for calls and reference counting).
 """
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from ..jit import njit, notice
+from ..jit import checked_options, njit, notice
 
 from ..control.contract import INFO_SIZE, law_step
 from .actuator import fin_update
@@ -66,7 +68,7 @@ def workspace(controller) -> np.ndarray:
     return np.zeros((N_ROWS, width))
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
             ratio, log_every, t0, t1, limits, log, metrics, stop, work):
     """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
@@ -157,7 +159,11 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     return status, t_div, n_logged
 
 
-@njit(nogil=True, _nrt=False)
+#: How the batch kernel is compiled: releasing the GIL, without reference counting.
+KERNEL_OPTIONS = {"nogil": True, "_nrt": False}
+
+
+@njit(**KERNEL_OPTIONS)
 def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, log_every, t0, t1, limits, logs, metrics, status, t_div,
               n_logged, stop, work):
@@ -189,7 +195,7 @@ def kernel_for(controller):
         from numba.core.dispatcher import Dispatcher
         if isinstance(run_batch, Dispatcher):
             import numba
-            _uncached_kernel = numba.njit(nogil=True, _nrt=False)(run_batch.py_func)
+            _uncached_kernel = numba.njit(**checked_options(KERNEL_OPTIONS))(run_batch.py_func)
             notice(f"a controller law from {module or 'outside afsmc'} is compiled in memory "
                    "for each process (the disk cache covers afsmc's own laws)")
         else:

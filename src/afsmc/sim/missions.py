@@ -166,7 +166,7 @@ class Mission:
                              float(self.max_accel))
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def profile(xs, zs, x):
     """Piecewise-linear interpolation, held beyond the ends; returns (value, slope).
     A repeated abscissa is a jump (the later value holds from there)."""
@@ -187,7 +187,7 @@ def profile(xs, zs, x):
     return zs[j] + slope * (x - xs[j]), slope
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def raw_reference(t, x_n, U, mission):
     """(z_raw, dz_raw/dt) of the mission at time t and position x_n."""
     if mission.kind == MISSION_TIME:
@@ -196,7 +196,7 @@ def raw_reference(t, x_n, U, mission):
     return z - mission.altitude, slope * U
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def reference_update(t, x_n, U, mission, offset, dt, rstate):
     """Advance the generator (rstate = [z_r, v_r]) by dt and return (z_r, v_r)."""
     raw, v_raw = raw_reference(t, x_n, U, mission)

@@ -47,7 +47,7 @@ def metrics_init(acc, step):
     acc[E0] = step
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _reversal_update(acc, u):
     """Count a reversal when u turns back by more than REVERSAL_BAND from its last extreme."""
     d = acc[REV_DIR]
@@ -63,7 +63,7 @@ def _reversal_update(acc, u):
         acc[REV_EXT] = u
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
     """Add the sample (t, e = z_ref - z, s, fin angle u, state w, q, theta); dt is the sample
     spacing (for the integrals), u_max the fin limit (inf: none)."""

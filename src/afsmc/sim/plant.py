@@ -113,7 +113,7 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
                        [Disturbance()] * n)
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def external_loads(t, x, row, waves, i):
     """Heave force and pitch moment from the loads and the waves, and the vertical current."""
     L = R_LOADS
@@ -130,7 +130,7 @@ def external_loads(t, x, row, waves, i):
     return z_ext, m_ext, row[L + 6]
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def linear_plant_rhs(t, x, u, row, waves, i, dx):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i]):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
@@ -154,36 +154,40 @@ def linear_plant_rhs(t, x, u, row, waves, i, dx):
         dx[1] += (-r21 * z_ext + r11 * m_ext) / det
     dx[3] += v_c
     dx[4] = row[R_COEF + C_U]
-    return dx
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def plant_rhs(t, x, u, kind, row, waves, i, dx):
     """x' of one scenario (linear or nonlinear plant), written into dx. Stateless: a function
     of (t, x, u) and the scenario's parameters (row = rows[i], waves[:, i])."""
     if kind == PLANT_LINEAR:
-        return linear_plant_rhs(t, x, u, row, waves, i, dx)
-    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
-    nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
-    return dx
+        linear_plant_rhs(t, x, u, row, waves, i, dx)
+    else:
+        z_ext, m_ext, v_c = external_loads(t, x, row, waves, i)
+        nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
-@njit(inline="always")
+#: The classical RK4 tableau: stage times t + c dt and the weights that form the next stage's
+#: state x + a dt k (Butcher; the final weights 1/6, 2/6, 2/6, 1/6 are written out below).
+RK4_C = (0.0, 0.5, 0.5, 1.0)
+RK4_A = (0.5, 0.5, 1.0)
+
+
+@njit(forceinline=True)
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
     """Classical fourth-order Runge-Kutta step with u held (zero-order hold): x <- x(t+dt),
-    in place; returns x. k1..k4, xs are scratch vectors of length N_STATE."""
+    in place (returns nothing: see :func:`afsmc.models.nonlinear.nonlinear_rhs`). k1..k4, xs
+    are scratch vectors of length N_STATE. The four stages are one loop, so that the
+    right-hand side is compiled once into the kernel, not four times."""
     row, waves, kind = p.rows[i], p.waves, p.kind
     n = x.shape[0]
-    plant_rhs(t, x, u, kind, row, waves, i, k1)
     for r in range(n):
-        xs[r] = x[r] + 0.5 * dt * k1[r]
-    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k2)
-    for r in range(n):
-        xs[r] = x[r] + 0.5 * dt * k2[r]
-    plant_rhs(t + 0.5 * dt, xs, u, kind, row, waves, i, k3)
-    for r in range(n):
-        xs[r] = x[r] + dt * k3[r]
-    plant_rhs(t + dt, xs, u, kind, row, waves, i, k4)
+        xs[r] = x[r]
+    for stage in range(4):
+        k = k1 if stage == 0 else k2 if stage == 1 else k3 if stage == 2 else k4
+        plant_rhs(t + RK4_C[stage] * dt, xs, u, kind, row, waves, i, k)
+        if stage < 3:
+            for r in range(n):
+                xs[r] = x[r] + RK4_A[stage] * dt * k[r]
     for r in range(n):
         x[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
-    return x

@@ -84,7 +84,7 @@ def _period_steps(rate_hz: float, dt: float) -> int:
     return int(round(steps)) if 1.0 <= steps < 2.0**62 else (1 if steps < 1.0 else 2**62)
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def _mix(z):
     """splitmix64 finaliser (uint64 -> uint64)."""
     z = (z ^ (z >> uint64(30))) * uint64(0xBF58476D1CE4E5B9)
@@ -92,7 +92,7 @@ def _mix(z):
     return z ^ (z >> uint64(31))
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def standard_normal(seed, channel, index):
     """N(0, 1) draw number ``index`` of stream (seed, channel), by Box-Muller."""
     key = _mix(uint64(seed) ^ _mix(uint64(channel) * uint64(0x9E3779B97F4A7C15)
@@ -103,7 +103,7 @@ def standard_normal(seed, channel, index):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit(inline="always")
+@njit(forceinline=True)
 def measure(x, k, seed, sensors, i, meas):
     """Update the held measurements ``meas`` (4,) of scenario i at integration step k."""
     if sensors.perfect:

@@ -58,7 +58,7 @@ def cmd_tune(args) -> int:
 
 
 def add_parser(sub, epilog: str) -> None:
-    from .spec import SAMPLERS
+    from .names import SAMPLERS
     p = sub.add_parser("tune", help="tune gains on a campaign's cases (Optuna), check them "
                        "on held-out cases", description=textwrap.fill(DESCRIPTION, 92),
                        epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)

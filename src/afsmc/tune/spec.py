@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..scenario.controller_specs import CONTROLLER_TYPES
 from ..scenario.load import error_at
 from ..scenario.ranges import MAX_SEED
+from .names import SAMPLERS
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
@@ -26,7 +27,6 @@ NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: sliding-mode laws have (a comparison across laws could not use it).
 OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES if m != "E_s")
 RISKS = ("mean", "quantile", "cvar")
-SAMPLERS = ("tpe", "cmaes")
 #: A tuning without an objective table minimises the mean IAE.
 DEFAULT_WEIGHTS = {"IAE": 1.0}
 #: Tag mixed into the campaign seed for the held-out ensemble's default seed.

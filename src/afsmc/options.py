@@ -1,0 +1,12 @@
+"""Command-line options several commands share. Imports nothing heavy: ``afsmc --help``
+builds every subcommand's parser from these."""
+from __future__ import annotations
+
+GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.toml): each "
+              "replaces the scenario's table of that type, and its [controller] when of a type "
+              "the file holds")
+
+
+def add_gains_option(parser) -> None:
+    """``--gains FILE`` (read by :func:`afsmc.scenario.gains.gains_option`)."""
+    parser.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
