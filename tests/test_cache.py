@@ -37,14 +37,16 @@ def test_cache_folder_is_keyed_on_every_source_file(tmp_path, monkeypatch):
 def test_cache_is_reused_and_a_corrupt_one_is_recompiled(tmp_path):
     env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
     y, folder, err = _run(env, tmp_path)
-    assert folder.startswith(str(tmp_path / "cache")) and "afsmc:" not in err
+    assert folder.startswith(str(tmp_path / "cache"))
+    assert [line for line in err.splitlines() if line.startswith("afsmc:")] == [
+        line for line in err.splitlines() if line.startswith("afsmc: compiling ")] != []
     files = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert files
     for p in files:
         p.write_bytes(b"not a pickle")
     y2, _, err2 = _run(env, tmp_path)
     assert y2 == y and "discarded an unreadable compiled-kernel cache entry" in err2
-    y3, _, err3 = _run(env, tmp_path)                # healed: no notice the next time
+    y3, _, err3 = _run(env, tmp_path)                # healed: a cache hit, no notice at all
     assert y3 == y and "afsmc:" not in err3
 
 

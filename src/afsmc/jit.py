@@ -35,11 +35,12 @@ import shutil
 import stat
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 import numba
-from numba.core import caching
+from numba.core import caching, event
 from numba.core.dispatcher import Dispatcher
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -285,3 +286,71 @@ def njit(*args, **options):
     if args and callable(args[0]):
         return decorate(args[0])
     return decorate
+
+
+class CompileNotice(event.Listener):
+    """Says on stderr that afsmc's compiled code is being compiled (a cache miss: once after
+    install, upgrade or edit), so that nobody thinks a first run hung: one line when the
+    outermost compilation of an afsmc function starts; on a terminal, the elapsed seconds
+    on that line until it ends, then the time it took. Callees compiled inside it add
+    nothing. Listens to numba's ``numba:compile`` events, which a cache hit does not send."""
+
+    def __init__(self, stream=None, tick_s: float = 1.0):
+        self.stream = stream
+        self.tick_s = tick_s
+        self._depth = 0
+        self._t0 = 0.0
+        self._done: threading.Event | None = None
+        self._what = ""
+
+    def _out(self):
+        return self.stream if self.stream is not None else sys.stderr
+
+    @staticmethod
+    def _describe(dispatcher) -> str | None:
+        fn = getattr(dispatcher, "py_func", None)
+        module = getattr(fn, "__module__", "") or ""
+        if not (module == "afsmc" or module.startswith("afsmc.")):
+            return None
+        name = fn.__qualname__
+        return ("the simulation kernel" if name == "run_batch" else f"{module}.{name}")
+
+    def on_start(self, ev):
+        self._depth += 1
+        if self._depth != 1:
+            return
+        what = self._describe(ev.data.get("dispatcher"))
+        if what is None:
+            return
+        self._what, self._t0 = what, time.perf_counter()
+        out = self._out()
+        line = f"afsmc: compiling {what} (once after install or upgrade; 10-30 s)..."
+        if getattr(out, "isatty", lambda: False)():
+            print(line, end="", file=out, flush=True)
+            self._done = threading.Event()
+            threading.Thread(target=self._tick, args=(out, line, self._done),
+                             daemon=True).start()
+        else:
+            print(line, file=out, flush=True)
+
+    def _tick(self, out, line, done) -> None:
+        while not done.wait(self.tick_s):
+            print(f"\r{line} {time.perf_counter() - self._t0:.0f} s", end="", file=out,
+                  flush=True)
+
+    def on_end(self, ev):
+        self._depth -= 1
+        if self._depth != 0 or not self._what:
+            return
+        seconds = time.perf_counter() - self._t0
+        out = self._out()
+        if self._done is not None:
+            self._done.set()
+            self._done = None
+            print(f"\rafsmc: compiled {self._what} in {seconds:.0f} s" + " " * 30, file=out,
+                  flush=True)
+        self._what = ""
+
+
+COMPILE_NOTICE = CompileNotice()
+event.register("numba:compile", COMPILE_NOTICE)

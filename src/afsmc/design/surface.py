@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import place_poles
 
 from ..errors import DesignError
 from .regular_form import RegularForm
@@ -31,6 +30,19 @@ class SlidingSurface:
     poles: np.ndarray
     requested: np.ndarray | None
     placement_error: float
+
+
+def ackermann_gain(A: np.ndarray, ctrb: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """The single-input gain K (1, k) with eig(A - b K) = ``poles`` (Ackermann's formula):
+    K = e_k^T ctrb^-1 phi(A), ctrb = [b, A b, ..., A^(k-1) b], phi the polynomial whose roots
+    are the poles (real coefficients: complex poles come in conjugate pairs)."""
+    k = A.shape[0]
+    coeffs = np.poly(poles).real                      # phi(s) = s^k + c1 s^(k-1) + ... + ck
+    phi = np.zeros_like(A)
+    for c in coeffs:                                  # Horner: phi(A)
+        phi = phi @ A + c * np.eye(k)
+    row = np.linalg.solve(ctrb.T, np.eye(k)[-1])      # e_k^T ctrb^-1
+    return (row @ phi).reshape(1, k)
 
 
 def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
@@ -55,7 +67,11 @@ def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
         if np.linalg.matrix_rank(ctrb) < k:
             raise DesignError("sliding_surface: (A11, A12) is not controllable, "
                               "the sliding-mode poles cannot be placed")
-        C1 = place_poles(rf.A11, rf.A12, requested).gain_matrix
+        if m == 1:
+            C1 = ackermann_gain(rf.A11, ctrb, requested)
+        else:
+            from scipy.signal import place_poles      # 1-2 s to import: only where needed
+            C1 = place_poles(rf.A11, rf.A12, requested).gain_matrix
     C1 = np.asarray(C1, dtype=float)
     if C1.size != m * k or not np.all(np.isfinite(C1)):
         raise DesignError(f"sliding_surface: C1 must be {m * k} finite numbers for this regular "

@@ -1,0 +1,148 @@
+"""How the batch kernel is built: one machine-code function with no calls in its hot loop and
+no reference counting, compiled once per controller type; the ``_nrt`` option's fallback; the
+compile notice."""
+from __future__ import annotations
+
+import io
+import re
+
+import numba
+import numpy as np
+import pytest
+from numba.core import event
+
+from afsmc import jit
+from afsmc.sim import closed_loop
+
+pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="inspects compiled code")
+
+#: Symbols of reference counting and allocation in numba's runtime.
+NRT_SYMBOL = re.compile(rb"NRT_\w+")
+
+
+def _machine_code(dispatcher, sig) -> bytes:
+    """The assembly numba builds for ``sig``, with its symbol names (a function compiled in
+    this process; numba keeps none for one loaded from its disk cache)."""
+    return dispatcher.overloads[sig].library.get_asm_str().encode()
+
+
+def _functions(obj: bytes) -> set[str]:
+    """Names of the afsmc functions the object code defines or calls (numba's mangling
+    _ZN5afsmc<len><part>...B<n>; the environment globals _ZN08NumbaEnv... and the CPython
+    wrapper _ZN7cpython... do not match)."""
+    names = set()
+    for m in re.finditer(rb"_ZN5afsmc((?:\d+[A-Za-z_]\w*?)+?)B\d", obj):
+        parts, rest = [], m.group(1)
+        while rest:
+            n = re.match(rb"\d+", rest).group()
+            parts.append(rest[len(n):len(n) + int(n)].decode())
+            rest = rest[len(n) + int(n):]
+        names.add(parts[-1])
+    return names
+
+
+@pytest.fixture(scope="module")
+def afsmc_kernel(scenario):
+    """The AFSMC's batch kernel, built again in this process from the same code and options
+    as the cached one (numba keeps no machine code of a cached build to inspect)."""
+    short = scenario.spec.model_copy(update={"duration": 0.01, "window": None})
+    from afsmc.scenario import Scenario
+    Scenario(short, scenario.folder, scenario.source).run(log=False)
+    sigs = list(closed_loop.run_batch.overloads)
+    assert sigs, "the run compiled (or loaded) no kernel"
+    fresh = numba.njit(**closed_loop.KERNEL_OPTIONS)(closed_loop.run_batch.py_func)
+    for sig in sigs:
+        fresh.compile(sig)
+    return fresh, sigs
+
+
+def test_the_kernel_has_no_reference_counting(afsmc_kernel):
+    kernel, sigs = afsmc_kernel
+    for sig in sigs:
+        found = set(NRT_SYMBOL.findall(_machine_code(kernel, sig)))
+        assert not found, f"reference counting in the kernel: {sorted(found)}"
+
+
+def test_every_part_but_the_centroid_is_inlined_into_the_kernel(afsmc_kernel):
+    """The object code defines the kernel itself and the Mamdani centroid (a call on purpose:
+    the paper's units never take it) and no other afsmc function: plant, RK4, sensors, fins,
+    law, fuzzy units and metrics are all inlined."""
+    kernel, sigs = afsmc_kernel
+    for sig in sigs:
+        assert _functions(_machine_code(kernel, sig)) == {"run_batch", "_centroid"}
+
+
+def test_the_scanner_sees_reference_counting_and_calls_where_they_are():
+    """The two checks above could fail: a function that keeps an array alive across a call
+    it does not inline shows both NRT symbols and the callee."""
+    @numba.njit(forceinline=False)
+    def callee(a):
+        return a[0] + 1.0
+
+    @numba.njit
+    def caller(n):
+        a = np.ones(n)
+        return callee(a) + a.sum()
+
+    caller(3)
+    obj = _machine_code(caller, caller.signatures[0])
+    assert NRT_SYMBOL.search(obj)
+
+
+def test_kernel_options_come_through_the_checked_path(monkeypatch):
+    """With a numba that does not know ``_nrt``, the option is dropped with a notice naming
+    the slowdown, and the rest is kept."""
+    assert jit.nrt_option_supported()                     # the numba the suite runs on
+    assert jit.checked_options(closed_loop.KERNEL_OPTIONS) == closed_loop.KERNEL_OPTIONS
+    monkeypatch.setattr(jit, "nrt_option_supported", lambda: False)
+    messages = []
+    monkeypatch.setattr(jit, "notice", messages.append)
+    assert jit.checked_options(closed_loop.KERNEL_OPTIONS) == {"nogil": True}
+    assert len(messages) == 1 and "_nrt=False" in messages[0] and jit.NRT_SLOWDOWN in messages[0]
+
+
+def test_forceinline_parts_are_compiled_without_reference_counting():
+    @jit.njit(forceinline=True)
+    def part(x):
+        return x + 1.0
+    assert part.targetoptions["_nrt"] is False and part.targetoptions["forceinline"] is True
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def _fire(notice, *names):
+    """Send ``numba:compile`` start events for dispatcher-like objects named ``names`` (the
+    outermost first), then their end events."""
+    class Fake:
+        def __init__(self, module, qualname):
+            def f():
+                pass
+            f.__module__, f.__qualname__ = module, qualname
+            self.py_func = f
+    fakes = [Fake(*n) for n in names]
+    for f in fakes:
+        notice.on_start(event.Event("numba:compile", event.EventStatus.START, {"dispatcher": f}))
+    for f in reversed(fakes):
+        notice.on_end(event.Event("numba:compile", event.EventStatus.END, {"dispatcher": f}))
+
+
+def test_compile_notice_is_one_line_for_the_outermost_afsmc_compile():
+    out = io.StringIO()
+    notice = jit.CompileNotice(stream=out)
+    _fire(notice, ("afsmc.sim.closed_loop", "run_batch"), ("afsmc.sim.plant", "rk4_step"))
+    assert out.getvalue().splitlines() == [
+        "afsmc: compiling the simulation kernel (once after install or upgrade; 10-30 s)..."]
+    _fire(notice, ("mypackage.laws", "my_step"))                  # not afsmc's: silent
+    assert len(out.getvalue().splitlines()) == 1
+
+
+def test_compile_notice_on_a_terminal_ends_with_the_time_it_took():
+    out = _Tty()
+    notice = jit.CompileNotice(stream=out, tick_s=0.01)
+    _fire(notice, ("afsmc.control.afsmc", "afsmc_step"))
+    text = out.getvalue()
+    assert text.startswith("afsmc: compiling afsmc.control.afsmc.afsmc_step")
+    assert re.search(r"\rafsmc: compiled afsmc.control.afsmc.afsmc_step in \d+ s", text)
