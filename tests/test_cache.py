@@ -39,7 +39,7 @@ def test_cache_is_reused_and_a_corrupt_one_is_recompiled(tmp_path):
     y, folder, err = _run(env, tmp_path)
     assert folder.startswith(str(tmp_path / "cache"))
     assert [line for line in err.splitlines() if line.startswith("afsmc:")] == [
-        line for line in err.splitlines() if line.startswith("afsmc: compiling ")] != []
+        jit.CompileNotice.LINE]
     files = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
     assert files
     for p in files:

@@ -109,3 +109,25 @@ def test_design_refusals(model):
         smc_design(rf, s, Q=-1)
     with pytest.raises(DesignError, match="sigma"):
         smc_design(rf, s, sigma=0)
+
+
+def test_single_input_pole_placement_agrees_with_scipy(rng):
+    """Ackermann's formula (the single-input path of sliding_surface) against SciPy's
+    place_poles on random controllable systems of 2-5 states, real and complex poles."""
+    from scipy.signal import place_poles
+
+    from afsmc.design.surface import ackermann_gain
+    for _ in range(100):
+        k = int(rng.integers(2, 6))
+        A, b = rng.normal(size=(k, k)), rng.normal(size=(k, 1))
+        poles = -np.sort(rng.uniform(0.2, 3.0, k)).astype(complex)
+        if rng.random() < 0.5:
+            poles[:2] = complex(poles[0].real, 0.8), complex(poles[0].real, -0.8)
+        ctrb = np.hstack([np.linalg.matrix_power(A, i) @ b for i in range(k)])
+        if np.linalg.cond(ctrb) > 1e6:
+            continue
+        K = ackermann_gain(A, ctrb, poles)
+        assert K.shape == (1, k)
+        assert np.allclose(K, place_poles(A, b, poles).gain_matrix, rtol=1e-8, atol=1e-8)
+        got = np.sort_complex(np.linalg.eigvals(A - b @ K))
+        assert np.allclose(got, np.sort_complex(poles), atol=1e-7)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import re
+import time
 
 import numba
 import numpy as np
@@ -113,36 +114,58 @@ class _Tty(io.StringIO):
         return True
 
 
-def _fire(notice, *names):
-    """Send ``numba:compile`` start events for dispatcher-like objects named ``names`` (the
-    outermost first), then their end events."""
+def _fakes(*names):
+    """Dispatcher-like objects whose py_func has the (module, qualname) of ``names``."""
     class Fake:
         def __init__(self, module, qualname):
             def f():
                 pass
             f.__module__, f.__qualname__ = module, qualname
             self.py_func = f
-    fakes = [Fake(*n) for n in names]
+    return [Fake(*n) for n in names]
+
+
+def _event(fake, status):
+    return event.Event("numba:compile", status, {"dispatcher": fake})
+
+
+def _fire(notice, *names):
+    """``numba:compile`` start events for ``names`` (the outermost first), then their ends."""
+    fakes = _fakes(*names)
     for f in fakes:
-        notice.on_start(event.Event("numba:compile", event.EventStatus.START, {"dispatcher": f}))
+        notice.on_start(_event(f, event.EventStatus.START))
     for f in reversed(fakes):
-        notice.on_end(event.Event("numba:compile", event.EventStatus.END, {"dispatcher": f}))
+        notice.on_end(_event(f, event.EventStatus.END))
 
 
-def test_compile_notice_is_one_line_for_the_outermost_afsmc_compile():
+def test_compile_notice_is_one_line_per_process_off_a_terminal():
     out = io.StringIO()
     notice = jit.CompileNotice(stream=out)
     _fire(notice, ("afsmc.sim.closed_loop", "run_batch"), ("afsmc.sim.plant", "rk4_step"))
-    assert out.getvalue().splitlines() == [
-        "afsmc: compiling the simulation kernel (once after install or upgrade; 10-30 s)..."]
-    _fire(notice, ("mypackage.laws", "my_step"))                  # not afsmc's: silent
-    assert len(out.getvalue().splitlines()) == 1
+    assert out.getvalue().splitlines() == [jit.CompileNotice.LINE]
+    _fire(notice, ("afsmc.control.smc", "smc_step"))              # said already
+    _fire(notice, ("mypackage.laws", "my_step"))                  # not afsmc's
+    assert out.getvalue().splitlines() == [jit.CompileNotice.LINE]
+    quiet = io.StringIO()
+    _fire(jit.CompileNotice(stream=quiet), ("mypackage.laws", "my_step"))
+    assert quiet.getvalue() == ""
 
 
-def test_compile_notice_on_a_terminal_ends_with_the_time_it_took():
+def test_compile_notice_on_a_terminal_counts_seconds_then_says_the_time_it_took():
     out = _Tty()
-    notice = jit.CompileNotice(stream=out, tick_s=0.01)
-    _fire(notice, ("afsmc.control.afsmc", "afsmc_step"))
+    notice = jit.CompileNotice(stream=out, tick_s=0.02)
+    fake = _fakes(("afsmc.sim.closed_loop", "run_batch"))[0]
+    notice.on_start(_event(fake, event.EventStatus.START))
+    deadline = time.monotonic() + 5.0
+    while "compiling the simulation kernel" not in out.getvalue() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    notice.on_end(_event(fake, event.EventStatus.END))
+    while "compiled the" not in out.getvalue() and time.monotonic() < deadline:
+        time.sleep(0.01)
     text = out.getvalue()
-    assert text.startswith("afsmc: compiling afsmc.control.afsmc.afsmc_step")
-    assert re.search(r"\rafsmc: compiled afsmc.control.afsmc.afsmc_step in \d+ s", text)
+    assert re.search(r"\rafsmc: compiling the simulation kernel \(once after install or "
+                     r"upgrade\)\.\.\. \d+ s", text)
+    assert re.search(r"\rafsmc: compiled the simulation kernel in \d+ s", text)
+    short = _Tty()                              # a compile shorter than a tick: nothing shown
+    _fire(jit.CompileNotice(stream=short, tick_s=5.0), ("afsmc.fuzzy.engine", "evaluate"))
+    assert short.getvalue() == ""

@@ -194,7 +194,7 @@ def _cmd_bench(args) -> int:
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
-        if key in ("controllers", "campaign", "tune_trial"):
+        if key in ("controllers", "campaign", "tune_trial", "batch_steps_per_cpu_s"):
             continue
         print(f"{key:<36}{fmt(value)}")
     print("per controller (nonlinear_step_remedies, 60 s, side by side, best of 3):")
@@ -216,6 +216,11 @@ def _cmd_bench(args) -> int:
     print(f"one tuning trial (afsmc, {t['cases']} cases of {t['steps_per_case']:,} steps, "
           f"{t['workers']} threads, best of 3): {t['trial_wall_s']:.2f} s wall, "
           f"{t['trial_cpu_s']:.2f} s CPU")
+    b = r["batch_steps_per_cpu_s"]
+    print(f"batch kernel, scenario-steps per CPU-second of its thread ({b['cases']} cases, one "
+          "core, best of 3):")
+    for group, title in (("case2", "paper Case 2"), ("sea_state", "sea_state base scenario")):
+        print(f"  {title}: " + ", ".join(f"{name} {v:,.0f}" for name, v in b[group].items()))
     return EXIT_OK
 
 

@@ -290,18 +290,23 @@ def njit(*args, **options):
 
 class CompileNotice(event.Listener):
     """Says on stderr that afsmc's compiled code is being compiled (a cache miss: once after
-    install, upgrade or edit), so that nobody thinks a first run hung: one line when the
-    outermost compilation of an afsmc function starts; on a terminal, the elapsed seconds
-    on that line until it ends, then the time it took. Callees compiled inside it add
-    nothing. Listens to numba's ``numba:compile`` events, which a cache hit does not send."""
+    install, upgrade or edit), so that nobody thinks a first run hung. Not on a terminal: one
+    line, once per process, when the first compilation of an afsmc function starts. On a
+    terminal: for each outermost compilation that takes longer than ``tick_s``, a line with
+    the elapsed seconds, rewritten until it ends, then the time it took. Callees compiled
+    inside another compilation add nothing. Listens to numba's ``numba:compile`` events, which
+    a cache hit does not send."""
+
+    LINE = ("afsmc: compiling the simulation code (once after install or upgrade; 10-30 s per "
+            "controller type)...")
 
     def __init__(self, stream=None, tick_s: float = 1.0):
         self.stream = stream
         self.tick_s = tick_s
         self._depth = 0
-        self._t0 = 0.0
+        self._said = False
         self._done: threading.Event | None = None
-        self._what = ""
+        self._shown: list[bool] = [False]
 
     def _out(self):
         return self.stream if self.stream is not None else sys.stderr
@@ -313,7 +318,7 @@ class CompileNotice(event.Listener):
         if not (module == "afsmc" or module.startswith("afsmc.")):
             return None
         name = fn.__qualname__
-        return ("the simulation kernel" if name == "run_batch" else f"{module}.{name}")
+        return "the simulation kernel" if name == "run_batch" else f"{module}.{name}"
 
     def on_start(self, ev):
         self._depth += 1
@@ -322,34 +327,30 @@ class CompileNotice(event.Listener):
         what = self._describe(ev.data.get("dispatcher"))
         if what is None:
             return
-        self._what, self._t0 = what, time.perf_counter()
         out = self._out()
-        line = f"afsmc: compiling {what} (once after install or upgrade; 10-30 s)..."
         if getattr(out, "isatty", lambda: False)():
-            print(line, end="", file=out, flush=True)
-            self._done = threading.Event()
-            threading.Thread(target=self._tick, args=(out, line, self._done),
+            self._done, self._shown = threading.Event(), [False]
+            threading.Thread(target=self._tick, args=(out, what, time.perf_counter(),
+                                                      self._done, self._shown),
                              daemon=True).start()
-        else:
-            print(line, file=out, flush=True)
+        elif not self._said:
+            self._said = True
+            print(self.LINE, file=out, flush=True)
 
-    def _tick(self, out, line, done) -> None:
+    def _tick(self, out, what, t0, done, shown) -> None:
         while not done.wait(self.tick_s):
-            print(f"\r{line} {time.perf_counter() - self._t0:.0f} s", end="", file=out,
-                  flush=True)
+            shown[0] = True
+            print(f"\rafsmc: compiling {what} (once after install or upgrade)... "
+                  f"{time.perf_counter() - t0:.0f} s", end="", file=out, flush=True)
+        if shown[0]:
+            print(f"\rafsmc: compiled {what} in {time.perf_counter() - t0:.0f} s" + " " * 40,
+                  file=out, flush=True)
 
     def on_end(self, ev):
         self._depth -= 1
-        if self._depth != 0 or not self._what:
-            return
-        seconds = time.perf_counter() - self._t0
-        out = self._out()
-        if self._done is not None:
+        if self._depth == 0 and self._done is not None:
             self._done.set()
             self._done = None
-            print(f"\rafsmc: compiled {self._what} in {seconds:.0f} s" + " " * 30, file=out,
-                  flush=True)
-        self._what = ""
 
 
 COMPILE_NOTICE = CompileNotice()

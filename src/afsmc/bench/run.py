@@ -5,7 +5,11 @@ import math
 import os
 import platform
 import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -158,6 +162,65 @@ def tune_trial(cases: int = 256, repeats: int = 3) -> dict:
             "trial_cpu_s": min(cpus[1:]), "workers": workers}
 
 
+def _child_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _paper_process(cache: Path, out: Path) -> tuple[float, float]:
+    """``afsmc paper --no-report`` in a fresh Python process on the cache folder ``cache``:
+    (wall seconds, CPU seconds of the process)."""
+    env = {**os.environ, "AFSMC_CACHE_DIR": str(cache)}
+    w0, c0 = time.perf_counter(), _child_cpu()
+    done = subprocess.run([sys.executable, "-m", "afsmc", "paper", "--no-report", "--out",
+                           str(out)], env=env, capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - w0, _child_cpu() - c0
+    if done.returncode != 0:
+        raise RuntimeError(f"afsmc paper failed in the benchmark: {done.stderr[-500:]}")
+    return wall, cpu
+
+
+def first_run(warm_repeats: int = 3) -> dict:
+    """(h) What a user waits for: ``afsmc paper`` (no report) in a fresh process on an empty
+    cache folder (every kernel compiled), then again on the cache it left (best of
+    ``warm_repeats``): wall and CPU seconds of each."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "cache"
+        first_wall, first_cpu = _paper_process(cache, Path(tmp) / "first")
+        warm = [_paper_process(cache, Path(tmp) / f"warm{k}") for k in range(warm_repeats)]
+    return {"first_run_cpu_s": first_cpu, "first_run_wall_s": first_wall,
+            "warm_paper_s": min(w for w, _ in warm), "warm_paper_cpu_s": min(c for _, c in warm)}
+
+
+def batch_cpu(cases: int = 200, rounds: int = 3) -> dict:
+    """(i) The batch kernel's cost per scenario-step in thread CPU time (a machine busy with
+    other work does not read as a slow kernel), on one core, best of ``rounds``: the paper's
+    uncertain model (50 s at 1 ms) under the AFSMC (Case 2) and the SMC, and every controller
+    of the shipped sea_state campaign on its base scenario (nonlinear REMUS in waves, noisy
+    sampled sensors, +-15 deg fins; 60 s at 10 ms), ``cases`` cases each."""
+    from ..campaign.chunk import case_inputs, design_for, simulate_group
+    out: dict = {"cases": cases, "case2": {}, "sea_state": {}}
+    x0, uncs = batch_inputs(cases)
+    for name in ("afsmc", "smc"):                       # Case 2, and Case 1's uncertain SMC
+        sc = paper_scenario(name, "uncertain")
+        model, ctrl = sc.design_model(), sc.controller()
+        simulate(model, ctrl, x0[:1], 0.0, uncs[:1], t_end=0.01, dt=DT, log=False, workers=1)
+        cpu = min(simulate(model, ctrl, x0, 0.0, uncs, t_end=T_END, dt=DT, log=False,
+                           workers=1).kernel_cpu_s for _ in range(rounds))
+        out["case2"][name] = cases * STEPS / cpu
+    plan = _campaign_plan(cases, sensor_factor=False)
+    scenarios = [plan.case_scenario(i) for i in range(cases)]
+    inputs = [case_inputs(s) for s in scenarios]
+    steps = scenarios[0].n_steps
+    for name in plan.spec.controllers:
+        ctrl = design_for(scenarios[0], name, plan.fingerprint())
+        simulate_group(scenarios[0], inputs[:1], ctrl, workers=1)
+        cpu = min(simulate_group(scenarios[0], inputs, ctrl, workers=1).kernel_cpu_s
+                  for _ in range(rounds))
+        out["sea_state"][name] = cases * steps / cpu
+    return out
+
+
 def run_all(scenarios: int = 10_000) -> dict:
     a, z_a = single()
     b, z_b = reference()
@@ -180,6 +243,8 @@ def run_all(scenarios: int = 10_000) -> dict:
         "controllers": per_controller(),
         "campaign": campaign(),
         "tune_trial": tune_trial(),
+        "batch_steps_per_cpu_s": batch_cpu(),
+        **first_run(),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
     }

@@ -6,6 +6,7 @@ import math
 import numbers
 import os
 import threading
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -61,6 +62,9 @@ class SimResult:
     controller : str       the controller's name (``Controller.name``)
     info_names : tuple of str   names of the controller's logged internals (``series`` keys)
     sliding_variable : bool     the first internal is a sliding variable s (E_s applies)
+    kernel_cpu_s : float   CPU seconds the compiled kernel's threads spent (thread CPU time,
+                           summed over the threads; a compilation in this call included): what
+                           the batch cost, whatever else shares the cores
     """
 
     status: tuple[RunStatus, ...]
@@ -72,6 +76,7 @@ class SimResult:
     controller: str = ""
     info_names: tuple[str, ...] = ()
     sliding_variable: bool = True
+    kernel_cpu_s: float = math.nan
 
     @property
     def ok(self) -> np.ndarray:
@@ -97,21 +102,25 @@ class SimResult:
 
 
 def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
-                  args: tuple, stop: np.ndarray | None = None) -> None:
+                  args: tuple, stop: np.ndarray | None = None) -> float:
     """Run the compiled kernel over contiguous slices of the batch, one daemon thread each (the
     kernel releases the GIL). Results do not depend on the number of workers. The calling
     thread only waits, so Ctrl-C reaches it at once: it raises the kernel's stop flag, the
-    threads end within a few thousand steps, and KeyboardInterrupt propagates."""
+    threads end within a few thousand steps, and KeyboardInterrupt propagates. Returns the
+    threads' CPU seconds (summed)."""
     workers = max(1, min(n, workers or os.cpu_count() or 1))
     edges = np.linspace(0, n, workers + 1).astype(int)
     stop = np.zeros(1, dtype=np.int64) if stop is None else stop
     errors: list[BaseException] = []
+    cpu: list[float] = []
 
     def work(lo: int, hi: int) -> None:
+        c0 = time.thread_time()
         try:
             kernel(lo, hi, *args, stop, cl.workspace(controller))
         except BaseException as exc:    # noqa: BLE001 - re-raised in the calling thread
             errors.append(exc)
+        cpu.append(time.thread_time() - c0)
 
     threads = [threading.Thread(target=work, args=(int(a), int(b)), daemon=True)
                for a, b in zip(edges[:-1], edges[1:])]
@@ -129,6 +138,7 @@ def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
         raise
     if errors:
         raise errors[0]
+    return float(sum(cpu))
 
 
 def available_memory() -> int:
@@ -343,7 +353,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
                                  and stop.dtype == np.int64):
         raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
                          repr(stop))
-    _run_threaded(n, workers, cl.kernel_for(controller), controller, args, stop)
+    kernel_cpu = _run_threaded(n, workers, cl.kernel_for(controller), controller, args, stop)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
     metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}
@@ -351,4 +361,4 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
-                     bool(controller.sliding_variable))
+                     bool(controller.sliding_variable), kernel_cpu)
