@@ -16,6 +16,23 @@ from ..sim import SimResult  # noqa: E402
 from .metrics import worst_step  # noqa: E402
 
 
+#: Fixed margins of the stacked time-series and membership figures (fractions of the figure):
+#: matplotlib's tight_layout measures every label by drawing the figure once more, which was
+#: half of a figure's cost (BENCHMARKS.md).
+STACKED_MARGINS = {"left": 0.1, "right": 0.97, "bottom": 0.06, "top": 0.93, "hspace": 0.25}
+
+
+def _save(fig, path: Path, margins: dict | None = None) -> Path:
+    """Lay out (fixed ``margins``, else tight_layout), write the PNG and close the figure."""
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**margins)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
     """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
     A run that diverged is drawn up to its divergence and marked. When a controller has no
@@ -49,10 +66,7 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     axes[0].legend(fontsize=8)
     axes[2].legend(fontsize=7)
     fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, STACKED_MARGINS)
 
 
 def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
@@ -77,10 +91,7 @@ def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[s
         _plot_terms(ax, terms, label)
         ax.set_title(f"({tag})", loc="left", fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, {**STACKED_MARGINS, "bottom": 0.1, "hspace": 0.45})
 
 
 def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str],
@@ -97,10 +108,7 @@ def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Seque
     ax.set_ylabel(labels[1])
     ax.set_zlabel(labels[2])
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
@@ -127,10 +135,7 @@ def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) 
         ax.set_title(f"({tag})", loc="left", fontsize=9)
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, STACKED_MARGINS)
 
 
 def _bar_value(value) -> float | None:
@@ -170,10 +175,7 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _runs(xs, feasible) -> list[tuple[float, float]]:
@@ -233,7 +235,4 @@ def plot_envelope(env, path: Path) -> Path:
                          (env.min_speed, axes[0].get_ylim()[1] * 0.85), fontsize=8,
                          xytext=(5, 0), textcoords="offset points")
     axes[0].set_title(f"{env.params.name}: trim (q = 0, w' = q' = 0)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
