@@ -65,12 +65,14 @@ def test_the_kernel_has_no_reference_counting(afsmc_kernel):
 
 
 def test_every_part_but_the_centroid_is_inlined_into_the_kernel(afsmc_kernel):
-    """The object code defines the kernel itself and the Mamdani centroid (a call on purpose:
-    the paper's units never take it) and no other afsmc function: plant, RK4, sensors, fins,
-    law, fuzzy units and metrics are all inlined."""
+    """The object code defines the kernel itself and no other afsmc function but, perhaps,
+    the Mamdani centroid (not forced inline: the paper's units never take it; LLVM inlines it
+    or not depending on what was compiled before): plant, RK4, sensors, fins, law, fuzzy
+    units and metrics are all inlined."""
     kernel, sigs = afsmc_kernel
     for sig in sigs:
-        assert _functions(_machine_code(kernel, sig)) == {"run_batch", "_centroid"}
+        functions = _functions(_machine_code(kernel, sig))
+        assert "run_batch" in functions and functions <= {"run_batch", "_centroid"}
 
 
 def test_the_scanner_sees_reference_counting_and_calls_where_they_are():

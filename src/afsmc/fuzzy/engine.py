@@ -130,7 +130,7 @@ def scratch_size(fis) -> int:
 def _centroid(fis, x1, x2, level):
     """Mamdani: min implication, max aggregation, centroid over the sampled output universe.
     ``level`` (scratch, one entry per output term) receives each term's activation.
-    A call, not inlined into the kernel: the paper's units never take this path."""
+    Not forced inline into the kernel (the paper's units never take this path)."""
     no = fis.out_mf.shape[0]
     for k in range(no):
         level[k] = 0.0
