@@ -15,7 +15,7 @@ import textwrap
 from pathlib import Path
 
 from .errors import DesignError, InputError
-from .options import add_gains_option
+from .options import TIMESERIES_FORMATS, add_gains_option
 
 EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: What ``afsmc compare`` flies when --controllers is not given.
@@ -90,13 +90,15 @@ def _cmd_simulate(args) -> int:
     spec = scenario.spec
     n_steps = scenario.n_steps
     csv_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2      # <= 20 text bytes a number
+    if args.timeseries == "parquet":
+        csv_bytes //= 2                                             # <= 8 bytes a number
     if n_steps > LONG_RUN_STEPS:
         print(f"afsmc: {n_steps:,} steps: this run takes about "
               f"{n_steps / 3e6 / 60:,.0f} min or more; Ctrl-C stops it", file=sys.stderr)
     out = Path(args.out)
     with output_folder(out, "simulate", args.overwrite, need_bytes=csv_bytes + 2**20) as tmp:
         result = scenario.run(warn=False)
-        paths = write_run(scenario, result, tmp, warnings)
+        paths = write_run(scenario, result, tmp, warnings, args.timeseries)
     m = result.scenario_metrics(0)
     print(f"{spec.name}: {result.message(0)}")
     print("  " + "  ".join(f"{k} = {m[k]:.4g}" for k in ("E_z", "IAE", "settling_time",
@@ -269,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     add_gains_option(r)
+    r.add_argument("--timeseries", choices=TIMESERIES_FORMATS, default=TIMESERIES_FORMATS[0],
+                   help="format of the time series: timeseries.csv (default) or "
+                        "timeseries.parquet (long runs: about a third of the size, exact)")
     _out_options(r, "run")
     c = _add(sub, "compare", "every controller on one scenario: comparison.csv/.json/.md, "
              "figures",

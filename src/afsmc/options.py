@@ -10,3 +10,7 @@ GAINS_HELP = ("a gains overlay ([controllers.NAME] tables, e.g. a tuning's best.
 def add_gains_option(parser) -> None:
     """``--gains FILE`` (read by :func:`afsmc.scenario.gains.gains_option`)."""
     parser.add_argument("--gains", default=None, metavar="FILE", help=GAINS_HELP)
+
+
+#: Formats of the time series ``afsmc simulate --timeseries`` writes (the first: the default).
+TIMESERIES_FORMATS = ("csv", "parquet")

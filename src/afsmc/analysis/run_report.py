@@ -1,5 +1,5 @@
-"""Files of one scenario run: timeseries.csv, metrics.json, checks.json, manifest.json,
-response.png."""
+"""Files of one scenario run: timeseries.csv (or .parquet), metrics.json, checks.json,
+manifest.json, response.png."""
 from __future__ import annotations
 
 import csv
@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..options import TIMESERIES_FORMATS
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
@@ -21,23 +22,43 @@ TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "u_cmd", "u_fin", "x
                       "z_meas")
 
 
-def write_run(scenario: Scenario, result: SimResult, out: Path,
-              warnings: list[str] | None = None) -> list[Path]:
-    """timeseries.csv, metrics.json (with the feasibility ``warnings``, default: the
-    scenario's), checks.json (the design's checks, :mod:`afsmc.analysis.evidence`),
-    manifest.json (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of
-    ``result``."""
-    out.mkdir(parents=True, exist_ok=True)
-    ser = result.series(0)
-    ts = out / "timeseries.csv"
-    columns = TIMESERIES_COLUMNS + tuple(result.info_names)
-    with ts.open("w", newline="") as fh:
+def write_timeseries_csv(path: Path, ser: dict, columns: tuple[str, ...]) -> Path:
+    """The columns of ``ser`` as CSV, shortest round-trip numbers, written in chunks (a long
+    log is never all Python floats at once)."""
+    with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
         n = len(ser["t"])
-        for lo in range(0, n, CSV_CHUNK):       # chunks: a long log is never all Python floats
+        for lo in range(0, n, CSV_CHUNK):
             cols = np.column_stack([ser[c][lo:lo + CSV_CHUNK] for c in columns])
             w.writerows([format_number(v) for v in row] for row in cols.tolist())
+    return path
+
+
+def write_timeseries_parquet(path: Path, ser: dict, columns: tuple[str, ...]) -> Path:
+    """The columns of ``ser`` as one Parquet table, in the log's number type (float64, or
+    float32 for a scenario with ``log_dtype = "float32"``): about a third of the CSV's size
+    for a long run, and read back bit for bit (pyarrow, pandas, polars, DuckDB)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    pq.write_table(pa.table({c: ser[c] for c in columns}), path)
+    return path
+
+
+def write_run(scenario: Scenario, result: SimResult, out: Path,
+              warnings: list[str] | None = None, timeseries: str = "csv") -> list[Path]:
+    """timeseries.csv (or timeseries.parquet: ``timeseries`` of TIMESERIES_FORMATS),
+    metrics.json (with the feasibility ``warnings``, default: the scenario's), checks.json
+    (the design's checks, :mod:`afsmc.analysis.evidence`), manifest.json
+    (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of ``result``."""
+    if timeseries not in TIMESERIES_FORMATS:
+        raise ValueError(f"timeseries: expected one of {TIMESERIES_FORMATS}, found "
+                         f"{timeseries!r}")
+    out.mkdir(parents=True, exist_ok=True)
+    ser = result.series(0)
+    columns = TIMESERIES_COLUMNS + tuple(result.info_names)
+    ts = (write_timeseries_csv(out / "timeseries.csv", ser, columns) if timeseries == "csv"
+          else write_timeseries_parquet(out / "timeseries.parquet", ser, columns))
     metrics = result.scenario_metrics(0)
     info = {"scenario": scenario.spec.name, "status": result.status[0].name.lower(),
             "message": result.message(0),

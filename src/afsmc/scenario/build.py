@@ -18,7 +18,7 @@ from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, 
                       linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
-from ..sim.simulate import check_log_memory
+from ..sim.simulate import LOG_DTYPES, check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                ControllerSpec, _SlidingBase)
 from .gains import Gains, apply_gains
@@ -292,10 +292,13 @@ class Scenario:
     def check_log(self, runs: int = 1) -> None:
         """Refuse (InputError naming this file) logs of ``runs`` runs of this scenario that
         would not fit in memory."""
+        itemsize = np.dtype(LOG_DTYPES[self.spec.log_dtype]).itemsize
         check_log_memory(runs, self.n_steps, self.spec.log_every, self.source,
                          "duration / log_every", "shorten the duration" +
                          (", compare fewer controllers" if runs > 1 else "") +
-                         " or set log_every = k in the file (keep every k-th sample)")
+                         " or set log_every = k in the file (keep every k-th sample)" +
+                         (', or log_dtype = "float32"' if itemsize == 8 else ""),
+                         itemsize=itemsize)
 
     def run(self, log: bool = True, controller: Controller | None = None,
             warn: bool = True) -> SimResult:
@@ -312,6 +315,7 @@ class Scenario:
         return simulate(self.plant(), controller, self.initial_state(), 0.0,
                         self.uncertainty(), disturbance=self.disturbance(),
                         sensors=self.sensors(), seeds=[self.spec.seed], log=log,
+                        log_dtype=self.spec.log_dtype if log else "float64",
                         **self.run_options())
 
     def initial_state(self) -> np.ndarray:

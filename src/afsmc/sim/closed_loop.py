@@ -62,6 +62,23 @@ W_X, W_MEAS, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF
 N_ROWS = 12
 
 
+def log_map(stored: tuple[int, ...]) -> np.ndarray:
+    """The kernel's column map of a log that keeps the ``LOG_COLUMNS`` indices ``stored`` (in
+    that order): for each of LOG_COLUMNS, its column in the log, or -1 (not kept)."""
+    out = np.full(len(LOG_COLUMNS), -1, dtype=np.int64)
+    for k, c in enumerate(stored):
+        out[c] = k
+    return out
+
+
+@njit(forceinline=True)
+def _store(log, j, columns, c, value):
+    """log[j, columns[c]] = value when column c of LOG_COLUMNS is kept (float32 logs round)."""
+    k = columns[c]
+    if k >= 0:
+        log[j, k] = value
+
+
 def workspace(controller) -> np.ndarray:
     """A workspace for :func:`run_one` (one per thread) for ``controller``."""
     width = max(ACC_SIZE, N_STATE, INFO_SIZE, controller.state_size, controller.scratch_size)
@@ -70,11 +87,12 @@ def workspace(controller) -> np.ndarray:
 
 @njit(forceinline=True)
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, t0, t1, limits, log, metrics, stop, work):
+            ratio, log_every, columns, t0, t1, limits, log, metrics, stop, work):
     """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
     resolved from their type: :func:`afsmc.control.contract.law_step`) starting from its state
     ``state0``, with the :class:`RunLimits` ``limits``; returns (status, time of divergence or
-    of the loss of tracking, or -1, samples logged).
+    of the loss of tracking, or -1, samples logged). Every ``log_every``-th sample goes to
+    ``log`` (float64 or float32), the columns that ``columns`` (:func:`log_map`) keeps.
     ``stop[0] != 0`` (set by another thread, e.g. on Ctrl-C) ends the run within
     ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED."""
     work[:, :] = 0.0
@@ -129,16 +147,16 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             t_out = -1.0
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
             j = n_logged
-            log[j, L_T] = t
+            _store(log, j, columns, L_T, t)
             for r in range(N_STATE):
-                log[j, L_W + r] = x[r]
-            log[j, L_ZREF] = z_ref
-            log[j, L_THREF] = th_ref
-            log[j, L_UCMD] = u_cmd
-            log[j, L_UFIN] = delta
-            log[j, L_ZMEAS] = meas[3]
+                _store(log, j, columns, L_W + r, x[r])
+            _store(log, j, columns, L_ZREF, z_ref)
+            _store(log, j, columns, L_THREF, th_ref)
+            _store(log, j, columns, L_UCMD, u_cmd)
+            _store(log, j, columns, L_UFIN, delta)
+            _store(log, j, columns, L_ZMEAS, meas[3])
             for r in range(INFO_SIZE):
-                log[j, L_INFO + r] = info[r]
+                _store(log, j, columns, L_INFO + r, info[r])
             n_logged += 1
         if k == n_steps:
             break
@@ -165,15 +183,16 @@ KERNEL_OPTIONS = {"nogil": True, "_nrt": False}
 
 @njit(**KERNEL_OPTIONS)
 def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
-              dt, ratio, log_every, t0, t1, limits, logs, metrics, status, t_div,
+              dt, ratio, log_every, columns, t0, t1, limits, logs, metrics, status, t_div,
               n_logged, stop, work):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
     workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
-    several cores. Compiled once per (controller parameter type, plant batch type)."""
+    several cores. Compiled once per (controller parameter type, log dtype): float64 logs,
+    or float32 ones when asked for."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, cp, state0, fin, sensors, seeds[i], mission,
-                             z_offset[i], x0[i], n_steps, dt, ratio, log_every, t0, t1, limits,
-                             logs[i], metrics[i], stop, work)
+                             z_offset[i], x0[i], n_steps, dt, ratio, log_every, columns, t0,
+                             t1, limits, logs[i], metrics[i], stop, work)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

@@ -56,12 +56,16 @@ class SimResult:
     t_diverged : ndarray   time of divergence, or of the loss of tracking (s); ``inf`` for runs
                            that ended OK
     metrics : dict[str, ndarray]   see :mod:`afsmc.sim.online_metrics`
-    log : ndarray or None  (n, samples, len(LOG_COLUMNS)); rows past ``n_logged`` are unused
+    log : ndarray or None  (n, samples, columns), float64 or float32; rows past ``n_logged``
+                           are unused; column k is ``log_names[k]`` (default: every column of
+                           ``cl.LOG_COLUMNS``, in that order)
     n_logged : ndarray     logged samples per scenario (fewer if it diverged)
     window : (t0, t1)      window of E_z, E_u, E_s
     controller : str       the controller's name (``Controller.name``)
     info_names : tuple of str   names of the controller's logged internals (``series`` keys)
     sliding_variable : bool     the first internal is a sliding variable s (E_s applies)
+    log_names : tuple of str   names of the log's columns (the controller's internals by
+                           their names; unused internal slots "info<k>")
     kernel_cpu_s : float   CPU seconds the compiled kernel's threads spent (thread CPU time,
                            summed over the threads; a compilation in this call included): what
                            the batch cost, whatever else shares the cores
@@ -77,6 +81,7 @@ class SimResult:
     info_names: tuple[str, ...] = ()
     sliding_variable: bool = True
     kernel_cpu_s: float = math.nan
+    log_names: tuple[str, ...] = ()
 
     @property
     def ok(self) -> np.ndarray:
@@ -92,10 +97,9 @@ class SimResult:
         if self.log is None:
             raise ValueError("this run was simulated with log=False")
         rows = self.log[i, : self.n_logged[i]]
-        out = {name: rows[:, k] for k, name in enumerate(cl.LOG_COLUMNS[:cl.L_INFO])}
-        for k, name in enumerate(self.info_names):
-            out[name] = rows[:, cl.L_INFO + k]
-        return out
+        names = self.log_names or resolve_log_columns(None, self.info_names)[1]
+        unused = {f"info{k}" for k in range(len(self.info_names), INFO_SIZE)}
+        return {name: rows[:, k] for k, name in enumerate(names) if name not in unused}
 
     def scenario_metrics(self, i: int = 0) -> dict[str, float]:
         return {k: float(v[i]) for k, v in self.metrics.items()}
@@ -169,23 +173,56 @@ def available_memory() -> int:
     return avail
 
 
-def log_bytes(n: int, n_steps: int, log_every: int) -> int:
-    """Memory of a log of n scenarios over n_steps steps, every log_every-th sample."""
-    return n * (n_steps // log_every + 1) * len(cl.LOG_COLUMNS) * 8
+#: The number types a log may be kept in (``simulate(log_dtype=...)``, the scenario file's
+#: ``log_dtype``): float32 halves the memory and keeps about 7 significant digits.
+LOG_DTYPES = {"float64": np.float64, "float32": np.float32}
+
+
+def resolve_log_columns(columns: Sequence[str] | None, info_names: Sequence[str],
+                source: str = "<argument>", key: str = "log_columns"
+                ) -> tuple[tuple[int, ...], tuple[str, ...]]:
+    """(indices into ``cl.LOG_COLUMNS``, names) of the columns a log keeps: all of them when
+    ``columns`` is None; else "t" and the named ones, in that order. Names: the plant's and
+    the reference's (``cl.LOG_COLUMNS`` up to the internals) and the controller's
+    ``info_names``. Raises InputError (``source``, ``key``) for an unknown or repeated name."""
+    base = cl.LOG_COLUMNS[:cl.L_INFO]
+    if columns is None:
+        names = base + tuple(info_names) + tuple(f"info{k}" for k in
+                                                 range(len(info_names), INFO_SIZE))
+        return tuple(range(len(cl.LOG_COLUMNS))), names
+    known = {name: k for k, name in enumerate(base)}
+    known.update({name: cl.L_INFO + k for k, name in enumerate(info_names)})
+    if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
+        raise InputError(source, key, "a list of column names", repr(columns))
+    picked = ["t"] + [c for c in columns if c != "t"]
+    for c in picked:
+        if c not in known:
+            raise InputError(source, key, f"names from {', '.join(known)}", repr(c))
+    if len(set(picked)) != len(picked):
+        raise InputError(source, key, "each name once", repr(list(columns)))
+    return tuple(known[c] for c in picked), tuple(picked)
+
+
+def log_bytes(n: int, n_steps: int, log_every: int, columns: int = len(cl.LOG_COLUMNS),
+              itemsize: int = 8) -> int:
+    """Memory of a log of n scenarios over n_steps steps, every log_every-th sample, of
+    ``columns`` numbers of ``itemsize`` bytes."""
+    return n * (n_steps // log_every + 1) * columns * itemsize
 
 
 def check_log_memory(n: int, n_steps: int, log_every: int, source: str = "<argument>",
                      key: str = "log", remedy: str = "use log=False (metrics only) or a "
-                     "larger log_every (keep every k-th sample)") -> None:
+                     "larger log_every (keep every k-th sample)",
+                     columns: int = len(cl.LOG_COLUMNS), itemsize: int = 8) -> None:
     """Refuse (InputError) a log larger than LOG_MEMORY_SHARE of the available memory."""
-    need, avail = log_bytes(n, n_steps, log_every), available_memory()
+    need, avail = log_bytes(n, n_steps, log_every, columns, itemsize), available_memory()
     if need > LOG_MEMORY_SHARE * avail:
         rows = n_steps // log_every + 1
         raise InputError(source, key, f"a log that fits in memory (at most "
                          f"{LOG_MEMORY_SHARE * avail / 2**30:.2f} GiB of the "
                          f"{avail / 2**30:.2f} GiB available)",
-                         f"{n} scenario(s) x {rows:,} samples x {len(cl.LOG_COLUMNS)} columns = "
-                         f"{need / 2**30:,.2f} GiB; {remedy}")
+                         f"{n} scenario(s) x {rows:,} samples x {columns} columns of "
+                         f"{itemsize} bytes = {need / 2**30:,.2f} GiB; {remedy}")
 
 
 def scenario_seeds(seeds, rng, n: int, needed: bool) -> np.ndarray:
@@ -234,6 +271,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
              t_end: float = 50.0, dt: float = 1e-3,
              log: bool = True, log_every: int = 1,
+             log_columns: Sequence[str] | None = None, log_dtype: str = "float64",
              window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
              max_pitch_deg: float = math.inf, tracking_error: float = math.inf,
              tracking_time: float = 30.0, workers: int | None = None,
@@ -259,6 +297,10 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     t_end, dt : duration and RK4 step (s); t_end a whole number (>= 1) of steps, the controller
                 period a whole number of steps
     log, log_every : store every ``log_every``-th sample (False: metrics only, O(n) memory)
+    log_columns : the columns to keep ("t" always; names of ``cl.LOG_COLUMNS`` and the
+            controller's ``info_names``); None: every column (15 numbers a sample)
+    log_dtype : "float64" (default) or "float32" (half the memory, ~7 significant digits;
+            compiles a kernel of its own the first time)
     window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
     bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
     max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
@@ -321,8 +363,13 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
             and log_every >= 1):
         raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
     n_steps = int(round(t_end / dt))
+    if not (isinstance(log_dtype, str) and log_dtype in LOG_DTYPES):
+        raise InputError("<argument>", "log_dtype", " or ".join(LOG_DTYPES), repr(log_dtype))
+    stored, names = resolve_log_columns(log_columns, controller.info_names)
+    dtype = LOG_DTYPES[log_dtype]
     if log:
-        check_log_memory(n, n_steps, log_every)
+        check_log_memory(n, n_steps, log_every, columns=len(stored),
+                         itemsize=np.dtype(dtype).itemsize)
     sens = sensor_batch(sens_list, dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
     seed_arr = scenario_seeds(seeds, rng, n, noisy)
@@ -336,7 +383,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         raise InputError("<argument>", "window", f"(t0, t1) with 0 <= t0 < t1 <= t_end = {t_end}",
                          repr(window))
     n_rows = n_steps // log_every + 1 if log else 0
-    logs = np.full((n, n_rows, len(cl.LOG_COLUMNS)), np.nan)
+    logs = np.full((n, n_rows, len(stored)), np.nan, dtype=dtype)
     metrics = np.empty((n, len(METRIC_NAMES)))
     status = np.empty(n, dtype=np.int64)
     t_div = np.empty(n)
@@ -346,7 +393,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         raise InputError("<argument>", "controller.init()", f"{controller.state_size} numbers",
                          f"shape {state0.shape}")
     args = (plant, controller.params, state0, fins.arrays, sens, seed_arr, mission.arrays(), zr,
-            x0b, n_steps, float(dt), int(ratio), int(log_every), t0, t1,
+            x0b, n_steps, float(dt), int(ratio), int(log_every), cl.log_map(stored), t0, t1,
             cl.RunLimits(float(bound), math.radians(max_pitch_deg), float(tracking_error),
                          float(tracking_time)), logs, metrics, status, t_div, n_logged)
     if stop is not None and not (isinstance(stop, np.ndarray) and stop.shape == (1,)
@@ -361,4 +408,4 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
-                     bool(controller.sliding_variable), kernel_cpu)
+                     bool(controller.sliding_variable), kernel_cpu, names)
