@@ -57,31 +57,36 @@ LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "u_cmd", 
                "z_meas") + tuple(f"info{k}" for k in range(INFO_SIZE))
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_UCMD, L_UFIN, L_ZMEAS,
  L_INFO) = range(len(LOG_COLUMNS) - INFO_SIZE + 1)
+N_LOG = len(LOG_COLUMNS)
 # workspace rows (one vector each)
-W_X, W_MEAS, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF = range(12)
-N_ROWS = 12
+(W_X, W_MEAS, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF,
+ W_SAMPLE) = range(13)
+N_ROWS = 13
 
 
 def log_map(stored: tuple[int, ...]) -> np.ndarray:
     """The kernel's column map of a log that keeps the ``LOG_COLUMNS`` indices ``stored`` (in
     that order): for each of LOG_COLUMNS, its column in the log, or -1 (not kept)."""
-    out = np.full(len(LOG_COLUMNS), -1, dtype=np.int64)
+    out = np.full(N_LOG, -1, dtype=np.int64)
     for k, c in enumerate(stored):
         out[c] = k
     return out
 
 
 @njit(forceinline=True)
-def _store(log, j, columns, c, value):
-    """log[j, columns[c]] = value when column c of LOG_COLUMNS is kept (float32 logs round)."""
-    k = columns[c]
-    if k >= 0:
-        log[j, k] = value
+def store_sample(log, j, columns, sample):
+    """log[j, columns[c]] = sample[c] for each column c of LOG_COLUMNS the log keeps
+    (``columns``: :func:`log_map`; a float32 log rounds)."""
+    for c in range(sample.shape[0]):
+        k = columns[c]
+        if k >= 0:
+            log[j, k] = sample[c]
 
 
 def workspace(controller) -> np.ndarray:
     """A workspace for :func:`run_one` (one per thread) for ``controller``."""
-    width = max(ACC_SIZE, N_STATE, INFO_SIZE, controller.state_size, controller.scratch_size)
+    width = max(ACC_SIZE, N_STATE, INFO_SIZE, N_LOG, controller.state_size,
+                controller.scratch_size)
     return np.zeros((N_ROWS, width))
 
 
@@ -103,6 +108,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
         work[W_K4, :N_STATE]
     xs, acc, rstate = work[W_XS, :N_STATE], work[W_ACC, :ACC_SIZE], work[W_REF, :2]
+    sample = work[W_SAMPLE, :N_LOG]
     for r in range(N_STATE):
         x[r] = x0[r]
     U = plant.rows[i, R_COEF + C_U]
@@ -146,17 +152,17 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
         else:
             t_out = -1.0
         if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
-            j = n_logged
-            _store(log, j, columns, L_T, t)
+            sample[L_T] = t
             for r in range(N_STATE):
-                _store(log, j, columns, L_W + r, x[r])
-            _store(log, j, columns, L_ZREF, z_ref)
-            _store(log, j, columns, L_THREF, th_ref)
-            _store(log, j, columns, L_UCMD, u_cmd)
-            _store(log, j, columns, L_UFIN, delta)
-            _store(log, j, columns, L_ZMEAS, meas[3])
+                sample[L_W + r] = x[r]
+            sample[L_ZREF] = z_ref
+            sample[L_THREF] = th_ref
+            sample[L_UCMD] = u_cmd
+            sample[L_UFIN] = delta
+            sample[L_ZMEAS] = meas[3]
             for r in range(INFO_SIZE):
-                _store(log, j, columns, L_INFO + r, info[r])
+                sample[L_INFO + r] = info[r]
+            store_sample(log, n_logged, columns, sample)
             n_logged += 1
         if k == n_steps:
             break
