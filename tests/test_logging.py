@@ -50,6 +50,8 @@ def test_float32_log_is_the_float64_log_rounded_and_the_metrics_do_not_move(scen
     ({"log_columns": ["z", "depth"]}, "log_columns", "'depth'"),
     ({"log_columns": ["z", "z"]}, "log_columns", "['z', 'z']"),
     ({"log_columns": "z"}, "log_columns", "'z'"),
+    ({"log_columns": 3}, "log_columns", "3"),
+    ({"log_columns": ["z", 1.0]}, "log_columns", "1.0"),
     ({"log_dtype": "float16"}, "log_dtype", "'float16'"),
     ({"log_dtype": ["float32"]}, "log_dtype", "['float32']"),
 ])

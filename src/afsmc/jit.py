@@ -247,9 +247,9 @@ def nrt_option_supported() -> bool:
     return hasattr(CPUTargetOptions, _NRT_OPTION)
 
 
-#: Measured on the development machine (BENCHMARKS.md): the batch kernel with reference
-#: counting, relative to without.
-NRT_SLOWDOWN = "about 2x slower per step"
+#: Measured on the development machine (BENCHMARKS.md, "Speed 2"): the batch kernel with
+#: reference counting, relative to without (paper Case 2, CPU time).
+NRT_SLOWDOWN = "about 4x slower per step: 0.87 against 3.8 million steps per CPU-second"
 
 
 def checked_options(options: dict) -> dict:

@@ -179,8 +179,8 @@ LOG_DTYPES = {"float64": np.float64, "float32": np.float32}
 
 
 def resolve_log_columns(columns: Sequence[str] | None, info_names: Sequence[str],
-                source: str = "<argument>", key: str = "log_columns"
-                ) -> tuple[tuple[int, ...], tuple[str, ...]]:
+                        source: str = "<argument>", key: str = "log_columns"
+                        ) -> tuple[tuple[int, ...], tuple[str, ...]]:
     """(indices into ``cl.LOG_COLUMNS``, names) of the columns a log keeps: all of them when
     ``columns`` is None; else "t" and the named ones, in that order. Names: the plant's and
     the reference's (``cl.LOG_COLUMNS`` up to the internals) and the controller's
@@ -192,7 +192,7 @@ def resolve_log_columns(columns: Sequence[str] | None, info_names: Sequence[str]
         return tuple(range(len(cl.LOG_COLUMNS))), names
     known = {name: k for k, name in enumerate(base)}
     known.update({name: cl.L_INFO + k for k, name in enumerate(info_names)})
-    if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
+    if not isinstance(columns, (list, tuple)) or not all(isinstance(c, str) for c in columns):
         raise InputError(source, key, "a list of column names", repr(columns))
     picked = ["t"] + [c for c in columns if c != "t"]
     for c in picked:
