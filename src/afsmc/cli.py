@@ -89,14 +89,14 @@ def _cmd_simulate(args) -> int:
     warnings = _warn_feasibility(scenario)
     spec = scenario.spec
     n_steps = scenario.n_steps
-    csv_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2      # <= 20 text bytes a number
+    ts_bytes = log_bytes(1, n_steps, spec.log_every) * 5 // 2       # CSV: <= 20 bytes a number
     if args.timeseries == "parquet":
-        csv_bytes //= 2                                             # <= 8 bytes a number
+        ts_bytes //= 2                                    # Parquet: 8 bytes a number, and spare
     if n_steps > LONG_RUN_STEPS:
         print(f"afsmc: {n_steps:,} steps: this run takes about "
               f"{n_steps / 3e6 / 60:,.0f} min or more; Ctrl-C stops it", file=sys.stderr)
     out = Path(args.out)
-    with output_folder(out, "simulate", args.overwrite, need_bytes=csv_bytes + 2**20) as tmp:
+    with output_folder(out, "simulate", args.overwrite, need_bytes=ts_bytes + 2**20) as tmp:
         result = scenario.run(warn=False)
         paths = write_run(scenario, result, tmp, warnings, args.timeseries)
     m = result.scenario_metrics(0)
@@ -196,7 +196,7 @@ def _cmd_bench(args) -> int:
     fmt = lambda v: "n/a (scikit-fuzzy not installed)" if v is None else (  # noqa: E731
         f"{v:,.4g}" if isinstance(v, float) else str(v))
     for key, value in r.items():
-        if key in ("controllers", "campaign", "tune_trial", "batch_steps_per_cpu_s"):
+        if isinstance(value, dict):                 # the tables printed below
             continue
         print(f"{key:<36}{fmt(value)}")
     print("per controller (nonlinear_step_remedies, 60 s, side by side, best of 3):")

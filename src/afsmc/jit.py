@@ -239,7 +239,7 @@ _NRT_OPTION = "_nrt"
 
 
 def nrt_option_supported() -> bool:
-    """Whether this numba accepts ``_nrt=False`` (numba 0.54-0.68 do)."""
+    """Whether this numba accepts ``_nrt=False`` (0.68, the version the suite runs on, does)."""
     try:
         from numba.core.cpu import CPUTargetOptions
     except ImportError:
@@ -306,7 +306,6 @@ class CompileNotice(event.Listener):
         self._depth = 0
         self._said = False
         self._done: threading.Event | None = None
-        self._shown: list[bool] = [False]
 
     def _out(self):
         return self.stream if self.stream is not None else sys.stderr
@@ -329,20 +328,20 @@ class CompileNotice(event.Listener):
             return
         out = self._out()
         if getattr(out, "isatty", lambda: False)():
-            self._done, self._shown = threading.Event(), [False]
+            self._done = threading.Event()
             threading.Thread(target=self._tick, args=(out, what, time.perf_counter(),
-                                                      self._done, self._shown),
-                             daemon=True).start()
+                                                      self._done), daemon=True).start()
         elif not self._said:
             self._said = True
             print(self.LINE, file=out, flush=True)
 
-    def _tick(self, out, what, t0, done, shown) -> None:
+    def _tick(self, out, what, t0, done) -> None:
+        shown = False
         while not done.wait(self.tick_s):
-            shown[0] = True
+            shown = True
             print(f"\rafsmc: compiling {what} (once after install or upgrade)... "
                   f"{time.perf_counter() - t0:.0f} s", end="", file=out, flush=True)
-        if shown[0]:
+        if shown:
             print(f"\rafsmc: compiled {what} in {time.perf_counter() - t0:.0f} s" + " " * 40,
                   file=out, flush=True)
 
