@@ -91,9 +91,11 @@ def test_kernel_stop_flag_ends_a_run_as_interrupted(model, design):
         done["res"] = simulate(model, ctrl, X0, t_end=1e5, log=False, workers=1)
 
     real = cl.run_batch
+    import inspect
+    at = list(inspect.signature(real.py_func).parameters).index("stop")
 
     def spy(*args):
-        calls["stop"] = args[-2]
+        calls["stop"] = args[at]
         return real(*args)
 
     cl.run_batch = spy

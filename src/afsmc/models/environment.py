@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from ..errors import InputError
 from ..jit import njit
+from .series import MAX_INCREMENT, RESYNC, cos_sin_small, exp_small
 
 G = 9.81
 
@@ -78,6 +79,76 @@ def wave_loads(t, x_n, z, waves, i, half_mass, L):
         f_bow -= decay * math.cos(k * (x_n + 0.25 * L) + w * t + ph)
         f_stern -= decay * math.cos(k * (x_n - 0.25 * L) + w * t + ph)
     return half_mass * (f_bow + f_stern), -0.25 * L * half_mass * (f_bow - f_stern)
+
+
+# The wave cache of one thread (:func:`wave_cache`): per component, rows of cos and sin of the
+# phase theta_i = k_i x_n + omega_i t + phi_i at the last evaluation, the decayed amplitude
+# a_i omega_i^2 exp(-k_i z), and cos, sin of k_i L/4; the last row holds the point of that
+# evaluation and the bounds of the increments.
+(WC_COS, WC_SIN, WC_DECAY, WC_COS_Q, WC_SIN_Q, WC_POINT) = range(6)
+WAVE_CACHE_ROWS = 6
+(WP_T, WP_X, WP_Z, WP_COUNT, WP_K_MAX, WP_OMEGA_MAX) = range(6)
+
+
+def wave_cache(components: int) -> np.ndarray:
+    """An empty wave cache (its first evaluation is direct) for up to ``components`` waves."""
+    return np.zeros((WAVE_CACHE_ROWS, max(components, WP_OMEGA_MAX + 1)))
+
+
+@njit(forceinline=True)
+def wave_loads_cached(t, x_n, z, waves, i, half_mass, L, cache):
+    """:func:`wave_loads` by way of a cache of carried values (:mod:`afsmc.models.series`;
+    ``cache``: :func:`wave_cache`, ``cache[WC_POINT, WP_COUNT] = 0`` at the start of a run).
+    The same sum, rewritten with the product formulas
+    cos(theta +- d) = cos(theta) cos(d) -+ sin(theta) sin(d), d = k L/4, into
+
+      F_bow + F_stern = -2 sum_i a_i omega_i^2 exp(-k_i z) cos(theta_i) cos(d_i),
+      F_bow - F_stern =  2 sum_i a_i omega_i^2 exp(-k_i z) sin(theta_i) sin(d_i),
+
+    with cos, sin of theta_i and exp(-k_i z) carried from the last evaluation: the new phase
+    is the old one rotated by k_i dx + omega_i dt and the decay multiplied by exp(-k_i dz),
+    by the series of :mod:`afsmc.models.series` for changes up to MAX_INCREMENT (between RK4
+    stages they are about 1e-2). Larger changes, and every RESYNC-th evaluation, evaluate
+    cos, sin and exp directly. Agrees with :func:`wave_loads` to about 1e-13 of the largest
+    wave force, and is nearer an extended-precision evaluation than it (tested). The loop over
+    the components has no call and no branch, so it runs in vector registers."""
+    n = waves.shape[2]
+    zc = max(z, 0.0)
+    point = cache[WC_POINT]
+    dt, dx, dz = t - point[WP_T], x_n - point[WP_X], zc - point[WP_Z]
+    cs, sn, decay = cache[WC_COS], cache[WC_SIN], cache[WC_DECAY]
+    cq, sq = cache[WC_COS_Q], cache[WC_SIN_Q]
+    amp, omega, k, phase = waves[0, i], waves[1, i], waves[2, i], waves[3, i]
+    if (0.0 < point[WP_COUNT] < RESYNC
+            and point[WP_K_MAX] * abs(dx) + point[WP_OMEGA_MAX] * abs(dt) <= MAX_INCREMENT
+            and point[WP_K_MAX] * abs(dz) <= MAX_INCREMENT):
+        for c in range(n):
+            ca, sa = cos_sin_small(k[c] * dx + omega[c] * dt)
+            c0 = cs[c]
+            cs[c] = c0 * ca - sn[c] * sa
+            sn[c] = sn[c] * ca + c0 * sa
+            decay[c] *= exp_small(-k[c] * dz)
+        point[WP_COUNT] += 1.0
+    else:
+        k_max = 0.0
+        omega_max = 0.0
+        for c in range(n):
+            theta = k[c] * x_n + omega[c] * t + phase[c]
+            cs[c] = math.cos(theta)
+            sn[c] = math.sin(theta)
+            decay[c] = amp[c] * omega[c] * omega[c] * math.exp(-k[c] * zc)
+            cq[c] = math.cos(0.25 * L * k[c])
+            sq[c] = math.sin(0.25 * L * k[c])
+            k_max = max(k_max, abs(k[c]))
+            omega_max = max(omega_max, abs(omega[c]))
+        point[WP_K_MAX], point[WP_OMEGA_MAX], point[WP_COUNT] = k_max, omega_max, 1.0
+    point[WP_T], point[WP_X], point[WP_Z] = t, x_n, zc
+    f_sum = 0.0
+    f_diff = 0.0
+    for c in range(n):
+        f_sum -= 2.0 * decay[c] * cs[c] * cq[c]
+        f_diff += 2.0 * decay[c] * sn[c] * sq[c]
+    return half_mass * f_sum, -0.25 * L * half_mass * f_diff
 
 
 @dataclass(frozen=True)

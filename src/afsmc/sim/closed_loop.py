@@ -12,6 +12,9 @@ the array arguments of every inlined call cost about 80 ns per call, more than t
 (BENCHMARKS.md). The functions it calls are declared ``forceinline`` (:func:`afsmc.jit.njit`):
 each is typed once and LLVM inlines it, so the kernel has no call in its hot loop
 (``tests/test_kernel_build.py`` checks the machine code for calls and reference counting).
+The plant's sines, cosines and waves are carried from one RK4 stage to the next (a plant cache
+per thread, :func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of
+the calls to the math library (BENCHMARKS.md, "Speed 2").
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ from .actuator import fin_update
 from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
 from ..models.nonlinear import C_U
-from .plant import N_STATE, R_COEF, rk4_step
+from .plant import N_STATE, R_COEF, reset_plant_cache, rk4_advance
 from .sensors import measure
 
 (STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED,
@@ -90,17 +93,20 @@ def workspace(controller) -> np.ndarray:
     return np.zeros((N_ROWS, width))
 
 
+
 @njit(forceinline=True)
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
-            ratio, log_every, columns, t0, t1, limits, log, metrics, stop, work):
+            ratio, log_every, columns, t0, t1, limits, log, metrics, stop, work, pcache):
     """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
     resolved from their type: :func:`afsmc.control.contract.law_step`) starting from its state
     ``state0``, with the :class:`RunLimits` ``limits``; returns (status, time of divergence or
     of the loss of tracking, or -1, samples logged). Every ``log_every``-th sample goes to
     ``log`` (float64 or float32), the columns that ``columns`` (:func:`log_map`) keeps.
     ``stop[0] != 0`` (set by another thread, e.g. on Ctrl-C) ends the run within
-    ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED."""
+    ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED. ``pcache``: the thread's plant cache
+    (:func:`afsmc.sim.plant.plant_cache`), emptied here."""
     work[:, :] = 0.0
+    reset_plant_cache(pcache)
     x, meas, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL]
     state, info = work[W_STATE, :state0.shape[0]], work[W_INFO, :INFO_SIZE]
     for r in range(state0.shape[0]):
@@ -166,7 +172,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             n_logged += 1
         if k == n_steps:
             break
-        rk4_step(t, x, delta, dt, plant, i, k1, k2, k3, k4, xs)
+        rk4_advance(t, x, delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
         for r in range(N_STATE):
             if not math.isfinite(x[r]):
                 status = STATUS_NONFINITE
@@ -190,15 +196,15 @@ KERNEL_OPTIONS = {"nogil": True, "_nrt": False}
 @njit(**KERNEL_OPTIONS)
 def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, log_every, columns, t0, t1, limits, logs, metrics, status, t_div,
-              n_logged, stop, work):
+              n_logged, stop, work, pcache):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
-    workspace. Releases the GIL, so that threads can run disjoint slices of one batch on
-    several cores. Compiled once per (controller parameter type, log dtype): float64 logs,
+    workspace, ``pcache`` its plant cache. Releases the GIL, so that threads can run disjoint
+    slices of one batch on several cores. Compiled once per (controller parameter type, log dtype): float64 logs,
     or float32 ones when asked for."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, cp, state0, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, columns, t0,
-                             t1, limits, logs[i], metrics[i], stop, work)
+                             t1, limits, logs[i], metrics[i], stop, work, pcache)
         status[i] = st
         t_div[i] = td
         n_logged[i] = nl

@@ -20,7 +20,7 @@ from . import closed_loop as cl
 from .actuator import Fins
 from .missions import Mission
 from .online_metrics import METRIC_NAMES
-from .plant import N_STATE, PlantKind, plant_batch
+from .plant import N_STATE, PlantKind, plant_batch, plant_cache
 from .sensors import Sensors, sensor_batch
 
 
@@ -121,7 +121,7 @@ def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
     def work(lo: int, hi: int) -> None:
         c0 = time.thread_time()
         try:
-            kernel(lo, hi, *args, stop, cl.workspace(controller))
+            kernel(lo, hi, *args, stop, cl.workspace(controller), plant_cache(args[0]))
         except BaseException as exc:    # noqa: BLE001 - re-raised in the calling thread
             errors.append(exc)
         cpu.append(time.thread_time() - c0)

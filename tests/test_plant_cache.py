@@ -1,0 +1,133 @@
+"""The kernel's carried sines, cosines and waves (afsmc.models.series, the plant cache) against
+direct evaluation: the same values to rounding, on inputs where a wrong rotation, a missing
+half-hull term or a stale carried value would show."""
+import math
+
+import numpy as np
+import pytest
+
+from afsmc.models.environment import (WC_POINT, WP_COUNT, pierson_moskowitz_components,
+                                      wave_cache, wave_loads, wave_loads_cached)
+from afsmc.models.series import (MAX_INCREMENT, RESYNC, SLOT_COUNT, SLOT_SIZE,
+                                 carried_cos_sin, cos_sin_small, exp_small)
+from afsmc.params import load_vehicle_params
+from afsmc.sim.plant import (NO_PLANT_CACHE, PlantKind, plant_batch, plant_cache,
+                             reset_plant_cache, rk4_advance, rk4_step)
+from afsmc.models import Disturbance, WaveField, no_uncertainty
+
+DT = 0.01
+STAGES = (0.0, 0.5, 0.5, 1.0)
+
+
+def test_series_are_exact_to_double_precision_up_to_the_largest_increment():
+    a = np.linspace(-MAX_INCREMENT, MAX_INCREMENT, 2001)
+    got = np.array([cos_sin_small(x) + (exp_small(x),) for x in a])
+    assert np.abs(got[:, 0] - np.cos(a)).max() <= 2.3e-16
+    assert np.abs(got[:, 1] - np.sin(a)).max() <= 1e-17 + 2.3e-16 * np.abs(a).max()
+    assert np.abs(got[:, 2] / np.exp(a) - 1).max() <= 3.4e-16
+
+
+def test_carried_cos_sin_follows_time_and_jumps():
+    """sin(omega t) at the RK4 stage times of 60 s (rotations, resyncs), then jumps beyond
+    MAX_INCREMENT (direct): always within 1e-14 of math.sin, and the counter stays below
+    RESYNC."""
+    slots = np.zeros(2 * SLOT_SIZE)
+    worst = 0.0
+    counts = set()
+    for k in range(6000):
+        for c in STAGES:
+            angle = 1.3 * ((k + c) * DT)
+            cs, sn = carried_cos_sin(angle, slots, SLOT_SIZE)
+            worst = max(worst, abs(cs - math.cos(angle)), abs(sn - math.sin(angle)))
+            counts.add(slots[SLOT_SIZE + SLOT_COUNT])
+    assert worst < 1e-14
+    assert max(counts) == RESYNC and min(counts) == 1.0              # RESYNC - 1 rotations
+    assert np.all(slots[:SLOT_SIZE] == 0.0)                       # the other slot untouched
+    for angle in (3.0, -2.0, 100.0, 100.0 + 0.9 * MAX_INCREMENT):
+        cs, sn = carried_cos_sin(angle, slots, SLOT_SIZE)
+        assert abs(cs - math.cos(angle)) < 1e-15 and abs(sn - math.sin(angle)) < 1e-15
+    assert slots[SLOT_SIZE + SLOT_COUNT] == 2.0                   # three jumps, one rotation
+
+
+def _trajectory(seconds: float):
+    """Stage points (t, x_n, z) of a vehicle at 1.5 m/s diving from 2 m to the surface and
+    back (z through 0: the clamp) in a Tp 5 s sea (the shortest waves the campaigns fly)."""
+    for k in range(int(seconds / DT)):
+        for c in STAGES:
+            t = (k + c) * DT
+            yield t, 1.5 * t, 2.0 * math.cos(0.2 * t) + 0.3
+
+
+def _sea(Hs=1.5, Tp=5.0, K=20, seed=3):
+    amp, omega, k, phase = pierson_moskowitz_components(Hs, Tp, K, np.random.default_rng(seed))
+    return np.array([amp, omega, k, phase])[:, None, :].copy()
+
+
+def test_cached_waves_equal_the_direct_sum_and_are_nearer_extended_precision():
+    waves = _sea()
+    cache = wave_cache(20)
+    points = list(_trajectory(60.0))
+    direct = np.array([wave_loads(t, x, z, waves, 0, 20.0, 1.6) for t, x, z in points])
+    cached = np.array([wave_loads_cached(t, x, z, waves, 0, 20.0, 1.6, cache)
+                       for t, x, z in points])
+    scale = np.abs(direct).max(axis=0)
+    assert np.all(np.abs(cached - direct).max(axis=0) < 1e-12 * scale)
+    # the reference: the module docstring's sum, term by term in 80-bit arithmetic
+    L = np.longdouble
+    a, w, k, ph = (waves[j, 0].astype(L) for j in range(4))
+    pts = np.array(points, dtype=L)
+    t, x, z = pts[:, 0:1], pts[:, 1:2], np.maximum(pts[:, 2:3], L(0))
+    decay = a * w * w * np.exp(-k * z)
+    f_bow = -(decay * np.cos(k * (x + L(0.4)) + w * t + ph)).sum(axis=1)
+    f_stern = -(decay * np.cos(k * (x - L(0.4)) + w * t + ph)).sum(axis=1)
+    ref = np.stack([20 * (f_bow + f_stern), -0.4 * 20 * (f_bow - f_stern)], axis=1)
+    err_cached = (np.abs(cached - ref).max(axis=0) / scale).astype(float)
+    err_direct = (np.abs(direct - ref).max(axis=0) / scale).astype(float)
+    assert np.all(err_cached < 5e-14)
+    assert np.all(err_cached < 2.0 * err_direct)
+
+
+def test_wave_cache_evaluates_directly_after_a_jump_and_when_empty():
+    waves = _sea()
+    cache = wave_cache(20)
+    for t, x, z in ((0.0, 0.0, 5.0), (0.005, 0.0075, 5.001), (50.0, 75.0, 5.0)):
+        got = wave_loads_cached(t, x, z, waves, 0, 20.0, 1.6, cache)
+        assert got == pytest.approx(wave_loads(t, x, z, waves, 0, 20.0, 1.6), rel=1e-13)
+    assert cache[WC_POINT, WP_COUNT] == 1.0                       # the jump: direct
+    cache[WC_POINT, WP_COUNT] = 0.0                               # emptied: direct again
+    wave_loads_cached(50.005, 75.0075, 5.0, waves, 0, 20.0, 1.6, cache)
+    assert cache[WC_POINT, WP_COUNT] == 1.0
+
+
+@pytest.mark.parametrize("kind", [PlantKind.NONLINEAR, PlantKind.LINEAR])
+def test_rk4_with_the_plant_cache_equals_rk4_without(kind):
+    """60 s of the plant in waves with sinusoidal loads and a varying fin: the cached step
+    (pitch, loads' sines, waves carried) against the direct one, state by state; then a
+    second run after reset_plant_cache gives the same numbers (a re-run case)."""
+    p = load_vehicle_params("prestero2001")
+    dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
+                       pitch_moment_amp=1.5, pitch_moment_omega=1.1,
+                       waves=WaveField(Hs=1.5, Tp=6.0, components=20))
+    pb = plant_batch(kind, [p], 1.5, [no_uncertainty()], [dist], seeds=[4])
+    cache = plant_cache(pb)
+
+    def run(cache):
+        x = np.array([0.0, 0.0, 0.05, 3.0, 0.0])
+        ks = np.zeros((5, 5))
+        out = []
+        for k in range(6000):
+            fin = 0.1 * math.sin(0.5 * k * DT) - 0.02 * x[2]
+            rk4_advance(k * DT, x, fin, DT, pb, 0, *ks, cache)
+            out.append(x.copy())
+        return np.array(out)
+
+    direct = run(NO_PLANT_CACHE)
+    x = np.array([0.0, 0.0, 0.05, 3.0, 0.0])
+    rk4_step(0.0, x, -0.02 * 0.05, DT, pb, 0, *np.zeros((5, 5)))  # the public step: direct
+    assert np.array_equal(x, direct[0])
+    cached = run(cache)
+    scale = np.abs(direct).max(axis=0)
+    assert np.all(np.abs(cached - direct).max(axis=0) <= 1e-11 * scale)
+    assert np.abs(cached - direct).max() > 0.0                   # the cache was used
+    reset_plant_cache(cache)
+    assert np.array_equal(run(cache), cached)
