@@ -95,6 +95,17 @@ def workspace(controller) -> np.ndarray:
 
 
 @njit(forceinline=True)
+def pitch_reference(v_ref, U):
+    """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
+    |v_ref / U| clipped to 0.9. At v_ref = 0 (a held depth: most steps of most missions) the
+    same value, signed zero included, without the call to asin, which sits on the path from
+    the measurement to the fin."""
+    if v_ref == 0.0:
+        return -(v_ref / U)
+    return -math.asin(min(max(v_ref / U, -0.9), 0.9))
+
+
+@njit(forceinline=True)
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
             ratio, log_every, columns, t0, t1, limits, log, metrics, stop, work, pcache):
     """Simulate scenario i under the controller whose parameters are ``cp`` (its law is
@@ -140,7 +151,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             break
         measure(x, k, seed, sensors, i, meas)
         z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
-        th_ref = -math.asin(min(max(v_ref / U, -0.9), 0.9))
+        th_ref = pitch_reference(v_ref, U)
         if k % ratio == 0:
             u_cmd = law_step(cp, meas, z_ref, th_ref, dt_c, state, info, scratch)
             if not math.isfinite(u_cmd):
