@@ -1,4 +1,4 @@
-"""The kernel's carried sines, cosines and waves (afsmc.models.series, the plant cache) against
+"""The kernel's carried wave phases and decays (afsmc.models.series, the plant cache) against
 direct evaluation: the same values to rounding, on inputs where a wrong rotation, a missing
 half-hull term or a stale carried value would show."""
 import math
@@ -8,8 +8,7 @@ import pytest
 
 from afsmc.models.environment import (WC_POINT, WP_COUNT, pierson_moskowitz_components,
                                       wave_cache, wave_loads, wave_loads_cached)
-from afsmc.models.series import (MAX_INCREMENT, RESYNC, SLOT_COUNT, SLOT_SIZE,
-                                 carried_cos_sin, cos_sin_small, exp_small)
+from afsmc.models.series import MAX_INCREMENT, RESYNC, cos_sin_small, exp_small
 from afsmc.params import load_vehicle_params
 from afsmc.sim.plant import (NO_PLANT_CACHE, PlantKind, plant_batch, plant_cache,
                              reset_plant_cache, rk4_advance, rk4_step)
@@ -25,28 +24,6 @@ def test_series_are_exact_to_double_precision_up_to_the_largest_increment():
     assert np.abs(got[:, 0] - np.cos(a)).max() <= 2.3e-16
     assert np.abs(got[:, 1] - np.sin(a)).max() <= 1e-17 + 2.3e-16 * np.abs(a).max()
     assert np.abs(got[:, 2] / np.exp(a) - 1).max() <= 3.4e-16
-
-
-def test_carried_cos_sin_follows_time_and_jumps():
-    """sin(omega t) at the RK4 stage times of 60 s (rotations, resyncs), then jumps beyond
-    MAX_INCREMENT (direct): always within 1e-14 of math.sin, and the counter stays below
-    RESYNC."""
-    slots = np.zeros(2 * SLOT_SIZE)
-    worst = 0.0
-    counts = set()
-    for k in range(6000):
-        for c in STAGES:
-            angle = 1.3 * ((k + c) * DT)
-            cs, sn = carried_cos_sin(angle, slots, SLOT_SIZE)
-            worst = max(worst, abs(cs - math.cos(angle)), abs(sn - math.sin(angle)))
-            counts.add(slots[SLOT_SIZE + SLOT_COUNT])
-    assert worst < 1e-14
-    assert max(counts) == RESYNC and min(counts) == 1.0              # RESYNC - 1 rotations
-    assert np.all(slots[:SLOT_SIZE] == 0.0)                       # the other slot untouched
-    for angle in (3.0, -2.0, 100.0, 100.0 + 0.9 * MAX_INCREMENT):
-        cs, sn = carried_cos_sin(angle, slots, SLOT_SIZE)
-        assert abs(cs - math.cos(angle)) < 1e-15 and abs(sn - math.sin(angle)) < 1e-15
-    assert slots[SLOT_SIZE + SLOT_COUNT] == 2.0                   # three jumps, one rotation
 
 
 def _trajectory(seconds: float):
@@ -97,12 +74,18 @@ def test_wave_cache_evaluates_directly_after_a_jump_and_when_empty():
     cache[WC_POINT, WP_COUNT] = 0.0                               # emptied: direct again
     wave_loads_cached(50.005, 75.0075, 5.0, waves, 0, 20.0, 1.6, cache)
     assert cache[WC_POINT, WP_COUNT] == 1.0
+    counts = []
+    for j in range(1, 3 * RESYNC + 1):                            # small steps: rotations
+        wave_loads_cached(50.005 + 0.005 * j, 75.0075 + 0.0075 * j, 5.0, waves, 0, 20.0, 1.6,
+                          cache)
+        counts.append(cache[WC_POINT, WP_COUNT])
+    assert max(counts) == RESYNC and counts.count(1.0) == 3       # direct every RESYNC-th
 
 
 @pytest.mark.parametrize("kind", [PlantKind.NONLINEAR, PlantKind.LINEAR])
 def test_rk4_with_the_plant_cache_equals_rk4_without(kind):
     """60 s of the plant in waves with sinusoidal loads and a varying fin: the cached step
-    (pitch, loads' sines, waves carried) against the direct one, state by state; then a
+    (waves carried) against the direct one, state by state; then a
     second run after reset_plant_cache gives the same numbers (a re-run case)."""
     p = load_vehicle_params("prestero2001")
     dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,

@@ -57,17 +57,11 @@ def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
     this function for itself, the disk cache then serves that version to every caller, and
     an array it returned would be released twice by a caller that counts references (heap
     corruption, found when the trim solver called the cached function)."""
-    nonlinear_rhs_at(x, math.cos(x[2]), math.sin(x[2]), ds, c, o, z_ext, m_ext, v_c, dx)
-
-
-@njit(forceinline=True)
-def nonlinear_rhs_at(x, ct, st, ds, c, o, z_ext, m_ext, v_c, dx):
-    """:func:`nonlinear_rhs` given ct = cos(theta), st = sin(theta) of the pitch x[2] (the
-    kernel carries them: :func:`afsmc.models.series.carried_cos_sin`)."""
-    w, q = x[0], x[1]
+    w, q, th = x[0], x[1], x[2]
     U = c[o + C_U]
     m = c[o + C_M]
     zg, xg = c[o + C_ZG], c[o + C_XG]
+    st, ct = math.sin(th), math.cos(th)
     fw = (m * U * q + m * zg * q * q + c[o + C_ZUW] * U * w + c[o + C_ZUQ] * U * q
           + c[o + C_ZWW] * w * abs(w) + c[o + C_ZQQ] * q * abs(q) + c[o + C_ZDS] * U * U * ds
           + (c[o + C_W] - c[o + C_B]) * ct + z_ext)

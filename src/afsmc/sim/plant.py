@@ -21,11 +21,10 @@ import numpy as np
 from ..jit import njit
 
 from ..models import LinearModel, Uncertainty, linear_model
-from ..models.environment import (WAVE_CACHE_ROWS, WC_POINT, WP_COUNT, WP_OMEGA_MAX,
-                                  Disturbance, wave_loads, wave_loads_cached)
-from ..models.series import SLOT_COUNT, SLOT_SIZE, carried_cos_sin
+from ..models.environment import (WC_POINT, WP_COUNT, Disturbance, wave_cache, wave_loads,
+                                  wave_loads_cached)
 from ..models.nonlinear import (C_IYY, C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD, N_COEF,
-                                coefficient_vector, nonlinear_rhs_at)
+                                coefficient_vector, nonlinear_rhs)
 from ..params import VehicleParams
 
 PLANT_LINEAR, PLANT_NONLINEAR = 0, 1
@@ -115,54 +114,39 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
                        [Disturbance()] * n)
 
 
-# A plant cache: the wave cache (rows of afsmc.models.environment) and a row of carried
-# cos/sin slots (afsmc.models.series) for the pitch and the sinusoids of time.
-PC_TRIG = WAVE_CACHE_ROWS
-(TRIG_PITCH, TRIG_DA, TRIG_N, TRIG_Z, TRIG_M) = range(5)
-N_TRIG = 5
-#: "No plant cache": every sine, cosine and wave is evaluated directly (numba compiles the
-#: functions given it without the cached path).
+#: "No plant cache": the waves are summed directly (numba compiles the functions given it
+#: without the cached path).
 NO_PLANT_CACHE = None
 
 
 def plant_cache(batch: PlantBatch) -> np.ndarray:
     """An empty plant cache for one thread running scenarios of ``batch`` (one run after
     another, each starting with :func:`reset_plant_cache`): the wave components' phases and
-    decays and the slots of the pitch and time sinusoids, carried between evaluations
-    (:mod:`afsmc.models.series`). It changes how the right-hand side is computed (fewer calls
-    to the math library), not what it is: to about 1e-13 (tested)."""
-    width = max(batch.waves.shape[2], WP_OMEGA_MAX + 1, N_TRIG * SLOT_SIZE)
-    return np.zeros((PC_TRIG + 1, width))
+    decays, carried from one evaluation to the next
+    (:func:`afsmc.models.environment.wave_loads_cached`). It changes how the wave sum is
+    computed (a fraction of the calls to the math library), not what it is: to about 1e-13
+    (tested)."""
+    return wave_cache(batch.waves.shape[2])
 
 
 @njit(forceinline=True)
 def reset_plant_cache(cache):
-    """Empty ``cache`` (its next evaluations are direct), at the start of a run."""
+    """Empty ``cache`` (its next evaluation is direct), at the start of a run."""
     cache[WC_POINT, WP_COUNT] = 0.0
-    for j in range(N_TRIG):
-        cache[PC_TRIG, j * SLOT_SIZE + SLOT_COUNT] = 0.0
-
-
-@njit(forceinline=True)
-def _cos_sin(angle, cache, slot):
-    """cos and sin of ``angle``, carried in slot ``slot`` of ``cache`` (or direct)."""
-    if cache is None:
-        return math.cos(angle), math.sin(angle)
-    return carried_cos_sin(angle, cache[PC_TRIG], slot * SLOT_SIZE)
 
 
 @njit(forceinline=True)
 def external_loads(t, x, row, waves, i, cache):
     """Heave force and pitch moment from the loads and the waves, and the vertical current.
-    The sines and waves by way of ``cache`` (:func:`plant_cache`), or directly
+    The waves by way of ``cache`` (:func:`plant_cache`), or directly
     (:data:`NO_PLANT_CACHE`)."""
     L = R_LOADS
     z_ext = row[L]
     if row[L + 1] != 0.0:
-        z_ext += row[L + 1] * _cos_sin(row[L + 2] * t, cache, TRIG_Z)[1]
+        z_ext += row[L + 1] * math.sin(row[L + 2] * t)
     m_ext = row[L + 3]
     if row[L + 4] != 0.0:
-        m_ext += row[L + 4] * _cos_sin(row[L + 5] * t, cache, TRIG_M)[1]
+        m_ext += row[L + 4] * math.sin(row[L + 5] * t)
     if waves.shape[2] > 0:
         if cache is None:
             zw, mw = wave_loads(t, x[4], x[3], waves, i, row[R_HALF_MASS], row[R_HULL])
@@ -185,11 +169,11 @@ def linear_rhs(t, x, u, row, waves, i, dx, cache):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i]):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
     (eq. (3)), the current in z', and x_n' = U. Writes dx (5,). ``cache``: see
-    :func:`external_loads`; the sines of time too."""
+    :func:`external_loads`."""
     d = row[R_N_CONST]
     if row[R_N_AMP] != 0.0:
-        d += row[R_N_AMP] * _cos_sin(row[R_OMEGA_N] * t, cache, TRIG_N)[1]
-    sa = _cos_sin(row[R_OMEGA_A] * t, cache, TRIG_DA)[1] if row[R_DA_SIN_ON] != 0.0 else 0.0
+        d += row[R_N_AMP] * math.sin(row[R_OMEGA_N] * t)
+    sa = math.sin(row[R_OMEGA_A] * t) if row[R_DA_SIN_ON] != 0.0 else 0.0
     for r in range(4):
         acc = row[R_B + r] * u + row[R_N + r] * d
         for c in range(4):
@@ -211,14 +195,12 @@ def linear_rhs(t, x, u, row, waves, i, dx, cache):
 def plant_rhs(t, x, u, kind, row, waves, i, dx, cache):
     """x' of one scenario (linear or nonlinear plant), written into dx: a function of (t, x, u)
     and the scenario's parameters (row = rows[i], waves[:, i]); ``cache`` (:func:`plant_cache`,
-    or :data:`NO_PLANT_CACHE`) changes how its sines, cosines and waves are computed, not what
-    they are."""
+    or :data:`NO_PLANT_CACHE`) changes how its wave sum is computed, not what it is."""
     if kind == PLANT_LINEAR:
         linear_rhs(t, x, u, row, waves, i, dx, cache)
     else:
         z_ext, m_ext, v_c = external_loads(t, x, row, waves, i, cache)
-        ct, st = _cos_sin(x[2], cache, TRIG_PITCH)
-        nonlinear_rhs_at(x, ct, st, u, row, R_COEF, z_ext, m_ext, v_c, dx)
+        nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
 #: The classical RK4 tableau: stage times t + c dt and the weights that form the next stage's
@@ -229,7 +211,7 @@ RK4_A = (0.5, 0.5, 1.0)
 
 @njit(forceinline=True)
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
-    """:func:`rk4_advance` with every sine and wave evaluated directly (no cache)."""
+    """:func:`rk4_advance` with the waves summed directly (no cache)."""
     rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, NO_PLANT_CACHE)
 
 
