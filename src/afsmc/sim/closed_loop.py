@@ -93,7 +93,6 @@ def workspace(controller) -> np.ndarray:
     return np.zeros((N_ROWS, width))
 
 
-
 @njit(forceinline=True)
 def pitch_reference(v_ref, U):
     """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
@@ -210,8 +209,8 @@ def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
               n_logged, stop, work, pcache):
     """Scenarios lo..hi-1; outputs are written into the arrays given; ``work`` is this call's
     workspace, ``pcache`` its plant cache. Releases the GIL, so that threads can run disjoint
-    slices of one batch on several cores. Compiled once per (controller parameter type, log dtype): float64 logs,
-    or float32 ones when asked for."""
+    slices of one batch on several cores. Compiled once per (controller parameter type, log
+    dtype): float64 logs, or float32 ones when asked for."""
     for i in range(lo, hi):
         st, td, nl = run_one(i, plant, cp, state0, fin, sensors, seeds[i], mission,
                              z_offset[i], x0[i], n_steps, dt, ratio, log_every, columns, t0,
