@@ -12,7 +12,7 @@ from ..scenario import Scenario
 from ..scenario.controller_specs import SLIDING_TYPES
 from .evidence import checks_document, model_record, scenario_checks, sliding_record
 from .paper_setup import CASES, PUBLISHED, paper_scenario
-from .plots import plot_control_surface, plot_membership, plot_responses
+from .plots import FigurePool, plot_control_surface, plot_membership, plot_responses
 from .provenance import run_manifest
 
 ERRORS = ("E_z", "E_u", "E_s")
@@ -98,36 +98,38 @@ def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
     design.json, checks.json (:mod:`afsmc.analysis.evidence`), manifest.json
     (:mod:`afsmc.analysis.provenance`) and the figures."""
     out.mkdir(parents=True, exist_ok=True)
-    scenarios = {(c, m): paper_scenario(c, m) for _, c, m in CASES}
-    results = {key: s.run() for key, s in scenarios.items()}
-    rows = table3_rows(results)
-    paths = list(write_table3(rows, out))
-    paths.append(write_json(out / "design.json", design_record(paper_scenario())))
-    labels = {(c, m): f"Case {case}: {c.upper()}, {m} model" for case, c, m in CASES}
-    paths.append(write_json(out / "checks.json", checks_document([
-        scenario_checks(s, [(labels[key], s.controller(), results[key])])
-        for key, s in scenarios.items()])))
-    paths.append(write_json(out / "manifest.json", run_manifest(
-        "paper", [(labels[key], s) for key, s in scenarios.items()])))
-    paths.append(plot_responses([("SMC, nominal model", results[("smc", "nominal")]),
-                                 ("SMC, uncertain model", results[("smc", "uncertain")])],
-                                out / "fig5.png", "Figure 5: SMC (eq. 30), nominal and uncertain"))
-    paths.append(plot_responses([("AFSMC, uncertain model", results[("afsmc", "uncertain")])],
-                                out / "fig6.png", "Figure 6: AFSMC (eq. 31), uncertain model"))
     main, aux = main_unit(), aux_unit()
-    paths.append(plot_membership(main, out / "fig3.png",
-                                 "Figure 3: main fuzzy unit (Table 1)",
-                                 ["k1 s and k2 s_dot", "u_cr_dot / k3"]))
-    paths.append(plot_membership(aux, out / "fig4.png",
-                                 "Figure 4: auxiliary fuzzy unit (Table 2, completed)",
-                                 ["a1 s", "a2 s_dot", "a3 (fraction of k3)"]))
-    with_, without = (Scenario.load(n) for n in ("nonlinear_step_remedies",
-                                                 "nonlinear_step_paper_gains"))
-    paths.append(plot_responses([("paper gains, raw step", without.run()),
-                                 ("anti-windup + reference generator + re-designed gains",
-                                  with_.run())], out / "real_fins.png",
-                                "Beyond the paper: nonlinear REMUS, +-15 deg stern planes"))
-    paths.append(plot_control_surface(main, out / "main_unit_surface.png",
-                                      "Main fuzzy unit: control surface",
-                                      ["k1 s", "k2 s_dot", "u_cr_dot / k3"]))
+    with FigurePool() as figures:           # the fuzzy units' figures draw while the cases fly
+        figures.draw(plot_membership, main, out / "fig3.png",
+                     "Figure 3: main fuzzy unit (Table 1)", ["k1 s and k2 s_dot", "u_cr_dot / k3"])
+        figures.draw(plot_membership, aux, out / "fig4.png",
+                     "Figure 4: auxiliary fuzzy unit (Table 2, completed)",
+                     ["a1 s", "a2 s_dot", "a3 (fraction of k3)"])
+        figures.draw(plot_control_surface, main, out / "main_unit_surface.png",
+                     "Main fuzzy unit: control surface", ["k1 s", "k2 s_dot", "u_cr_dot / k3"])
+        scenarios = {(c, m): paper_scenario(c, m) for _, c, m in CASES}
+        results = {key: s.run() for key, s in scenarios.items()}
+        figures.draw(plot_responses, [("SMC, nominal model", results[("smc", "nominal")]),
+                                      ("SMC, uncertain model", results[("smc", "uncertain")])],
+                     out / "fig5.png", "Figure 5: SMC (eq. 30), nominal and uncertain")
+        figures.draw(plot_responses, [("AFSMC, uncertain model", results[("afsmc", "uncertain")])],
+                     out / "fig6.png", "Figure 6: AFSMC (eq. 31), uncertain model")
+        with_, without = (Scenario.load(n) for n in ("nonlinear_step_remedies",
+                                                     "nonlinear_step_paper_gains"))
+        figures.draw(plot_responses, [("paper gains, raw step", without.run()),
+                                      ("anti-windup + reference generator + re-designed gains",
+                                       with_.run())],
+                     out / "real_fins.png",
+                     "Beyond the paper: nonlinear REMUS, +-15 deg stern planes")
+        rows = table3_rows(results)
+        paths = list(write_table3(rows, out))
+        paths.append(write_json(out / "design.json", design_record(paper_scenario())))
+        labels = {(c, m): f"Case {case}: {c.upper()}, {m} model" for case, c, m in CASES}
+        paths.append(write_json(out / "checks.json", checks_document([
+            scenario_checks(s, [(labels[key], s.controller(), results[key])])
+            for key, s in scenarios.items()])))
+        paths.append(write_json(out / "manifest.json", run_manifest(
+            "paper", [(labels[key], s) for key, s in scenarios.items()])))
+        fig3, fig4, surface, fig5, fig6, fins = figures.paths()
+    paths += [fig5, fig6, fig3, fig4, fins, surface]
     return rows, paths

@@ -1,8 +1,11 @@
 """Figures: time responses (Figures 5, 6), membership functions (3, 4), control surface."""
 from __future__ import annotations
 
+import multiprocessing
+import os
+import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import matplotlib
 
@@ -31,6 +34,49 @@ def _save(fig, path: Path, margins: dict | None = None) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+class FigurePool:
+    """Figures drawn in worker processes while the caller goes on: ``draw(plot_x, *args)``
+    queues one (a module-level plotting function of this module and picklable arguments),
+    :meth:`paths` waits for all and returns their paths in the order queued (an error in
+    one is raised there). A context manager: leaving it stops the workers.
+
+    On Linux the workers are forked when the pool is entered, before the caller starts any
+    thread, and inherit the imported matplotlib; elsewhere, or with ``processes`` 0, each
+    figure is drawn in this process when :meth:`paths` is called."""
+
+    def __init__(self, processes: int | None = None):
+        if processes is None:
+            processes = os.cpu_count() or 1
+        self._processes = processes if sys.platform.startswith("linux") else 0
+        self._pool = None
+        self._queued: list = []
+
+    def __enter__(self) -> "FigurePool":
+        if self._processes > 0:
+            self._pool = multiprocessing.get_context("fork").Pool(self._processes)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def draw(self, plot: Callable[..., Path], *args) -> None:
+        """Queue ``plot(*args)``, which writes one figure and returns its path."""
+        if self._pool is None:
+            self._queued.append((plot, args))
+        else:
+            self._queued.append(self._pool.apply_async(plot, args))
+
+    def paths(self) -> list[Path]:
+        """The paths of every figure queued, once all are written."""
+        out = [job[0](*job[1]) if isinstance(job, tuple) else job.get()
+               for job in self._queued]
+        self._queued = []
+        return out
 
 
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
