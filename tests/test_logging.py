@@ -87,3 +87,56 @@ def test_simulate_writes_a_parquet_time_series_equal_to_the_run(tmp_path, scenar
     for name in table.column_names:
         column = table.column(name).to_numpy()
         assert column.dtype == np.float32 and np.array_equal(column, ser[name]), name
+
+
+def _short_file(tmp_path, scenario, extra: str):
+    from afsmc.scenario.shipped import scenario_path
+    text = scenario_path(scenario.source).read_text()
+    text = text.replace("duration = 50.0", "duration = 5.0\n" + extra)
+    text = text.replace("window = [15.0, 50.0]", "window = [1.0, 5.0]")
+    assert extra in text and "window = [1.0, 5.0]" in text
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    return path
+
+
+def test_log_columns_in_a_scenario_file_keep_those_and_what_the_figures_read(tmp_path,
+                                                                              scenario):
+    """``log_columns = ["z_meas"]`` on the paper's AFSMC case: the run keeps z_meas, the
+    columns the figures, metrics and checks read (s among them) and nothing else; `afsmc
+    simulate` writes them, equal to a full run's, and still draws its figure; "internals"
+    adds the controller's own columns."""
+    import csv
+
+    from afsmc.cli import main
+    from afsmc.scenario import Scenario
+    path = _short_file(tmp_path, scenario, 'log_columns = ["z_meas"]')
+    sc = Scenario.load(str(path))
+    few, every = sc.run(warn=False), simulate(
+        sc.plant(), sc.controller(), sc.initial_state(), 0.0, sc.uncertainty(),
+        **sc.run_options())
+    kept = ["t", "z", "z_ref", "theta", "u_cmd", "u_fin", "s", "z_meas"]
+    assert list(few.series(0)) == kept and few.log.shape[2] == len(kept)
+    for name in kept:
+        assert np.array_equal(few.series(0)[name], every.series(0)[name]), name
+    assert main(["simulate", str(path), "--out", str(tmp_path / "run")]) == 0
+    with (tmp_path / "run" / "timeseries.csv").open() as fh:
+        header = next(csv.reader(fh))
+    assert header == ["t", "z", "z_ref", "theta", "u_cmd", "u_fin", "z_meas", "s"]
+    assert (tmp_path / "run" / "response.png").stat().st_size > 10_000
+    sc = Scenario.load(str(_short_file(tmp_path, scenario, 'log_columns = ["internals"]')))
+    assert sc.log_columns(sc.controller()) == ["t", "z", "z_ref", "theta", "u_cmd", "u_fin",
+                                               "s", "u_eq", "u_cr", "s_dot"]
+
+
+@pytest.mark.parametrize("line, found", [
+    ('log_columns = ["z", "depth"]', "depth"),
+    ('log_columns = "z"', "'z'"),
+    ('log_columns = ["s"]', "'s'"),          # an internal goes by "internals"
+])
+def test_bad_log_columns_in_a_file_are_refused_by_name(tmp_path, scenario, line, found):
+    from afsmc.scenario import Scenario
+    with pytest.raises(InputError) as err:
+        Scenario.load(str(_short_file(tmp_path, scenario, line)))
+    assert "log_columns" in err.value.key and found in str(err.value)
+    assert "short.toml" in err.value.source

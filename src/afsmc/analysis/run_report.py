@@ -56,7 +56,7 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
                          f"{timeseries!r}")
     out.mkdir(parents=True, exist_ok=True)
     ser = result.series(0)
-    columns = TIMESERIES_COLUMNS + tuple(result.info_names)
+    columns = tuple(c for c in TIMESERIES_COLUMNS + tuple(result.info_names) if c in ser)
     ts = (write_timeseries_csv(out / "timeseries.csv", ser, columns) if timeseries == "csv"
           else write_timeseries_parquet(out / "timeseries.parquet", ser, columns))
     metrics = result.scenario_metrics(0)

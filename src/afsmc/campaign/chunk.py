@@ -48,7 +48,7 @@ ONLINE_NAMES = {"peak_fin": "max_abs_u", "fin_total_variation": "total_variation
 _PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
 #: Scenario keys the controller design never reads.
 _NOT_DESIGN = _PER_SCENARIO | {"mission", "tracking", "window", "duration",
-                               "log_every", "log_dtype", "dt", "max_pitch_deg"}
+                               "log_every", "log_dtype", "log_columns", "dt", "max_pitch_deg"}
 
 
 class Interrupted(Exception):

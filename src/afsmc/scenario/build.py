@@ -18,6 +18,8 @@ from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, 
                       linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
 from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
+from ..control.contract import INFO_SIZE
+from ..sim.closed_loop import LOG_COLUMNS
 from ..sim.simulate import LOG_DTYPES, check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                ControllerSpec, _SlidingBase)
@@ -29,6 +31,11 @@ from .schema import ScenarioSpec
 class FeasibilityWarning(UserWarning):
     """The scenario asks for more fin or pitch than the vehicle's trim allows (the run still
     flies: :meth:`Scenario.feasibility_warnings`)."""
+
+
+#: The columns every logged run keeps when a scenario names ``log_columns``: the ones afsmc's
+#: figures, metrics and checks read (with the sliding variable s of a controller that has one).
+ALWAYS_LOGGED = ("t", "z", "z_ref", "theta", "u_cmd", "u_fin")
 
 
 @dataclass(frozen=True)
@@ -289,6 +296,27 @@ class Scenario:
         """Integration steps of a run (duration / dt, a whole number by the schema)."""
         return int(round(self.spec.duration / self.spec.dt))
 
+    def log_columns(self, controller: Controller) -> list[str] | None:
+        """The columns a logged run of this scenario under ``controller`` keeps: every one
+        (None) unless the file names ``log_columns``; then those ("internals": the
+        controller's ``info_names``) and the ones afsmc's figures and checks read,
+        :data:`ALWAYS_LOGGED` and the sliding variable s of a controller that has one."""
+        chosen = self.spec.log_columns
+        if chosen is None:
+            return None
+        names = list(ALWAYS_LOGGED) + (["s"] if "s" in controller.info_names else [])
+        for name in chosen:
+            names += list(controller.info_names) if name == "internals" else [name]
+        return list(dict.fromkeys(names))
+
+    def _log_width(self) -> int:
+        """At most how many columns a logged run keeps (:meth:`log_columns`)."""
+        chosen = self.spec.log_columns
+        if chosen is None:
+            return len(LOG_COLUMNS)
+        width = len((set(ALWAYS_LOGGED) | set(chosen) | {"s"}) - {"internals"})
+        return min(len(LOG_COLUMNS), width + (INFO_SIZE if "internals" in chosen else 0))
+
     def check_log(self, runs: int = 1) -> None:
         """Refuse (InputError naming this file) logs of ``runs`` runs of this scenario that
         would not fit in memory."""
@@ -297,8 +325,10 @@ class Scenario:
                          "duration / log_every", "shorten the duration" +
                          (", compare fewer controllers" if runs > 1 else "") +
                          " or set log_every = k in the file (keep every k-th sample)" +
-                         (', or log_dtype = "float32"' if itemsize == 8 else ""),
-                         itemsize=itemsize)
+                         (', or log_dtype = "float32"' if itemsize == 8 else "") +
+                         (", or log_columns = [...] (keep fewer columns)"
+                          if self.spec.log_columns is None else ""),
+                         columns=self._log_width(), itemsize=itemsize)
 
     def run(self, log: bool = True, controller: Controller | None = None,
             warn: bool = True) -> SimResult:
@@ -316,6 +346,7 @@ class Scenario:
                         self.uncertainty(), disturbance=self.disturbance(),
                         sensors=self.sensors(), seeds=[self.spec.seed], log=log,
                         log_dtype=self.spec.log_dtype if log else "float64",
+                        log_columns=self.log_columns(controller) if log else None,
                         **self.run_options())
 
     def initial_state(self) -> np.ndarray:

@@ -17,6 +17,7 @@ from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..params.vehicle import COEFFICIENTS
+from ..sim.closed_loop import L_INFO, LOG_COLUMNS
 from ..sim.missions import MAX_MISSION_POINTS
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
@@ -200,6 +201,11 @@ MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMi
                               SeabedMission], Field(discriminator="type")]
 
 
+#: What ``log_columns`` may name: the plant's and the reference's columns, and "internals" (the
+#: controller's logged internals, by their names).
+LOGGABLE = LOG_COLUMNS[:L_INFO] + ("internals",)
+
+
 class ScenarioSpec(_Strict):
     schema_version: Annotated[int, Field(strict=True, ge=1, le=1)]
     name: Name
@@ -212,6 +218,9 @@ class ScenarioSpec(_Strict):
     #: The number type of a logged run's samples (afsmc.sim.simulate.LOG_DTYPES): "float32"
     #: halves the memory of a long run; campaigns (metrics only) ignore it.
     log_dtype: Literal["float64", "float32"] = "float64"
+    #: The columns a logged run keeps (afsmc.scenario.build.Scenario.log_columns): these and
+    #: the ones afsmc's figures and checks read; None: every column.
+    log_columns: list[Literal[LOGGABLE]] | None = None  # type: ignore[valid-type]
     max_pitch_deg: _range(0.0, 180.0, lo_open=True, inf=True) = math.inf
     tracking: TrackingSpec = TrackingSpec()
     plant: PlantSpec = PlantSpec()
