@@ -1,6 +1,7 @@
 """The kernel's carried wave phases and decays (afsmc.models.series, the plant cache) against
 direct evaluation: the same values to rounding, on inputs where a wrong rotation, a missing
 half-hull term or a stale carried value would show."""
+import dataclasses
 import math
 
 import numpy as np
@@ -10,9 +11,10 @@ from afsmc.models.environment import (WC_POINT, WP_COUNT, pierson_moskowitz_comp
                                       wave_cache, wave_loads, wave_loads_cached)
 from afsmc.models.series import MAX_INCREMENT, RESYNC, cos_sin_small, exp_small
 from afsmc.params import load_vehicle_params
-from afsmc.sim.plant import (NO_PLANT_CACHE, PlantKind, plant_batch, plant_cache,
-                             reset_plant_cache, rk4_advance, rk4_step)
-from afsmc.models import Disturbance, WaveField, no_uncertainty
+from afsmc.sim.plant import (NO_PLANT_CACHE, PC_SINES, PS_COUNT, PlantKind, carried_sines,
+                             plant_batch, plant_cache, reset_plant_cache, rk4_advance, rk4_step,
+                             time_sines)
+from afsmc.models import Disturbance, WaveField, no_uncertainty, paper_uncertainty
 
 DT = 0.01
 STAGES = (0.0, 0.5, 0.5, 1.0)
@@ -84,14 +86,17 @@ def test_wave_cache_evaluates_directly_after_a_jump_and_when_empty():
 
 @pytest.mark.parametrize("kind", [PlantKind.NONLINEAR, PlantKind.LINEAR])
 def test_rk4_with_the_plant_cache_equals_rk4_without(kind):
-    """60 s of the plant in waves with sinusoidal loads and a varying fin: the cached step
-    (waves carried) against the direct one, state by state; then a
+    """60 s of the plant in waves with sinusoidal loads (and, linear, the paper's Delta A(t)
+    and a sinusoidal n(t)) and a varying fin: the cached step (waves and sines carried)
+    against the direct one, state by state; then a
     second run after reset_plant_cache gives the same numbers (a re-run case)."""
     p = load_vehicle_params("prestero2001")
     dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
                        pitch_moment_amp=1.5, pitch_moment_omega=1.1,
                        waves=WaveField(Hs=1.5, Tp=6.0, components=20))
-    pb = plant_batch(kind, [p], 1.5, [no_uncertainty()], [dist], seeds=[4])
+    unc = dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.8) \
+        if kind == PlantKind.LINEAR else no_uncertainty()
+    pb = plant_batch(kind, [p], 1.5, [unc], [dist], seeds=[4])
     cache = plant_cache(pb)
 
     def run(cache):
@@ -114,3 +119,30 @@ def test_rk4_with_the_plant_cache_equals_rk4_without(kind):
     assert np.abs(cached - direct).max() > 0.0                   # the cache was used
     reset_plant_cache(cache)
     assert np.array_equal(run(cache), cached)
+
+
+def test_carried_sines_follow_the_stage_times_and_restart_when_time_jumps():
+    """Every sinusoid of time on (Delta A, n(t), the two loads), 100 s at dt = 1 ms: the
+    carried sines at t, t + dt/2, t + dt within 1e-13 of direct evaluation; a direct
+    evaluation every RESYNC-th step; a jump in t or a new dt starts over directly."""
+    p = load_vehicle_params("prestero2001")
+    unc = dataclasses.replace(paper_uncertainty(), omega_a=1.3, n_amp=0.5, omega_n=0.8)
+    dist = Disturbance(heave_force_amp=3.0, heave_force_omega=0.7, pitch_moment_amp=1.5,
+                       pitch_moment_omega=2.1)
+    row = plant_batch(PlantKind.LINEAR, [p], 1.5, [unc], [dist]).rows[0]
+    cache = plant_cache(plant_batch(PlantKind.LINEAR, [p], 1.5, [unc], [dist]))
+    dt, worst, counts = 1e-3, 0.0, []
+    for k in range(100_000):
+        t = k * dt
+        got = carried_sines(t, dt, row, cache)
+        want = (time_sines(t, row), time_sines(t + 0.5 * dt, row), time_sines(t + dt, row))
+        worst = max(worst, float(np.abs(np.array(got) - np.array(want)).max()))
+        counts.append(cache[PC_SINES, PS_COUNT])
+    assert 0.0 < worst < 1e-13 and all(v != 0.0 for v in want[0])
+    assert max(counts) == RESYNC and counts.count(1.0) == -(-100_000 // RESYNC)
+    for t, step in ((200.0, dt), (200.0 + dt, 2 * dt)):           # a jump, then a new dt
+        carried_sines(t, step, row, cache)
+        assert cache[PC_SINES, PS_COUNT] == 1.0
+        got = carried_sines(t + step, step, row, cache)[0]            # carried on
+        assert cache[PC_SINES, PS_COUNT] == 2.0
+        assert np.abs(np.array(got) - np.array(time_sines(t + step, row))).max() < 1e-13

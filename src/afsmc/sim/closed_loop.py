@@ -96,11 +96,7 @@ def workspace(controller) -> np.ndarray:
 @njit(forceinline=True)
 def pitch_reference(v_ref, U):
     """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
-    |v_ref / U| clipped to 0.9. At v_ref = 0 (a held depth: most steps of most missions) the
-    same value, signed zero included, without the call to asin, which sits on the path from
-    the measurement to the fin."""
-    if v_ref == 0.0:
-        return -(v_ref / U)
+    |v_ref / U| clipped to 0.9."""
     return -math.asin(min(max(v_ref / U, -0.9), 0.9))
 
 

@@ -21,8 +21,9 @@ import numpy as np
 from ..jit import njit
 
 from ..models import LinearModel, Uncertainty, linear_model
-from ..models.environment import (WC_POINT, WP_COUNT, Disturbance, wave_cache, wave_loads,
-                                  wave_loads_cached)
+from ..models.environment import (WAVE_CACHE_ROWS, WC_POINT, WP_COUNT, Disturbance, wave_cache,
+                                  wave_loads, wave_loads_cached)
+from ..models.series import RESYNC
 from ..models.nonlinear import (C_IYY, C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD, N_COEF,
                                 coefficient_vector, nonlinear_rhs)
 from ..params import VehicleParams
@@ -119,34 +120,120 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
 NO_PLANT_CACHE = None
 
 
+# The sinusoids of time of a scenario row, in the order of time_sines: Delta A(t), n(t), the
+# heave force and the pitch moment.
+(SINE_DA, SINE_N, SINE_Z, SINE_M) = range(4)
+N_SINES = 4
+# The plant cache's last row (after the wave cache's): per sinusoid, cos and sin of its phase
+# at the next step's time and cos, sin of the phase it turns through in half a step; then that
+# time, the step and the steps since the last direct evaluation.
+PC_SINES = WAVE_CACHE_ROWS
+(PS_COS, PS_SIN, PS_ROT_COS, PS_ROT_SIN) = range(4)
+PS_T, PS_DT, PS_COUNT = 4 * N_SINES, 4 * N_SINES + 1, 4 * N_SINES + 2
+
+
 def plant_cache(batch: PlantBatch) -> np.ndarray:
     """An empty plant cache for one thread running scenarios of ``batch`` (one run after
     another, each starting with :func:`reset_plant_cache`): the wave components' phases and
     decays, carried from one evaluation to the next
-    (:func:`afsmc.models.environment.wave_loads_cached`). It changes how the wave sum is
-    computed (a fraction of the calls to the math library), not what it is: to about 1e-13
+    (:func:`afsmc.models.environment.wave_loads_cached`), and the phases of the sinusoids of
+    time, carried from one step to the next (:func:`carried_sines`). It changes how they are
+    computed (a fraction of the calls to the math library), not what they are: to about 1e-13
     (tested)."""
-    return wave_cache(batch.waves.shape[2])
+    waves = wave_cache(batch.waves.shape[2])
+    out = np.zeros((PC_SINES + 1, max(waves.shape[1], PS_COUNT + 1)))
+    out[:PC_SINES, :waves.shape[1]] = waves
+    return out
 
 
 @njit(forceinline=True)
 def reset_plant_cache(cache):
-    """Empty ``cache`` (its next evaluation is direct), at the start of a run."""
+    """Empty ``cache`` (its next evaluations are direct), at the start of a run."""
     cache[WC_POINT, WP_COUNT] = 0.0
+    cache[PC_SINES, PS_COUNT] = 0.0
 
 
 @njit(forceinline=True)
-def external_loads(t, x, row, waves, i, cache):
+def _sine_omegas(row):
+    """(omega, on) of each sinusoid of time of the row, in the order of :func:`time_sines`."""
+    L = R_LOADS
+    return ((row[R_OMEGA_A], row[R_DA_SIN_ON] != 0.0), (row[R_OMEGA_N], row[R_N_AMP] != 0.0),
+            (row[L + 2], row[L + 1] != 0.0), (row[L + 5], row[L + 4] != 0.0))
+
+
+@njit(forceinline=True)
+def time_sines(t, row):
+    """sin(omega t) of each sinusoid of time of the scenario row, 0 where it is off:
+    Delta A(t) = dA_const + dA_sin sin(omega_a t) and n(t) = n_const + n_amp sin(omega_n t)
+    (eq. (5)), the heave force and pitch moment Z_amp sin(omega_Z t), M_amp sin(omega_M t)."""
+    (wa, a_on), (wn, n_on), (wz, z_on), (wm, m_on) = _sine_omegas(row)
+    return (math.sin(wa * t) if a_on else 0.0, math.sin(wn * t) if n_on else 0.0,
+            math.sin(wz * t) if z_on else 0.0, math.sin(wm * t) if m_on else 0.0)
+
+
+@njit(forceinline=True)
+def _start_sine(sr, j, omega, on, t, dt):
+    """Sinusoid j of the cache row ``sr`` evaluated directly at t (off: sin 0, no turn)."""
+    o = 4 * j
+    if on:
+        sr[o + PS_COS], sr[o + PS_SIN] = math.cos(omega * t), math.sin(omega * t)
+        sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = math.cos(0.5 * omega * dt), \
+            math.sin(0.5 * omega * dt)
+    else:
+        sr[o + PS_COS], sr[o + PS_SIN], sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = \
+            1.0, 0.0, 1.0, 0.0
+
+
+@njit(forceinline=True)
+def _turn_half_step(sr):
+    """Turn every carried phase of the cache row ``sr`` through half a step
+    (cos(a + b) = cos a cos b - sin a sin b, sin(a + b) = sin a cos b + cos a sin b);
+    returns the new sines."""
+    for j in range(N_SINES):
+        o = 4 * j
+        c, s = sr[o + PS_COS], sr[o + PS_SIN]
+        rc, rs = sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN]
+        sr[o + PS_COS], sr[o + PS_SIN] = c * rc - s * rs, s * rc + c * rs
+    return sr[PS_SIN], sr[4 + PS_SIN], sr[8 + PS_SIN], sr[12 + PS_SIN]
+
+
+@njit(forceinline=True)
+def carried_sines(t, dt, row, cache):
+    """:func:`time_sines` at t, t + dt/2 and t + dt (the RK4 stage times), by way of
+    ``cache``: each sinusoid's cos and sin at t are carried from the last step and turned
+    through omega dt/2 twice (cos and sin of omega dt/2 computed once), so that a step costs
+    no call to the math library. Evaluated directly at the first step of a run, every
+    RESYNC-th step (so that the rounding of the turns cannot accumulate), and whenever t or
+    dt is not the one the cache expects. Agrees with :func:`time_sines` to about 1e-14
+    (tested)."""
+    sr = cache[PC_SINES]
+    count = sr[PS_COUNT]
+    if not (0.0 < count < RESYNC and sr[PS_DT] == dt and abs(t - sr[PS_T]) <= 1e-9 * dt):
+        (wa, a_on), (wn, n_on), (wz, z_on), (wm, m_on) = _sine_omegas(row)
+        _start_sine(sr, SINE_DA, wa, a_on, t, dt)
+        _start_sine(sr, SINE_N, wn, n_on, t, dt)
+        _start_sine(sr, SINE_Z, wz, z_on, t, dt)
+        _start_sine(sr, SINE_M, wm, m_on, t, dt)
+        count = 0.0
+    s0 = (sr[PS_SIN], sr[4 + PS_SIN], sr[8 + PS_SIN], sr[12 + PS_SIN])
+    s_half = _turn_half_step(sr)
+    s_end = _turn_half_step(sr)
+    sr[PS_T], sr[PS_DT], sr[PS_COUNT] = t + dt, dt, count + 1.0
+    return s0, s_half, s_end
+
+
+@njit(forceinline=True)
+def external_loads(t, x, row, waves, i, cache, sines):
     """Heave force and pitch moment from the loads and the waves, and the vertical current.
-    The waves by way of ``cache`` (:func:`plant_cache`), or directly
-    (:data:`NO_PLANT_CACHE`)."""
+    ``sines``: :func:`time_sines` at t; the waves by way of ``cache`` (:func:`plant_cache`),
+    or directly (:data:`NO_PLANT_CACHE`)."""
     L = R_LOADS
     z_ext = row[L]
     if row[L + 1] != 0.0:
-        z_ext += row[L + 1] * math.sin(row[L + 2] * t)
+        z_ext += row[L + 1] * sines[SINE_Z]
     m_ext = row[L + 3]
     if row[L + 4] != 0.0:
-        m_ext += row[L + 4] * math.sin(row[L + 5] * t)
+        m_ext += row[L + 4] * sines[SINE_M]
     if waves.shape[2] > 0:
         if cache is None:
             zw, mw = wave_loads(t, x[4], x[3], waves, i, row[R_HALF_MASS], row[R_HULL])
@@ -161,25 +248,25 @@ def external_loads(t, x, row, waves, i, cache):
 @njit(forceinline=True)
 def linear_plant_rhs(t, x, u, row, waves, i, dx):
     """Eq. (5) for one scenario, its waves summed directly: :func:`linear_rhs`."""
-    linear_rhs(t, x, u, row, waves, i, dx, NO_PLANT_CACHE)
+    linear_rhs(t, x, u, row, waves, i, dx, NO_PLANT_CACHE, time_sines(t, row))
 
 
 @njit(forceinline=True)
-def linear_rhs(t, x, u, row, waves, i, dx, cache):
+def linear_rhs(t, x, u, row, waves, i, dx, cache, sines):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i]):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
-    (eq. (3)), the current in z', and x_n' = U. Writes dx (5,). ``cache``: see
+    (eq. (3)), the current in z', and x_n' = U. Writes dx (5,). ``cache``, ``sines``: see
     :func:`external_loads`."""
     d = row[R_N_CONST]
     if row[R_N_AMP] != 0.0:
-        d += row[R_N_AMP] * math.sin(row[R_OMEGA_N] * t)
-    sa = math.sin(row[R_OMEGA_A] * t) if row[R_DA_SIN_ON] != 0.0 else 0.0
+        d += row[R_N_AMP] * sines[SINE_N]
+    sa = sines[SINE_DA]
     for r in range(4):
         acc = row[R_B + r] * u + row[R_N + r] * d
         for c in range(4):
             acc += (row[R_A + 4 * r + c] + row[R_DA_SIN + 4 * r + c] * sa) * x[c]
         dx[r] = acc
-    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i, cache)
+    z_ext, m_ext, v_c = external_loads(t, x, row, waves, i, cache, sines)
     if z_ext != 0.0 or m_ext != 0.0:
         o = R_COEF
         r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
@@ -192,14 +279,15 @@ def linear_rhs(t, x, u, row, waves, i, dx, cache):
 
 
 @njit(forceinline=True)
-def plant_rhs(t, x, u, kind, row, waves, i, dx, cache):
+def plant_rhs(t, x, u, kind, row, waves, i, dx, cache, sines):
     """x' of one scenario (linear or nonlinear plant), written into dx: a function of (t, x, u)
-    and the scenario's parameters (row = rows[i], waves[:, i]); ``cache`` (:func:`plant_cache`,
-    or :data:`NO_PLANT_CACHE`) changes how its wave sum is computed, not what it is."""
+    and the scenario's parameters (row = rows[i], waves[:, i]); ``sines``: its sinusoids of
+    time at t (:func:`time_sines`); ``cache`` (:func:`plant_cache`, or
+    :data:`NO_PLANT_CACHE`) changes how its wave sum is computed, not what it is."""
     if kind == PLANT_LINEAR:
-        linear_rhs(t, x, u, row, waves, i, dx, cache)
+        linear_rhs(t, x, u, row, waves, i, dx, cache, sines)
     else:
-        z_ext, m_ext, v_c = external_loads(t, x, row, waves, i, cache)
+        z_ext, m_ext, v_c = external_loads(t, x, row, waves, i, cache, sines)
         nonlinear_rhs(x, u, row, R_COEF, z_ext, m_ext, v_c, dx)
 
 
@@ -220,16 +308,24 @@ def rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     """Classical fourth-order Runge-Kutta step with u held (zero-order hold): x <- x(t+dt),
     in place (returns nothing: see :func:`afsmc.models.nonlinear.nonlinear_rhs`). k1..k4, xs
     are scratch vectors of length N_STATE. The four stages are one loop, so that the
-    right-hand side is compiled once into the kernel, not four times. ``cache``: a plant cache
-    (:func:`plant_cache`; the kernel's, one per thread, emptied at the start of each run), or
-    :data:`NO_PLANT_CACHE`."""
+    right-hand side is compiled once into the kernel, not four times. The sinusoids of time
+    are evaluated once per distinct stage time (t, t + dt/2, t + dt): directly
+    (:func:`time_sines`) without a cache, else rotated on from the last step
+    (:func:`carried_sines`). ``cache``: a plant cache (:func:`plant_cache`; the kernel's,
+    one per thread, emptied at the start of each run), or :data:`NO_PLANT_CACHE`."""
     row, waves, kind = p.rows[i], p.waves, p.kind
+    if cache is None:
+        s0, s_half, s_end = (time_sines(t, row), time_sines(t + 0.5 * dt, row),
+                             time_sines(t + dt, row))
+    else:
+        s0, s_half, s_end = carried_sines(t, dt, row, cache)
     n = x.shape[0]
     for r in range(n):
         xs[r] = x[r]
     for stage in range(4):
         k = k1 if stage == 0 else k2 if stage == 1 else k3 if stage == 2 else k4
-        plant_rhs(t + RK4_C[stage] * dt, xs, u, kind, row, waves, i, k, cache)
+        sines = s0 if stage == 0 else s_end if stage == 3 else s_half
+        plant_rhs(t + RK4_C[stage] * dt, xs, u, kind, row, waves, i, k, cache, sines)
         if stage < 3:
             for r in range(n):
                 xs[r] = x[r] + RK4_A[stage] * dt * k[r]
