@@ -13,8 +13,9 @@ components. The rounding of the rotations would accumulate, so every RESYNC-th e
 first one and any after a larger change are evaluated directly. The change is formed from the
 differences of the arguments (dt, dx, dz: exact for nearby values), so the carried angle does
 not drift either. Used for the waves (:func:`afsmc.models.environment.wave_loads_cached`),
-where the calls were most of the cost of a step; for the pitch and the sinusoids of time it
-measured no faster than the math library (BENCHMARKS.md) and is not used.
+where the calls were most of the cost of a step. Not for the pitch: carried this way it
+measured no faster than the math library (BENCHMARKS.md). The sinusoids of time turn through
+the same angle every half step, so they need no series (:func:`afsmc.sim.plant.carried_sines`).
 """
 from __future__ import annotations
 

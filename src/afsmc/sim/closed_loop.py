@@ -12,9 +12,10 @@ the array arguments of every inlined call cost about 80 ns per call, more than t
 (BENCHMARKS.md). The functions it calls are declared ``forceinline`` (:func:`afsmc.jit.njit`):
 each is typed once and LLVM inlines it, so the kernel has no call in its hot loop
 (``tests/test_kernel_build.py`` checks the machine code for calls and reference counting).
-The waves' phases and decays are carried from one RK4 stage to the next (a plant cache per
-thread, :func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of the
-calls to the math library (BENCHMARKS.md, "Speed 2").
+The waves' phases and decays are carried from one RK4 stage to the next, and the sinusoids
+of time from one step to the next (a plant cache per thread,
+:func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of the calls to
+the math library (BENCHMARKS.md, "Speed 2").
 """
 from __future__ import annotations
 
