@@ -129,7 +129,8 @@ N_SINES = 4
 # time, the step and the steps since the last direct evaluation.
 PC_SINES = WAVE_CACHE_ROWS
 (PS_COS, PS_SIN, PS_ROT_COS, PS_ROT_SIN) = range(4)
-PS_T, PS_DT, PS_COUNT = 4 * N_SINES, 4 * N_SINES + 1, 4 * N_SINES + 2
+PS_SIZE = 4
+PS_T, PS_DT, PS_COUNT = PS_SIZE * N_SINES, PS_SIZE * N_SINES + 1, PS_SIZE * N_SINES + 2
 
 
 def plant_cache(batch: PlantBatch) -> np.ndarray:
@@ -174,7 +175,7 @@ def time_sines(t, row):
 @njit(forceinline=True)
 def _start_sine(sr, j, omega, on, t, dt):
     """Sinusoid j of the cache row ``sr`` evaluated directly at t (off: sin 0, no turn)."""
-    o = 4 * j
+    o = PS_SIZE * j
     if on:
         sr[o + PS_COS], sr[o + PS_SIN] = math.cos(omega * t), math.sin(omega * t)
         sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = math.cos(0.5 * omega * dt), \
@@ -190,11 +191,18 @@ def _turn_half_step(sr):
     (cos(a + b) = cos a cos b - sin a sin b, sin(a + b) = sin a cos b + cos a sin b);
     returns the new sines."""
     for j in range(N_SINES):
-        o = 4 * j
+        o = PS_SIZE * j
         c, s = sr[o + PS_COS], sr[o + PS_SIN]
         rc, rs = sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN]
         sr[o + PS_COS], sr[o + PS_SIN] = c * rc - s * rs, s * rc + c * rs
-    return sr[PS_SIN], sr[4 + PS_SIN], sr[8 + PS_SIN], sr[12 + PS_SIN]
+    return _carried(sr)
+
+
+@njit(forceinline=True)
+def _carried(sr):
+    """The carried sines of the cache row ``sr``, in the order of :func:`time_sines`."""
+    return (sr[PS_SIZE * SINE_DA + PS_SIN], sr[PS_SIZE * SINE_N + PS_SIN],
+            sr[PS_SIZE * SINE_Z + PS_SIN], sr[PS_SIZE * SINE_M + PS_SIN])
 
 
 @njit(forceinline=True)
@@ -204,7 +212,7 @@ def carried_sines(t, dt, row, cache):
     through omega dt/2 twice (cos and sin of omega dt/2 computed once), so that a step costs
     no call to the math library. Evaluated directly at the first step of a run, every
     RESYNC-th step (so that the rounding of the turns cannot accumulate), and whenever t or
-    dt is not the one the cache expects. Agrees with :func:`time_sines` to about 1e-14
+    dt is not the one the cache expects. Agrees with :func:`time_sines` to better than 1e-13
     (tested)."""
     sr = cache[PC_SINES]
     count = sr[PS_COUNT]
@@ -215,7 +223,7 @@ def carried_sines(t, dt, row, cache):
         _start_sine(sr, SINE_Z, wz, z_on, t, dt)
         _start_sine(sr, SINE_M, wm, m_on, t, dt)
         count = 0.0
-    s0 = (sr[PS_SIN], sr[4 + PS_SIN], sr[8 + PS_SIN], sr[12 + PS_SIN])
+    s0 = _carried(sr)
     s_half = _turn_half_step(sr)
     s_end = _turn_half_step(sr)
     sr[PS_T], sr[PS_DT], sr[PS_COUNT] = t + dt, dt, count + 1.0
