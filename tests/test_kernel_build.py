@@ -64,15 +64,20 @@ def test_the_kernel_has_no_reference_counting(afsmc_kernel):
         assert not found, f"reference counting in the kernel: {sorted(found)}"
 
 
-def test_every_part_but_the_centroid_is_inlined_into_the_kernel(afsmc_kernel):
+#: The parts not forced inline (LLVM inlines them or not depending on what was compiled
+#: before): the Mamdani centroid (the paper's units never take it) and the carried wave sum
+#: (about 200 ns of work a call; inlined, it cost each kernel 1.5 CPU-s of compiling).
+OUT_OF_LINE = {"_centroid", "wave_loads_cached"}
+
+
+def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_kernel):
     """The object code defines the kernel itself and no other afsmc function but, perhaps,
-    the Mamdani centroid (not forced inline: the paper's units never take it; LLVM inlines it
-    or not depending on what was compiled before): plant, RK4, sensors, fins, law, fuzzy
-    units and metrics are all inlined."""
+    those of OUT_OF_LINE: plant, RK4, sensors, fins, law, fuzzy units and metrics are all
+    inlined."""
     kernel, sigs = afsmc_kernel
     for sig in sigs:
         functions = _functions(_machine_code(kernel, sig))
-        assert "run_batch" in functions and functions <= {"run_batch", "_centroid"}
+        assert "run_batch" in functions and functions <= {"run_batch"} | OUT_OF_LINE
 
 
 def test_the_scanner_sees_reference_counting_and_calls_where_they_are():

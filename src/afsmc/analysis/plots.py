@@ -1,6 +1,7 @@
 """Figures: time responses (Figures 5, 6), membership functions (3, 4), control surface."""
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import sys
@@ -55,7 +56,9 @@ class FigurePool:
 
     def __enter__(self) -> "FigurePool":
         if self._processes > 0:
+            gc.freeze()         # the workers' collector leaves the inherited objects alone
             self._pool = multiprocessing.get_context("fork").Pool(self._processes)
+            gc.unfreeze()
         return self
 
     def __exit__(self, *exc) -> None:

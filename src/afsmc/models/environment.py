@@ -95,7 +95,7 @@ def wave_cache(components: int) -> np.ndarray:
     return np.zeros((WAVE_CACHE_ROWS, max(components, WP_OMEGA_MAX + 1)))
 
 
-@njit(forceinline=True)
+@njit(forceinline=False, _nrt=False)
 def wave_loads_cached(t, x_n, z, waves, i, half_mass, L, cache):
     """:func:`wave_loads` by way of a cache of carried values (:mod:`afsmc.models.series`;
     ``cache``: :func:`wave_cache`, ``cache[WC_POINT, WP_COUNT] = 0`` at the start of a run).
@@ -111,7 +111,10 @@ def wave_loads_cached(t, x_n, z, waves, i, half_mass, L, cache):
     stages they are about 1e-2). Larger changes, and every RESYNC-th evaluation, evaluate
     cos, sin and exp directly. Agrees with :func:`wave_loads` to about 1e-13 of the largest
     wave force, and is nearer an extended-precision evaluation than it (tested). The loop over
-    the components has no call and no branch, so it runs in vector registers."""
+    the components has no call and no branch, so it runs in vector registers. Not forced
+    inline into the kernel: a call costs a few ns of its 200, and inlining it cost each
+    kernel 1.5 CPU-s more to compile (BENCHMARKS.md, "Speed 2"); compiled without reference
+    counting, like the kernel's parts."""
     n = waves.shape[2]
     zc = max(z, 0.0)
     point = cache[WC_POINT]
