@@ -48,8 +48,9 @@ class FigurePool:
     figure is drawn in this process when :meth:`paths` is called."""
 
     def __init__(self, processes: int | None = None):
-        if processes is None:
-            processes = os.cpu_count() or 1
+        if processes is None:                   # one per core, up to 4; none on one core
+            cores = os.cpu_count() or 1
+            processes = min(cores, 4) if cores > 1 else 0
         self._processes = processes if sys.platform.startswith("linux") else 0
         self._pool = None
         self._queued: list = []
