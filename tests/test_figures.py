@@ -38,3 +38,35 @@ def test_a_failing_figure_raises_in_the_caller(tmp_path, processes):
         figures.draw(broken, tmp_path / "b.png")
         with pytest.raises(ValueError, match="no such column"):
             figures.paths()
+
+
+FUZZY_FIGURES = """
+import sys
+from pathlib import Path
+from afsmc.analysis.plots import (FigurePool, plot_control_surface, plot_membership,
+                                  prepare_fuzzy_figures)
+from afsmc.fuzzy.paper_units import aux_unit, main_unit
+out = Path(sys.argv[1])
+main, aux = main_unit(), aux_unit()
+prepare_fuzzy_figures(main, aux)
+with FigurePool(2) as figures:
+    figures.draw(plot_membership, main, out / "m.png", "main", ["x", "y"])
+    figures.draw(plot_membership, aux, out / "a.png", "aux", ["x", "y", "z"])
+    figures.draw(plot_control_surface, main, out / "s.png", "surface", ["x", "y", "z"])
+    print(len(figures.paths()))
+"""
+
+
+def test_workers_inherit_the_compiled_fuzzy_code(tmp_path):
+    """On an empty cache, the fuzzy figures' code is compiled once, in the parent: one compile
+    notice, not one per worker."""
+    import subprocess
+    env = dict(os.environ, AFSMC_CACHE_DIR=str(tmp_path / "cache"))
+    done = subprocess.run([sys.executable, "-c", FUZZY_FIGURES, str(tmp_path)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["3"]
+    assert [line for line in done.stderr.splitlines() if line.startswith("afsmc:")] == [
+        "afsmc: compiling the simulation code (once after install or upgrade; 10-30 s per "
+        "controller type)..."]
+    assert all((tmp_path / f).stat().st_size > 10_000 for f in ("m.png", "a.png", "s.png"))

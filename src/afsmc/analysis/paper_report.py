@@ -12,7 +12,8 @@ from ..scenario import Scenario
 from ..scenario.controller_specs import SLIDING_TYPES
 from .evidence import checks_document, model_record, scenario_checks, sliding_record
 from .paper_setup import CASES, PUBLISHED, paper_scenario
-from .plots import FigurePool, plot_control_surface, plot_membership, plot_responses
+from .plots import (FigurePool, plot_control_surface, plot_membership, plot_responses,
+                    prepare_fuzzy_figures)
 from .provenance import run_manifest
 
 ERRORS = ("E_z", "E_u", "E_s")
@@ -99,6 +100,7 @@ def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
     (:mod:`afsmc.analysis.provenance`) and the figures."""
     out.mkdir(parents=True, exist_ok=True)
     main, aux = main_unit(), aux_unit()
+    prepare_fuzzy_figures(main, aux)
     with FigurePool() as figures:           # the fuzzy units' figures draw while the cases fly
         figures.draw(plot_membership, main, out / "fig3.png",
                      "Figure 3: main fuzzy unit (Table 1)", ["k1 s and k2 s_dot", "u_cr_dot / k3"])

@@ -83,6 +83,16 @@ class FigurePool:
         return out
 
 
+def prepare_fuzzy_figures(*units: FuzzySystem) -> None:
+    """Compile (or load from the disk cache) the fuzzy code that :func:`plot_membership` and
+    :func:`plot_control_surface` call, in this process: workers of a :class:`FigurePool`
+    entered afterwards inherit it, instead of each compiling it again (and each saying so)."""
+    for fis in units:
+        fis(np.zeros((1, 1)), np.zeros((1, 1)))
+        for terms in (fis.input1, fis.input2, fis.output):
+            terms.degrees(terms.universe[0])
+
+
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
     """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
     A run that diverged is drawn up to its divergence and marked. When a controller has no
