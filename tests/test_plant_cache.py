@@ -1,6 +1,7 @@
-"""The kernel's carried wave phases and decays (afsmc.models.series, the plant cache) against
-direct evaluation: the same values to rounding, on inputs where a wrong rotation, a missing
-half-hull term or a stale carried value would show."""
+"""The kernel's carried wave phases and decays (afsmc.models.series) and sinusoids of time
+(afsmc.sim.plant.carried_sines), the plant cache, against direct evaluation: the same values
+to rounding, on inputs where a wrong rotation, a missing half-hull term or a stale carried
+value would show."""
 import dataclasses
 import math
 
@@ -88,8 +89,8 @@ def test_wave_cache_evaluates_directly_after_a_jump_and_when_empty():
 def test_rk4_with_the_plant_cache_equals_rk4_without(kind):
     """60 s of the plant in waves with sinusoidal loads (and, linear, the paper's Delta A(t)
     and a sinusoidal n(t)) and a varying fin: the cached step (waves and sines carried)
-    against the direct one, state by state; then a
-    second run after reset_plant_cache gives the same numbers (a re-run case)."""
+    against the direct one, state by state; then a second run after reset_plant_cache gives
+    the same numbers (a re-run case)."""
     p = load_vehicle_params("prestero2001")
     dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
                        pitch_moment_amp=1.5, pitch_moment_omega=1.1,
