@@ -4,7 +4,10 @@ compile notice."""
 from __future__ import annotations
 
 import io
+import os
 import re
+import subprocess
+import sys
 import time
 
 import numba
@@ -80,6 +83,17 @@ def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_ke
         assert "run_batch" in functions and functions <= {"run_batch"} | OUT_OF_LINE
 
 
+def test_a_kernel_for_scenarios_without_waves_holds_no_wave_sum(afsmc_kernel, model):
+    """The paper's batch has no wave components: its ``waves`` is None, so numba types the
+    wave sum away (no out-of-line wave function in the object code)."""
+    from afsmc.models import paper_uncertainty
+    from afsmc.sim import linear_batch
+    assert linear_batch(model, [paper_uncertainty()]).waves is None
+    kernel, sigs = afsmc_kernel
+    for sig in sigs:
+        assert "wave_loads_cached" not in _functions(_machine_code(kernel, sig))
+
+
 def test_the_scanner_sees_reference_counting_and_calls_where_they_are():
     """The two checks above could fail: a function that keeps an array alive across a call
     it does not inline shows both NRT symbols and the callee."""
@@ -114,6 +128,64 @@ def test_forceinline_parts_are_compiled_without_reference_counting():
     def part(x):
         return x + 1.0
     assert part.targetoptions["_nrt"] is False and part.targetoptions["forceinline"] is True
+
+
+def test_a_kernel_part_is_built_without_wrappers_for_compiled_callers_and_with_them_for_python():
+    """Compiled code calls the part build (no Python or C wrapper: the kernel, where LLVM
+    inlines the part, never uses them); a call from Python builds and runs the Python entry,
+    the same code with the wrapper; both give the same numbers."""
+    @jit.njit(forceinline=True)
+    def part(x):
+        return 2.0 * x + 0.5
+
+    @numba.njit
+    def caller(x):
+        return part(x) - 0.5
+
+    assert caller(1.25) == 2.5
+    assert part.part.signatures and part._entry is None      # no Python build was needed
+    assert part.part.targetoptions["no_cpython_wrapper"] is True
+    assert part(1.25) == 3.0
+    assert "no_cpython_wrapper" not in part.python_entry.targetoptions
+    assert part.python_entry.targetoptions["_nrt"] is False
+    assert part.__name__ == "part" and part.py_func.__name__ == "part"
+
+
+def test_a_package_kernel_part_pickles_by_name():
+    import pickle
+    from afsmc.control.smc import smc_step
+    from afsmc.sim.plant import rk4_step
+    for part in (smc_step, rk4_step):
+        assert isinstance(part, jit.KernelPart)
+        assert pickle.loads(pickle.dumps(part)) is part
+
+
+def test_a_part_and_its_python_entry_have_cache_files_of_their_own(tmp_path):
+    """numba's cache index does not tell a build with the Python wrapper from one without:
+    the two builds of a kernel part must not share a file, or a process that loads the part
+    build for a call from Python would crash. Two processes on one cache folder: the first
+    compiles both builds of rk4_advance (a Python call, then a kernel that inlines it), the
+    second loads both and gets the same numbers without compiling."""
+    code = ("import numpy as np; from afsmc.sim import linear_batch, simulate; "
+            "from afsmc.sim.plant import rk4_advance; "
+            "from afsmc.models import paper_uncertainty; "
+            "from afsmc.analysis.paper_setup import paper_scenario; "
+            "sc = paper_scenario('smc'); m = sc.design_model(); "
+            "pb = linear_batch(m, [paper_uncertainty()]); "
+            "x = np.array([0.0, 0.0, 0.0, 1.0, 0.0]); "
+            "rk4_advance(0.1, x, 0.02, 0.01, pb, 0, *np.zeros((5, 5)), None); "
+            "r = simulate(m, sc.controller(), np.zeros(5), 1.0, paper_uncertainty(), "
+            "t_end=0.05, dt=0.001, log=False); print(repr(x[3]), repr(r.metrics))")
+    env = {k: v for k, v in os.environ.items() if k not in ("AFSMC_CACHE_DIR", "NUMBA_CACHE_DIR")}
+    env["AFSMC_CACHE_DIR"] = str(tmp_path / "cache")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, cwd=tmp_path) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr
+    assert runs[0].stdout == runs[1].stdout
+    assert "compiling" in runs[0].stderr and "compiling" not in runs[1].stderr
+    names = {f.name for f in (tmp_path / "cache").rglob("plant.rk4_advance-*.nbi")}
+    assert len(names) == 2 and any("-py" in n for n in names), names
 
 
 class _Tty(io.StringIO):

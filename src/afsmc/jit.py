@@ -28,6 +28,7 @@ if a numba release changes them, compilation goes on without the disk cache, wit
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -221,16 +222,96 @@ class RecoveringCache(_CacheBase):
                    "continuing without it")
 
 
-def _attach_cache(dispatcher: Dispatcher) -> None:
+class _PythonEntryLocator(_SourceHashLocator):
+    """The cache files of a kernel part's Python entry (:class:`KernelPart`): beside the
+    part's own, under another name (numba's index does not tell a build with a Python wrapper
+    from one without, so the two must not share a file)."""
+
+    def get_disambiguator(self):
+        return f"{self._lineno}-py"
+
+
+class _PythonEntryImpl(_ImplBase):
+    _locator_classes = [_PythonEntryLocator]
+
+
+class PythonEntryCache(RecoveringCache):
+    """:class:`RecoveringCache` for the Python entry of a kernel part."""
+
+    _impl_class = _PythonEntryImpl
+
+
+def _attach_cache(dispatcher: Dispatcher, cache_class: type = RecoveringCache) -> None:
     if CACHE_DIR is None:
         return
     try:
-        dispatcher._cache = RecoveringCache(dispatcher.py_func)
+        dispatcher._cache = cache_class(dispatcher.py_func)
     except RuntimeError:                # no locator: no writable folder; compile in memory
         pass
     except (AttributeError, TypeError) as exc:         # numba's internals changed
         notice(f"cannot attach the disk cache ({type(exc).__name__}: {exc}); compiling "
                "without it")
+
+
+#: The options that leave numba's Python (and C-callable) wrappers out of a compiled function.
+NO_WRAPPERS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+
+
+class KernelPart:
+    """A function of the simulation kernel (``njit(forceinline=True)``), in two builds of the
+    same code.
+
+    * Called from compiled code, it is its *part* build: compiled without numba's Python and
+      C wrappers (:data:`NO_WRAPPERS`), which the kernel, where LLVM inlines it, never uses.
+      Numba types the object as that build's dispatcher (``_numba_type_``). Building the
+      wrappers of every part cost a first ``afsmc paper`` about 3.5 of its 20 CPU-seconds
+      of compilation (BENCHMARKS.md, "Speed 2").
+    * Called from Python (a user's ``Controller.step``, a test, the trim's Newton steps), it
+      runs its *Python entry*: the same function compiled with the wrappers, built on the
+      first such call and disk-cached apart from the part build.
+
+    Other attributes (``py_func``, ``signatures``, ``inspect_asm``...) are the part build's."""
+
+    def __init__(self, fn, options: dict) -> None:
+        self.part = numba.njit(**options, **NO_WRAPPERS)(fn)
+        _attach_cache(self.part)
+        self._options = options
+        self._entry = None
+        functools.update_wrapper(self, fn)
+
+    @property
+    def _numba_type_(self):
+        return self.part._numba_type_
+
+    @property
+    def python_entry(self) -> Dispatcher:
+        """The build with the Python wrapper (compiled on its first call)."""
+        if self._entry is None:
+            self._entry = numba.njit(**self._options)(self.part.py_func)
+            _attach_cache(self._entry, PythonEntryCache)
+        return self._entry
+
+    def __call__(self, *args, **kwargs):
+        return self.python_entry(*args, **kwargs)
+
+    def __getattr__(self, name):
+        if name in ("part", "_options", "_entry"):     # not set yet (during unpickling)
+            raise AttributeError(name)
+        return getattr(self.part, name)
+
+    def __reduce__(self):                   # by name, as a module-level function pickles
+        return _kernel_part, (self.py_func.__module__, self.py_func.__qualname__)
+
+    def __repr__(self) -> str:
+        return f"<afsmc kernel part {self.py_func.__module__}.{self.py_func.__qualname__}>"
+
+
+def _kernel_part(module: str, qualname: str) -> KernelPart:
+    import importlib
+    found = importlib.import_module(module)
+    for name in qualname.split("."):
+        found = getattr(found, name)
+    return found
 
 
 #: numba options this module passes on only when numba knows them: ``_nrt`` is undocumented
@@ -270,17 +351,22 @@ def njit(*args, **options):
       ``inline="always"``, re-types a copy at every call site and made the kernel's first
       compile take minutes). Such a part is compiled without reference counting
       (``_nrt=False``) whoever calls it first, so the kernel never links a reference-counting
-      build of it; it must not allocate.
+      build of it; it must not allocate. It is a :class:`KernelPart`: compiled code calls a
+      build without numba's Python wrapper, Python calls one with it.
     * ``_nrt`` is dropped, with a notice, on a numba that does not know it."""
     options.pop("cache", None)
-    if options.get("forceinline"):
+    part = bool(options.get("forceinline"))
+    if part:
         options.setdefault(_NRT_OPTION, False)
     options = checked_options(options)
 
     def decorate(fn):
+        if numba.config.DISABLE_JIT:
+            return numba.njit(**options)(fn)            # the function itself
+        if part:
+            return KernelPart(fn, options)
         compiled = numba.njit(**options)(fn)
-        if isinstance(compiled, Dispatcher):            # not under NUMBA_DISABLE_JIT
-            _attach_cache(compiled)
+        _attach_cache(compiled)
         return compiled
 
     if args and callable(args[0]):

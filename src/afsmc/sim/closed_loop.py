@@ -151,7 +151,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     metrics_init(acc, step)
     u_cmd = 0.0
     delta = 0.0
-    n_logged = 0
+    n_logged = np.int64(0)         # not the literal 0, which would compile store_sample twice
     status = STATUS_OK
     t_div = -1.0
     t_out = -1.0                   # since when |z_ref - z| > track_error without progress

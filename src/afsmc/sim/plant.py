@@ -47,11 +47,15 @@ ROW_SIZE = R_COEF + N_COEF
 
 
 class PlantBatch(NamedTuple):
-    """n scenarios: ``rows`` (n, ROW_SIZE) and ``waves`` (4, n, K): amplitude, omega, k, phase."""
+    """n scenarios: ``rows`` (n, ROW_SIZE), and ``waves`` (4, n, K: amplitude, omega, k,
+    phase) or None when no scenario of the batch has wave components. Whether there are waves
+    is part of the batch's *type*, so that the kernel numba compiles for a batch without them
+    holds no wave sum (a first compile of the paper's kernels is that much shorter); the plant
+    kind is a value, so one kernel flies both plants (the paper's figures need both)."""
 
     kind: int
     rows: np.ndarray
-    waves: np.ndarray
+    waves: np.ndarray | None
 
 
 def _row(model: LinearModel, params: VehicleParams, u: Uncertainty, d: Disturbance) -> np.ndarray:
@@ -101,10 +105,11 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
         waves.append(d.waves.sample(wave_generator(seeds[i])) if d.waves.Hs > 0
                      else (np.zeros(0),) * 4)
     K = max((len(w[0]) for w in waves), default=0)
-    wave = np.zeros((4, n, K))
+    wave = np.zeros((4, n, K)) if K > 0 else None
     for i, w in enumerate(waves):
         for j in range(4):
-            wave[j, i, : len(w[j])] = w[j]
+            if K > 0:
+                wave[j, i, : len(w[j])] = w[j]
     return PlantBatch(int(kind), rows, wave)
 
 
@@ -141,7 +146,7 @@ def plant_cache(batch: PlantBatch) -> np.ndarray:
     time, carried from one step to the next (:func:`carried_sines`). It changes how they are
     computed (a fraction of the calls to the math library), not what they are: to about 1e-13
     (tested)."""
-    waves = wave_cache(batch.waves.shape[2])
+    waves = wave_cache(0 if batch.waves is None else batch.waves.shape[2])
     out = np.zeros((PC_SINES + 1, max(waves.shape[1], PS_COUNT + 1)))
     out[:PC_SINES, :waves.shape[1]] = waves
     return out
@@ -217,11 +222,9 @@ def carried_sines(t, dt, row, cache):
     sr = cache[PC_SINES]
     count = sr[PS_COUNT]
     if not (0.0 < count < RESYNC and sr[PS_DT] == dt and abs(t - sr[PS_T]) <= 1e-9 * dt):
-        (wa, a_on), (wn, n_on), (wz, z_on), (wm, m_on) = _sine_omegas(row)
-        _start_sine(sr, SINE_DA, wa, a_on, t, dt)
-        _start_sine(sr, SINE_N, wn, n_on, t, dt)
-        _start_sine(sr, SINE_Z, wz, z_on, t, dt)
-        _start_sine(sr, SINE_M, wm, m_on, t, dt)
+        omegas = _sine_omegas(row)
+        for j in range(N_SINES):     # a loop: four calls with constants compile four times
+            _start_sine(sr, j, omegas[j][0], omegas[j][1], t, dt)
         count = 0.0
     s0 = _carried(sr)
     s_half = _turn_half_step(sr)
@@ -242,7 +245,7 @@ def external_loads(t, x, row, waves, i, cache, sines):
     m_ext = row[L + 3]
     if row[L + 4] != 0.0:
         m_ext += row[L + 4] * sines[SINE_M]
-    if waves.shape[2] > 0:
+    if waves is not None:
         if cache is None:
             zw, mw = wave_loads(t, x[4], x[3], waves, i, row[R_HALF_MASS], row[R_HULL])
         else:
@@ -289,8 +292,8 @@ def linear_rhs(t, x, u, row, waves, i, dx, cache, sines):
 @njit(forceinline=True)
 def plant_rhs(t, x, u, kind, row, waves, i, dx, cache, sines):
     """x' of one scenario (linear or nonlinear plant), written into dx: a function of (t, x, u)
-    and the scenario's parameters (row = rows[i], waves[:, i]); ``sines``: its sinusoids of
-    time at t (:func:`time_sines`); ``cache`` (:func:`plant_cache`, or
+    and the scenario's parameters (row = rows[i], waves[:, i], or None); ``sines``: its
+    sinusoids of time at t (:func:`time_sines`); ``cache`` (:func:`plant_cache`, or
     :data:`NO_PLANT_CACHE`) changes how its wave sum is computed, not what it is."""
     if kind == PLANT_LINEAR:
         linear_rhs(t, x, u, row, waves, i, dx, cache, sines)
