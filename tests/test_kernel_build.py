@@ -90,7 +90,9 @@ def test_a_kernel_for_scenarios_without_waves_holds_no_wave_sum(afsmc_kernel, mo
     from afsmc.sim import linear_batch
     assert linear_batch(model, [paper_uncertainty()]).waves is None
     kernel, sigs = afsmc_kernel
-    for sig in sigs:
+    without = [sig for sig in sigs if isinstance(sig[2].types[2], numba.types.NoneType)]
+    assert without                     # the paper's kernel (others may be in waves)
+    for sig in without:
         assert "wave_loads_cached" not in _functions(_machine_code(kernel, sig))
 
 

@@ -1,4 +1,4 @@
 """``python -m afsmc``: the same as the ``afsmc`` command."""
-from .cli import main
+from .cli import console_main
 
-raise SystemExit(main())
+raise SystemExit(console_main())

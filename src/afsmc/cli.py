@@ -363,6 +363,17 @@ def _check_tables(args) -> None:
             parse_tuning(spec, str(args.campaign))
 
 
+def console_main() -> int:
+    """The ``afsmc`` program: :func:`main` on the command line, after which the objects the
+    command built are frozen out of the garbage collector (``gc.freeze``), so that the
+    interpreter's exit frees them without collecting the whole heap again: that exit cost
+    a warm ``afsmc paper`` about 0.5 of its 3.5 s (BENCHMARKS.md, "Speed 2")."""
+    import gc
+    status = main()
+    gc.freeze()
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
     from .outputs import set_command_line
     argv = sys.argv[1:] if argv is None else list(argv)
