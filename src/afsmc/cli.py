@@ -363,12 +363,21 @@ def _check_tables(args) -> None:
             parse_tuning(spec, str(args.campaign))
 
 
+#: The program's young generation (objects allocated between collections; Python's default
+#: is 700). Importing numba, SciPy and matplotlib allocates about a million objects, and with
+#: the default the collector walked the whole heap three times on the way.
+YOUNG_GENERATION = 20_000
+
+
 def console_main() -> int:
-    """The ``afsmc`` program: :func:`main` on the command line, after which the objects the
-    command built are frozen out of the garbage collector (``gc.freeze``), so that the
-    interpreter's exit frees them without collecting the whole heap again: that exit cost
-    a warm ``afsmc paper`` about 0.5 of its 3.5 s (BENCHMARKS.md, "Speed 2")."""
+    """The ``afsmc`` program: :func:`main` on the command line, with the garbage collector
+    tuned for a program (not for a library caller's process): a young generation of
+    :data:`YOUNG_GENERATION` objects, and, after the command, its objects frozen out of the
+    collector (``gc.freeze``) so that the interpreter's exit frees them without collecting the
+    whole heap again. Of a warm ``afsmc paper``'s 3.5 s, the collections took about 0.25 s
+    and the exit 0.5 s; now 0.08 s and 0.1 s (BENCHMARKS.md, "Speed 2")."""
     import gc
+    gc.set_threshold(YOUNG_GENERATION, *gc.get_threshold()[1:])
     status = main()
     gc.freeze()
     return status
