@@ -147,3 +147,36 @@ def test_carried_sines_follow_the_stage_times_and_restart_when_time_jumps():
         got = carried_sines(t + step, step, row, cache)[0]            # carried on
         assert cache[PC_SINES, PS_COUNT] == 2.0
         assert np.abs(np.array(got) - np.array(time_sines(t + step, row))).max() < 1e-13
+
+
+def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit():
+    """rk4_advance keeps the stages in registers (tuples); it must be the classical step
+    written with arrays, x + dt/6 (k1 + 2 k2 + 2 k3 + k4) with k_i from the public right-hand
+    side, to the last bit, on the linear plant with every time-varying term on (Delta A(t),
+    n(t), sinusoidal loads, waves, current) and a fin that moves: a reordered sum or a stage at
+    the wrong time would show."""
+    from afsmc.sim import linear_plant_rhs
+    p = load_vehicle_params("prestero2001")
+    dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
+                       pitch_moment_amp=1.5, pitch_moment_omega=1.1, vertical_current=0.05,
+                       waves=WaveField(Hs=1.5, Tp=6.0, components=20))
+    unc = dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.8)
+    pb = plant_batch(PlantKind.LINEAR, [p], 1.5, [unc], [dist], seeds=[4])
+    row = pb.rows[0]
+
+    def f(t, x, u):
+        dx = np.zeros(5)
+        linear_plant_rhs(t, x, u, row, pb.waves, 0, dx)
+        return dx
+
+    x = np.array([0.1, -0.02, 0.05, 3.0, 0.0])
+    mine = x.copy()
+    for k in range(300):
+        t, u = k * DT, 0.1 * math.sin(0.5 * k * DT) - 0.02 * x[2]
+        k1 = f(t, x, u)
+        k2 = f(t + 0.5 * DT, x + 0.5 * DT * k1, u)
+        k3 = f(t + 0.5 * DT, x + 0.5 * DT * k2, u)
+        k4 = f(t + DT, x + 1.0 * DT * k3, u)
+        x = x + DT / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rk4_step(t, mine, u, DT, pb, 0, *np.zeros((5, 5)))
+        assert np.array_equal(mine, x), k
