@@ -83,17 +83,38 @@ def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_ke
         assert "run_batch" in functions and functions <= {"run_batch"} | OUT_OF_LINE
 
 
-def test_a_kernel_for_scenarios_without_waves_holds_no_wave_sum(afsmc_kernel, model):
-    """The paper's batch has no wave components: its ``waves`` is None, so numba types the
-    wave sum away (no out-of-line wave function in the object code)."""
+def test_a_batch_without_waves_compiles_no_wave_sum(tmp_path, model):
+    """The paper's batch has no wave components: its ``waves`` is None, and numba types the
+    wave sum away. In a fresh process on an empty cache, compiling the RK4 step for such a
+    batch builds no ``wave_loads_cached``; compiling it for a batch in waves then does (the
+    check can fail)."""
     from afsmc.models import paper_uncertainty
     from afsmc.sim import linear_batch
     assert linear_batch(model, [paper_uncertainty()]).waves is None
-    kernel, sigs = afsmc_kernel
-    without = [sig for sig in sigs if isinstance(sig[2].types[2], numba.types.NoneType)]
-    assert without                     # the paper's kernel (others may be in waves)
-    for sig in without:
-        assert "wave_loads_cached" not in _functions(_machine_code(kernel, sig))
+    code = ("import numba, numpy as np\n"
+            "from afsmc.models import Disturbance, WaveField, no_uncertainty\n"
+            "from afsmc.models.environment import wave_loads_cached\n"
+            "from afsmc.params import load_vehicle_params\n"
+            "from afsmc.sim.plant import PlantKind, plant_batch, plant_cache, rk4_advance\n"
+            "@numba.njit\n"
+            "def step(pb, x, ks, cache):\n"
+            "    rk4_advance(0.0, x, 0.01, 0.01, pb, 0, ks[0], ks[1], ks[2], ks[3], ks[4], cache)\n"
+            "p = load_vehicle_params('prestero2001')\n"
+            "for d in (Disturbance(), Disturbance(waves=WaveField(Hs=1.0, Tp=6.0, components=5))):\n"
+            "    pb = plant_batch(PlantKind.LINEAR, [p], 1.5, [no_uncertainty()], [d], seeds=[1])\n"
+            "    step(pb, np.array([0.0, 0.0, 0.0, 5.0, 0.0]), np.zeros((5, 5)), plant_cache(pb))\n"
+            "    print(pb.waves is None, len(wave_loads_cached.signatures))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=_env(tmp_path), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "0", "False", "1"]
+
+
+def _env(tmp_path):
+    """This environment with an empty afsmc cache of its own."""
+    env = {k: v for k, v in os.environ.items() if k not in ("AFSMC_CACHE_DIR", "NUMBA_CACHE_DIR")}
+    env["AFSMC_CACHE_DIR"] = str(tmp_path / "cache")
+    return env
 
 
 def test_the_scanner_sees_reference_counting_and_calls_where_they_are():
@@ -163,31 +184,25 @@ def test_a_package_kernel_part_pickles_by_name():
 
 
 def test_a_part_and_its_python_entry_have_cache_files_of_their_own(tmp_path):
-    """numba's cache index does not tell a build with the Python wrapper from one without:
-    the two builds of a kernel part must not share a file, or a process that loads the part
-    build for a call from Python would crash. Two processes on one cache folder: the first
-    compiles both builds of rk4_advance (a Python call, then a kernel that inlines it), the
-    second loads both and gets the same numbers without compiling."""
-    code = ("import numpy as np; from afsmc.sim import linear_batch, simulate; "
-            "from afsmc.sim.plant import rk4_advance; "
-            "from afsmc.models import paper_uncertainty; "
-            "from afsmc.analysis.paper_setup import paper_scenario; "
-            "sc = paper_scenario('smc'); m = sc.design_model(); "
-            "pb = linear_batch(m, [paper_uncertainty()]); "
-            "x = np.array([0.0, 0.0, 0.0, 1.0, 0.0]); "
-            "rk4_advance(0.1, x, 0.02, 0.01, pb, 0, *np.zeros((5, 5)), None); "
-            "r = simulate(m, sc.controller(), np.zeros(5), 1.0, paper_uncertainty(), "
-            "t_end=0.05, dt=0.001, log=False); print(repr(x[3]), repr(r.metrics))")
-    env = {k: v for k, v in os.environ.items() if k not in ("AFSMC_CACHE_DIR", "NUMBA_CACHE_DIR")}
-    env["AFSMC_CACHE_DIR"] = str(tmp_path / "cache")
+    """numba's cache index does not tell a build with the Python wrapper from one without: the
+    two builds of a kernel part must not share a file, or a process that finds the
+    wrapper-less build on disk would run it for a Python call and crash. A first process
+    builds ``_add_scaled`` from compiled code (the part build, cached); a second calls it
+    from Python with the same argument types (the Python entry: compiled, not loaded), and a
+    third does again (loaded from the entry's own file, no compile)."""
+    part_first = ("import numba; from afsmc.sim.plant import _add_scaled\n"
+                  "f = numba.njit(lambda x, a, k: _add_scaled(x, a, k))\n"
+                  "print(repr(f((1.0, 2.0, 3.0, 4.0, 5.0), 0.5, (2.0, 2.0, 2.0, 2.0, 2.0))))\n")
+    python_call = ("from afsmc.sim.plant import _add_scaled\n"
+                   "print(repr(_add_scaled((1.0, 2.0, 3.0, 4.0, 5.0), 0.5, "
+                   "(2.0, 2.0, 2.0, 2.0, 2.0))))\n")
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, cwd=tmp_path) for _ in range(2)]
+                           env=_env(tmp_path), cwd=tmp_path)
+            for code in (part_first, python_call, python_call)]
     for r in runs:
         assert r.returncode == 0, r.stderr
-    assert runs[0].stdout == runs[1].stdout
-    assert "compiling" in runs[0].stderr and "compiling" not in runs[1].stderr
-    names = {f.name for f in (tmp_path / "cache").rglob("plant.rk4_advance-*.nbi")}
-    assert len(names) == 2 and any("-py" in n for n in names), names
+    assert {r.stdout.strip() for r in runs} == {"(2.0, 3.0, 4.0, 5.0, 6.0)"}
+    assert "compiling" in runs[1].stderr and "compiling" not in runs[2].stderr
 
 
 class _Tty(io.StringIO):

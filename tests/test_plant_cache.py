@@ -149,25 +149,63 @@ def test_carried_sines_follow_the_stage_times_and_restart_when_time_jumps():
         assert np.abs(np.array(got) - np.array(time_sines(t + step, row))).max() < 1e-13
 
 
-def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit():
-    """rk4_advance keeps the stages in registers (tuples); it must be the classical step
-    written with arrays, x + dt/6 (k1 + 2 k2 + 2 k3 + k4) with k_i from the public right-hand
-    side, to the last bit, on the linear plant with every time-varying term on (Delta A(t),
-    n(t), sinusoidal loads, waves, current) and a fin that moves: a reordered sum or a stage at
+def _eq5_as_loops(t, x, u, row, waves):
+    """Eq. (5) with the loads, written as the array-form right-hand side was before the
+    register step (its loops and order of additions), from the row layout: the reference."""
+    from afsmc.models.nonlinear import C_IYY, C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD
+    from afsmc.sim.plant import (R_A, R_B, R_COEF, R_DA_SIN, R_N, R_N_AMP, R_N_CONST,
+                                 external_loads)
+    s = time_sines(t, row)
+    d = row[R_N_CONST]
+    if row[R_N_AMP] != 0.0:
+        d += row[R_N_AMP] * s[1]
+    dx = np.zeros(5)
+    for r in range(4):
+        acc = row[R_B + r] * u + row[R_N + r] * d
+        for c in range(4):
+            acc += (row[R_A + 4 * r + c] + row[R_DA_SIN + 4 * r + c] * s[0]) * x[c]
+        dx[r] = acc
+    z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, 0, NO_PLANT_CACHE, s)
+    o = R_COEF
+    r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
+    r21, r22 = -row[o + C_MWD], row[o + C_IYY] - row[o + C_MQD]
+    det = r11 * r22 - r12 * r21
+    dx[0] += (r22 * z_ext - r12 * m_ext) / det
+    dx[1] += (-r21 * z_ext + r11 * m_ext) / det
+    dx[3] += v_c
+    dx[4] = row[R_COEF + C_U]
+    return dx
+
+
+def _nonlinear_as_arrays(t, x, u, row, waves):
+    from afsmc.models.nonlinear import nonlinear_rhs
+    from afsmc.sim.plant import R_COEF, external_loads
+    z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, 0, NO_PLANT_CACHE,
+                                       time_sines(t, row))
+    dx = np.zeros(5)
+    nonlinear_rhs(x.copy(), u, row, R_COEF, z_ext, m_ext, v_c, dx)
+    return dx
+
+
+@pytest.mark.parametrize("kind", [PlantKind.LINEAR, PlantKind.NONLINEAR])
+def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit(kind):
+    """rk4_advance keeps the stages in registers (tuples); it must be the classical step with
+    arrays, x + dt/6 (k1 + 2 k2 + 2 k3 + k4), with k_i from a right-hand side written
+    independently of it (eq. (5) as loops in the old order; the nonlinear plant's array
+    function), to the last bit, with every time-varying term on (Delta A(t), n(t),
+    sinusoidal loads, waves, current) and a fin that moves: a reordered sum or a stage at
     the wrong time would show."""
-    from afsmc.sim import linear_plant_rhs
     p = load_vehicle_params("prestero2001")
     dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
                        pitch_moment_amp=1.5, pitch_moment_omega=1.1, vertical_current=0.05,
                        waves=WaveField(Hs=1.5, Tp=6.0, components=20))
-    unc = dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.8)
-    pb = plant_batch(PlantKind.LINEAR, [p], 1.5, [unc], [dist], seeds=[4])
-    row = pb.rows[0]
+    unc = dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.8) \
+        if kind == PlantKind.LINEAR else no_uncertainty()
+    pb = plant_batch(kind, [p], 1.5, [unc], [dist], seeds=[4])
+    rhs = _eq5_as_loops if kind == PlantKind.LINEAR else _nonlinear_as_arrays
 
     def f(t, x, u):
-        dx = np.zeros(5)
-        linear_plant_rhs(t, x, u, row, pb.waves, 0, dx)
-        return dx
+        return rhs(t, x, u, pb.rows[0], pb.waves)
 
     x = np.array([0.1, -0.02, 0.05, 3.0, 0.0])
     mine = x.copy()

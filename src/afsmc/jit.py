@@ -270,7 +270,14 @@ class KernelPart:
       runs its *Python entry*: the same function compiled with the wrappers, built on the
       first such call and disk-cached apart from the part build.
 
-    Other attributes (``py_func``, ``signatures``, ``inspect_asm``...) are the part build's."""
+    The methods that give Python a callable or compile one for it (``compile``,
+    ``get_overload``, ``overloads``, ``typeof_pyval``) are the Python entry's, so that no
+    wrapper-less build reaches Python (calling one would crash the interpreter). Other
+    attributes (``py_func``, ``signatures``, ``targetoptions``, ``inspect_asm``...) are the
+    part build's: what the kernel was built from."""
+
+    #: Attributes taken from the Python entry (see above).
+    PYTHON_SIDE = frozenset({"compile", "get_overload", "overloads", "typeof_pyval"})
 
     def __init__(self, fn, options: dict) -> None:
         self.part = numba.njit(**options, **NO_WRAPPERS)(fn)
@@ -297,13 +304,28 @@ class KernelPart:
     def __getattr__(self, name):
         if name in ("part", "_options", "_entry"):     # not set yet (during unpickling)
             raise AttributeError(name)
+        if name in self.PYTHON_SIDE:
+            return getattr(self.python_entry, name)
         return getattr(self.part, name)
 
-    def __reduce__(self):                   # by name, as a module-level function pickles
-        return _kernel_part, (self.py_func.__module__, self.py_func.__qualname__)
+    def __reduce__(self):
+        """By name when the module holds this very object (a package part: unpickled, it is
+        that object again); else by value, as numba pickles a dispatcher (a part defined in
+        a function, a notebook or ``python -c``)."""
+        fn = self.part.py_func
+        try:
+            if _kernel_part(fn.__module__, fn.__qualname__) is self:
+                return _kernel_part, (fn.__module__, fn.__qualname__)
+        except (ImportError, AttributeError):
+            pass
+        return _rebuilt_part, (self.part, self._options)
 
     def __repr__(self) -> str:
         return f"<afsmc kernel part {self.py_func.__module__}.{self.py_func.__qualname__}>"
+
+
+def _rebuilt_part(part: Dispatcher, options: dict) -> KernelPart:
+    return KernelPart(part.py_func, options)
 
 
 def _kernel_part(module: str, qualname: str) -> KernelPart:

@@ -290,8 +290,9 @@ def linear_derivative(t, x, u, row, waves, i, cache, sines):
     if row[R_N_AMP] != 0.0:
         d += row[R_N_AMP] * sines[SINE_N]
     sa = sines[SINE_DA]
-    f0, f1 = _eq5_row(row, 0, sa, d, u, x), _eq5_row(row, 1, sa, d, u, x)
-    f2, f3 = _eq5_row(row, 2, sa, d, u, x), _eq5_row(row, 3, sa, d, u, x)
+    r0 = np.int64(0)      # not literal row numbers: each literal would compile _eq5_row again
+    f0, f1 = _eq5_row(row, r0, sa, d, u, x), _eq5_row(row, r0 + 1, sa, d, u, x)
+    f2, f3 = _eq5_row(row, r0 + 2, sa, d, u, x), _eq5_row(row, r0 + 3, sa, d, u, x)
     z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
     if z_ext != 0.0 or m_ext != 0.0:
         o = R_COEF

@@ -51,7 +51,8 @@ LS_Z_REF, LS_THETA_REF, LS_U_CMD, LS_STATUS, LS_T_END = (_AT["z_ref"], _AT["thet
                                                          _AT["u_cmd"], _AT["status"],
                                                          _AT["t_end"])
 LS_SIZE = _AT["size"]
-#: RK4's scratch vectors (k1..k4, the stage state): rows of the work array.
+#: RK4's scratch vectors (k1..k4, xs of :func:`afsmc.sim.plant.rk4_advance`): rows of the work
+#: array.
 N_WORK = 5
 
 
