@@ -105,11 +105,12 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
         waves.append(d.waves.sample(wave_generator(seeds[i])) if d.waves.Hs > 0
                      else (np.zeros(0),) * 4)
     K = max((len(w[0]) for w in waves), default=0)
-    wave = np.zeros((4, n, K)) if K > 0 else None
+    if K == 0:
+        return PlantBatch(int(kind), rows, None)
+    wave = np.zeros((4, n, K))
     for i, w in enumerate(waves):
         for j in range(4):
-            if K > 0:
-                wave[j, i, : len(w[j])] = w[j]
+            wave[j, i, : len(w[j])] = w[j]
     return PlantBatch(int(kind), rows, wave)
 
 
