@@ -8,6 +8,7 @@ import math
 import re
 import shutil
 import subprocess
+import sys
 from html.parser import HTMLParser
 from importlib import resources
 from pathlib import Path
@@ -422,3 +423,22 @@ def test_the_readings_index_matches_docs_paper_reading():
 def test_the_readme_command_for_a_report_is_documented():
     readme = (REPO / "README.md").read_text()
     assert "afsmc report" in readme and (REPO / "docs" / "report.md").is_file()
+
+
+def test_a_paper_report_and_its_manifest_import_no_campaign_machinery():
+    """The paper's page and its manifest name the campaign metrics and pyarrow's version
+    without importing pyarrow or scipy.stats (0.5-0.7 s of a warm afsmc paper); once pyarrow
+    is imported, the manifest's version is the module's own."""
+    code = ("import sys\n"
+            "from afsmc.report.build import page_builder\n"
+            "from afsmc.outputs import library_versions\n"
+            "page_builder('paper'); page_builder('simulate'); v = library_versions()\n"
+            "heavy = sorted(m for m in ('pyarrow', 'scipy.stats', 'optuna') if m in sys.modules)\n"
+            "assert not heavy, heavy\n"
+            "import pyarrow, numba, numpy, scipy, pydantic\n"
+            "assert v == library_versions(), (v, library_versions())\n"
+            "assert v['pyarrow'] == pyarrow.__version__ and v['numba'] == numba.__version__\n"
+            "from afsmc.report.build import PAGES\n"
+            "assert all(page_builder(k).__name__ == PAGES[k][1] for k in PAGES)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

@@ -26,6 +26,7 @@ import math
 import os
 import platform
 import shutil
+import sys
 import tempfile
 import time
 from contextlib import contextmanager
@@ -80,16 +81,22 @@ def command_line() -> str | None:
     return _COMMAND_LINE[0]
 
 
+#: The libraries a result depends on: (module, distribution).
+LIBRARIES = (("numpy", "numpy"), ("scipy", "scipy"), ("numba", "numba"), ("pyarrow", "pyarrow"),
+             ("pydantic", "pydantic"))
+
+
 def library_versions() -> dict[str, str]:
-    """The versions of Python and of the libraries a result depends on (for manifests)."""
-    import numba
-    import numpy
-    import pyarrow
-    import pydantic
-    import scipy
-    return {"python": platform.python_version(), "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "numba": numba.__version__,
-            "pyarrow": pyarrow.__version__, "pydantic": pydantic.__version__}
+    """The versions of Python and of the libraries a result depends on (for manifests): a
+    library's ``__version__`` when it is imported, else its installed distribution's version
+    (a manifest of the paper's runs does not import pyarrow to name it)."""
+    import importlib.metadata
+    out = {"python": platform.python_version()}
+    for module, dist in LIBRARIES:
+        loaded = sys.modules.get(module)
+        out[module] = loaded.__version__ if loaded is not None else \
+            importlib.metadata.version(dist)
+    return out
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

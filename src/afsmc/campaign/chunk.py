@@ -24,6 +24,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..sim import RunStatus, simulate
+from .columns import METRIC_NAMES, ONLINE_NAMES
 from .plan import CampaignPlan
 
 #: Short status codes stored in the ``status`` column.
@@ -31,19 +32,6 @@ STATUS_CODES = {RunStatus.OK: "ok", RunStatus.DIVERGED_NONFINITE: "diverged_nonf
                 RunStatus.DIVERGED_BOUND: "diverged_bound",
                 RunStatus.DIVERGED_PITCH: "diverged_pitch",
                 RunStatus.TRACKING_LOST: "tracking_lost"}
-#: Metric columns, in order, with their unit (docs/campaigns.md).
-METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
-           ("steady_state_error", "m"), ("settling_time", "s"), ("overshoot_pct", "%"),
-           ("peak_fin", "rad"), ("fin_total_variation", "rad"), ("rms_fin", "rad"),
-           ("rms_fin_rate", "rad/s"), ("fin_limit_pct", "%"), ("fin_reversal_rate", "1/s"),
-           ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"), ("ISE_w", "m^2/s"),
-           ("ISE_q", "rad^2/s"), ("ISE_theta", "rad^2 s"), ("ISU", "rad^2 s"))
-METRIC_NAMES = tuple(m for m, _ in METRICS)
-#: Campaign columns that are an online metric of the kernel (afsmc.sim.online_metrics) under
-#: another name (as in ``metrics.json`` of ``afsmc simulate``).
-ONLINE_NAMES = {"peak_fin": "max_abs_u", "fin_total_variation": "total_variation_u",
-                "rms_fin": "rms_u", "rms_fin_rate": "rms_u_rate",
-                "fin_reversal_rate": "reversals_per_s"}
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
 _PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
 #: Scenario keys the controller design never reads.

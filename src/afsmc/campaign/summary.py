@@ -27,7 +27,7 @@ import numpy as np
 from scipy import stats
 
 from ..outputs import format_number, short_number
-from .chunk import METRIC_NAMES, METRICS
+from .columns import METRIC_NAMES, METRICS
 from .store import CampaignStore, load
 
 CONFIDENCE = 0.95

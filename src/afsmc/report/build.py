@@ -1,6 +1,7 @@
 """``afsmc report DIR``: one self-contained HTML page from an output folder."""
 from __future__ import annotations
 
+import importlib
 import time
 from pathlib import Path
 
@@ -12,12 +13,18 @@ from .folder import open_folder
 REPORT = "report.html"
 
 
-def _pages():
-    from .campaign_page import campaign_page
-    from .runs import compare_page, paper_page, simulate_page
-    from .tuning_page import tune_page
-    return {"paper": paper_page, "simulate": simulate_page, "compare": compare_page,
-            "campaign": campaign_page, "tune": tune_page}
+#: The page builder of each folder kind: (module of this package, function). Only the one a
+#: folder needs is imported (the campaign page brings pyarrow and scipy.stats, which a paper
+#: report does not use: 0.5-0.7 s of a warm ``afsmc paper``).
+PAGES = {"paper": ("runs", "paper_page"), "simulate": ("runs", "simulate_page"),
+         "compare": ("runs", "compare_page"), "campaign": ("campaign_page", "campaign_page"),
+         "tune": ("tuning_page", "tune_page")}
+
+
+def page_builder(kind: str):
+    """The function that builds the page of a folder of ``kind`` (a key of PAGES)."""
+    module, name = PAGES[kind]
+    return getattr(importlib.import_module(f"{__package__}.{module}"), name)
 
 
 def load_requirements_file(path) -> tuple[dict, str]:
@@ -56,7 +63,7 @@ def write_report(folder, requirements: tuple[dict, str] | None = None,
     if requirements is not None and f.kind == "paper":
         raise InputError("--requirements", "", "a folder of simulate, compare or campaign (the "
                          "paper's folder is checked against the paper)", "a paper folder")
-    page = _pages()[f.kind]
+    page = page_builder(f.kind)
     kwargs = {"requirements": requirements}
     if f.kind == "campaign":
         kwargs["resimulate"] = resimulate

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ..campaign.chunk import METRICS
+from ..campaign.columns import METRICS
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
 from .document import Figure, Para, Section, num, png_figure, png_uri, table, text

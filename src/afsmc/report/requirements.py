@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 from ..analysis.metrics import METRIC_NAMES as RUN_METRICS
-from ..campaign.chunk import METRIC_NAMES as CAMPAIGN_METRICS
+from ..campaign.columns import METRIC_NAMES as CAMPAIGN_METRICS
 from ..errors import InputError
 
 FAILURE = "failure_pct"

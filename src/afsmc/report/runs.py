@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from ..analysis.metrics import METRICS as RUN_METRICS, worst_step
 from ..analysis.paper_setup import READINGS
-from ..campaign.chunk import ONLINE_NAMES
+from ..campaign.columns import ONLINE_NAMES
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
 from .document import Items, Para, Section, num, png_figure, table, text

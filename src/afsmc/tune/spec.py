@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
                       field_validator, model_validator)
 
-from ..campaign.chunk import METRIC_NAMES
+from ..campaign.columns import METRIC_NAMES
 from ..campaign.spec import CampaignSpec, MAX_CASES
 from ..errors import InputError
 from ..scenario.controller_specs import CONTROLLER_TYPES
