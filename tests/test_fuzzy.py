@@ -151,3 +151,45 @@ def test_continuity(x1, x2, d1, d2):
     slope = (4.0) * (1 / 0.08)                       # span of centres x 1 / narrowest term
     y0, y1 = MAIN(x1, x2), MAIN(x1 + h * d1, x2 + h * d2)
     assert abs(y1 - y0) <= 2 * slope * h * (abs(d1) + abs(d2)) + 1e-12
+
+
+def _points(terms: TermSet, rng, n: int = 400) -> np.ndarray:
+    """Every breakpoint, its floating-point neighbours, points outside the universe and
+    random points: where a wrong edge test or a reordered sum would show."""
+    bp = np.unique(terms.mf)
+    near = np.concatenate([np.nextafter(bp, -np.inf), bp, np.nextafter(bp, np.inf)])
+    lo, hi = terms.universe
+    return np.concatenate([near, [lo - 1.0, hi + 1.0, -np.inf, np.inf, np.nan],
+                           rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), n)])
+
+
+RANDOM_PARTITION = FuzzySystem(
+    TermSet.from_breakpoints(("A", "B", "C", "D"), (-3.0, -3.0, -1.2, 0.1, 0.5, 3.0)),
+    TermSet.from_breakpoints(("N", "Z", "P"), (-1.0, -0.7, 0.0, 0.2, 1.0)),
+    TermSet.from_triangles(("L", "M", "H"), ((-1.0, -0.5, 0.0), (-0.5, 0.0, 0.5),
+                                             (0.0, 0.5, 1.0))),
+    (("L", "M", None), ("H", "L", "M"), ("M", None, "H"), ("L", "H", "L")))
+
+
+@pytest.mark.parametrize("and_method", [AndMethod.PRODUCT, AndMethod.MIN], ids=["prod", "min"])
+@pytest.mark.parametrize("name", ["main", "aux", "random"])
+def test_the_partition_path_is_the_general_loop_to_the_last_bit(name, and_method, rng):
+    """Two ordered partitions take :func:`engine._partition_centre` (the four cells around
+    the input written out); the general loop over the active terms must give the same bits
+    at every breakpoint, beside it, outside the universe and between, for both AND methods
+    and a rule table with holes (cells without a rule)."""
+    base = {"main": MAIN, "aux": AUX, "random": RANDOM_PARTITION}[name]
+    fis = FuzzySystem(base.input1, base.input2, base.output, base.rules, and_method)
+    fast = fis.arrays
+    assert fast.partition1 and fast.partition2
+    general = fast._replace(partition1=False, partition2=False)
+    p1, p2 = _points(fis.input1, rng), _points(fis.input2, rng)
+    x1, x2 = (np.ascontiguousarray(g.ravel()) for g in np.meshgrid(p1, p2, indexing="ij"))
+    out = {}
+    for key, arrays in (("fast", fast), ("general", general)):
+        out[key] = np.empty(x1.size)
+        engine.evaluate_batch(arrays, x1, x2, out[key], np.empty(engine.scratch_size(arrays)))
+    assert np.all(np.isfinite(out["fast"]))
+    differ = np.flatnonzero(out["fast"].view(np.int64) != out["general"].view(np.int64))
+    assert differ.size == 0, (x1[differ[:3]], x2[differ[:3]], out["fast"][differ[:3]],
+                              out["general"][differ[:3]])

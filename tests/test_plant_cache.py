@@ -12,9 +12,9 @@ from afsmc.models.environment import (WC_POINT, WP_COUNT, pierson_moskowitz_comp
                                       wave_cache, wave_loads, wave_loads_cached)
 from afsmc.models.series import MAX_INCREMENT, RESYNC, cos_sin_small, exp_small
 from afsmc.params import load_vehicle_params
-from afsmc.sim.plant import (NO_PLANT_CACHE, PC_SINES, PS_COUNT, PlantKind, carried_sines,
-                             plant_batch, plant_cache, reset_plant_cache, rk4_advance, rk4_step,
-                             time_sines)
+from afsmc.sim.plant import (NO_PLANT_CACHE, PC_SINES, PS_COUNT, R_LOADS_ON, PlantKind,
+                             carried_sines, plant_batch, plant_cache, reset_plant_cache,
+                             rk4_advance, rk4_step, time_sines)
 from afsmc.models import Disturbance, WaveField, no_uncertainty, paper_uncertainty
 
 DT = 0.01
@@ -187,18 +187,24 @@ def _nonlinear_as_arrays(t, x, u, row, waves):
     return dx
 
 
+LOADS = {"all": dict(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
+                    pitch_moment_amp=1.5, pitch_moment_omega=1.1, vertical_current=0.05,
+                    waves=WaveField(Hs=1.5, Tp=6.0, components=20)),
+         "none": {}, "current": dict(vertical_current=0.05)}
+
+
+@pytest.mark.parametrize("loads", list(LOADS))
 @pytest.mark.parametrize("kind", [PlantKind.LINEAR, PlantKind.NONLINEAR])
-def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit(kind):
+def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit(kind, loads):
     """rk4_advance keeps the stages in registers (tuples); it must be the classical step with
     arrays, x + dt/6 (k1 + 2 k2 + 2 k3 + k4), with k_i from a right-hand side written
     independently of it (eq. (5) as loops in the old order; the nonlinear plant's array
     function), to the last bit, with every time-varying term on (Delta A(t), n(t),
     sinusoidal loads, waves, current) and a fin that moves: a reordered sum or a stage at
-    the wrong time would show."""
+    the wrong time would show. A scenario without loads skips them (R_LOADS_ON); the
+    reference adds them, zeros: the same bits; one with only a current must not skip it."""
     p = load_vehicle_params("prestero2001")
-    dist = Disturbance(heave_force=2.0, heave_force_amp=3.0, heave_force_omega=0.7,
-                       pitch_moment_amp=1.5, pitch_moment_omega=1.1, vertical_current=0.05,
-                       waves=WaveField(Hs=1.5, Tp=6.0, components=20))
+    dist = Disturbance(**LOADS[loads])
     unc = dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.8) \
         if kind == PlantKind.LINEAR else no_uncertainty()
     pb = plant_batch(kind, [p], 1.5, [unc], [dist], seeds=[4])
@@ -218,3 +224,4 @@ def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit(kind):
         x = x + DT / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         rk4_step(t, mine, u, DT, pb, 0, *np.zeros((5, 5)))
         assert np.array_equal(mine, x), k
+    assert pb.rows[0, R_LOADS_ON] == (loads != "none")

@@ -95,10 +95,62 @@ def _active(mf, partition, x):
 
 
 @njit(forceinline=True)
+def _partition_pair(mf, x):
+    """(j, mu_j(x), mu_j+1(x)) on an ordered partition (:func:`is_partition`): the first term
+    j that can be non-zero at x (the first whose falling edge ends beyond x) and the degrees of
+    it and of its successor, by the trapezoid's own formulas (eq. (26)): between c_j and d_j
+    the falling edge of j, (d_j - x) / (d_j - c_j), and the rising edge of j + 1,
+    (x - a_j+1) / (b_j+1 - a_j+1); elsewhere the plateau of j, 1 and 0. Branch-free but for
+    the scan: both degrees are computed and the right ones selected."""
+    n = mf.shape[0]
+    j = 0
+    while j < n - 1 and x >= mf[j, 3]:
+        j += 1
+    c, d = mf[j, 2], mf[j, 3]
+    two = x > c and j < n - 1
+    nxt = min(j + 1, n - 1)
+    a1, b1 = mf[nxt, 0], mf[nxt, 1]
+    return j, (d - x) / (d - c) if two else 1.0, (x - a1) / (b1 - a1) if two else 0.0
+
+
+@njit(forceinline=True)
+def _rule_term(fis, i, j, m1, m2):
+    """(phi, phi w) of the rule in cell (i, j) with antecedent degrees m1, m2: (0, 0) when the
+    cell is beyond the table or has no rule."""
+    n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
+    k = fis.rules[min(i, n1 - 1), min(j, n2 - 1)]
+    w = _and(fis, m1, m2) if i < n1 and j < n2 and k >= 0 else 0.0
+    return w, w * fis.out_centre[max(k, 0)]
+
+
+@njit(forceinline=True)
+def _partition_centre(fis, x1, x2):
+    """:func:`_weighted_centre` when both inputs are ordered partitions: the (at most) four
+    rules around (x1, x2), written out. The same sums in the same order (cells (i, j),
+    (i, j+1), (i+1, j), (i+1, j+1)); a cell that does not fire adds an exact zero, which
+    changes no bit of a sum of non-negative strengths started at +0. So it is the general
+    loop's value to the last bit (tested), at about 60 % of its cost: no branch on the
+    degrees, none to mispredict."""
+    i, p0, p1 = _partition_pair(fis.in1, x1)
+    j, q0, q1 = _partition_pair(fis.in2, x2)
+    w00, a00 = _rule_term(fis, i, j, p0, q0)
+    w01, a01 = _rule_term(fis, i, j + 1, p0, q1)
+    w10, a10 = _rule_term(fis, i + 1, j, p1, q0)
+    w11, a11 = _rule_term(fis, i + 1, j + 1, p1, q1)
+    total = 0.0 + w00 + w01 + w10 + w11
+    acc = 0.0 + a00 + a01 + a10 + a11
+    if total <= 0.0:
+        return fis.fallback
+    return acc / total
+
+
+@njit(forceinline=True)
 def _weighted_centre(fis, x1, x2, m2):
     """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
-    the strength table: only terms with a non-zero degree are visited. ``m2`` (scratch)
-    receives the degrees of input 2."""
+    the strength table: only terms with a non-zero degree are visited (two partitions:
+    :func:`_partition_centre`). ``m2`` (scratch) receives the degrees of input 2."""
+    if fis.partition1 and fis.partition2:
+        return _partition_centre(fis, x1, x2)
     j0, nj = _active(fis.in2, fis.partition2, x2)
     for j in range(j0, j0 + nj):
         m2[j] = _degree(fis.in2, j, x2)

@@ -42,7 +42,8 @@ R_A, R_DA_SIN, R_B, R_N = 0, 16, 32, 36
 R_OMEGA_A, R_N_CONST, R_N_AMP, R_OMEGA_N, R_DA_SIN_ON = 40, 41, 42, 43, 44
 R_LOADS = 45          # Z0, Z_amp, Z_omega, M0, M_amp, M_omega, v_current
 R_HALF_MASS, R_HULL = 52, 53
-R_COEF = 54
+R_LOADS_ON = 54       # 1.0 when the scenario has any external load (force, moment, current, waves)
+R_COEF = 55
 ROW_SIZE = R_COEF + N_COEF
 
 
@@ -71,8 +72,17 @@ def _row(model: LinearModel, params: VehicleParams, u: Uncertainty, d: Disturban
                                 d.vertical_current]
     row[R_HALF_MASS] = 0.5 * (params.buoyancy / 9.81 - params.Z_wdot)
     row[R_HULL] = d.hull_length
+    row[R_LOADS_ON] = float(has_loads(d))
     row[R_COEF:] = coefficient_vector(params, model.U)
     return row
+
+
+def has_loads(d: Disturbance) -> bool:
+    """Whether the disturbance ``d`` puts any load on the plant: a heave force or pitch
+    moment (constant or sinusoidal), a vertical current, or waves. A scenario without loads
+    skips :func:`external_loads` (its zeros) in every right-hand side evaluation."""
+    return bool(d.heave_force != 0.0 or d.heave_force_amp != 0.0 or d.pitch_moment != 0.0
+                or d.pitch_moment_amp != 0.0 or d.vertical_current != 0.0 or d.waves.Hs > 0)
 
 
 #: Stream number of the wave phases in a scenario's seed sequence (sensor noise uses the
@@ -284,7 +294,8 @@ def _eq5_row(row, r, sa, d, u, x):
 def linear_derivative(t, x, u, row, waves, i, cache, sines):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i], or None):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
-    (eq. (3)), the current in z', and x_n' = U; x and the result are 5-tuples
+    (eq. (3)) and the current in z' when the scenario has any (``row[R_LOADS_ON]``; without,
+    they would add zeros), and x_n' = U; x and the result are 5-tuples
     [w, q, theta, z, x_n] (values, not arrays: the RK4 step keeps them in registers).
     ``cache``, ``sines``: see :func:`external_loads`."""
     d = row[R_N_CONST]
@@ -294,15 +305,17 @@ def linear_derivative(t, x, u, row, waves, i, cache, sines):
     r0 = np.int64(0)      # not literal row numbers: each literal would compile _eq5_row again
     f0, f1 = _eq5_row(row, r0, sa, d, u, x), _eq5_row(row, r0 + 1, sa, d, u, x)
     f2, f3 = _eq5_row(row, r0 + 2, sa, d, u, x), _eq5_row(row, r0 + 3, sa, d, u, x)
-    z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
-    if z_ext != 0.0 or m_ext != 0.0:
-        o = R_COEF
-        r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
-        r21, r22 = -row[o + C_MWD], row[o + C_IYY] - row[o + C_MQD]
-        det = r11 * r22 - r12 * r21
-        f0 += (r22 * z_ext - r12 * m_ext) / det
-        f1 += (-r21 * z_ext + r11 * m_ext) / det
-    return f0, f1, f2, f3 + v_c, row[R_COEF + C_U]
+    if row[R_LOADS_ON] != 0.0:        # skipping zeros: about 20 % of the linear step
+        z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
+        if z_ext != 0.0 or m_ext != 0.0:
+            o = R_COEF
+            r11, r12 = row[o + C_M] - row[o + C_ZWD], -row[o + C_ZQD]
+            r21, r22 = -row[o + C_MWD], row[o + C_IYY] - row[o + C_MQD]
+            det = r11 * r22 - r12 * r21
+            f0 += (r22 * z_ext - r12 * m_ext) / det
+            f1 += (-r21 * z_ext + r11 * m_ext) / det
+        f3 += v_c
+    return f0, f1, f2, f3, row[R_COEF + C_U]
 
 
 @njit(forceinline=True)
@@ -317,7 +330,9 @@ def plant_derivative(t, x, u, kind, row, waves, i, cache, sines, xs, dx):
         return linear_derivative(t, x, u, row, waves, i, cache, sines)
     for r in range(N_STATE):
         xs[r] = x[r]
-    z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
+    z_ext, m_ext, v_c = 0.0, 0.0, 0.0
+    if row[R_LOADS_ON] != 0.0:
+        z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
     nonlinear_rhs(xs, u, row, R_COEF, z_ext, m_ext, v_c, dx)
     return dx[0], dx[1], dx[2], dx[3], dx[4]
 
