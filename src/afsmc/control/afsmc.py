@@ -30,10 +30,9 @@ def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     the integral in eq. (29)), held while |u| >= u_limit and the rate pushes further out
     (conditional integration); with integral action the depth integral is held likewise."""
     sa, ap = p.sa, p.ap
-    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, ap.gains.tau_sdot, state,
-                                         scratch)
+    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, ap.gains.tau_sdot, state)
     u_cr = state[laws.U_CR]
-    rate = laws.fuzzy_rate(ap, sa.B2, s, s_dot, scratch[laws.SCRATCH_FREE:])
+    rate = laws.fuzzy_rate(ap, sa.B2, s, s_dot, scratch)
     u = sa.op.fin + u_cr + u_eq
     if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
         rate = 0.0                                   # anti-windup: hold the integral

@@ -34,8 +34,7 @@ class BlSmcParams(NamedTuple):
 def bl_smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_eq - r_D2^-1 [B2 P s + rho sign(B2 P) sat(s / phi)] (module docstring)."""
     sa = p.sa
-    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
-                                         scratch)
+    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state)
     v = sa.B2 * sa.P * s
     layer = min(1.0, max(-1.0, s / p.phi))
     u_cr = -(v + sa.rho * math.copysign(1.0, sa.B2 * sa.P) * layer) / sa.r_D2

@@ -89,32 +89,38 @@ def _frozen(a) -> np.ndarray:
 
 
 @njit(forceinline=True)
-def sliding_variable(sa, e, zeta, x1):
-    """x_hat = M [e, zeta] (eq. (6); zeta only with integral action, n = 5) into x1 (the first
-    n - 1 components); returns s = C1 x1_hat + x2_hat (eq. (9), C2 = 1)."""
-    n = sa.M.shape[0]
-    s = 0.0
-    x2 = 0.0
-    for r in range(n):
-        acc = 0.0
-        for c in range(4):
-            acc += sa.M[r, c] * e[c]
-        if n == 5:
-            acc += sa.M[r, 4] * zeta
-        if r < n - 1:
-            x1[r] = acc
-            s += sa.C1[r] * acc
-        else:
-            x2 = acc
-    return s + x2
+def _transform_row(sa, r, e, zeta):
+    """Row r of x_hat = M [e, zeta] (eq. (6)), summed in column order (zeta, the depth
+    integral, only with integral action, n = 5)."""
+    acc = 0.0 + sa.M[r, 0] * e[0] + sa.M[r, 1] * e[1] + sa.M[r, 2] * e[2] + sa.M[r, 3] * e[3]
+    if sa.M.shape[0] == 5:
+        acc += sa.M[r, 4] * zeta
+    return acc
+
+
+@njit(forceinline=True)
+def sliding_variable(sa, e, zeta):
+    """(s, x1_hat): x_hat = M [e, zeta] (eq. (6)) of the error state e (a 4-tuple; zeta only
+    with integral action, n = 5) and s = C1 x1_hat + x2_hat (eq. (9), C2 = 1); x1_hat is the
+    first n - 1 components of x_hat, as a 4-tuple (0 after them). Values, not arrays: they
+    stay in registers."""
+    r0 = np.int64(0)      # not literal row numbers: each literal would compile the row again
+    a0, a1 = _transform_row(sa, r0, e, zeta), _transform_row(sa, r0 + 1, e, zeta)
+    a2, a3 = _transform_row(sa, r0 + 2, e, zeta), _transform_row(sa, r0 + 3, e, zeta)
+    s = 0.0 + sa.C1[0] * a0 + sa.C1[1] * a1 + sa.C1[2] * a2
+    if sa.M.shape[0] == 5:
+        s += sa.C1[3] * a3
+        return s + _transform_row(sa, r0 + 4, e, zeta), (a0, a1, a2, a3)
+    return s + a3, (a0, a1, a2, 0.0)
 
 
 @njit(forceinline=True)
 def equivalent_control(sa, x1, s):
-    """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12))."""
-    acc = (sa.K - sa.K_star) * s
-    for r in range(sa.L.shape[0]):
-        acc += sa.L[r] * x1[r]
+    """u_eq = -B2^-1 [L x1_hat + (K - K*) s]   (eq. (12)); x1_hat a 4-tuple (its first
+    ``len(sa.L)`` entries are used)."""
+    acc = (sa.K - sa.K_star) * s + sa.L[0] * x1[0] + sa.L[1] * x1[1] + sa.L[2] * x1[2]
+    if sa.L.shape[0] == 4:
+        acc += sa.L[3] * x1[3]
     return -acc / sa.B2
 
 
@@ -140,13 +146,9 @@ def filtered_s_dot(s, dt, tau, state):
     return state[S_DOT]
 
 
-#: scratch[:4] holds the error state e, scratch[4:8] x1_hat; the fuzzy units use the rest.
-SCRATCH_E, SCRATCH_X1, SCRATCH_FREE = 0, 4, 8
-
-
 def fuzzy_scratch_size(main: FisArrays, aux: FisArrays) -> int:
-    """Length of the scratch vector the AFSMC's step needs."""
-    return SCRATCH_FREE + max(scratch_size(main), scratch_size(aux))
+    """Length of the scratch vector the AFSMC's step needs (its fuzzy units')."""
+    return max(scratch_size(main), scratch_size(aux))
 
 
 @njit(forceinline=True)
@@ -161,19 +163,13 @@ def fuzzy_rate(ap, B2, s, s_dot, scratch):
 
 
 @njit(forceinline=True)
-def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state, scratch):
-    """The error state e = y - [w0, 0, theta0 + theta_ref, z_ref] (into scratch[:4]; w0,
-    theta0: the operating point ``sa.op``), the sliding
-    variable s (eqs. (6), (9)), the equivalent control u_eq (eq. (12)) and the filtered s_dot
-    (reading R11; updates ``state``). Returns (s, u_eq, s_dot); x1_hat is left in
-    scratch[4:8]."""
-    e = scratch[SCRATCH_E:SCRATCH_E + 4]
-    e[0] = y[0] - sa.op.w
-    e[1] = y[1]
-    e[2] = y[2] - sa.op.theta - theta_ref
-    e[3] = y[3] - z_ref
-    x1 = scratch[SCRATCH_X1:SCRATCH_X1 + 4]
-    s = sliding_variable(sa, e, state[INT_Z], x1)
+def sliding_update(sa, y, z_ref, theta_ref, dt, tau, state):
+    """The error state e = y - [w0, 0, theta0 + theta_ref, z_ref] (w0, theta0: the operating
+    point ``sa.op``), the sliding variable s (eqs. (6), (9)), the equivalent control u_eq
+    (eq. (12)) and the filtered s_dot (reading R11; updates ``state``). Returns
+    (s, u_eq, s_dot)."""
+    e = (y[0] - sa.op.w, y[1], y[2] - sa.op.theta - theta_ref, y[3] - z_ref)
+    s, x1 = sliding_variable(sa, e, state[INT_Z])
     u_eq = equivalent_control(sa, x1, s)
     s_dot = filtered_s_dot(s, dt, tau, state)
     return s, u_eq, s_dot

@@ -26,8 +26,7 @@ class SmcParams(NamedTuple):
 def smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_eq + u_cr (eqs. (11), (12), (14), (30)); the depth integral of a design
     with integral action is held while |u| >= u_limit."""
-    s, u_eq, s_dot = laws.sliding_update(p.sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
-                                         scratch)
+    s, u_eq, s_dot = laws.sliding_update(p.sa, y, z_ref, theta_ref, dt, p.tau_sdot, state)
     u_cr = laws.robust_control(p.sa, s)
     u = p.sa.op.fin + u_cr + u_eq
     laws.integrate_depth_error(p.sa, u, p.u_limit, dt, y[3] - z_ref, state)

@@ -40,8 +40,7 @@ class StsmcParams(NamedTuple):
 def stsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """u = fin0 + u_n + B2^-1 (-k1 |s|^(1/2) sign(s) + v), v' = -k2 sign(s) (module docstring)."""
     sa = p.sa
-    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state,
-                                         scratch)
+    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, p.tau_sdot, state)
     u_n = u_eq - sa.K_star * s / sa.B2          # eq. (12) without the K* s term
     v = state[laws.U_CR]
     sgn = 0.0 if s == 0.0 else math.copysign(1.0, s)
