@@ -365,6 +365,10 @@ REFUSALS = [
     ("no-section", SUGENO_FIXTURE, "[System]\n", "", "line 1", "[System] section first"),
     ("empty-name", SUGENO_FIXTURE, "Name='k1s'", "Name=''", "[Input1] Name", "non-empty"),
     ("same-names", SUGENO_FIXTURE, "Name='k2sdot'", "Name='k1s'", "[Input2] Name", "distinct"),
+    ("sugeno-huge", SUGENO_FIXTURE, "MF1='NB':'constant',[-2]", "MF1='NB':'constant',[-1e308]",
+     "[Output1] MF1", "8.9e307"),
+    ("mamdani-huge", MAMDANI_FIXTURE, "MF1='NB':'trimf',[-2.4 -2 -1.67]",
+     "MF1='NB':'trimf',[-1.7e308 -1.5e308 -1.67]", "[Output1]", "plateau midpoint"),
 ]
 
 

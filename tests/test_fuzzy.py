@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from afsmc.fuzzy import AndMethod, Defuzzifier, FuzzySystem, TermSet, trapezoid
+from afsmc.errors import InputError
 from afsmc.fuzzy import engine
 from afsmc.fuzzy.paper_units import TABLE1, TABLE2, TABLE2_PRINTED_ROWS, aux_unit, main_unit
 
@@ -169,6 +170,13 @@ RANDOM_PARTITION = FuzzySystem(
     TermSet.from_triangles(("L", "M", "H"), ((-1.0, -0.5, 0.0), (-0.5, 0.0, 0.5),
                                              (0.0, 0.5, 1.0))),
     (("L", "M", None), ("H", "L", "M"), ("M", None, "H"), ("L", "H", "L")))
+
+
+def test_a_term_whose_centre_overflows_is_refused():
+    """The weighted centre multiplies by the terms' centres 0.5 (b + c): a term so far out
+    that it overflows to inf would turn 0 * inf into nan where its rule does not fire."""
+    with pytest.raises(InputError, match="plateau midpoint"):
+        TermSet.from_triangles(("L", "H"), ((-1.0, -0.5, 0.0), (1.0e308, 1.5e308, 1.7e308)))
 
 
 @pytest.mark.parametrize("and_method", [AndMethod.PRODUCT, AndMethod.MIN], ids=["prod", "min"])

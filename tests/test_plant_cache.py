@@ -223,5 +223,5 @@ def test_the_register_rk4_step_is_the_textbook_step_bit_for_bit(kind, loads):
         k4 = f(t + DT, x + 1.0 * DT * k3, u)
         x = x + DT / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         rk4_step(t, mine, u, DT, pb, 0, *np.zeros((5, 5)))
-        assert np.array_equal(mine, x), k
+        assert np.array_equal(mine.view(np.int64), x.view(np.int64)), k   # signed zeros too
     assert pb.rows[0, R_LOADS_ON] == (loads != "none")

@@ -90,12 +90,18 @@ def library_versions() -> dict[str, str]:
     """The versions of Python and of the libraries a result depends on (for manifests): a
     library's ``__version__`` when it is imported, else its installed distribution's version
     (a manifest of the paper's runs does not import pyarrow to name it)."""
+    import importlib
     import importlib.metadata
     out = {"python": platform.python_version()}
     for module, dist in LIBRARIES:
         loaded = sys.modules.get(module)
-        out[module] = loaded.__version__ if loaded is not None else \
-            importlib.metadata.version(dist)
+        if loaded is None:
+            try:
+                out[module] = importlib.metadata.version(dist)
+                continue
+            except importlib.metadata.PackageNotFoundError:   # importable, no metadata
+                loaded = importlib.import_module(module)
+        out[module] = loaded.__version__
     return out
 
 

@@ -115,8 +115,9 @@ def _partition_pair(mf, x):
 
 @njit(forceinline=True)
 def _rule_term(fis, i, j, m1, m2):
-    """(phi, phi w) of the rule in cell (i, j) with antecedent degrees m1, m2: (0, 0) when the
-    cell is beyond the table or has no rule."""
+    """(phi, phi w) of the rule in cell (i, j) with antecedent degrees m1, m2: (+0, +0) when
+    the cell is beyond the table or has no rule; (+0, +-0) when it does not fire (the
+    centres w are finite: :class:`afsmc.fuzzy.TermSet` checks)."""
     n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
     k = fis.rules[min(i, n1 - 1), min(j, n2 - 1)]
     w = _and(fis, m1, m2) if i < n1 and j < n2 and k >= 0 else 0.0
@@ -126,11 +127,12 @@ def _rule_term(fis, i, j, m1, m2):
 @njit(forceinline=True)
 def _partition_centre(fis, x1, x2):
     """:func:`_weighted_centre` when both inputs are ordered partitions: the (at most) four
-    rules around (x1, x2), written out. The same sums in the same order (cells (i, j),
-    (i, j+1), (i+1, j), (i+1, j+1)); a cell that does not fire adds an exact zero, which
-    changes no bit of a sum of non-negative strengths started at +0. So it is the general
-    loop's value to the last bit (tested), at about 60 % of its cost: no branch on the
-    degrees, none to mispredict."""
+    rules around (x1, x2) (inputs clipped to the universes), written out. The same sums in
+    the same order (cells (i, j), (i, j+1), (i+1, j), (i+1, j+1)); a cell that does not fire
+    adds +0 to the strengths and +-0 to the weighted sum, which changes no bit of either (the
+    strengths' sum is non-negative and starts at +0; the weighted sum starts at +0, so it is
+    never -0). So it is the general loop's value to the last bit (tested), at about 60 % of
+    its cost: no branch on the degrees, none to mispredict."""
     i, p0, p1 = _partition_pair(fis.in1, x1)
     j, q0, q1 = _partition_pair(fis.in2, x2)
     w00, a00 = _rule_term(fis, i, j, p0, q0)

@@ -360,15 +360,16 @@ def fis_names(text: str, source: str = "<string>") -> FisNames:
 
 def _system(doc: _Document, source: str, centroid_points: int,
             fallback: float | None) -> FuzzySystem:
-    in1, in2 = (_terms(var) for var in doc.inputs)
-    output = _terms(doc.output)
+    in1, in2 = (_terms(var, source, f"[Input{k + 1}]") for k, var in enumerate(doc.inputs))
     if doc.type == "sugeno":
         constants = np.array([mf.params[0] for mf in doc.output.mfs])
-        bad = np.flatnonzero(output.centres != constants)
-        if bad.size:                      # 0.5 (c + c) overflows only for |c| > 8.9e307
+        with np.errstate(over="ignore"):
+            bad = np.flatnonzero(~np.isfinite(constants + constants))
+        if bad.size:                      # the centre 0.5 (c + c) overflows for |c| > 8.9e307
             raise InputError(source, f"[Output1] MF{bad[0] + 1}",
                              "a constant of magnitude at most 8.9e307",
                              _num(constants[bad[0]]))
+    output = _terms(doc.output, source, "[Output1]")
     table = [[None] * len(doc.inputs[1].mfs) for _ in doc.inputs[0].mfs]
     for i, j, k in doc.rules:
         table[i - 1][j - 1] = output.names[k - 1]
@@ -379,9 +380,12 @@ def _system(doc: _Document, source: str, centroid_points: int,
     return FuzzySystem(in1, in2, output, table, and_method, defuzz, fallback, centroid_points)
 
 
-def _terms(var: _Variable) -> TermSet:
+def _terms(var: _Variable, source: str, section: str) -> TermSet:
     mf = [_trapezoid(m) for m in var.mfs]
-    return TermSet(tuple(m.name for m in var.mfs), np.array(mf, dtype=float), var.range)
+    try:
+        return TermSet(tuple(m.name for m in var.mfs), np.array(mf, dtype=float), var.range)
+    except InputError as exc:            # the file's section, not "<argument>"
+        raise InputError(source, section, exc.expected, exc.found) from None
 
 
 def _trapezoid(mf: _Mf) -> tuple[float, float, float, float]:

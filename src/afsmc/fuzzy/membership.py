@@ -57,6 +57,11 @@ class TermSet:
         if not np.all(np.isfinite(mf)) or np.any(np.diff(mf, axis=1) < 0):
             raise InputError("<argument>", "mf", "finite trapezoids with a <= b <= c <= d",
                              repr(mf.tolist()))
+        with np.errstate(over="ignore"):
+            centres = 0.5 * (mf[:, 1] + mf[:, 2])
+        if not np.all(np.isfinite(centres)):
+            raise InputError("<argument>", "mf", "trapezoids whose plateau midpoint "
+                             "0.5 (b + c) is finite (|b + c| < 1.8e308)", repr(mf.tolist()))
         if len(set(self.names)) != len(self.names):
             raise InputError("<argument>", "names", "distinct term names", repr(self.names))
         lo, hi = float(self.universe[0]), float(self.universe[1])

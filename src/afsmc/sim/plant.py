@@ -294,8 +294,10 @@ def _eq5_row(row, r, sa, d, u, x):
 def linear_derivative(t, x, u, row, waves, i, cache, sines):
     """Eq. (5) for one scenario (its parameter row; wave components waves[:, i], or None):
     x' = (A + dA(t)) x + (B + dB) u + N n(t), plus R^-1 [Z, M] of the external loads
-    (eq. (3)) and the current in z' when the scenario has any (``row[R_LOADS_ON]``; without,
-    they would add zeros), and x_n' = U; x and the result are 5-tuples
+    (eq. (3)) and the current in z' (only when the scenario has loads, ``row[R_LOADS_ON]``:
+    without, they would add zeros; the one bit that can change is the sign of a z' of
+    exactly -0, which adding the zero current made +0), and x_n' = U; x and the result are
+    5-tuples
     [w, q, theta, z, x_n] (values, not arrays: the RK4 step keeps them in registers).
     ``cache``, ``sines``: see :func:`external_loads`."""
     d = row[R_N_CONST]
@@ -330,7 +332,8 @@ def plant_derivative(t, x, u, kind, row, waves, i, cache, sines, xs, dx):
         return linear_derivative(t, x, u, row, waves, i, cache, sines)
     for r in range(N_STATE):
         xs[r] = x[r]
-    z_ext, m_ext, v_c = 0.0, 0.0, 0.0
+    L = R_LOADS          # without loads: what external_loads returns then, signed zeros too
+    z_ext, m_ext, v_c = row[L], row[L + 3], row[L + 6]
     if row[R_LOADS_ON] != 0.0:
         z_ext, m_ext, v_c = external_loads(t, x[4], x[3], row, waves, i, cache, sines)
     nonlinear_rhs(xs, u, row, R_COEF, z_ext, m_ext, v_c, dx)
