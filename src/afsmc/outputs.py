@@ -90,7 +90,6 @@ def library_versions() -> dict[str, str]:
     """The versions of Python and of the libraries a result depends on (for manifests): a
     library's ``__version__`` when it is imported, else its installed distribution's version
     (a manifest of the paper's runs does not import pyarrow to name it)."""
-    import importlib
     import importlib.metadata
     out = {"python": platform.python_version()}
     for module, dist in LIBRARIES:

@@ -80,35 +80,38 @@ def firing_strengths(fis, x1, x2, w):
 
 
 @njit(forceinline=True)
-def _active(mf, partition, x):
-    """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
-    two adjacent terms around x (found by a scan of the plateau ends); otherwise all terms."""
-    n = mf.shape[0]
-    if not partition:
-        return 0, n
-    j = 0
-    while j < n - 1 and x > mf[j, 2]:
-        if x < mf[j, 3]:
-            return j, 2
-        j += 1
-    return j, 1
-
-
-@njit(forceinline=True)
-def _partition_pair(mf, x):
-    """(j, mu_j(x), mu_j+1(x)) on an ordered partition (:func:`is_partition`): the first term
-    j that can be non-zero at x (the first whose falling edge ends beyond x) and the degrees of
-    it and of its successor, by the trapezoid's own formulas (eq. (26)): between c_j and d_j
-    the falling edge of j, (d_j - x) / (d_j - c_j), and the rising edge of j + 1,
-    (x - a_j+1) / (b_j+1 - a_j+1); elsewhere the plateau of j, 1 and 0. Branch-free but for
-    the scan: both degrees are computed and the right ones selected."""
+def _partition_segment(mf, x):
+    """(j, two) on an ordered partition (:func:`is_partition`): j, the first term that can be
+    non-zero at x (the first whose falling edge ends beyond x: x < d_j, or the last term),
+    and whether x is on its falling edge, where term j + 1 rises (c_j < x < d_j), rather
+    than on its plateau."""
     n = mf.shape[0]
     j = 0
     while j < n - 1 and x >= mf[j, 3]:
         j += 1
+    return j, x > mf[j, 2] and j < n - 1
+
+
+@njit(forceinline=True)
+def _active(mf, partition, x):
+    """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
+    two adjacent terms around x (:func:`_partition_segment`); otherwise all terms."""
+    if not partition:
+        return 0, mf.shape[0]
+    j, two = _partition_segment(mf, x)
+    return j, 2 if two else 1
+
+
+@njit(forceinline=True)
+def _partition_pair(mf, x):
+    """(j, mu_j(x), mu_j+1(x)) on an ordered partition: the segment of
+    :func:`_partition_segment` and the degrees of term j and of its successor, by the
+    trapezoid's own formulas (eq. (26)): on the falling edge of j, (d_j - x) / (d_j - c_j)
+    and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1); on the plateau of j, 1 and
+    0. Branch-free but for the scan: both degrees are computed and the right ones selected."""
+    j, two = _partition_segment(mf, x)
     c, d = mf[j, 2], mf[j, 3]
-    two = x > c and j < n - 1
-    nxt = min(j + 1, n - 1)
+    nxt = min(j + 1, mf.shape[0] - 1)
     a1, b1 = mf[nxt, 0], mf[nxt, 1]
     return j, (d - x) / (d - c) if two else 1.0, (x - a1) / (b1 - a1) if two else 0.0
 

@@ -34,6 +34,13 @@ def memberships(x, mf, out):
         out[j] = trapezoid(x, mf[j, 0], mf[j, 1], mf[j, 2], mf[j, 3])
 
 
+def plateau_midpoints(mf: np.ndarray) -> np.ndarray:
+    """0.5 (b + c) of each trapezoid (a, b, c, d) of ``mf`` (n, 4): the centres of eq. (27);
+    inf where b + c overflows (which :class:`TermSet` refuses)."""
+    with np.errstate(over="ignore"):
+        return 0.5 * (mf[:, 1] + mf[:, 2])
+
+
 @dataclass(frozen=True)
 class TermSet:
     """Named linguistic terms over a bounded universe.
@@ -57,9 +64,7 @@ class TermSet:
         if not np.all(np.isfinite(mf)) or np.any(np.diff(mf, axis=1) < 0):
             raise InputError("<argument>", "mf", "finite trapezoids with a <= b <= c <= d",
                              repr(mf.tolist()))
-        with np.errstate(over="ignore"):
-            centres = 0.5 * (mf[:, 1] + mf[:, 2])
-        if not np.all(np.isfinite(centres)):
+        if not np.all(np.isfinite(plateau_midpoints(mf))):
             raise InputError("<argument>", "mf", "trapezoids whose plateau midpoint "
                              "0.5 (b + c) is finite (|b + c| < 1.8e308)", repr(mf.tolist()))
         if len(set(self.names)) != len(self.names):
@@ -104,7 +109,7 @@ class TermSet:
     def centres(self) -> np.ndarray:
         """Centre of each term: the midpoint of its plateau (the peak of a triangle), the
         critical value w_j of eq. (27)."""
-        return 0.5 * (self.mf[:, 1] + self.mf[:, 2])
+        return plateau_midpoints(self.mf)
 
     def degrees(self, x: float) -> np.ndarray:
         """Membership degrees of a (clipped) scalar x."""

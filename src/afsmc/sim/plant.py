@@ -297,8 +297,8 @@ def linear_derivative(t, x, u, row, waves, i, cache, sines):
     (eq. (3)) and the current in z' (only when the scenario has loads, ``row[R_LOADS_ON]``:
     without, they would add zeros; the one bit that can change is the sign of a z' of
     exactly -0, which adding the zero current made +0), and x_n' = U; x and the result are
-    5-tuples
-    [w, q, theta, z, x_n] (values, not arrays: the RK4 step keeps them in registers).
+    5-tuples [w, q, theta, z, x_n] (values, not arrays: the RK4 step keeps them in
+    registers).
     ``cache``, ``sines``: see :func:`external_loads`."""
     d = row[R_N_CONST]
     if row[R_N_AMP] != 0.0:
