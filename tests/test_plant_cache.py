@@ -149,6 +149,22 @@ def test_carried_sines_follow_the_stage_times_and_restart_when_time_jumps():
         assert np.abs(np.array(got) - np.array(time_sines(t + step, row))).max() < 1e-13
 
 
+def test_sinusoids_that_are_off_or_of_omega_zero_stay_exactly_at_zero():
+    """The paper's uncertainty (Delta A on; n(t) constant, no loads) and one with n_amp on at
+    omega_n = 0: the sinusoids that do not turn are exactly +0 at every stage time, and the
+    one that turns agrees with direct evaluation, across several resyncs."""
+    p = load_vehicle_params("prestero2001")
+    for unc in (paper_uncertainty(),
+                dataclasses.replace(paper_uncertainty(), n_amp=0.5, omega_n=0.0)):
+        batch = plant_batch(PlantKind.LINEAR, [p], 1.5, [unc], [Disturbance()])
+        row, cache = batch.rows[0], plant_cache(batch)
+        for k in range(3 * RESYNC + 5):
+            got = np.array(carried_sines(k * 1e-3, 1e-3, row, cache))      # (3 times, 4)
+            assert np.all(got[:, 1:] == 0.0) and not np.any(np.signbit(got[:, 1:]))
+            assert np.abs(got[:, 0] - [time_sines((k + f) * 1e-3, row)[0]
+                                       for f in (0.0, 0.5, 1.0)]).max() < 1e-13
+
+
 def _eq5_as_loops(t, x, u, row, waves):
     """Eq. (5) with the loads, written as the array-form right-hand side was before the
     register step (its loops and order of additions), from the row layout: the reference."""
