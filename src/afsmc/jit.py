@@ -364,6 +364,55 @@ def checked_options(options: dict) -> dict:
     return options
 
 
+#: The dispatchers compiled with LLVM's straight-line (SLP) vectoriser (``njit(vectorise=True)``).
+_VECTORISED: set[int] = set()
+
+
+def is_vectorised(dispatcher) -> bool:
+    """Whether ``dispatcher`` is compiled with the SLP vectoriser (:func:`njit`)."""
+    return id(dispatcher) in _VECTORISED
+
+
+def mark_vectorised(dispatcher) -> None:
+    """Compile ``dispatcher`` (a numba dispatcher) with the SLP vectoriser, where numba has
+    the setting."""
+    if slp_option_supported():
+        _VECTORISED.add(id(dispatcher))
+
+
+def slp_option_supported() -> bool:
+    """Whether this numba has the setting that switches LLVM's SLP vectoriser on
+    (``numba.core.config.SLP_VECTORIZE``, read when a library is optimised)."""
+    return hasattr(numba.core.config, "SLP_VECTORIZE")
+
+
+class VectoriseDuringCompile(event.Listener):
+    """Switches numba's ``SLP_VECTORIZE`` on while a dispatcher of :data:`_VECTORISED` is
+    compiled, and back to what it was when its compilation ends. numba turns the SLP
+    vectoriser off by default for the whole process (LLVM miscompiled some code with it);
+    here it is on only for the kernels written for it (lanes of 4-tuples,
+    :mod:`afsmc.sim.lanes`), whose results the test suite compares bit for bit with the
+    scalar kernel's. Compilation holds numba's compiler lock, so no other compilation sees
+    the switch."""
+
+    def __init__(self):
+        self._depth = 0
+        self._saved = None
+
+    def on_start(self, ev):
+        self._depth += 1
+        dispatcher = ev.data.get("dispatcher")
+        if self._saved is None and id(dispatcher) in _VECTORISED:
+            self._saved = (self._depth, numba.core.config.SLP_VECTORIZE)
+            numba.core.config.SLP_VECTORIZE = True
+
+    def on_end(self, ev):
+        if self._saved is not None and self._saved[0] == self._depth:
+            numba.core.config.SLP_VECTORIZE = self._saved[1]
+            self._saved = None
+        self._depth -= 1
+
+
 def njit(*args, **options):
     """``numba.njit`` with the package's cache (see the module docstring). Same options as
     numba's, except ``cache``, which this module decides, and two conventions:
@@ -375,8 +424,11 @@ def njit(*args, **options):
       (``_nrt=False``) whoever calls it first, so the kernel never links a reference-counting
       build of it; it must not allocate. It is a :class:`KernelPart`: compiled code calls a
       build without numba's Python wrapper, Python calls one with it.
-    * ``_nrt`` is dropped, with a notice, on a numba that does not know it."""
+    * ``_nrt`` is dropped, with a notice, on a numba that does not know it.
+    * ``vectorise=True`` (a kernel, not a part) compiles it with LLVM's SLP vectoriser
+      (:class:`VectoriseDuringCompile`; without it where numba lacks the setting)."""
     options.pop("cache", None)
+    vectorise = bool(options.pop("vectorise", False))
     part = bool(options.get("forceinline"))
     if part:
         options.setdefault(_NRT_OPTION, False)
@@ -389,6 +441,8 @@ def njit(*args, **options):
             return KernelPart(fn, options)
         compiled = numba.njit(**options)(fn)
         _attach_cache(compiled)
+        if vectorise:
+            mark_vectorised(compiled)
         return compiled
 
     if args and callable(args[0]):
@@ -425,7 +479,8 @@ class CompileNotice(event.Listener):
         if not (module == "afsmc" or module.startswith("afsmc.")):
             return None
         name = fn.__qualname__
-        return "the simulation kernel" if name == "run_batch" else f"{module}.{name}"
+        return ("the simulation kernel" if name in ("run_batch", "run_lanes")
+                else f"{module}.{name}")
 
     def on_start(self, ev):
         self._depth += 1
@@ -462,3 +517,4 @@ class CompileNotice(event.Listener):
 
 COMPILE_NOTICE = CompileNotice()
 event.register("numba:compile", COMPILE_NOTICE)
+event.register("numba:compile", VectoriseDuringCompile())

@@ -117,6 +117,99 @@ def divergence(x, limits):
     return status
 
 
+#: The slots of a run's loop variables (:func:`control_sample`'s ``run`` tuple), in order.
+RUN_NAMES = ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost")
+N_RUN = len(RUN_NAMES)
+
+
+@njit(forceinline=True)
+def run_start():
+    """A run's loop variables before its first step: the command and the fin at 0, nothing
+    logged, the tracking clocks stopped (``t_out``: since when |z_ref - z| has been beyond
+    ``track_error`` without progress; ``e_out``: the error when that clock started;
+    ``t_lost``: when tracking was lost, or -1)."""
+    return 0.0, 0.0, np.int64(0), -1.0, 0.0, -1.0
+
+
+@njit(forceinline=True)
+def run_views(work, n_state):
+    """The vectors of one run in its workspace ``work`` (rows ``W_*``): (x, meas, scratch,
+    controller state, info, metric accumulators, reference generator state, log sample)."""
+    return (work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL], work[W_STATE, :n_state],
+            work[W_INFO, :INFO_SIZE], work[W_ACC, :ACC_SIZE], work[W_REF, :2],
+            work[W_SAMPLE, :N_LOG])
+
+
+@njit(forceinline=True)
+def run_init(x0, state0, mission, z_offset, views):
+    """Zero the run's vectors and set its initial plant state x0, controller state and the
+    metric accumulators (the step a time mission asks for)."""
+    x, meas, scratch, state, info, acc, rstate, sample = views
+    for r in range(state0.shape[0]):
+        state[r] = state0[r]
+    for r in range(N_STATE):
+        x[r] = x0[r]
+    rstate[0] = x0[3]
+    step = 0.0
+    if mission.kind == MISSION_TIME:
+        step = mission.zs[-1] + z_offset - x0[3]
+    metrics_init(acc, step)
+
+
+@njit(forceinline=True)
+def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio, period,
+                   log_every, columns, t0, t1, limits, log, views, run):
+    """Step k of scenario i up to the plant's: the sensors sample, the reference advances,
+    the law runs (every ``ratio`` steps), the fin follows the command, the metrics, the
+    tracking clocks (:class:`RunLimits`) and the log take the sample. ``run``: the run's loop
+    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones)."""
+    u_cmd, delta, n_logged, t_out, e_out, t_lost = run
+    x, meas, scratch, state, info, acc, rstate, sample = views
+    t = k * dt
+    measure(x, k, seed, sensors, i, meas)
+    z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
+    th_ref = pitch_reference(v_ref, U)
+    if k % ratio == 0:
+        u_cmd = law_step(cp, meas, z_ref, th_ref, period, state, info, scratch)
+        if not math.isfinite(u_cmd):
+            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost)
+    delta = fin_update(delta, u_cmd, dt, fin)
+    metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
+                   fin.max_angle, t0, t1)
+    e_abs = abs(z_ref - x[3])
+    if e_abs > limits.track_error:
+        if t_out < 0.0 or e_abs <= e_out - limits.track_error:
+            t_out, e_out = t, e_abs            # out of the band, or progress: restart
+        elif t_lost < 0.0 and t - t_out > limits.track_time:
+            t_lost = t
+    else:
+        t_out = -1.0
+    if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
+        sample[L_T] = t
+        for r in range(N_STATE):
+            sample[L_W + r] = x[r]
+        sample[L_ZREF] = z_ref
+        sample[L_THREF] = th_ref
+        sample[L_UCMD] = u_cmd
+        sample[L_UFIN] = delta
+        sample[L_ZMEAS] = meas[3]
+        for r in range(INFO_SIZE):
+            sample[L_INFO + r] = info[r]
+        store_sample(log, n_logged, columns, sample)
+        n_logged += 1
+    return STATUS_OK, (u_cmd, delta, n_logged, t_out, e_out, t_lost)
+
+
+@njit(forceinline=True)
+def run_end(status, t_div, run, k, dt, views, metrics):
+    """(status, time) of a run that ended at step k (tracking lost counts now: the run flew
+    to its end), and its metrics written into ``metrics``."""
+    if status == STATUS_OK and run[5] >= 0.0:
+        status, t_div = STATUS_TRACKING_LOST, run[5]
+    metrics_finalize(views[5], dt, k * dt, metrics)
+    return status, t_div
+
+
 @njit(forceinline=True)
 def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_steps, dt,
             ratio, period, log_every, columns, t0, t1, limits, log, metrics, stop, work,
@@ -130,82 +223,41 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     ``STOP_CHECK_EVERY`` steps with STATUS_INTERRUPTED. ``pcache``: the thread's plant cache
     (:func:`afsmc.sim.plant.plant_cache`), emptied here. The law is called every ``ratio``
     steps with the controller's own ``period`` (not ``ratio * dt``, which may differ from it
-    in the last bit), as its ``step`` and its generated C are."""
+    in the last bit), as its ``step`` and its generated C are. Each step: :func:`control_sample`,
+    then RK4 (:func:`afsmc.sim.plant.rk4_advance`) and the divergence test."""
     work[:, :] = 0.0
     reset_plant_cache(pcache)
-    x, meas, scratch = work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL]
-    state, info = work[W_STATE, :state0.shape[0]], work[W_INFO, :INFO_SIZE]
-    for r in range(state0.shape[0]):
-        state[r] = state0[r]
+    views = run_views(work, state0.shape[0])
+    x = views[0]
+    run_init(x0, state0, mission, z_offset, views)
     k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
         work[W_K4, :N_STATE]
-    xs, acc, rstate = work[W_XS, :N_STATE], work[W_ACC, :ACC_SIZE], work[W_REF, :2]
-    sample = work[W_SAMPLE, :N_LOG]
-    for r in range(N_STATE):
-        x[r] = x0[r]
+    xs = work[W_XS, :N_STATE]
     U = plant.rows[i, R_COEF + C_U]
-    rstate[0] = x0[3]
-    step = 0.0
-    if mission.kind == MISSION_TIME:
-        step = mission.zs[-1] + z_offset - x0[3]
-    metrics_init(acc, step)
-    u_cmd = 0.0
-    delta = 0.0
-    n_logged = np.int64(0)         # not the literal 0, which would compile store_sample twice
+    run = run_start()
     status = STATUS_OK
     t_div = -1.0
-    t_out = -1.0                   # since when |z_ref - z| > track_error without progress
-    e_out = 0.0                    # |z_ref - z| when that clock started
-    t_lost = -1.0
     k = 0
     for k in range(n_steps + 1):
         t = k * dt
         if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
             status, t_div = STATUS_INTERRUPTED, t
             break
-        measure(x, k, seed, sensors, i, meas)
-        z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
-        th_ref = pitch_reference(v_ref, U)
-        if k % ratio == 0:
-            u_cmd = law_step(cp, meas, z_ref, th_ref, period, state, info, scratch)
-            if not math.isfinite(u_cmd):
-                status, t_div = STATUS_NONFINITE, t
-                break
-        delta = fin_update(delta, u_cmd, dt, fin)
-        metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
-                       fin.max_angle, t0, t1)
-        e_abs = abs(z_ref - x[3])
-        if e_abs > limits.track_error:
-            if t_out < 0.0 or e_abs <= e_out - limits.track_error:
-                t_out, e_out = t, e_abs            # out of the band, or progress: restart
-            elif t_lost < 0.0 and t - t_out > limits.track_time:
-                t_lost = t
-        else:
-            t_out = -1.0
-        if log.shape[0] > 0 and k % log_every == 0 and n_logged < log.shape[0]:
-            sample[L_T] = t
-            for r in range(N_STATE):
-                sample[L_W + r] = x[r]
-            sample[L_ZREF] = z_ref
-            sample[L_THREF] = th_ref
-            sample[L_UCMD] = u_cmd
-            sample[L_UFIN] = delta
-            sample[L_ZMEAS] = meas[3]
-            for r in range(INFO_SIZE):
-                sample[L_INFO + r] = info[r]
-            store_sample(log, n_logged, columns, sample)
-            n_logged += 1
+        status, run = control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt,
+                                     ratio, period, log_every, columns, t0, t1, limits, log,
+                                     views, run)
+        if status != STATUS_OK:
+            t_div = t
+            break
         if k == n_steps:
             break
-        rk4_advance(t, x, delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
+        rk4_advance(t, x, run[1], dt, plant, i, k1, k2, k3, k4, xs, pcache)
         status = divergence(x, limits)
         if status != STATUS_OK:
             t_div = t + dt
             break
-    if status == STATUS_OK and t_lost >= 0.0:
-        status, t_div = STATUS_TRACKING_LOST, t_lost
-    metrics_finalize(acc, dt, k * dt, metrics)
-    return status, t_div, n_logged
+    status, t_div = run_end(status, t_div, run, k, dt, views, metrics)
+    return status, t_div, run[2]
 
 
 #: How the batch kernel is compiled: releasing the GIL, without reference counting.
@@ -229,25 +281,31 @@ def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
         n_logged[i] = nl
 
 
-_uncached_kernel = None
+_uncached_kernels: dict = {}
 
 
-def kernel_for(controller):
-    """The batch kernel for ``controller``: :func:`run_batch`, disk-cached with the package,
-    when the controller's law is part of afsmc; else (a law in the user's own module, whose
-    edits the package's cache key cannot see) the same kernel compiled in memory only."""
+def kernel_for(controller, kernel=None):
+    """The batch kernel (:func:`run_batch`, or ``kernel``: another kernel of the same
+    arguments, :func:`afsmc.sim.lockstep.run_lanes`) for ``controller``: disk-cached with the
+    package when the controller's law is part of afsmc; else (a law in the user's own
+    module, whose edits the package's cache key cannot see) the same kernel compiled in
+    memory only."""
+    kernel = run_batch if kernel is None else kernel
     law = controller.law
     module = getattr(getattr(law, "py_func", law), "__module__", "") or ""
     if module == "afsmc" or module.startswith("afsmc."):
-        return run_batch
-    global _uncached_kernel
-    if _uncached_kernel is None:
+        return kernel
+    if kernel not in _uncached_kernels:
         from numba.core.dispatcher import Dispatcher
-        if isinstance(run_batch, Dispatcher):
+        if isinstance(kernel, Dispatcher):
             import numba
-            _uncached_kernel = numba.njit(**checked_options(KERNEL_OPTIONS))(run_batch.py_func)
+            from ..jit import is_vectorised, mark_vectorised
+            compiled = numba.njit(**checked_options(KERNEL_OPTIONS))(kernel.py_func)
+            if is_vectorised(kernel):
+                mark_vectorised(compiled)
+            _uncached_kernels[kernel] = compiled
             notice(f"a controller law from {module or 'outside afsmc'} is compiled in memory "
                    "for each process (the disk cache covers afsmc's own laws)")
         else:
-            _uncached_kernel = run_batch
-    return _uncached_kernel
+            _uncached_kernels[kernel] = kernel
+    return _uncached_kernels[kernel]

@@ -18,9 +18,11 @@ from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, Uncertai
                       linear_model, no_uncertainty)
 from ..params import VehicleParams
 from . import closed_loop as cl
+from . import lockstep
 from .actuator import Fins
 from .missions import Mission
 from .online_metrics import METRIC_NAMES
+from .lanes import LANES, lanes_apply
 from .plant import N_STATE, PlantKind, plant_batch, plant_cache
 from .sensors import Sensors, sensor_batch
 
@@ -112,15 +114,44 @@ class SimResult:
         return {k: float(v[i]) for k, v in self.metrics.items()}
 
 
-def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
-                  args: tuple, stop: np.ndarray | None = None) -> float:
-    """Run the compiled kernel over contiguous slices of the batch, one daemon thread each (the
-    kernel releases the GIL). Results do not depend on the number of workers. The calling
-    thread only waits, so Ctrl-C reaches it at once: it raises the kernel's stop flag, the
-    threads end within a few thousand steps, and KeyboardInterrupt propagates. Returns the
-    threads' CPU seconds (summed)."""
-    workers = max(1, min(n, workers or os.cpu_count() or 1))
-    edges = np.linspace(0, n, workers + 1).astype(int)
+#: A batch of at least this many scenarios whose plant the lanes cover
+#: (:func:`afsmc.sim.lanes.lanes_apply`) runs in lockstep (:mod:`afsmc.sim.lockstep`); a
+#: smaller one (a single run) on the scalar kernel, which a lockstep block's idle lanes would
+#: only slow down.
+MIN_LOCKSTEP = 2 * LANES
+
+
+def batch_kernel(controller: Controller, plant, n: int):
+    """(kernel, per-thread scratch factory, slice alignment) for a batch of n scenarios of
+    ``plant`` (a :class:`afsmc.sim.plant.PlantBatch`) under ``controller``: the lockstep
+    kernel when its lanes cover the plant and the batch has at least MIN_LOCKSTEP
+    scenarios, else the scalar one. Both give every scenario the same numbers, bit for bit
+    (tested)."""
+    if n >= MIN_LOCKSTEP and lanes_apply(plant):
+        return (cl.kernel_for(controller, lockstep.run_lanes),
+                lambda: lockstep.lanes_workspace(cl.workspace(controller)), LANES)
+    return cl.kernel_for(controller), lambda: (cl.workspace(controller), plant_cache(plant)), 1
+
+
+def _slice_edges(n: int, workers: int, align: int) -> np.ndarray:
+    """Edges of ``workers`` contiguous slices of n scenarios, at multiples of ``align``
+    (but the last), as even as that allows."""
+    blocks = -(-n // align)
+    edges = np.linspace(0, blocks, workers + 1).astype(int) * align
+    edges[-1] = n
+    return np.minimum(edges, n)
+
+
+def _run_threaded(n: int, workers: int | None, kernel, scratch, args: tuple,
+                  stop: np.ndarray | None = None, align: int = 1) -> float:
+    """Run the compiled kernel over contiguous slices of the batch (their edges multiples of
+    ``align``), one daemon thread each (the kernel releases the GIL), each with its own
+    ``scratch()`` (the kernel's last arguments). Results do not depend on the number of
+    workers. The calling thread only waits, so Ctrl-C reaches it at once: it raises the
+    kernel's stop flag, the threads end within a few thousand steps, and KeyboardInterrupt
+    propagates. Returns the threads' CPU seconds (summed)."""
+    workers = max(1, min(-(-n // align), workers or os.cpu_count() or 1))
+    edges = _slice_edges(n, workers, align)
     stop = np.zeros(1, dtype=np.int64) if stop is None else stop
     errors: list[BaseException] = []
     cpu: list[float] = []
@@ -128,7 +159,7 @@ def _run_threaded(n: int, workers: int | None, kernel, controller: Controller,
     def work(lo: int, hi: int) -> None:
         c0 = time.thread_time()
         try:
-            kernel(lo, hi, *args, stop, cl.workspace(controller), plant_cache(args[0]))
+            kernel(lo, hi, *args, stop, *scratch())
         except BaseException as exc:    # noqa: BLE001 - re-raised in the calling thread
             errors.append(exc)
         cpu.append(time.thread_time() - c0)
@@ -447,7 +478,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
                                  and stop.dtype == np.int64):
         raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
                          repr(stop))
-    kernel_cpu = _run_threaded(n, workers, cl.kernel_for(controller), controller, args, stop)
+    kernel, scratch, align = batch_kernel(controller, plant, n)
+    kernel_cpu = _run_threaded(n, workers, kernel, scratch, args, stop, align)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
     metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}

@@ -1,0 +1,134 @@
+"""The batch kernel for the linear plant without loads: scenarios in blocks of ``LANES``, in
+lockstep.
+
+Each scenario of a block runs the same per-step code as in :func:`afsmc.sim.closed_loop.run_one`
+(:func:`afsmc.sim.closed_loop.control_sample`: sensors, reference, law, fin, metrics, tracking,
+log), one scenario after the other; then the plant advances all of them at once
+(:func:`afsmc.sim.lanes.rk4_lanes`, vectorised). Every scenario's numbers are those of
+``run_one``, bit for bit (tested), so a case gives the same result whichever kernel ran it and
+in which block. A scenario that ends (diverges, its law returns a non-finite command, or
+is stopped) leaves the block's control loop; the block goes on until all have ended. The
+last block of a slice is padded with lanes that take no part (their plant is advanced and
+never read).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import njit
+from ..models.nonlinear import C_U
+from .closed_loop import (KERNEL_OPTIONS, N_ROWS, STATUS_INTERRUPTED, STATUS_OK, STOP_CHECK_EVERY,
+                          W_X, control_sample, divergence, run_end, run_init, run_start,
+                          run_views)
+from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
+from .plant import N_STATE, R_COEF
+
+# A lane's row of loop variables (closed_loop.RUN_NAMES, then the lane's own): the run tuple,
+# whether the lane is flying, its status, the time it ended, the step it ended at.
+(LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_ACTIVE, LR_STATUS,
+ LR_T_DIV, LR_K_END) = range(10)
+LR_SIZE = 10
+
+
+def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(per-lane workspaces (LANES, rows, width) shaped like ``work``, the lane table, the
+    lanes' loop rows (LANES, LR_SIZE)) for :func:`run_lanes` (one set per thread)."""
+    return (np.zeros((LANES,) + work.shape), lane_table(), np.zeros((LANES, LR_SIZE)))
+
+
+@njit(forceinline=True)
+def _save_run(lr, lane, run):
+    """The run tuple (:func:`run_start`) of a lane into its row."""
+    u_cmd, delta, n_log, t_out, e_out, t_lost = run
+    lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lr[lane, LR_N_LOGGED] = u_cmd, delta, n_log
+    lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST] = t_out, e_out, t_lost
+
+
+@njit(forceinline=True)
+def _load_run(lr, lane):
+    """A lane's run tuple from its row."""
+    return (lr[lane, LR_U_CMD], lr[lane, LR_DELTA], np.int64(lr[lane, LR_N_LOGGED]),
+            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST])
+
+
+@njit(forceinline=True)
+def _end_lane(lr, lane, status, t_div, k):
+    lr[lane, LR_ACTIVE] = 0.0
+    lr[lane, LR_STATUS] = status
+    lr[lane, LR_T_DIV] = t_div
+    lr[lane, LR_K_END] = k
+
+
+@njit(forceinline=True)
+def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0,
+              n_steps, dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics,
+              status, t_div, n_logged, stop, works, table, lr):
+    """Scenarios first..last (at most LANES) in lockstep: what :func:`run_one` computes for
+    each, written into the outputs. ``works``, ``table``, ``lr``: :func:`lanes_workspace`."""
+    fill_lane_table(table, plant.rows, first, last)
+    X = works[:, W_X, :N_STATE]               # the lanes' plant states, each its run's x
+    for lane in range(LANES):
+        i = min(first + lane, last)
+        works[lane, :, :] = 0.0
+        run_init(x0[i], state0, mission, z_offset[i], run_views(works[lane], state0.shape[0]))
+        _save_run(lr, lane, run_start())
+        lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
+        lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
+    x = load_lanes(X)
+    k = 0
+    for k in range(n_steps + 1):
+        t = k * dt
+        flying = 0
+        for lane in range(LANES):
+            if lr[lane, LR_ACTIVE] == 0.0:
+                continue
+            if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
+                _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
+                continue
+            i = first + lane
+            views = run_views(works[lane], state0.shape[0])
+            run = _load_run(lr, lane)
+            st, run = control_sample(k, i, cp, fin, sensors, seeds[i], mission, z_offset[i],
+                                     plant.rows[i, R_COEF + C_U], dt, ratio, period, log_every,
+                                     columns, t0, t1, limits, logs[i], views, run)
+            _save_run(lr, lane, run)
+            if st != STATUS_OK:
+                _end_lane(lr, lane, st, t, k)
+            elif k == n_steps:
+                _end_lane(lr, lane, STATUS_OK, -1.0, k)
+            else:
+                flying += 1
+        if flying == 0:
+            break
+        u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
+        x = rk4_lanes(t, dt, x, u, table)
+        store_lanes(X, x)
+        for lane in range(LANES):
+            if lr[lane, LR_ACTIVE] != 0.0:
+                st = divergence(X[lane], limits)
+                if st != STATUS_OK:
+                    _end_lane(lr, lane, st, t + dt, k)
+    for lane in range(last - first + 1):
+        i = first + lane
+        views = run_views(works[lane], state0.shape[0])
+        st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV], _load_run(lr, lane),
+                         int(lr[lane, LR_K_END]), dt, views, metrics[i])
+        status[i] = st
+        t_div[i] = td
+        n_logged[i] = np.int64(lr[lane, LR_N_LOGGED])
+
+
+@njit(vectorise=True, **KERNEL_OPTIONS)
+def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
+              dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics, status,
+              t_div, n_logged, stop, works, table, lr):
+    """:func:`afsmc.sim.closed_loop.run_batch` for a batch whose plant :func:`lanes_apply`
+    to: scenarios lo..hi-1 in blocks of LANES (:func:`run_block`). Compiled with the SLP
+    vectoriser (:func:`afsmc.jit.njit`), once per (controller parameter type, log dtype)."""
+    for first in range(lo, hi, LANES):
+        run_block(first, min(first + LANES, hi) - 1, plant, cp, state0, fin, sensors, seeds,
+                  mission, z_offset, x0, n_steps, dt, ratio, period, log_every, columns, t0,
+                  t1, limits, logs, metrics, status, t_div, n_logged, stop, works, table, lr)
+
+
+__all__ = ["LANES", "N_ROWS", "lanes_workspace", "run_block", "run_lanes"]
