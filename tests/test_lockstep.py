@@ -1,0 +1,195 @@
+"""The lockstep kernel (afsmc.sim.lockstep) against the scalar one: the linear plant advanced in
+lanes (afsmc.sim.lanes) gives each scenario the numbers of its scalar RK4 step, bit for bit,
+and the kernel gives every scenario of a batch what the scalar kernel gives it (statuses,
+times, metrics, logs), whatever the batch's size, its padding and the controller."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numba
+import numpy as np
+import pytest
+
+from afsmc.models import Disturbance, no_uncertainty, paper_uncertainty
+from afsmc.models.series import RESYNC
+from afsmc.scenario import Scenario
+from afsmc.sim import Fins, Mission, PlantKind, plant_batch, simulate
+from afsmc.sim import closed_loop as cl, lockstep
+from afsmc.sim.lanes import (LANES, fill_lane_table, lane_table, lanes_apply, load_lanes,
+                             rk4_lanes, store_lanes)
+from afsmc.sim.plant import plant_cache, reset_plant_cache, rk4_advance
+from afsmc.sim.simulate import MIN_LOCKSTEP, RunStatus, _slice_edges, batch_kernel
+
+#: The module (afsmc.sim's ``simulate`` is the function of that name).
+simulate_module = sys.modules["afsmc.sim.simulate"]
+
+DT = 1e-3
+
+
+def _uncertainties():
+    """Sinusoids of time on and off in every combination the lanes must follow."""
+    p = paper_uncertainty()
+    return [p, dataclasses.replace(p, n_amp=0.4, omega_n=0.7),
+            dataclasses.replace(p, dA_sin=0 * p.dA_sin), no_uncertainty(),
+            dataclasses.replace(p, n_amp=0.3, omega_n=0.0, omega_a=2.5)]
+
+
+def _scalar_steps(batch, i, x0, times, fins):
+    cache = plant_cache(batch)
+    reset_plant_cache(cache)
+    x, ks, out = np.array(x0, dtype=float), np.zeros((5, 5)), []
+    for t, u in zip(times, fins):
+        rk4_advance(t, x, u, DT, batch, i, *ks, cache)
+        out.append(x.copy())
+    return np.array(out)
+
+
+def test_the_lanes_step_is_the_scalar_step_bit_for_bit(model):
+    """Five scenarios (a full block and a padded one), 3 RESYNC + 7 steps with a fin that
+    varies in time and per lane, then a jump in time (both evaluate the sinusoids anew)."""
+    uncs = _uncertainties()
+    batch = plant_batch(PlantKind.LINEAR, [model.params] * 5, model.U, uncs,
+                        [Disturbance()] * 5)
+    n = 3 * RESYNC + 7
+    times = [k * DT for k in range(n)] + [5.0 + k * DT for k in range(20)]
+    rng = np.random.default_rng(3)
+    x0 = np.c_[rng.normal(0, [0.1, 0.1, 0.1, 2.0], (5, 4)), np.zeros(5)]
+    fins = 0.2 * np.sin(np.outer(np.arange(len(times)) * 0.01, np.arange(1, 6)))
+    table = lane_table()
+    for first in (0, 4):
+        last = min(first + LANES, 5) - 1
+        fill_lane_table(table, batch.rows, first, last)
+        X = np.array([x0[min(first + lane, last)] for lane in range(LANES)])
+        got = []
+        x = load_lanes(X)
+        for k, t in enumerate(times):
+            u = tuple(float(fins[k, min(first + lane, last)]) for lane in range(LANES))
+            x = rk4_lanes(t, DT, x, u, table)
+            store_lanes(X, x)
+            got.append(X.copy())
+        got = np.array(got)                                   # (steps, lanes, state)
+        for lane in range(last - first + 1):
+            i = first + lane
+            want = _scalar_steps(batch, i, x0[i], times, fins[:, i])
+            assert np.array_equal(got[:, lane], want), f"scenario {i}"
+            assert np.array_equal(np.signbit(got[:, lane]), np.signbit(want))
+
+
+def test_the_lanes_cover_the_linear_plant_without_loads_only(model):
+    uncs = _uncertainties()[:2]
+    linear = plant_batch(PlantKind.LINEAR, [model.params] * 2, model.U, uncs,
+                         [Disturbance()] * 2)
+    loaded = plant_batch(PlantKind.LINEAR, [model.params] * 2, model.U, uncs,
+                         [Disturbance(), Disturbance(vertical_current=0.1)])
+    nonlinear = plant_batch(PlantKind.NONLINEAR, [model.params] * 2, model.U, uncs,
+                            [Disturbance()] * 2)
+    assert lanes_apply(linear) and not lanes_apply(loaded) and not lanes_apply(nonlinear)
+    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
+    assert batch_kernel(ctrl, linear, MIN_LOCKSTEP)[0] is lockstep.run_lanes
+    assert batch_kernel(ctrl, linear, MIN_LOCKSTEP - 1)[0] is cl.run_batch
+    assert batch_kernel(ctrl, loaded, 100)[0] is cl.run_batch
+    assert batch_kernel(ctrl, nonlinear, 100)[0] is cl.run_batch
+
+
+@pytest.mark.parametrize("n, workers, align", [(10, 2, 4), (9, 3, 4), (5, 4, 4), (7, 3, 1),
+                                               (100, 2, 4), (8, 1, 4)])
+def test_slices_cover_the_batch_on_block_edges(n, workers, align):
+    workers = min(workers, -(-n // align))
+    edges = _slice_edges(n, workers, align)
+    assert edges[0] == 0 and edges[-1] == n and len(edges) == workers + 1
+    assert np.all(np.diff(edges) > 0)
+    assert all(e % align == 0 for e in edges[:-1])
+
+
+def _batch_inputs(n):
+    """n scenarios of the paper's plant: uncertainties from _uncertainties, the paper's
+    initial state with depths from 3 m above to 3 m below it (flown with a divergence bound
+    of 4.5, the deepest ends at once, others later or not at all)."""
+    uncs = [_uncertainties()[i % 5] for i in range(n)]
+    x0 = np.tile(Scenario.load("paper_case2_afsmc_uncertain").initial_state(), (n, 1))
+    x0[:, 3] += np.linspace(-3.0, 3.0, n)
+    return x0, uncs
+
+
+def _both_kernels(monkeypatch, model, ctrl, n, **kw):
+    x0, uncs = _batch_inputs(n)
+    lock = simulate(model, ctrl, x0, 0.0, uncs, **kw)
+    monkeypatch.setattr(simulate_module, "MIN_LOCKSTEP", 10**9)
+    scalar = simulate(model, ctrl, x0, 0.0, uncs, **kw)
+    monkeypatch.setattr(simulate_module, "MIN_LOCKSTEP", MIN_LOCKSTEP)
+    return lock, scalar
+
+
+def _assert_same(a, b):
+    assert a.status == b.status
+    assert np.array_equal(a.t_diverged, b.t_diverged)
+    assert np.array_equal(a.n_logged, b.n_logged)
+    for k in a.metrics:
+        assert np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True), k
+    if a.log is not None:
+        assert np.array_equal(a.log, b.log, equal_nan=True)
+
+
+#: Every controller type of the family, a law of each kind: fuzzy, sliding-mode, PID, state
+#: feedback, observer-based.
+FAMILY = ("afsmc", "smc", "stsmc", "pid", "lqi", "adrc")
+
+
+@pytest.mark.parametrize("name", FAMILY)
+def test_the_lockstep_kernel_gives_every_scenario_the_scalar_kernels_numbers(
+        monkeypatch, model, name):
+    """Eleven scenarios (two full blocks and a padded one) on two workers, rate-limited fins
+    with a lag, a depth step, a divergence bound and a tracking tolerance, so that scenarios
+    end at different times and in different ways, logged every 7th step."""
+    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller_named(name)[0]
+    lock, scalar = _both_kernels(
+        monkeypatch, model, ctrl, 11, t_end=20.0, dt=DT, log_every=7, workers=2,
+        fins=Fins(rate_deg_s=200.0, tau=0.02), mission=Mission.steps([0.0, 8.0], [0.0, 1.0]),
+        bound=4.5, tracking_error=1.5, tracking_time=2.0)
+    _assert_same(lock, scalar)
+    ends = lock.t_diverged[np.isfinite(lock.t_diverged)]
+    assert len(set(ends.round(3))) >= 3 and ends.min() < 0.01   # early ends were exercised
+
+
+def test_a_stopped_lockstep_batch_ends_as_interrupted_like_the_scalar_one(monkeypatch, model):
+    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
+    stop = np.ones(1, dtype=np.int64)
+    lock, scalar = _both_kernels(monkeypatch, model, ctrl, 9, t_end=1.0, dt=DT, log=False,
+                                 stop=stop)
+    _assert_same(lock, scalar)
+    assert all(s is RunStatus.INTERRUPTED for s in lock.status)
+
+
+SCRIPT = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_lockstep import _batch_inputs
+from afsmc.scenario import Scenario
+from afsmc.sim import simulate
+from afsmc.sim.simulate import MIN_LOCKSTEP
+sc = Scenario.load("paper_case2_afsmc_uncertain")
+x0, uncs = _batch_inputs(MIN_LOCKSTEP + 1)
+r = simulate(sc.design_model(), sc.controller(), x0, 0.0, uncs, t_end=0.05, dt=1e-3,
+             workers=1)
+print(json.dumps(r.log.tolist()))
+"""
+
+
+@pytest.mark.skipif(numba.config.DISABLE_JIT, reason="compares with the compiled run")
+def test_the_compiled_lockstep_kernel_equals_its_plain_python_run():
+    """The lockstep kernel as ordinary Python (NUMBA_DISABLE_JIT=1: the code a reader reads,
+    tuples and all) and compiled with the SLP vectoriser."""
+    def run(jit):
+        env = dict(os.environ, NUMBA_DISABLE_JIT="0" if jit else "1")
+        out = subprocess.run([sys.executable, "-c", SCRIPT, os.path.dirname(__file__)],
+                             env=env, capture_output=True, text=True, check=True).stdout
+        return np.array(json.loads(out))
+    a, b = run(True), run(False)
+    assert a.shape == b.shape and a.shape[:2] == (MIN_LOCKSTEP + 1, 51)
+    assert np.abs(a - b).max() < 1e-12 and not math.isnan(a[-1, -1, 0])
