@@ -83,6 +83,47 @@ def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_ke
         assert "run_batch" in functions and functions <= {"run_batch"} | OUT_OF_LINE
 
 
+#: Packed double-precision arithmetic on 256-bit registers (AVX2): what the SLP vectoriser
+#: makes of the lanes (AT&T syntax: vmulpd %ymm1, %ymm2, %ymm3).
+PACKED_YMM = re.compile(rb"\bv(?:add|sub|mul)pd\s+[^\n]*%ymm")
+
+
+@pytest.fixture(scope="module")
+def lockstep_kernels(model):
+    """The lockstep kernel of the AFSMC, built again in this process from its code and
+    options: once marked for the SLP vectoriser (as the package's), once not."""
+    from afsmc.analysis.paper_setup import paper_scenario
+    from afsmc.bench.run import batch_inputs
+    from afsmc.sim import lockstep, simulate
+    from afsmc.sim.simulate import MIN_LOCKSTEP
+    x0, uncs = batch_inputs(MIN_LOCKSTEP)
+    simulate(model, paper_scenario().controller(), x0, 0.0, uncs, t_end=0.01, log=False)
+    sigs = list(lockstep.run_lanes.overloads)
+    assert sigs and jit.is_vectorised(lockstep.run_lanes)
+    saved = numba.core.config.SLP_VECTORIZE
+    built = {}
+    for vectorised in (True, False):
+        fresh = numba.njit(**closed_loop.KERNEL_OPTIONS)(lockstep.run_lanes.py_func)
+        if vectorised:
+            jit.mark_vectorised(fresh)
+        fresh.compile(sigs[0])
+        assert numba.core.config.SLP_VECTORIZE == saved        # switched back after compiling
+        built[vectorised] = _machine_code(fresh, sigs[0])
+    return built
+
+
+def test_the_lockstep_kernel_is_vectorised_and_has_no_reference_counting(lockstep_kernels):
+    """Compiled with the SLP vectoriser, the lanes become packed AVX2 arithmetic (231
+    instructions on the development machine; without it, the same code has 20, from the
+    loop vectoriser: the switch is what vectorises); no reference counting, and every part
+    inlined."""
+    packed = {k: len(PACKED_YMM.findall(code)) for k, code in lockstep_kernels.items()}
+    assert packed[True] > 50 and packed[True] > 3 * packed[False]
+    assert not NRT_SYMBOL.findall(lockstep_kernels[True])
+    functions = _functions(lockstep_kernels[True])
+    assert "run_lanes" in functions and functions <= {"run_lanes"} | OUT_OF_LINE
+
+
 def test_a_batch_without_waves_compiles_no_wave_sum(tmp_path, model):
     """The paper's batch has no wave components: its ``waves`` is None, and numba types the
     wave sum away. In a fresh process on an empty cache, compiling the RK4 step for such a

@@ -388,29 +388,37 @@ def slp_option_supported() -> bool:
 
 class VectoriseDuringCompile(event.Listener):
     """Switches numba's ``SLP_VECTORIZE`` on while a dispatcher of :data:`_VECTORISED` is
-    compiled, and back to what it was when its compilation ends. numba turns the SLP
-    vectoriser off by default for the whole process (LLVM miscompiled some code with it);
-    here it is on only for the kernels written for it (lanes of 4-tuples,
-    :mod:`afsmc.sim.lanes`), whose results the test suite compares bit for bit with the
-    scalar kernel's. Compilation holds numba's compiler lock, so no other compilation sees
-    the switch."""
+    being compiled, and off again for any compilation nested in it (the parts it calls,
+    typed on the way): so the kernel's own module, into which LLVM inlines its parts, is
+    optimised with the vectoriser, and no part's separately compiled library is, which would
+    carry it into every other kernel that inlines the part. numba turns the SLP vectoriser
+    off by default for the whole process (LLVM miscompiled some code with it); here it is on
+    only for the kernels written for it (lanes of 4-tuples, :mod:`afsmc.sim.lanes`), whose
+    results the test suite compares bit for bit with the scalar kernel's. Compilation holds
+    numba's compiler lock, so no other compilation sees the switch."""
 
     def __init__(self):
-        self._depth = 0
+        self._stack: list[bool] = []
         self._saved = None
 
+    def _apply(self) -> None:
+        numba.core.config.SLP_VECTORIZE = (self._stack[-1] if self._stack[-1] is not None
+                                           else self._saved)
+
     def on_start(self, ev):
-        self._depth += 1
-        dispatcher = ev.data.get("dispatcher")
-        if self._saved is None and id(dispatcher) in _VECTORISED:
-            self._saved = (self._depth, numba.core.config.SLP_VECTORIZE)
-            numba.core.config.SLP_VECTORIZE = True
+        if not self._stack:
+            self._saved = numba.core.config.SLP_VECTORIZE
+        marked = id(ev.data.get("dispatcher")) in _VECTORISED
+        # marked: on; nested in a marked one: off; else as the process has it (None)
+        self._stack.append(True if marked else (False if True in self._stack else None))
+        self._apply()
 
     def on_end(self, ev):
-        if self._saved is not None and self._saved[0] == self._depth:
-            numba.core.config.SLP_VECTORIZE = self._saved[1]
-            self._saved = None
-        self._depth -= 1
+        self._stack.pop()
+        if self._stack:
+            self._apply()
+        else:
+            numba.core.config.SLP_VECTORIZE = self._saved
 
 
 def njit(*args, **options):
