@@ -16,6 +16,10 @@ The waves' phases and decays are carried from one RK4 stage to the next, and the
 of time from one step to the next (a plant cache per thread,
 :func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of the calls to
 the math library (BENCHMARKS.md, "Speed 2").
+
+A step of one scenario up to its plant is :func:`control_sample`; :func:`run_one` adds the RK4
+step and the divergence test. The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same
+:func:`control_sample` for each scenario of a block and advances the block's plants at once.
 """
 from __future__ import annotations
 

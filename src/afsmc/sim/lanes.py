@@ -3,7 +3,7 @@
 A block of scenarios of one batch shares the integration step and the time, so the same
 operations run on every scenario of the block: written on 4-tuples (one value per scenario,
 a *lane*), they become single AVX2 instructions when the kernel is compiled with LLVM's
-straight-line (SLP) vectoriser (:data:`afsmc.jit.VECTORISE`). Each lane computes what
+straight-line (SLP) vectoriser (``afsmc.jit.njit(vectorise=True)``). Each lane computes what
 :func:`afsmc.sim.plant.rk4_advance` computes for its scenario, the same operations in the same
 order, so the two agree bit for bit (tested): the scalar step is the reference, this is its
 vector form for the case it covers, the linear plant without external loads or waves
