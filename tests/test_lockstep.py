@@ -190,3 +190,18 @@ def test_the_compiled_lockstep_kernel_equals_its_plain_python_run():
     a, b = run(True), run(False)
     assert a.shape == b.shape and a.shape[:2] == (MIN_LOCKSTEP + 1, 51)
     assert np.abs(a - b).max() < 1e-12 and not math.isnan(a[-1, -1, 0])
+
+
+def test_a_users_own_law_flies_in_lockstep_from_a_kernel_compiled_in_memory(monkeypatch, model):
+    """A law defined outside afsmc (tests/test_contract.py's constant fin): its lockstep
+    kernel is compiled in memory, vectorised like the package's, and agrees with the scalar
+    kernel."""
+    from afsmc import jit
+    from test_contract import ConstantFin
+    ctrl = ConstantFin(0.02)
+    kernel = cl.kernel_for(ctrl, lockstep.run_lanes)
+    assert kernel is not lockstep.run_lanes and kernel is cl.kernel_for(ctrl, lockstep.run_lanes)
+    assert jit.is_vectorised(kernel) and cl.kernel_for(ctrl) is not kernel
+    lock, scalar = _both_kernels(monkeypatch, model, ctrl, MIN_LOCKSTEP, t_end=2.0, dt=DT)
+    _assert_same(lock, scalar)
+    assert np.all(lock.log[:, :, cl.L_UFIN] == 0.02)

@@ -398,7 +398,7 @@ class VectoriseDuringCompile(event.Listener):
     numba's compiler lock, so no other compilation sees the switch."""
 
     def __init__(self):
-        self._stack: list[bool] = []
+        self._stack: list[bool | None] = []
         self._saved = None
 
     def _apply(self) -> None:
