@@ -112,6 +112,13 @@ def lockstep_kernels(model):
     return built
 
 
+def _has_avx2() -> bool:
+    import llvmlite.binding as ll
+    return "+avx2" in ll.get_host_cpu_features().flatten()
+
+
+@pytest.mark.skipif(not jit.slp_option_supported() or not _has_avx2(),
+                    reason="needs a numba that switches SLP per compilation, and AVX2")
 def test_the_lockstep_kernel_is_vectorised_and_has_no_reference_counting(lockstep_kernels):
     """Compiled with the SLP vectoriser, the lanes become packed AVX2 arithmetic (231
     instructions on the development machine; without it, the same code has 20, from the

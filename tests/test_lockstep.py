@@ -10,11 +10,16 @@ import math
 import os
 import subprocess
 import sys
+import threading
+import time
+from typing import NamedTuple
 
 import numba
 import numpy as np
 import pytest
 
+from afsmc.control import Controller, register_law
+from afsmc.jit import njit
 from afsmc.models import Disturbance, no_uncertainty, paper_uncertainty
 from afsmc.models.series import RESYNC
 from afsmc.scenario import Scenario
@@ -150,6 +155,9 @@ def test_the_lockstep_kernel_gives_every_scenario_the_scalar_kernels_numbers(
     _assert_same(lock, scalar)
     ends = lock.t_diverged[np.isfinite(lock.t_diverged)]
     assert len(set(ends.round(3))) >= 2 and ends.min() < 0.01   # early ends were exercised
+    if name in ("stsmc", "lqi"):                 # these fly some, lose some, diverge some
+        assert {RunStatus.OK, RunStatus.TRACKING_LOST, RunStatus.DIVERGED_BOUND} <= set(
+            lock.status), lock.status
 
 
 def test_a_stopped_lockstep_batch_ends_as_interrupted_like_the_scalar_one(monkeypatch, model):
@@ -205,3 +213,72 @@ def test_a_users_own_law_flies_in_lockstep_from_a_kernel_compiled_in_memory(monk
     lock, scalar = _both_kernels(monkeypatch, model, ctrl, MIN_LOCKSTEP, t_end=2.0, dt=DT)
     _assert_same(lock, scalar)
     assert np.all(lock.log[:, :, cl.L_UFIN] == 0.02)
+
+
+class NanParams(NamedTuple):
+    u: float
+    z_nan: float
+
+
+@register_law(NanParams)
+@njit(forceinline=True)
+def nan_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """A constant fin, and a non-finite command once the measured depth passes z_nan."""
+    info[0] = y[3]
+    return math.nan if y[3] > p.z_nan else p.u
+
+
+class NanBeyond(Controller):
+    name = "nan_beyond"
+    info_names = ("z_seen",)
+    dt = 1e-3
+    state_size = 0
+
+    def __init__(self, u, z_nan):
+        self._params = NanParams(u, z_nan)
+
+    @property
+    def params(self):
+        return self._params
+
+
+def test_a_law_that_returns_nan_ends_its_scenario_alone(monkeypatch, model):
+    """Nine scenarios start 0-4 m deep under a constant fin that takes them deeper; the law
+    returns NaN past 3 m: two at once, five later, each at its own time, while the others
+    fly on to the end, as in the scalar kernel."""
+    x0 = np.tile(Scenario.load("paper_case2_afsmc_uncertain").initial_state(), (9, 1))
+    x0[:, 3] = np.linspace(0.0, 4.0, 9)
+    kw = dict(t_end=3.0, dt=DT, log_every=10)
+    lock = simulate(model, NanBeyond(0.2, 3.0), x0, 0.0, None, **kw)
+    monkeypatch.setattr(simulate_module, "MIN_LOCKSTEP", 10**9)
+    scalar = simulate(model, NanBeyond(0.2, 3.0), x0, 0.0, None, **kw)
+    _assert_same(lock, scalar)
+    nan = [s is RunStatus.DIVERGED_NONFINITE for s in lock.status]
+    assert 3 <= sum(nan) < 9 and not all(nan[:2])
+    assert len(set(lock.t_diverged[nan].round(3))) >= 3
+
+
+def test_a_stop_raised_in_flight_ends_the_block_in_flight_as_interrupted(model):
+    """Ctrl-C's flag, raised 0.5 s into a lockstep batch of two blocks on one worker: the
+    first block's four scenarios end as interrupted at the same time, well into the run,
+    the second block's at its start; within a second."""
+    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
+    x0, uncs = _batch_inputs(MIN_LOCKSTEP)
+    simulate(model, ctrl, x0, 0.0, uncs, t_end=0.01, log=False, workers=1)   # compiled
+    stop, done = np.zeros(1, dtype=np.int64), {}
+
+    def run():
+        done["res"] = simulate(model, ctrl, x0, 0.0, uncs, t_end=1e5, log=False, workers=1,
+                               stop=stop)
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    time.sleep(0.5)
+    assert thread.is_alive()
+    t0 = time.time()
+    stop[0] = 1
+    thread.join(10)
+    assert not thread.is_alive() and time.time() - t0 < 1.0
+    res = done["res"]
+    assert all(s is RunStatus.INTERRUPTED for s in res.status)
+    first, second = res.t_diverged[:LANES], res.t_diverged[LANES:]
+    assert np.all(first == first[0]) and 0.1 < first[0] < 1e5 and np.all(second == 0.0)

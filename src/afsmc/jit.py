@@ -364,66 +364,73 @@ def checked_options(options: dict) -> dict:
     return options
 
 
-#: The dispatchers compiled with LLVM's straight-line (SLP) vectoriser (``njit(vectorise=True)``).
-_VECTORISED: set[int] = set()
+#: The attribute that marks a dispatcher for LLVM's straight-line (SLP) vectoriser
+#: (``njit(vectorise=True)``, :func:`mark_vectorised`).
+_VECTORISE_MARK = "_afsmc_vectorise"
 
 
 def is_vectorised(dispatcher) -> bool:
     """Whether ``dispatcher`` is compiled with the SLP vectoriser (:func:`njit`)."""
-    return id(dispatcher) in _VECTORISED
+    return bool(getattr(dispatcher, _VECTORISE_MARK, False))
 
 
 def mark_vectorised(dispatcher) -> None:
-    """Compile ``dispatcher`` (a numba dispatcher) with the SLP vectoriser, where numba has
-    the setting."""
+    """Compile ``dispatcher`` (a numba dispatcher) with the SLP vectoriser, where this numba
+    lets the setting be changed per compilation (:func:`slp_option_supported`)."""
     if slp_option_supported():
-        _VECTORISED.add(id(dispatcher))
+        setattr(dispatcher, _VECTORISE_MARK, True)
 
 
 def slp_option_supported() -> bool:
-    """Whether this numba has the setting that switches LLVM's SLP vectoriser on
-    (``numba.core.config.SLP_VECTORIZE``, read when a library is optimised)."""
-    return hasattr(numba.core.config, "SLP_VECTORIZE")
+    """Whether this numba reads its ``SLP_VECTORIZE`` setting each time it optimises a
+    library (numba 0.68 builds a pass builder per library, ``CPUCodegen._pass_builder``);
+    a numba that builds its pass managers once per process would not see the switch."""
+    from numba.core import codegen
+    return (hasattr(numba.core.config, "SLP_VECTORIZE")
+            and hasattr(codegen.CPUCodegen, "_pass_builder"))
 
 
 class VectoriseDuringCompile(event.Listener):
-    """Switches numba's ``SLP_VECTORIZE`` on while a dispatcher of :data:`_VECTORISED` is
-    being compiled, and off again for any compilation nested in it (the parts it calls,
-    typed on the way): so the kernel's own module, into which LLVM inlines its parts, is
-    optimised with the vectoriser, and no part's separately compiled library is, which would
-    carry it into every other kernel that inlines the part. numba turns the SLP vectoriser
-    off by default for the whole process (LLVM miscompiled some code with it); here it is on
-    only for the kernels written for it (lanes of 4-tuples, :mod:`afsmc.sim.lanes`), whose
-    results the test suite compares bit for bit with the scalar kernel's. Compilation holds
-    numba's compiler lock, so no other compilation sees the switch."""
+    """Switches numba's ``SLP_VECTORIZE`` on while a marked dispatcher (:func:`is_vectorised`)
+    is being compiled, and off again for any dispatcher compiled within it (the parts it
+    calls, typed on the way): so the kernel's own module, into which LLVM inlines its parts,
+    is optimised with the vectoriser, and the parts' separately compiled libraries are not,
+    which would carry it into every other kernel that inlines them (helpers numba compiles
+    without a dispatcher, within the marked compilation, do get it). numba turns the SLP
+    vectoriser off by default for the whole process (LLVM miscompiled some code with it);
+    here it is on only for the kernels written for it (lanes of 4-tuples,
+    :mod:`afsmc.sim.lanes`), whose results the test suite compares bit for bit with the
+    scalar kernel's. Compilation holds numba's compiler lock, so no other compilation sees
+    the switch. Each compilation's entry is its event's own, so an end without a start (a
+    listener before this one failed) changes nothing."""
 
     def __init__(self):
-        self._stack: list[bool | None] = []
+        self._stack: list[tuple[int, bool | None]] = []
         self._saved = None
 
     def _apply(self) -> None:
-        numba.core.config.SLP_VECTORIZE = (self._stack[-1] if self._stack[-1] is not None
-                                           else self._saved)
+        on = self._stack[-1][1] if self._stack else None
+        numba.core.config.SLP_VECTORIZE = self._saved if on is None else on
 
     def on_start(self, ev):
         if not self._stack:
             self._saved = numba.core.config.SLP_VECTORIZE
-        marked = id(ev.data.get("dispatcher")) in _VECTORISED
-        # marked: on; nested in a marked one: off; else as the process has it (None)
-        self._stack.append(True if marked else (False if True in self._stack else None))
+        nested_in_marked = any(on for _, on in self._stack)
+        # marked: on; within a marked one: off; else as the process has it (None)
+        on = True if is_vectorised(ev.data.get("dispatcher")) else (
+            False if nested_in_marked else None)
+        self._stack.append((id(ev.data), on))
         self._apply()
 
     def on_end(self, ev):
-        self._stack.pop()
-        if self._stack:
+        if self._stack and self._stack[-1][0] == id(ev.data):
+            self._stack.pop()
             self._apply()
-        else:
-            numba.core.config.SLP_VECTORIZE = self._saved
 
 
 def njit(*args, **options):
     """``numba.njit`` with the package's cache (see the module docstring). Same options as
-    numba's, except ``cache``, which this module decides, and two conventions:
+    numba's, except ``cache``, which this module decides, and three conventions:
 
     * ``forceinline=True`` marks a part of the simulation kernel: LLVM inlines it into its
       caller (the function is typed once per signature; numba's own IR inlining,

@@ -16,6 +16,7 @@ import numpy as np
 from ..analysis.paper_setup import paper_scenario
 from ..models import Uncertainty, paper_uncertainty
 from ..sim import simulate
+from ..sim.simulate import MIN_LOCKSTEP
 from .reference_loop import run_reference
 
 T_END, DT = 50.0, 1e-3
@@ -87,7 +88,9 @@ def batch(n: int, workers: int) -> tuple[float, int]:
     sc = paper_scenario()
     model, ctrl = sc.design_model(), sc.controller()
     x0, uncs = batch_inputs(n)
-    simulate(model, ctrl, x0[:2], 0.0, uncs[:2], t_end=0.01, dt=DT, log=False, workers=workers)
+    warm = min(n, MIN_LOCKSTEP)            # compiles (or loads) the kernel the batch will use
+    simulate(model, ctrl, x0[:warm], 0.0, uncs[:warm], t_end=0.01, dt=DT, log=False,
+             workers=workers)
     t0 = time.perf_counter()
     res = simulate(model, ctrl, x0, 0.0, uncs, t_end=T_END, dt=DT, log=False, workers=workers,
                    window=(15.0, None))
@@ -204,7 +207,9 @@ def batch_cpu(cases: int = 200, rounds: int = 3) -> dict:
     for name in ("afsmc", "smc"):                       # Case 2, and Case 1's uncertain SMC
         sc = paper_scenario(name, "uncertain")
         model, ctrl = sc.design_model(), sc.controller()
-        simulate(model, ctrl, x0[:1], 0.0, uncs[:1], t_end=0.01, dt=DT, log=False, workers=1)
+        warm = min(cases, MIN_LOCKSTEP)
+        simulate(model, ctrl, x0[:warm], 0.0, uncs[:warm], t_end=0.01, dt=DT, log=False,
+                 workers=1)
         cpu = min(simulate(model, ctrl, x0, 0.0, uncs, t_end=T_END, dt=DT, log=False,
                            workers=1).kernel_cpu_s for _ in range(rounds))
         out["case2"][name] = cases * STEPS / cpu

@@ -4,7 +4,9 @@ Per integration step k (t = k dt): sensors sample and hold; the reference genera
 every ``ratio`` steps the controller computes u_cmd from the measured error; the fin follows
 u_cmd (saturation, rate, lag); metrics and log take the sample; RK4 advances the plant with the
 fin angle held. This is the hot loop; it calls the same compiled plant, sensor, actuator, law and
-metric functions as the rest of the package; there is no second copy of any equation.
+metric functions as the rest of the package; there is no second copy of any equation but the
+linear plant's vector form for the lockstep kernel (:mod:`afsmc.sim.lanes`), tested bit for bit
+against the scalar step.
 
 The kernel allocates nothing: its vectors live in a workspace the caller passes (rows ``W_*``),
 and it is compiled without numba's reference counting (``_nrt=False``). Reference counting of
@@ -24,6 +26,7 @@ step and the divergence test. The lockstep kernel (:mod:`afsmc.sim.lockstep`) ru
 from __future__ import annotations
 
 import math
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -286,6 +289,7 @@ def run_batch(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
 
 
 _uncached_kernels: dict = {}
+_uncached_lock = threading.Lock()
 
 
 def kernel_for(controller, kernel=None):
@@ -299,6 +303,12 @@ def kernel_for(controller, kernel=None):
     module = getattr(getattr(law, "py_func", law), "__module__", "") or ""
     if module == "afsmc" or module.startswith("afsmc."):
         return kernel
+    with _uncached_lock:                # two threads simulating at once compile it once
+        return _uncached_kernel(kernel, module)
+
+
+def _uncached_kernel(kernel, module: str):
+    """The in-memory copy of ``kernel`` (made once per process; the caller holds the lock)."""
     if kernel not in _uncached_kernels:
         from numba.core.dispatcher import Dispatcher
         if isinstance(kernel, Dispatcher):

@@ -19,15 +19,13 @@ the half-step turn.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..jit import njit
 from ..models.nonlinear import C_U
-from ..models.series import RESYNC
 from .plant import (N_STATE, R_B, R_COEF, R_DA_SIN, R_LOADS_ON, R_N, R_N_AMP, R_N_CONST,
-                    R_OMEGA_A, R_OMEGA_N, RK4_A, ROW_SIZE, R_A, R_DA_SIN_ON, PLANT_LINEAR)
+                    R_OMEGA_A, R_OMEGA_N, RK4_A, ROW_SIZE, R_A, R_DA_SIN_ON, PLANT_LINEAR,
+                    sine_start, sines_carry_on)
 
 #: Scenarios advanced together: four float64 lanes fill one AVX2 register.
 LANES = 4
@@ -75,15 +73,10 @@ def _lane(table, r):
 
 @njit(forceinline=True)
 def _start_lane_sine(table, lane, omega, on, t, dt, o):
-    """The carried sinusoid at rows o.. of ``lane`` evaluated directly at t, as
-    :func:`afsmc.sim.plant._start_sine` does (off: cos 1, sin 0, no turn)."""
-    if on:
-        table[o, lane], table[o + 1, lane] = math.cos(omega * t), math.sin(omega * t)
-        table[o + 2, lane], table[o + 3, lane] = math.cos(0.5 * omega * dt), \
-            math.sin(0.5 * omega * dt)
-    else:
-        table[o, lane], table[o + 1, lane], table[o + 2, lane], table[o + 3, lane] = \
-            1.0, 0.0, 1.0, 0.0
+    """The carried sinusoid at rows o.. of ``lane`` evaluated directly at t
+    (:func:`afsmc.sim.plant.sine_start`, as the plant cache does)."""
+    table[o, lane], table[o + 1, lane], table[o + 2, lane], table[o + 3, lane] = \
+        sine_start(omega, on, t, dt)
 
 
 @njit(forceinline=True)
@@ -120,8 +113,10 @@ def _scale(c, a):
 
 @njit(forceinline=True)
 def _turn(c, s, rc, rs):
-    """(cos, sin) of the phase turned through the half step (as
-    :func:`afsmc.sim.plant._turn_half_step`; an off lane stays at 1, 0)."""
+    """(cos, sin) of the phase turned through the half step, as
+    :func:`afsmc.sim.plant._turn_half_step` turns it. That function skips a sinusoid whose
+    turn has sine 0 (off, or omega 0); here every lane turns, which leaves such a sinusoid at
+    cos 1, sin 0 to the last bit for t >= 0 (the kernels' times), so the two agree."""
     return _sub(_mul(c, rc), _mul(s, rs)), _add(_mul(s, rc), _mul(c, rs))
 
 
@@ -171,11 +166,10 @@ def rk4_lanes(t, dt, x, u, table):
     the linear plant without loads, in lanes. x: a 5-tuple of lanes; returns the new one.
     The sinusoids of time are carried from the last step, or evaluated directly when and
     as :func:`afsmc.sim.plant.carried_sines` would (the first step after
-    :func:`fill_lane_table`, every RESYNC-th, and when t or dt is not the one expected)."""
+    :func:`fill_lane_table`, every RESYNC-th, and when t or dt is not the one expected:
+    :func:`afsmc.sim.plant.sines_carry_on`)."""
     count = table[LT_COUNT, 0]
-    carried = ((count > 0.0) & (count < RESYNC) & (table[LT_DT, 0] == dt)
-               & (abs(t - table[LT_T, 0]) <= 1e-9 * dt))
-    if not carried:
+    if not sines_carry_on(count, table[LT_DT, 0], table[LT_T, 0], t, dt):
         start_lane_sines(table, t, dt)
         count = 0.0
     table[LT_T, 0], table[LT_DT, 0], table[LT_COUNT, 0] = t + dt, dt, count + 1.0

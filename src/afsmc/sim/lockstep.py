@@ -10,6 +10,11 @@ in which block. A scenario that ends (diverges, its law returns a non-finite com
 is stopped) leaves the block's control loop; the block goes on until all have ended. The
 last block of a slice is padded with lanes that take no part (their plant is advanced and
 never read).
+
+A stop raised while a batch flies (Ctrl-C: the kernel's ``stop`` flag) ends the scenarios of
+the block in flight at the same step, as interrupted; the scalar kernel would have ended one
+scenario there and left the block's others either done or not begun. A stop raised before the
+batch starts gives both kernels the same results.
 """
 from __future__ import annotations
 
@@ -122,8 +127,8 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
 def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics, status,
               t_div, n_logged, stop, works, table, lr):
-    """:func:`afsmc.sim.closed_loop.run_batch` for a batch whose plant :func:`lanes_apply`
-    to: scenarios lo..hi-1 in blocks of LANES (:func:`run_block`). Compiled with the SLP
+    """:func:`afsmc.sim.closed_loop.run_batch` for a batch whose plant the lanes cover
+    (:func:`afsmc.sim.lanes.lanes_apply`): scenarios lo..hi-1 in blocks of LANES (:func:`run_block`). Compiled with the SLP
     vectoriser (:func:`afsmc.jit.njit`), once per (controller parameter type, log dtype)."""
     for first in range(lo, hi, LANES):
         run_block(first, min(first + LANES, hi) - 1, plant, cp, state0, fin, sensors, seeds,

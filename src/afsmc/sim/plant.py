@@ -189,16 +189,31 @@ def time_sines(t, row):
 
 
 @njit(forceinline=True)
-def _start_sine(sr, j, omega, on, t, dt):
-    """Sinusoid j of the cache row ``sr`` evaluated directly at t (off: sin 0, no turn)."""
-    o = PS_SIZE * j
+def sine_start(omega, on, t, dt):
+    """(cos, sin) of a sinusoid's phase omega t, evaluated directly, and of the turn
+    omega dt / 2 it makes in half a step; a sinusoid that is off: (1, 0, 1, 0), no turn."""
     if on:
-        sr[o + PS_COS], sr[o + PS_SIN] = math.cos(omega * t), math.sin(omega * t)
-        sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = math.cos(0.5 * omega * dt), \
-            math.sin(0.5 * omega * dt)
-    else:
-        sr[o + PS_COS], sr[o + PS_SIN], sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = \
-            1.0, 0.0, 1.0, 0.0
+        return (math.cos(omega * t), math.sin(omega * t), math.cos(0.5 * omega * dt),
+                math.sin(0.5 * omega * dt))
+    return 1.0, 0.0, 1.0, 0.0
+
+
+@njit(forceinline=True)
+def sines_carry_on(count, cached_dt, cached_t, t, dt):
+    """Whether carried sinusoids may be turned on from the last step to the step at t of
+    length dt: ``count`` steps since they were last evaluated directly (0: never), fewer than
+    RESYNC (so that the rounding of the turns cannot accumulate), and the step the last one
+    said comes next (``cached_t``, ``cached_dt``). One branch, not four."""
+    return ((count > 0.0) & (count < RESYNC) & (cached_dt == dt)
+            & (abs(t - cached_t) <= 1e-9 * dt))
+
+
+@njit(forceinline=True)
+def _start_sine(sr, j, omega, on, t, dt):
+    """Sinusoid j of the cache row ``sr`` evaluated directly at t (:func:`sine_start`)."""
+    o = PS_SIZE * j
+    sr[o + PS_COS], sr[o + PS_SIN], sr[o + PS_ROT_COS], sr[o + PS_ROT_SIN] = \
+        sine_start(omega, on, t, dt)
 
 
 @njit(forceinline=True)
@@ -237,9 +252,7 @@ def carried_sines(t, dt, row, cache):
     (tested)."""
     sr = cache[PC_SINES]
     count = sr[PS_COUNT]
-    carried = ((count > 0.0) & (count < RESYNC) & (sr[PS_DT] == dt)
-               & (abs(t - sr[PS_T]) <= 1e-9 * dt))       # one branch, not four
-    if not carried:
+    if not sines_carry_on(count, sr[PS_DT], sr[PS_T], t, dt):
         omegas = _sine_omegas(row)
         for j in range(N_SINES):     # a loop: four calls with constants compile four times
             _start_sine(sr, j, omegas[j][0], omegas[j][1], t, dt)
