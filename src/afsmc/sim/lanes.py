@@ -27,7 +27,8 @@ from .plant import (N_STATE, R_B, R_COEF, R_DA_SIN, R_LOADS_ON, R_N, R_N_AMP, R_
                     R_OMEGA_A, R_OMEGA_N, RK4_A, ROW_SIZE, R_A, R_DA_SIN_ON, PLANT_LINEAR,
                     sine_start, sines_carry_on)
 
-#: Scenarios advanced together: four float64 lanes fill one AVX2 register.
+#: Scenarios advanced together: four float64 lanes fill one AVX2 register (the tuple helpers
+#: below, ``_lane``, ``_add``, ``_mul``..., are written out for four).
 LANES = 4
 # The lane table's rows below the coefficients: cos, sin of the carried phase and of the
 # half-step turn, of Delta A(t) (LT_A*) and of n(t) (LT_N*), per lane.
