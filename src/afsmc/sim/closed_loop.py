@@ -127,6 +127,11 @@ def divergence(x, limits):
 #: The slots of a run's loop variables (:func:`control_sample`'s ``run`` tuple), in order.
 RUN_NAMES = ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost")
 N_RUN = len(RUN_NAMES)
+RUN_DELTA, RUN_N_LOGGED, RUN_T_LOST = (RUN_NAMES.index(n) for n in ("delta", "n_logged",
+                                                                   "t_lost"))
+#: The vectors of :func:`run_views`, in order.
+VIEW_NAMES = ("x", "meas", "scratch", "state", "info", "acc", "rstate", "sample")
+VIEW_X, VIEW_ACC = VIEW_NAMES.index("x"), VIEW_NAMES.index("acc")
 
 
 @njit(forceinline=True)
@@ -140,8 +145,9 @@ def run_start():
 
 @njit(forceinline=True)
 def run_views(work, n_state):
-    """The vectors of one run in its workspace ``work`` (rows ``W_*``): (x, meas, scratch,
-    controller state, info, metric accumulators, reference generator state, log sample)."""
+    """The vectors of one run in its workspace ``work`` (rows ``W_*``), in the order of
+    VIEW_NAMES: (x, meas, scratch, controller state, info, metric accumulators, reference
+    generator state, log sample)."""
     return (work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL], work[W_STATE, :n_state],
             work[W_INFO, :INFO_SIZE], work[W_ACC, :ACC_SIZE], work[W_REF, :2],
             work[W_SAMPLE, :N_LOG])
@@ -211,9 +217,9 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
 def run_end(status, t_div, run, k, dt, views, metrics):
     """(status, time) of a run that ended at step k (tracking lost counts now: the run flew
     to its end), and its metrics written into ``metrics``."""
-    if status == STATUS_OK and run[5] >= 0.0:
-        status, t_div = STATUS_TRACKING_LOST, run[5]
-    metrics_finalize(views[5], dt, k * dt, metrics)
+    if status == STATUS_OK and run[RUN_T_LOST] >= 0.0:
+        status, t_div = STATUS_TRACKING_LOST, run[RUN_T_LOST]
+    metrics_finalize(views[VIEW_ACC], dt, k * dt, metrics)
     return status, t_div
 
 
@@ -235,7 +241,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     work[:, :] = 0.0
     reset_plant_cache(pcache)
     views = run_views(work, state0.shape[0])
-    x = views[0]
+    x = views[VIEW_X]
     run_init(x0, state0, mission, z_offset, views)
     k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
         work[W_K4, :N_STATE]
@@ -258,13 +264,13 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             break
         if k == n_steps:
             break
-        rk4_advance(t, x, run[1], dt, plant, i, k1, k2, k3, k4, xs, pcache)
+        rk4_advance(t, x, run[RUN_DELTA], dt, plant, i, k1, k2, k3, k4, xs, pcache)
         status = divergence(x, limits)
         if status != STATUS_OK:
             t_div = t + dt
             break
     status, t_div = run_end(status, t_div, run, k, dt, views, metrics)
-    return status, t_div, run[2]
+    return status, t_div, run[RUN_N_LOGGED]
 
 
 #: How the batch kernel is compiled: releasing the GIL, without reference counting.

@@ -22,17 +22,20 @@ import numpy as np
 
 from ..jit import njit
 from ..models.nonlinear import C_U
-from .closed_loop import (KERNEL_OPTIONS, N_ROWS, STATUS_INTERRUPTED, STATUS_OK, STOP_CHECK_EVERY,
-                          W_X, control_sample, divergence, run_end, run_init, run_start,
-                          run_views)
+from .closed_loop import (KERNEL_OPTIONS, N_ROWS, RUN_NAMES, STATUS_INTERRUPTED, STATUS_OK,
+                          STOP_CHECK_EVERY, W_X, control_sample, divergence, run_end, run_init,
+                          run_start, run_views)
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
-# A lane's row of loop variables (closed_loop.RUN_NAMES, then the lane's own): the run tuple,
-# whether the lane is flying, its status, the time it ended, the step it ended at.
+#: A lane's row of loop variables: its run tuple (closed_loop.RUN_NAMES, in that order), then
+#: whether the lane is flying, its status, the time it ended and the step it ended at.
+LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end")
+_AT = {name: k for k, name in enumerate(LANE_ROW)}
 (LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_ACTIVE, LR_STATUS,
- LR_T_DIV, LR_K_END) = range(10)
-LR_SIZE = 10
+ LR_T_DIV, LR_K_END) = (_AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out", "e_out",
+                                         "t_lost", "active", "status", "t_div", "k_end"))
+LR_SIZE = len(LANE_ROW)
 
 
 def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
