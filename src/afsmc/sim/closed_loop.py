@@ -155,8 +155,9 @@ def run_views(work, n_state):
 
 @njit(forceinline=True)
 def run_init(x0, state0, mission, z_offset, views):
-    """Zero the run's vectors and set its initial plant state x0, controller state and the
-    metric accumulators (the step a time mission asks for)."""
+    """Set a run's initial plant state x0, its controller state, its reference generator and
+    its metric accumulators (the step a time mission asks for); the caller has zeroed the
+    workspace the views are of."""
     x, meas, scratch, state, info, acc, rstate, sample = views
     for r in range(state0.shape[0]):
         state[r] = state0[r]
