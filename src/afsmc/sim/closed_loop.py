@@ -154,10 +154,12 @@ def run_views(work, n_state):
 
 
 @njit(forceinline=True)
-def run_init(x0, state0, mission, z_offset, views):
-    """Set a run's initial plant state x0, its controller state, its reference generator and
-    its metric accumulators (the step a time mission asks for); the caller has zeroed the
-    workspace the views are of."""
+def run_init(work, x0, state0, mission, z_offset):
+    """Zero a run's workspace ``work`` and set its initial plant state x0, its controller
+    state, its reference generator and its metric accumulators (the step a time mission asks
+    for); returns the run's views of ``work`` (:func:`run_views`)."""
+    work[:, :] = 0.0
+    views = run_views(work, state0.shape[0])
     x, meas, scratch, state, info, acc, rstate, sample = views
     for r in range(state0.shape[0]):
         state[r] = state0[r]
@@ -168,6 +170,7 @@ def run_init(x0, state0, mission, z_offset, views):
     if mission.kind == MISSION_TIME:
         step = mission.zs[-1] + z_offset - x0[3]
     metrics_init(acc, step)
+    return views
 
 
 @njit(forceinline=True)
@@ -239,11 +242,9 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     steps with the controller's own ``period`` (not ``ratio * dt``, which may differ from it
     in the last bit), as its ``step`` and its generated C are. Each step: :func:`control_sample`,
     then RK4 (:func:`afsmc.sim.plant.rk4_advance`) and the divergence test."""
-    work[:, :] = 0.0
     reset_plant_cache(pcache)
-    views = run_views(work, state0.shape[0])
+    views = run_init(work, x0, state0, mission, z_offset)
     x = views[VIEW_X]
-    run_init(x0, state0, mission, z_offset, views)
     k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
         work[W_K4, :N_STATE]
     xs = work[W_XS, :N_STATE]

@@ -23,8 +23,8 @@ import numpy as np
 
 from ..jit import njit
 from ..models.nonlinear import C_U
-from .plant import (N_STATE, R_B, R_COEF, R_DA_SIN, R_LOADS_ON, R_N, R_N_AMP, R_N_CONST,
-                    R_OMEGA_A, R_OMEGA_N, RK4_A, ROW_SIZE, R_A, R_DA_SIN_ON, PLANT_LINEAR,
+from .plant import (N_STATE, PLANT_LINEAR, R_A, R_B, R_COEF, R_DA_SIN, R_LOADS_ON, R_N,
+                    R_N_AMP, R_N_CONST, RK4_A, ROW_SIZE, SINE_DA, SINE_N, sine_omegas,
                     sine_start, sines_carry_on)
 
 #: Scenarios advanced together: four float64 lanes fill one AVX2 register (the tuple helpers
@@ -85,10 +85,9 @@ def start_lane_sines(table, t, dt):
     """Evaluate every lane's sinusoids of time directly at t (where the plant cache would:
     the first step of a run and every RESYNC-th)."""
     for lane in range(LANES):
-        _start_lane_sine(table, lane, table[R_OMEGA_A, lane], table[R_DA_SIN_ON, lane] != 0.0,
-                         t, dt, LT_A_COS)
-        _start_lane_sine(table, lane, table[R_OMEGA_N, lane], table[R_N_AMP, lane] != 0.0,
-                         t, dt, LT_N_COS)
+        omegas = sine_omegas(table[:, lane])          # the lane's column is its scenario row
+        _start_lane_sine(table, lane, omegas[SINE_DA][0], omegas[SINE_DA][1], t, dt, LT_A_COS)
+        _start_lane_sine(table, lane, omegas[SINE_N][0], omegas[SINE_N][1], t, dt, LT_N_COS)
 
 
 @njit(forceinline=True)

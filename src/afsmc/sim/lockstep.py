@@ -77,8 +77,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
     X = works[:, W_X, :N_STATE]               # the lanes' plant states, each its run's x
     for lane in range(LANES):
         i = min(first + lane, last)
-        works[lane, :, :] = 0.0
-        run_init(x0[i], state0, mission, z_offset[i], run_views(works[lane], state0.shape[0]))
+        run_init(works[lane], x0[i], state0, mission, z_offset[i])
         _save_run(lr, lane, run_start())
         lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
         lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
@@ -131,8 +130,9 @@ def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
               dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics, status,
               t_div, n_logged, stop, works, table, lr):
     """:func:`afsmc.sim.closed_loop.run_batch` for a batch whose plant the lanes cover
-    (:func:`afsmc.sim.lanes.lanes_apply`): scenarios lo..hi-1 in blocks of LANES (:func:`run_block`). Compiled with the SLP
-    vectoriser (:func:`afsmc.jit.njit`), once per (controller parameter type, log dtype)."""
+    (:func:`afsmc.sim.lanes.lanes_apply`): scenarios lo..hi-1 in blocks of LANES
+    (:func:`run_block`). Compiled with the SLP vectoriser (:func:`afsmc.jit.njit`), once per
+    (controller parameter type, log dtype)."""
     for first in range(lo, hi, LANES):
         run_block(first, min(first + LANES, hi) - 1, plant, cp, state0, fin, sensors, seeds,
                   mission, z_offset, x0, n_steps, dt, ratio, period, log_every, columns, t0,

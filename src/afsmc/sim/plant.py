@@ -171,7 +171,7 @@ def reset_plant_cache(cache):
 
 
 @njit(forceinline=True)
-def _sine_omegas(row):
+def sine_omegas(row):
     """(omega, on) of each sinusoid of time of the row, in the order of :func:`time_sines`."""
     L = R_LOADS
     return ((row[R_OMEGA_A], row[R_DA_SIN_ON] != 0.0), (row[R_OMEGA_N], row[R_N_AMP] != 0.0),
@@ -183,7 +183,7 @@ def time_sines(t, row):
     """sin(omega t) of each sinusoid of time of the scenario row, 0 where it is off:
     Delta A(t) = dA_const + dA_sin sin(omega_a t) and n(t) = n_const + n_amp sin(omega_n t)
     (eq. (5)), the heave force and pitch moment Z_amp sin(omega_Z t), M_amp sin(omega_M t)."""
-    (wa, a_on), (wn, n_on), (wz, z_on), (wm, m_on) = _sine_omegas(row)
+    (wa, a_on), (wn, n_on), (wz, z_on), (wm, m_on) = sine_omegas(row)
     return (math.sin(wa * t) if a_on else 0.0, math.sin(wn * t) if n_on else 0.0,
             math.sin(wz * t) if z_on else 0.0, math.sin(wm * t) if m_on else 0.0)
 
@@ -253,7 +253,7 @@ def carried_sines(t, dt, row, cache):
     sr = cache[PC_SINES]
     count = sr[PS_COUNT]
     if not sines_carry_on(count, sr[PS_DT], sr[PS_T], t, dt):
-        omegas = _sine_omegas(row)
+        omegas = sine_omegas(row)
         for j in range(N_SINES):     # a loop: four calls with constants compile four times
             _start_sine(sr, j, omegas[j][0], omegas[j][1], t, dt)
         count = 0.0
