@@ -35,6 +35,10 @@ class FisArrays(NamedTuple):
     fallback: float        # output when no rule fires
     partition1: bool       # input 1 is an ordered partition (see is_partition)
     partition2: bool
+    seg1: np.ndarray       # (n1, 3) per term of input 1: c, d, d - c (segment_table)
+    seg2: np.ndarray       # (n2, 3)
+    cell_on: np.ndarray    # (n1 + 1, n2 + 1) 1.0 where a rule, 0.0 elsewhere (cell_tables)
+    cell_centre: np.ndarray  # (n1 + 1, n2 + 1) the rule's output centre, 0.0 elsewhere
 
 
 def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
@@ -46,6 +50,32 @@ def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
     return bool(mf[0, 0] == mf[0, 1] == lo and mf[-1, 2] == mf[-1, 3] == hi
                 and np.all(mf[:-1, 2] == mf[1:, 0]) and np.all(mf[:-1, 3] == mf[1:, 1])
                 and np.all(mf[:-1, 2] < mf[:-1, 3]))
+
+
+def segment_table(mf: np.ndarray) -> np.ndarray:
+    """Per term j of an input: its falling edge's start c_j and end d_j and their difference
+    d_j - c_j, row by row (read-only). On an ordered partition (:func:`is_partition`) the
+    edge is where term j + 1 rises (a_j+1 = c_j, b_j+1 = d_j), so d_j - c_j is also the
+    rising edge's width, computed once here: the same subtraction the trapezoid does."""
+    mf = np.asarray(mf, dtype=float)
+    out = np.ascontiguousarray(np.stack([mf[:, 2], mf[:, 3], mf[:, 3] - mf[:, 2]], axis=1))
+    out.setflags(write=False)
+    return out
+
+
+def cell_tables(rules: np.ndarray, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(on, centre), each (n1 + 1, n2 + 1): 1.0 and the output centre of the rule in cell
+    (i, j), 0.0 and 0.0 where the table has no rule and in the extra row and column (the
+    cells beyond the table that the four around an input on the last term reach); read-only."""
+    n1, n2 = rules.shape
+    on = np.zeros((n1 + 1, n2 + 1))
+    centre = np.zeros((n1 + 1, n2 + 1))
+    fired = rules >= 0
+    on[:n1, :n2][fired] = 1.0
+    centre[:n1, :n2][fired] = np.asarray(centres, dtype=float)[rules[fired]]
+    for a in (on, centre):
+        a.setflags(write=False)
+    return on, centre
 
 
 @njit(forceinline=True)
@@ -103,28 +133,32 @@ def _active(mf, partition, x):
 
 
 @njit(forceinline=True)
-def _partition_pair(mf, x):
-    """(j, mu_j(x), mu_j+1(x)) on an ordered partition: the segment of
-    :func:`_partition_segment` and the degrees of term j and of its successor, by the
-    trapezoid's own formulas (eq. (26)): on the falling edge of j, (d_j - x) / (d_j - c_j)
-    and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1); on the plateau of j, 1 and
-    0. Branch-free but for the scan: both degrees are computed and the right ones selected."""
-    j, two = _partition_segment(mf, x)
-    c, d = mf[j, 2], mf[j, 3]
-    nxt = min(j + 1, mf.shape[0] - 1)
-    a1, b1 = mf[nxt, 0], mf[nxt, 1]
-    return j, (d - x) / (d - c) if two else 1.0, (x - a1) / (b1 - a1) if two else 0.0
+def _partition_pair(seg, x):
+    """(j, mu_j(x), mu_j+1(x)) on an ordered partition, x in its universe; ``seg``: its
+    :func:`segment_table`. j is the segment of :func:`_partition_segment` (the first term
+    whose falling edge ends beyond x, or the last); the degrees of term j and of its successor
+    are the trapezoid's own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j),
+    (d_j - x) / (d_j - c_j) and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1),
+    which on a partition is (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j,
+    1 and 0. The last term ends flat at the universe's upper end (c = d = hi), so x is never
+    on its falling edge. Branch-free but for the scan: both degrees are computed and the
+    right ones selected; their two divisions share one divisor."""
+    n = seg.shape[0]
+    j = 0
+    while j < n - 1 and x >= seg[j, 1]:
+        j += 1
+    c, d, width = seg[j, 0], seg[j, 1], seg[j, 2]
+    two = x > c
+    return j, (d - x) / width if two else 1.0, (x - c) / width if two else 0.0
 
 
 @njit(forceinline=True)
 def _rule_term(fis, i, j, m1, m2):
-    """(phi, phi w) of the rule in cell (i, j) with antecedent degrees m1, m2: (+0, +0) when
-    the cell is beyond the table or has no rule; (+0, +-0) when it does not fire (the
-    centres w are finite: :class:`afsmc.fuzzy.TermSet` checks)."""
-    n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
-    k = fis.rules[min(i, n1 - 1), min(j, n2 - 1)]
-    w = _and(fis, m1, m2) if i < n1 and j < n2 and k >= 0 else 0.0
-    return w, w * fis.out_centre[max(k, 0)]
+    """(phi, phi w) of the cell (i, j) (:func:`cell_tables`; i <= n1, j <= n2) with antecedent
+    degrees m1, m2: (+0, +0) when the cell is beyond the table or has no rule, (+0, +-0)
+    when it does not fire (the centres w are finite: :class:`afsmc.fuzzy.TermSet` checks)."""
+    w = _and(fis, m1, m2) * fis.cell_on[i, j]
+    return w, w * fis.cell_centre[i, j]
 
 
 @njit(forceinline=True)
@@ -136,8 +170,8 @@ def _partition_centre(fis, x1, x2):
     strengths' sum is non-negative and starts at +0; the weighted sum starts at +0, so it is
     never -0). So it is the general loop's value to the last bit (tested), at about 60 % of
     its cost: no branch on the degrees, none to mispredict."""
-    i, p0, p1 = _partition_pair(fis.in1, x1)
-    j, q0, q1 = _partition_pair(fis.in2, x2)
+    i, p0, p1 = _partition_pair(fis.seg1, x1)
+    j, q0, q1 = _partition_pair(fis.seg2, x2)
     w00, a00 = _rule_term(fis, i, j, p0, q0)
     w01, a01 = _rule_term(fis, i, j + 1, p0, q1)
     w10, a10 = _rule_term(fis, i + 1, j, p1, q0)
