@@ -201,3 +201,32 @@ def test_the_partition_path_is_the_general_loop_to_the_last_bit(name, and_method
     differ = np.flatnonzero(out["fast"].view(np.int64) != out["general"].view(np.int64))
     assert differ.size == 0, (x1[differ[:3]], x2[differ[:3]], out["fast"][differ[:3]],
                               out["general"][differ[:3]])
+
+
+@pytest.mark.parametrize("name", ["main", "aux", "random"])
+def test_the_partition_table_holds_each_term_and_cell_where_its_layout_says(name):
+    """The flat table the partition path reads (engine.partition_table), read back through
+    its layout (engine.table_layout): each term's falling edge (c, d, d - c) and each cell's
+    rule flag and output centre, taken from the system's own term sets and rule table; the
+    extra row and column are empty."""
+    fis = {"main": MAIN, "aux": AUX, "random": RANDOM_PARTITION}[name]
+    a = fis.arrays
+    n1, n2 = len(fis.input1.names), len(fis.input2.names)
+    rows2, on, centre, size = (int(v) for v in engine.table_layout.py_func(
+        np.uint64(n1), np.uint64(n2)))
+    assert a.table.shape == (size,) and not a.table.flags.writeable
+    for start, terms in ((0, fis.input1), (rows2, fis.input2)):
+        for j in range(len(terms.names)):
+            c, d = terms.mf[j, 2], terms.mf[j, 3]
+            row = start + int(engine.SEG_SIZE) * j
+            assert a.table[row + int(engine.SEG_C)] == c
+            assert a.table[row + int(engine.SEG_D)] == d
+            assert a.table[row + int(engine.SEG_WIDTH)] == d - c
+    out = {name: k for k, name in enumerate(fis.output.names)}
+    for i in range(n1 + 1):
+        for j in range(n2 + 1):
+            term = fis.rules[i][j] if i < n1 and j < n2 else None
+            cell = i * (n2 + 1) + j
+            assert a.table[on + cell] == (0.0 if not term else 1.0)
+            assert a.table[centre + cell] == (0.0 if not term
+                                              else fis.output.centres[out[term]])

@@ -68,9 +68,10 @@ def test_the_kernel_has_no_reference_counting(afsmc_kernel):
 
 
 #: The parts not forced inline (LLVM inlines them or not depending on what was compiled
-#: before): the Mamdani centroid (the paper's units never take it) and the carried wave sum
+#: before): the fuzzy units' general path and the Mamdani centroid (the paper's units take
+#: neither: afsmc.fuzzy.engine.evaluate) and the carried wave sum
 #: (about 200 ns of work a call; inlined, it cost each kernel 1.5 CPU-s of compiling).
-OUT_OF_LINE = {"_centroid", "wave_loads_cached"}
+OUT_OF_LINE = {"_general", "_centroid", "wave_loads_cached"}
 
 
 def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_kernel):

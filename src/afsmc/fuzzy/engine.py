@@ -35,10 +35,7 @@ class FisArrays(NamedTuple):
     fallback: float        # output when no rule fires
     partition1: bool       # input 1 is an ordered partition (see is_partition)
     partition2: bool
-    seg1: np.ndarray       # (n1, 3) per term of input 1: c, d, d - c (segment_table)
-    seg2: np.ndarray       # (n2, 3)
-    cell_on: np.ndarray    # (n1 + 1, n2 + 1) 1.0 where a rule, 0.0 elsewhere (cell_tables)
-    cell_centre: np.ndarray  # (n1 + 1, n2 + 1) the rule's output centre, 0.0 elsewhere
+    table: np.ndarray      # the partition path's flat table (partition_table)
 
 
 def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
@@ -52,30 +49,52 @@ def is_partition(mf: np.ndarray, lo: float, hi: float) -> bool:
                 and np.all(mf[:-1, 2] < mf[:-1, 3]))
 
 
-def segment_table(mf: np.ndarray) -> np.ndarray:
-    """Per term j of an input: its falling edge's start c_j and end d_j and their difference
-    d_j - c_j, row by row (read-only). On an ordered partition (:func:`is_partition`) the
-    edge is where term j + 1 rises (a_j+1 = c_j, b_j+1 = d_j), so d_j - c_j is also the
-    rising edge's width, computed once here: the same subtraction the trapezoid does."""
-    mf = np.asarray(mf, dtype=float)
-    out = np.ascontiguousarray(np.stack([mf[:, 2], mf[:, 3], mf[:, 3] - mf[:, 2]], axis=1))
+#: Row k of a term in :func:`partition_table`: its falling edge's start c, end d, and d - c.
+SEG_C, SEG_D, SEG_WIDTH, SEG_SIZE = (np.uint64(k) for k in range(4))
+_ONE = np.uint64(1)
+
+
+@njit(forceinline=True)
+def table_layout(n1, n2):
+    """Where the parts of :func:`partition_table` start, for n1 and n2 terms (uint64): (input
+    2's term rows, the cells' on/off flags, the cells' centres, the table's length). Input 1's
+    rows start at 0; a cell table is (n1 + 1) x (n2 + 1), by rows of input 1."""
+    rows2 = SEG_SIZE * n1
+    on = rows2 + SEG_SIZE * n2
+    centre = on + (n1 + _ONE) * (n2 + _ONE)
+    return rows2, on, centre, centre + (n1 + _ONE) * (n2 + _ONE)
+
+
+def partition_table(mf1: np.ndarray, mf2: np.ndarray, rules: np.ndarray,
+                    centres: np.ndarray) -> np.ndarray:
+    """The flat, read-only table the partition path reads (:func:`table_layout`).
+
+    * Per term j of each input: its falling edge's start c_j and end d_j and their difference
+      d_j - c_j (SEG_*). On an ordered partition (:func:`is_partition`) the edge is where term
+      j + 1 rises (a_j+1 = c_j, b_j+1 = d_j), so d_j - c_j is also the rising edge's width,
+      computed once here: the subtraction the trapezoid does.
+    * Per cell (i, j), i <= n1, j <= n2: 1.0 and the rule's output centre where the table
+      has a rule; 0.0 and 0.0 where it has none and in the extra row and column (the cells
+      beyond the table that the four around an input on the last term reach).
+
+    One array, indexed from 0 with unsigned offsets: numba fixes up every signed index for
+    Python's negative indexing, about a third of the partition path's instructions."""
+    n1, n2 = rules.shape
+    layout = getattr(table_layout, "py_func", table_layout)     # plain Python: no compile
+    rows2, on, centre, size = (int(v) for v in layout(np.uint64(n1), np.uint64(n2)))
+    out = np.zeros(size)
+    for start, mf in ((0, mf1), (rows2, mf2)):
+        mf = np.asarray(mf, dtype=float)
+        rows = np.stack([mf[:, 2], mf[:, 3], mf[:, 3] - mf[:, 2]], axis=1)
+        out[start:start + rows.size] = rows.ravel()
+    fired = rules >= 0
+    cells = np.zeros((n1 + 1, n2 + 1))
+    cells[:n1, :n2][fired] = 1.0
+    out[on:centre] = cells.ravel()
+    cells[:n1, :n2][fired] = np.asarray(centres, dtype=float)[rules[fired]]
+    out[centre:] = cells.ravel()
     out.setflags(write=False)
     return out
-
-
-def cell_tables(rules: np.ndarray, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(on, centre), each (n1 + 1, n2 + 1): 1.0 and the output centre of the rule in cell
-    (i, j), 0.0 and 0.0 where the table has no rule and in the extra row and column (the
-    cells beyond the table that the four around an input on the last term reach); read-only."""
-    n1, n2 = rules.shape
-    on = np.zeros((n1 + 1, n2 + 1))
-    centre = np.zeros((n1 + 1, n2 + 1))
-    fired = rules >= 0
-    on[:n1, :n2][fired] = 1.0
-    centre[:n1, :n2][fired] = np.asarray(centres, dtype=float)[rules[fired]]
-    for a in (on, centre):
-        a.setflags(write=False)
-    return on, centre
 
 
 @njit(forceinline=True)
@@ -133,32 +152,34 @@ def _active(mf, partition, x):
 
 
 @njit(forceinline=True)
-def _partition_pair(seg, x):
-    """(j, mu_j(x), mu_j+1(x)) on an ordered partition, x in its universe; ``seg``: its
-    :func:`segment_table`. j is the segment of :func:`_partition_segment` (the first term
-    whose falling edge ends beyond x, or the last); the degrees of term j and of its successor
-    are the trapezoid's own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j),
-    (d_j - x) / (d_j - c_j) and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1),
-    which on a partition is (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j,
-    1 and 0. The last term ends flat at the universe's upper end (c = d = hi), so x is never
-    on its falling edge. Branch-free but for the scan: both degrees are computed and the
-    right ones selected; their two divisions share one divisor."""
-    n = seg.shape[0]
-    j = 0
-    while j < n - 1 and x >= seg[j, 1]:
-        j += 1
-    c, d, width = seg[j, 0], seg[j, 1], seg[j, 2]
+def _partition_pair(table, start, n, x):
+    """(j, mu_j(x), mu_j+1(x)) on an ordered partition of n terms, x in its universe; its term
+    rows in ``table`` from ``start`` (:func:`partition_table`; j and the offsets uint64). j
+    is the segment of :func:`_partition_segment` (the first term whose falling edge ends
+    beyond x, or the last); the degrees of term j and of its successor are the trapezoid's
+    own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j), (d_j - x) / (d_j - c_j)
+    and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1), which on a partition is
+    (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j, 1 and 0. The last term
+    ends flat at the universe's upper end (c = d = hi), so x is never on its falling edge.
+    Branch-free but for the scan: both degrees are computed and the right ones selected;
+    their two divisions share one divisor."""
+    j = np.uint64(0)
+    while j + _ONE < n and x >= table[start + SEG_SIZE * j + SEG_D]:
+        j += _ONE
+    row = start + SEG_SIZE * j
+    c, d, width = table[row + SEG_C], table[row + SEG_D], table[row + SEG_WIDTH]
     two = x > c
     return j, (d - x) / width if two else 1.0, (x - c) / width if two else 0.0
 
 
 @njit(forceinline=True)
-def _rule_term(fis, i, j, m1, m2):
-    """(phi, phi w) of the cell (i, j) (:func:`cell_tables`; i <= n1, j <= n2) with antecedent
-    degrees m1, m2: (+0, +0) when the cell is beyond the table or has no rule, (+0, +-0)
-    when it does not fire (the centres w are finite: :class:`afsmc.fuzzy.TermSet` checks)."""
-    w = _and(fis, m1, m2) * fis.cell_on[i, j]
-    return w, w * fis.cell_centre[i, j]
+def _rule_term(fis, on, centre, m1, m2):
+    """(phi, phi w) of a cell whose on/off flag and centre are at ``on`` and ``centre`` in
+    ``fis.table``, with antecedent degrees m1, m2: (+0, +0) when the cell is beyond the rule
+    table or has no rule, (+0, +-0) when it does not fire (the centres w are finite:
+    :class:`afsmc.fuzzy.TermSet` checks)."""
+    w = _and(fis, m1, m2) * fis.table[on]
+    return w, w * fis.table[centre]
 
 
 @njit(forceinline=True)
@@ -168,14 +189,18 @@ def _partition_centre(fis, x1, x2):
     the same order (cells (i, j), (i, j+1), (i+1, j), (i+1, j+1)); a cell that does not fire
     adds +0 to the strengths and +-0 to the weighted sum, which changes no bit of either (the
     strengths' sum is non-negative and starts at +0; the weighted sum starts at +0, so it is
-    never -0). So it is the general loop's value to the last bit (tested), at about 60 % of
+    never -0). So it is the general loop's value to the last bit (tested), at a fraction of
     its cost: no branch on the degrees, none to mispredict."""
-    i, p0, p1 = _partition_pair(fis.seg1, x1)
-    j, q0, q1 = _partition_pair(fis.seg2, x2)
-    w00, a00 = _rule_term(fis, i, j, p0, q0)
-    w01, a01 = _rule_term(fis, i, j + 1, p0, q1)
-    w10, a10 = _rule_term(fis, i + 1, j, p1, q0)
-    w11, a11 = _rule_term(fis, i + 1, j + 1, p1, q1)
+    n1, n2 = np.uint64(fis.in1.shape[0]), np.uint64(fis.in2.shape[0])
+    rows2, on, centre, _ = table_layout(n1, n2)
+    i, p0, p1 = _partition_pair(fis.table, np.uint64(0), n1, x1)
+    j, q0, q1 = _partition_pair(fis.table, rows2, n2, x2)
+    c00 = i * (n2 + _ONE) + j                   # cell (i, j); (i + 1, j) is a row further
+    c10 = c00 + n2 + _ONE
+    w00, a00 = _rule_term(fis, on + c00, centre + c00, p0, q0)
+    w01, a01 = _rule_term(fis, on + c00 + _ONE, centre + c00 + _ONE, p0, q1)
+    w10, a10 = _rule_term(fis, on + c10, centre + c10, p1, q0)
+    w11, a11 = _rule_term(fis, on + c10 + _ONE, centre + c10 + _ONE, p1, q1)
     total = 0.0 + w00 + w01 + w10 + w11
     acc = 0.0 + a00 + a01 + a10 + a11
     if total <= 0.0:
@@ -186,10 +211,9 @@ def _partition_centre(fis, x1, x2):
 @njit(forceinline=True)
 def _weighted_centre(fis, x1, x2, m2):
     """y = sum_j phi_j w_j / sum_j phi_j (eqs. (27)-(28), normalised basis), without building
-    the strength table: only terms with a non-zero degree are visited (two partitions:
-    :func:`_partition_centre`). ``m2`` (scratch) receives the degrees of input 2."""
-    if fis.partition1 and fis.partition2:
-        return _partition_centre(fis, x1, x2)
+    the strength table: only terms with a non-zero degree are visited (two partitions take
+    :func:`_partition_centre` instead: :func:`evaluate`). ``m2`` (scratch) receives the
+    degrees of input 2."""
     j0, nj = _active(fis.in2, fis.partition2, x2)
     for j in range(j0, j0 + nj):
         m2[j] = _degree(fis.in2, j, x2)
@@ -257,19 +281,30 @@ def _centroid(fis, x1, x2, level):
     return num / den
 
 
+@njit(forceinline=False, _nrt=False)
+def _general(fis, x1, x2, scratch):
+    """:func:`evaluate` but for two ordered partitions with the weighted centre: the general
+    weighted centre (:func:`_weighted_centre`) or the Mamdani centroid. Not inlined into the
+    kernel: the paper's units never take it."""
+    if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
+        return _weighted_centre(fis, x1, x2, scratch)
+    return _centroid(fis, x1, x2, scratch)
+
+
 @njit(forceinline=True)
 def evaluate(fis, x1, x2, scratch):
     """Crisp output of the fuzzy system at (x1, x2). Never NaN: a non-finite input or an input
     where no rule fires gives ``fis.fallback``. ``scratch``: a vector of at least
     ``scratch_size(fis)`` entries (the degrees of input 2, or the centroid's term levels);
-    nothing is allocated."""
+    nothing is allocated. Two ordered partitions with the weighted centre (the paper's units)
+    take :func:`_partition_centre`, inlined; other systems a call (:func:`_general`)."""
     if not (np.isfinite(x1) and np.isfinite(x2)):
         return fis.fallback
     x1 = min(max(x1, fis.lo1), fis.hi1)
     x2 = min(max(x2, fis.lo2), fis.hi2)
-    if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
-        return _weighted_centre(fis, x1, x2, scratch)
-    return _centroid(fis, x1, x2, scratch)
+    if fis.partition1 and fis.partition2 and fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
+        return _partition_centre(fis, x1, x2)
+    return _general(fis, x1, x2, scratch)
 
 
 @njit(nogil=True)

@@ -96,8 +96,8 @@ class FuzzySystem:
             int(self.defuzzifier), grid, float(self.fallback),
             engine.is_partition(self.input1.mf, *self.input1.universe),
             engine.is_partition(self.input2.mf, *self.input2.universe),
-            engine.segment_table(self.input1.mf), engine.segment_table(self.input2.mf),
-            *engine.cell_tables(table, self.output.centres))
+            engine.partition_table(self.input1.mf, self.input2.mf, table,
+                                   self.output.centres))
 
     @property
     def arrays(self) -> engine.FisArrays:

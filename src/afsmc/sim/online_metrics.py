@@ -91,7 +91,7 @@ def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
     if abs(e) > band:
         acc[LAST_OUT] = t
     if acc[E0] != 0.0:
-        over = -e * math.copysign(1.0, acc[E0]) / abs(acc[E0])
+        over = -e * math.copysign(1.0, acc[E0])     # beyond the target, in m (see below)
         if over > acc[OVERSHOOT]:
             acc[OVERSHOOT] = over
     if t >= t0 and t <= t1:
@@ -119,7 +119,9 @@ def metrics_finalize(acc, dt, t_last, out):
         out[M_SETTLING] = inf
     else:
         out[M_SETTLING] = acc[LAST_OUT] + dt if acc[LAST_OUT] >= 0.0 else 0.0
-    out[M_OVERSHOOT] = 100.0 * acc[OVERSHOOT]
+    # the largest excursion beyond the target over the step's size: divided once here, not
+    # per sample; the same bits, as rounding is monotone (a <= b: a / c <= b / c for c > 0)
+    out[M_OVERSHOOT] = 100.0 * (acc[OVERSHOOT] / abs(acc[E0]) if acc[E0] != 0.0 else 0.0)
     out[M_SSE] = acc[SUM_E] / n if n > 0 else inf
     out[M_MAX_U] = acc[MAX_U]
     out[M_TV_U] = acc[TV_U]
