@@ -104,13 +104,16 @@ def sliding_variable(sa, e, zeta):
     with integral action, n = 5) and s = C1 x1_hat + x2_hat (eq. (9), C2 = 1); x1_hat is the
     first n - 1 components of x_hat, as a 4-tuple (0 after them). Values, not arrays: they
     stay in registers."""
-    r0 = np.int64(0)      # not literal row numbers: each literal would compile the row again
-    a0, a1 = _transform_row(sa, r0, e, zeta), _transform_row(sa, r0 + 1, e, zeta)
-    a2, a3 = _transform_row(sa, r0 + 2, e, zeta), _transform_row(sa, r0 + 3, e, zeta)
+    # not literal row numbers (each literal would compile the row again); unsigned, so that
+    # numba adds no fix-up for a negative index
+    r0, one = np.uint64(0), np.uint64(1)
+    a0, a1 = _transform_row(sa, r0, e, zeta), _transform_row(sa, r0 + one, e, zeta)
+    a2 = _transform_row(sa, r0 + one + one, e, zeta)
+    a3 = _transform_row(sa, r0 + one + one + one, e, zeta)
     s = 0.0 + sa.C1[0] * a0 + sa.C1[1] * a1 + sa.C1[2] * a2
     if sa.M.shape[0] == 5:
         s += sa.C1[3] * a3
-        return s + _transform_row(sa, r0 + 4, e, zeta), (a0, a1, a2, a3)
+        return s + _transform_row(sa, r0 + np.uint64(4), e, zeta), (a0, a1, a2, a3)
     return s + a3, (a0, a1, a2, 0.0)
 
 

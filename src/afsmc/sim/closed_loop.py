@@ -104,7 +104,11 @@ def workspace(controller) -> np.ndarray:
 @njit(forceinline=True)
 def pitch_reference(v_ref, U):
     """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
-    |v_ref / U| clipped to 0.9."""
+    |v_ref / U| clipped to 0.9. A rate of +-0 (a step, a hold) gives -(v_ref U), the same
+    signed zero for any finite U != 0 (models refuse others), without the division and the
+    call to asin."""
+    if v_ref == 0.0:
+        return -(v_ref * U)
     return -math.asin(min(max(v_ref / U, -0.9), 0.9))
 
 
@@ -125,7 +129,7 @@ def divergence(x, limits):
 
 
 #: The slots of a run's loop variables (:func:`control_sample`'s ``run`` tuple), in order.
-RUN_NAMES = ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost")
+RUN_NAMES = ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost", "k_law")
 N_RUN = len(RUN_NAMES)
 RUN_DELTA, RUN_N_LOGGED, RUN_T_LOST = (RUN_NAMES.index(n) for n in ("delta", "n_logged",
                                                                    "t_lost"))
@@ -139,8 +143,10 @@ def run_start():
     """A run's loop variables before its first step: the command and the fin at 0, nothing
     logged, the tracking clocks stopped (``t_out``: since when |z_ref - z| has been beyond
     ``track_error`` without progress; ``e_out``: the error when that clock started;
-    ``t_lost``: when tracking was lost, or -1)."""
-    return 0.0, 0.0, np.int64(0), -1.0, 0.0, -1.0
+    ``t_lost``: when tracking was lost, or -1), the law due at step 0 (``k_law``: the step
+    of its next call; a counter, not ``k % ratio``, whose integer division cost a step
+    about 30 instructions)."""
+    return 0.0, 0.0, np.int64(0), -1.0, 0.0, -1.0, np.int64(0)
 
 
 @njit(forceinline=True)
@@ -180,16 +186,17 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     the law runs (every ``ratio`` steps), the fin follows the command, the metrics, the
     tracking clocks (:class:`RunLimits`) and the log take the sample. ``run``: the run's loop
     variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones)."""
-    u_cmd, delta, n_logged, t_out, e_out, t_lost = run
+    u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
     x, meas, scratch, state, info, acc, rstate, sample = views
     t = k * dt
     measure(x, k, seed, sensors, i, meas)
     z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
     th_ref = pitch_reference(v_ref, U)
-    if k % ratio == 0:
+    if k == k_law:                             # k % ratio == 0: k counts up from 0
+        k_law += ratio
         u_cmd = law_step(cp, meas, z_ref, th_ref, period, state, info, scratch)
         if not math.isfinite(u_cmd):
-            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost)
+            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
     delta = fin_update(delta, u_cmd, dt, fin)
     metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
@@ -214,7 +221,7 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
             sample[L_INFO + r] = info[r]
         store_sample(log, n_logged, columns, sample)
         n_logged += 1
-    return STATUS_OK, (u_cmd, delta, n_logged, t_out, e_out, t_lost)
+    return STATUS_OK, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
 
 
 @njit(forceinline=True)

@@ -32,9 +32,10 @@ from .plant import N_STATE, R_COEF
 #: whether the lane is flying, its status, the time it ended and the step it ended at.
 LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end")
 _AT = {name: k for k, name in enumerate(LANE_ROW)}
-(LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_ACTIVE, LR_STATUS,
- LR_T_DIV, LR_K_END) = (_AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out", "e_out",
-                                         "t_lost", "active", "status", "t_div", "k_end"))
+(LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_K_LAW, LR_ACTIVE,
+ LR_STATUS, LR_T_DIV, LR_K_END) = (_AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out",
+                                                    "e_out", "t_lost", "k_law", "active",
+                                                    "status", "t_div", "k_end"))
 LR_SIZE = len(LANE_ROW)
 
 
@@ -47,16 +48,18 @@ def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 @njit(forceinline=True)
 def _save_run(lr, lane, run):
     """The run tuple (:func:`run_start`) of a lane into its row."""
-    u_cmd, delta, n_log, t_out, e_out, t_lost = run
+    u_cmd, delta, n_log, t_out, e_out, t_lost, k_law = run
     lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lr[lane, LR_N_LOGGED] = u_cmd, delta, n_log
     lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST] = t_out, e_out, t_lost
+    lr[lane, LR_K_LAW] = k_law
 
 
 @njit(forceinline=True)
 def _load_run(lr, lane):
     """A lane's run tuple from its row."""
     return (lr[lane, LR_U_CMD], lr[lane, LR_DELTA], np.int64(lr[lane, LR_N_LOGGED]),
-            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST])
+            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST],
+            np.int64(lr[lane, LR_K_LAW]))
 
 
 @njit(forceinline=True)
