@@ -1,4 +1,5 @@
 """The batch simulator: RK4 order, zero-order hold, batching, divergence, metrics (eq. (32))."""
+import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -262,3 +263,13 @@ def test_online_fin_metrics_equal_the_comparison_metrics():
                               q=ser["q"], theta=ser["theta"], u_max=math.radians(12.0))
     for k in ("ISE_w", "ISE_q", "ISE_theta", "ISU", "reversals_per_s"):
         assert again[k] == pytest.approx(online[k], rel=1e-12), k
+
+
+@pytest.mark.parametrize("step", [math.nan, math.inf, -math.inf])
+def test_the_overshoot_of_a_step_that_is_not_finite_is_zero(step):
+    """The overshoot is accumulated in metres and divided by the step once at the end; a
+    step that is not a number gives 0 %, as dividing every sample by it did."""
+    t = np.linspace(0.0, 1.0, 11)
+    e = np.array([1.0, 0.5, -0.2, -math.inf, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    m = metrics_of_series(t, e, np.zeros_like(t), np.zeros_like(t), 0.0, 1.0, step=step)
+    assert m["overshoot_pct"] == 0.0

@@ -78,7 +78,8 @@ def partition_table(mf1: np.ndarray, mf2: np.ndarray, rules: np.ndarray,
       beyond the table that the four around an input on the last term reach).
 
     One array, indexed from 0 with unsigned offsets: numba fixes up every signed index for
-    Python's negative indexing, about a third of the partition path's instructions."""
+    Python's negative indexing (with the system's arrays in registers, about a fifth of the
+    partition path's instructions: BENCHMARKS.md, "Sixth pass")."""
     n1, n2 = rules.shape
     layout = getattr(table_layout, "py_func", table_layout)     # plain Python: no compile
     rows2, on, centre, size = (int(v) for v in layout(np.uint64(n1), np.uint64(n2)))
@@ -283,9 +284,9 @@ def _centroid(fis, x1, x2, level):
 
 @njit(forceinline=False, _nrt=False)
 def _general(fis, x1, x2, scratch):
-    """:func:`evaluate` but for two ordered partitions with the weighted centre: the general
-    weighted centre (:func:`_weighted_centre`) or the Mamdani centroid. Not inlined into the
-    kernel: the paper's units never take it."""
+    """:func:`evaluate` for every system but two ordered partitions with the weighted centre:
+    the general weighted centre (:func:`_weighted_centre`) or the Mamdani centroid. Not
+    inlined into the kernel: the paper's units never take it."""
     if fis.defuzzifier == DEFUZZ_WEIGHTED_CENTRE:
         return _weighted_centre(fis, x1, x2, scratch)
     return _centroid(fis, x1, x2, scratch)

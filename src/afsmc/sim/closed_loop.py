@@ -185,7 +185,9 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     """Step k of scenario i up to the plant's: the sensors sample, the reference advances,
     the law runs (every ``ratio`` steps), the fin follows the command, the metrics, the
     tracking clocks (:class:`RunLimits`) and the log take the sample. ``run``: the run's loop
-    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones)."""
+    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones).
+    Called for k = 0, 1, 2, ... in turn, each time with the tuple the last call returned
+    (the law is due when k reaches ``k_law``)."""
     u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
     x, meas, scratch, state, info, acc, rstate, sample = views
     t = k * dt

@@ -120,8 +120,11 @@ def metrics_finalize(acc, dt, t_last, out):
     else:
         out[M_SETTLING] = acc[LAST_OUT] + dt if acc[LAST_OUT] >= 0.0 else 0.0
     # the largest excursion beyond the target over the step's size: divided once here, not
-    # per sample; the same bits, as rounding is monotone (a <= b: a / c <= b / c for c > 0)
-    out[M_OVERSHOOT] = 100.0 * (acc[OVERSHOOT] / abs(acc[E0]) if acc[E0] != 0.0 else 0.0)
+    # per sample; the same bits, as rounding is monotone (a <= b: a / c <= b / c for c > 0).
+    # A step that is not finite gave 0 per sample (or nan, never larger), so 0 here too.
+    step = acc[E0]
+    out[M_OVERSHOOT] = 100.0 * (acc[OVERSHOOT] / abs(step) if step != 0.0 and
+                                math.isfinite(step) else 0.0)
     out[M_SSE] = acc[SUM_E] / n if n > 0 else inf
     out[M_MAX_U] = acc[MAX_U]
     out[M_TV_U] = acc[TV_U]
