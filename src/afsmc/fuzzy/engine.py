@@ -130,44 +130,41 @@ def firing_strengths(fis, x1, x2, w):
 
 
 @njit(forceinline=True)
-def _partition_segment(mf, x):
-    """(j, two) on an ordered partition (:func:`is_partition`): j, the first term that can be
-    non-zero at x (the first whose falling edge ends beyond x: x < d_j, or the last term),
-    and whether x is on its falling edge, where term j + 1 rises (c_j < x < d_j), rather
-    than on its plateau."""
-    n = mf.shape[0]
-    j = 0
-    while j < n - 1 and x >= mf[j, 3]:
-        j += 1
-    return j, x > mf[j, 2] and j < n - 1
+def _partition_segment(table, start, n, x):
+    """(j, row) on an ordered partition of n terms (:func:`is_partition`), x in its universe;
+    its term rows in ``table`` from ``start`` (:func:`partition_table`; n, start, j and row
+    uint64): j, the first term that can be non-zero at x (the first whose falling edge ends
+    beyond x: x < d_j, or the last term), and the offset of its row. x is on that falling
+    edge, where term j + 1 rises, when x > c_j, else on the plateau of j: the last term ends
+    flat at the universe's upper end (c = d = hi), so x is never on its falling edge."""
+    j = np.uint64(0)
+    while j + _ONE < n and x >= table[start + SEG_SIZE * j + SEG_D]:
+        j += _ONE
+    return j, start + SEG_SIZE * j
 
 
 @njit(forceinline=True)
-def _active(mf, partition, x):
-    """(first term, count) of the terms that can be non-zero at x: for a partition, the one or
-    two adjacent terms around x (:func:`_partition_segment`); otherwise all terms."""
+def _active(table, start, n, partition, x):
+    """(first term, count) of the n terms of an input that can be non-zero at x (in its
+    universe; its term rows in ``table`` from ``start``): for a partition, the one or two
+    adjacent terms around x (:func:`_partition_segment`); otherwise all terms."""
     if not partition:
-        return 0, mf.shape[0]
-    j, two = _partition_segment(mf, x)
-    return j, 2 if two else 1
+        return 0, n
+    j, row = _partition_segment(table, start, np.uint64(n), x)
+    return np.int64(j), 2 if x > table[row + SEG_C] else 1
 
 
 @njit(forceinline=True)
 def _partition_pair(table, start, n, x):
     """(j, mu_j(x), mu_j+1(x)) on an ordered partition of n terms, x in its universe; its term
     rows in ``table`` from ``start`` (:func:`partition_table`; j and the offsets uint64). j
-    is the segment of :func:`_partition_segment` (the first term whose falling edge ends
-    beyond x, or the last); the degrees of term j and of its successor are the trapezoid's
-    own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j), (d_j - x) / (d_j - c_j)
-    and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1), which on a partition is
-    (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j, 1 and 0. The last term
-    ends flat at the universe's upper end (c = d = hi), so x is never on its falling edge.
-    Branch-free but for the scan: both degrees are computed and the right ones selected;
-    their two divisions share one divisor."""
-    j = np.uint64(0)
-    while j + _ONE < n and x >= table[start + SEG_SIZE * j + SEG_D]:
-        j += _ONE
-    row = start + SEG_SIZE * j
+    is the segment of :func:`_partition_segment`; the degrees of term j and of its successor
+    are the trapezoid's own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j),
+    (d_j - x) / (d_j - c_j) and the rising edge of j + 1, (x - a_j+1) / (b_j+1 - a_j+1),
+    which on a partition is (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j,
+    1 and 0. Branch-free but for the scan: both degrees are computed and the right ones
+    selected; their two divisions share one divisor."""
+    j, row = _partition_segment(table, start, n, x)
     c, d, width = table[row + SEG_C], table[row + SEG_D], table[row + SEG_WIDTH]
     two = x > c
     return j, (d - x) / width if two else 1.0, (x - c) / width if two else 0.0
@@ -215,10 +212,12 @@ def _weighted_centre(fis, x1, x2, m2):
     the strength table: only terms with a non-zero degree are visited (two partitions take
     :func:`_partition_centre` instead: :func:`evaluate`). ``m2`` (scratch) receives the
     degrees of input 2."""
-    j0, nj = _active(fis.in2, fis.partition2, x2)
+    n1, n2 = fis.in1.shape[0], fis.in2.shape[0]
+    rows2 = table_layout(np.uint64(n1), np.uint64(n2))[0]
+    j0, nj = _active(fis.table, rows2, n2, fis.partition2, x2)
     for j in range(j0, j0 + nj):
         m2[j] = _degree(fis.in2, j, x2)
-    i0, ni = _active(fis.in1, fis.partition1, x1)
+    i0, ni = _active(fis.table, np.uint64(0), n1, fis.partition1, x1)
     acc = 0.0
     total = 0.0
     for i in range(i0, i0 + ni):
