@@ -1,4 +1,6 @@
 """Eqs. (26)-(28): the fuzzy engine against simpful, hand-derived values and properties."""
+import math
+
 import numpy as np
 import pytest
 import simpful as sf
@@ -206,7 +208,8 @@ def test_the_partition_path_is_the_general_loop_to_the_last_bit(name, and_method
 @pytest.mark.parametrize("name", ["main", "aux", "random"])
 def test_the_partition_table_holds_each_term_and_cell_where_its_layout_says(name):
     """The flat table the partition path reads (engine.partition_table), read back through
-    its layout (engine.table_layout): each term's falling edge (c, d, d - c) and each cell's
+    its layout (engine.table_layout): each term's falling edge (c, d, d - c; the last term's
+    d is +inf, the end of the segment scan) and each cell's
     rule flag and output centre, taken from the system's own term sets and rule table; the
     extra row and column are empty."""
     fis = {"main": MAIN, "aux": AUX, "random": RANDOM_PARTITION}[name]
@@ -220,7 +223,8 @@ def test_the_partition_table_holds_each_term_and_cell_where_its_layout_says(name
             c, d = terms.mf[j, 2], terms.mf[j, 3]
             row = start + int(engine.SEG_SIZE) * j
             assert a.table[row + int(engine.SEG_C)] == c
-            assert a.table[row + int(engine.SEG_D)] == d
+            last = j == len(terms.names) - 1          # the scan's sentinel
+            assert a.table[row + int(engine.SEG_D)] == (math.inf if last else d)
             assert a.table[row + int(engine.SEG_WIDTH)] == d - c
     out = {name: k for k, name in enumerate(fis.output.names)}
     for i in range(n1 + 1):

@@ -84,9 +84,10 @@ def test_every_part_but_the_out_of_line_ones_is_inlined_into_the_kernel(afsmc_ke
         assert "run_batch" in functions and functions <= {"run_batch"} | OUT_OF_LINE
 
 
-#: Packed double-precision arithmetic on 256-bit registers (AVX2): what the SLP vectoriser
-#: makes of the lanes (AT&T syntax: vmulpd %ymm1, %ymm2, %ymm3).
-PACKED_YMM = re.compile(rb"\bv(?:add|sub|mul)pd\s+[^\n]*%ymm")
+#: Packed double-precision arithmetic on 256-bit registers (AVX2) or 512-bit ones (AVX-512,
+#: where LLVM packs two 4-lane tuples into one register): what the SLP vectoriser makes of the
+#: lanes (AT&T syntax: vmulpd %ymm1, %ymm2, %ymm3).
+PACKED_WIDE = re.compile(rb"\bv(?:add|sub|mul)pd\s+[^\n]*%[yz]mm")
 
 
 @pytest.fixture(scope="module")
@@ -121,11 +122,11 @@ def _has_avx2() -> bool:
 @pytest.mark.skipif(not jit.slp_option_supported() or not _has_avx2(),
                     reason="needs a numba that switches SLP per compilation, and AVX2")
 def test_the_lockstep_kernel_is_vectorised_and_has_no_reference_counting(lockstep_kernels):
-    """Compiled with the SLP vectoriser, the lanes become packed AVX2 arithmetic (231
-    instructions on the development machine; without it, the same code has 20, from the
-    loop vectoriser: the switch is what vectorises); no reference counting, and every part
-    inlined."""
-    packed = {k: len(PACKED_YMM.findall(code)) for k, code in lockstep_kernels.items()}
+    """Compiled with the SLP vectoriser, the lanes become packed arithmetic: 231 AVX2
+    instructions on a Zen 3 (ymm registers), 199 on a Zen 4 (184 of them AVX-512, zmm);
+    without it, the same code has 20, from the loop vectoriser: the switch is what
+    vectorises. No reference counting, and every part inlined."""
+    packed = {k: len(PACKED_WIDE.findall(code)) for k, code in lockstep_kernels.items()}
     assert packed[True] > 50 and packed[True] > 3 * packed[False]
     assert not NRT_SYMBOL.findall(lockstep_kernels[True])
     functions = _functions(lockstep_kernels[True])

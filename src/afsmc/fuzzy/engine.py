@@ -72,7 +72,8 @@ def partition_table(mf1: np.ndarray, mf2: np.ndarray, rules: np.ndarray,
     * Per term j of each input: its falling edge's start c_j and end d_j and their difference
       d_j - c_j (SEG_*). On an ordered partition (:func:`is_partition`) the edge is where term
       j + 1 rises (a_j+1 = c_j, b_j+1 = d_j), so d_j - c_j is also the rising edge's width,
-      computed once here: the subtraction the trapezoid does.
+      computed once here: the subtraction the trapezoid does. The last term's d is stored
+      as +inf: the end of :func:`_partition_segment`'s scan (its d - c is the true one).
     * Per cell (i, j), i <= n1, j <= n2: 1.0 and the rule's output centre where the table
       has a rule; 0.0 and 0.0 where it has none and in the extra row and column (the cells
       beyond the table that the four around an input on the last term reach).
@@ -87,6 +88,7 @@ def partition_table(mf1: np.ndarray, mf2: np.ndarray, rules: np.ndarray,
     for start, mf in ((0, mf1), (rows2, mf2)):
         mf = np.asarray(mf, dtype=float)
         rows = np.stack([mf[:, 2], mf[:, 3], mf[:, 3] - mf[:, 2]], axis=1)
+        rows[-1, 1] = np.inf          # the scan's sentinel (d - c keeps the true d)
         out[start:start + rows.size] = rows.ravel()
     fired = rules >= 0
     cells = np.zeros((n1 + 1, n2 + 1))
@@ -130,15 +132,17 @@ def firing_strengths(fis, x1, x2, w):
 
 
 @njit(forceinline=True)
-def _partition_segment(table, start, n, x):
-    """(j, row) on an ordered partition of n terms (:func:`is_partition`), x in its universe;
-    its term rows in ``table`` from ``start`` (:func:`partition_table`; n, start, j and row
-    uint64): j, the first term that can be non-zero at x (the first whose falling edge ends
+def _partition_segment(table, start, x):
+    """(j, row) on an ordered partition (:func:`is_partition`), x in its universe; its term
+    rows in ``table`` from ``start`` (:func:`partition_table`; start, j and row uint64): j, the first term that can be non-zero at x (the first whose falling edge ends
     beyond x: x < d_j, or the last term), and the offset of its row. x is on that falling
     edge, where term j + 1 rises, when x > c_j, else on the plateau of j: the last term ends
-    flat at the universe's upper end (c = d = hi), so x is never on its falling edge."""
+    flat at the universe's upper end (c = d = hi), so x is never on its falling edge, and
+    its d is stored as +inf (:func:`partition_table`): the scan stops there without a test of
+    j against n (x is finite: a bound check per term cost the kernel about 28 instructions
+    a step, BENCHMARKS.md, "Seventh pass")."""
     j = np.uint64(0)
-    while j + _ONE < n and x >= table[start + SEG_SIZE * j + SEG_D]:
+    while x >= table[start + SEG_SIZE * j + SEG_D]:   # the last term's d is +inf (a sentinel)
         j += _ONE
     return j, start + SEG_SIZE * j
 
@@ -150,13 +154,13 @@ def _active(table, start, n, partition, x):
     adjacent terms around x (:func:`_partition_segment`); otherwise all terms."""
     if not partition:
         return 0, n
-    j, row = _partition_segment(table, start, np.uint64(n), x)
+    j, row = _partition_segment(table, start, x)
     return np.int64(j), 2 if x > table[row + SEG_C] else 1
 
 
 @njit(forceinline=True)
-def _partition_pair(table, start, n, x):
-    """(j, mu_j(x), mu_j+1(x)) on an ordered partition of n terms, x in its universe; its term
+def _partition_pair(table, start, x):
+    """(j, mu_j(x), mu_j+1(x)) on an ordered partition, x in its universe; its term
     rows in ``table`` from ``start`` (:func:`partition_table`; j and the offsets uint64). j
     is the segment of :func:`_partition_segment`; the degrees of term j and of its successor
     are the trapezoid's own formulas (eq. (26)): on the falling edge of j (c_j < x < d_j),
@@ -164,7 +168,7 @@ def _partition_pair(table, start, n, x):
     which on a partition is (x - c_j) / (d_j - c_j), the same numbers; on the plateau of j,
     1 and 0. Branch-free but for the scan: both degrees are computed and the right ones
     selected; their two divisions share one divisor."""
-    j, row = _partition_segment(table, start, n, x)
+    j, row = _partition_segment(table, start, x)
     c, d, width = table[row + SEG_C], table[row + SEG_D], table[row + SEG_WIDTH]
     two = x > c
     return j, (d - x) / width if two else 1.0, (x - c) / width if two else 0.0
@@ -191,8 +195,8 @@ def _partition_centre(fis, x1, x2):
     its cost: no branch on the degrees, none to mispredict."""
     n1, n2 = np.uint64(fis.in1.shape[0]), np.uint64(fis.in2.shape[0])
     rows2, on, centre, _ = table_layout(n1, n2)
-    i, p0, p1 = _partition_pair(fis.table, np.uint64(0), n1, x1)
-    j, q0, q1 = _partition_pair(fis.table, rows2, n2, x2)
+    i, p0, p1 = _partition_pair(fis.table, np.uint64(0), x1)
+    j, q0, q1 = _partition_pair(fis.table, rows2, x2)
     c00 = i * (n2 + _ONE) + j                   # cell (i, j); (i + 1, j) is a row further
     c10 = c00 + n2 + _ONE
     w00, a00 = _rule_term(fis, on + c00, centre + c00, p0, q0)

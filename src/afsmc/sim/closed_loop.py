@@ -26,6 +26,7 @@ step and the divergence test. The lockstep kernel (:mod:`afsmc.sim.lockstep`) ru
 from __future__ import annotations
 
 import math
+import sys
 import threading
 from typing import NamedTuple
 
@@ -126,6 +127,24 @@ def divergence(x, limits):
     if status == STATUS_OK and abs(x[2]) > limits.max_pitch:
         status = STATUS_PITCH
     return status
+
+
+#: The largest finite float64.
+_FLOAT_MAX = sys.float_info.max
+
+
+@njit(forceinline=True)
+def within_thresholds(limits):
+    """One threshold per component of the plant state [w, q, theta, z, x], such that
+    :func:`divergence` is STATUS_OK for every state whose components are each within theirs
+    in magnitude: ``bound`` for w, q, z, the smaller of ``bound`` and ``max_pitch`` for theta,
+    none for x, each capped at the largest float (so that within it also says finite). A NaN
+    limit never ends a run in :func:`divergence` (no comparison with it is true), so here it
+    is the cap. A cheap test of many states at once; a state beyond them goes to
+    :func:`divergence`."""
+    a = limits.bound if limits.bound < _FLOAT_MAX else _FLOAT_MAX
+    b = limits.max_pitch if limits.max_pitch < a else a
+    return a, a, b, a, _FLOAT_MAX
 
 
 #: The slots of a run's loop variables (:func:`control_sample`'s ``run`` tuple), in order.

@@ -24,7 +24,7 @@ from ..jit import njit
 from ..models.nonlinear import C_U
 from .closed_loop import (KERNEL_OPTIONS, N_ROWS, RUN_NAMES, STATUS_INTERRUPTED, STATUS_OK,
                           STOP_CHECK_EVERY, W_X, control_sample, divergence, run_end, run_init,
-                          run_start, run_views)
+                          run_start, run_views, within_thresholds)
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
@@ -71,6 +71,33 @@ def _end_lane(lr, lane, status, t_div, k):
 
 
 @njit(forceinline=True)
+def _lanes_within(X, thresholds):
+    """Whether every lane's state (X: (LANES, N_STATE)) is within the ``thresholds`` of
+    :func:`afsmc.sim.closed_loop.within_thresholds`, so that :func:`divergence` is STATUS_OK
+    for each: the block tested in one pass without branches (BENCHMARKS.md, "Seventh pass").
+    A block with a lane beyond them (one that diverged, or an idle one) asks
+    :func:`divergence` lane by lane."""
+    w_max, q_max, theta_max, z_max, x_max = thresholds
+    ok = True
+    for lane in range(LANES):                 # written out: a loop over r measured slower
+        ok &= ((abs(X[lane, 0]) <= w_max) & (abs(X[lane, 1]) <= q_max)
+               & (abs(X[lane, 2]) <= theta_max) & (abs(X[lane, 3]) <= z_max)
+               & (abs(X[lane, 4]) <= x_max))
+    return ok
+
+
+@njit(forceinline=True)
+def _lane_fixed(lane, first, last, works, state0, seeds, z_offset, plant, logs):
+    """What stays fixed for a lane through its block: (its scenario i, i's seed, depth
+    offset, speed U and log, the run's vectors in the lane's workspace (:func:`run_views`));
+    a lane beyond ``last`` gets scenario ``last``'s (it takes no part). Made once per block
+    rather than per step (BENCHMARKS.md, "Seventh pass")."""
+    i = min(first + lane, last)
+    return (i, seeds[i], z_offset[i], plant.rows[i, R_COEF + C_U], logs[i],
+            run_views(works[lane], state0.shape[0]))
+
+
+@njit(forceinline=True)
 def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0,
               n_steps, dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics,
               status, t_div, n_logged, stop, works, table, lr):
@@ -85,6 +112,11 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
         lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
     x = load_lanes(X)
+    thresholds = within_thresholds(limits)
+    fixed = (_lane_fixed(0, first, last, works, state0, seeds, z_offset, plant, logs),
+             _lane_fixed(1, first, last, works, state0, seeds, z_offset, plant, logs),
+             _lane_fixed(2, first, last, works, state0, seeds, z_offset, plant, logs),
+             _lane_fixed(3, first, last, works, state0, seeds, z_offset, plant, logs))
     k = 0
     for k in range(n_steps + 1):
         t = k * dt
@@ -95,12 +127,11 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
                 _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
                 continue
-            i = first + lane
-            views = run_views(works[lane], state0.shape[0])
+            i, seed, z_off, U, log, views = fixed[lane]
             run = _load_run(lr, lane)
-            st, run = control_sample(k, i, cp, fin, sensors, seeds[i], mission, z_offset[i],
-                                     plant.rows[i, R_COEF + C_U], dt, ratio, period, log_every,
-                                     columns, t0, t1, limits, logs[i], views, run)
+            st, run = control_sample(k, i, cp, fin, sensors, seed, mission, z_off, U, dt,
+                                     ratio, period, log_every, columns, t0, t1, limits, log,
+                                     views, run)
             _save_run(lr, lane, run)
             if st != STATUS_OK:
                 _end_lane(lr, lane, st, t, k)
@@ -113,11 +144,12 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
         x = rk4_lanes(t, dt, x, u, table)
         store_lanes(X, x)
-        for lane in range(LANES):
-            if lr[lane, LR_ACTIVE] != 0.0:
-                st = divergence(X[lane], limits)
-                if st != STATUS_OK:
-                    _end_lane(lr, lane, st, t + dt, k)
+        if not _lanes_within(X, thresholds):
+            for lane in range(LANES):
+                if lr[lane, LR_ACTIVE] != 0.0:
+                    st = divergence(X[lane], limits)
+                    if st != STATUS_OK:
+                        _end_lane(lr, lane, st, t + dt, k)
     for lane in range(last - first + 1):
         i = first + lane
         views = run_views(works[lane], state0.shape[0])
