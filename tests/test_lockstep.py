@@ -102,6 +102,39 @@ def test_the_lanes_cover_the_linear_plant_without_loads_only(model):
     assert batch_kernel(ctrl, nonlinear, 100)[0] is cl.run_batch
 
 
+@pytest.mark.parametrize("bound, max_pitch", [(1e4, math.inf), (4.5, math.radians(40.0)),
+                                              (0.3, 2.0), (math.inf, math.inf),
+                                              (math.nan, math.nan), (math.inf, 0.5)])
+def test_a_state_is_within_the_blocks_thresholds_exactly_when_it_has_not_diverged(
+        bound, max_pitch):
+    """The lockstep kernel asks divergence() lane by lane only for a block beyond
+    within_thresholds: for every state, within them is divergence() == STATUS_OK (each
+    component at, just inside and just beyond each limit, huge, infinite and NaN)."""
+    limits = cl.RunLimits(bound, max_pitch, math.inf, 30.0)
+    thresholds = cl.within_thresholds(limits)
+    assert len(thresholds) == 5 and all(math.isfinite(v) for v in thresholds)
+    values = [0.0, -0.2, 0.5, math.inf, -math.inf, math.nan, 1e300, -sys.float_info.max]
+    for v in (bound, max_pitch):
+        if math.isfinite(v):
+            values += [v, -v, np.nextafter(v, 0.0), np.nextafter(v, math.inf), -np.nextafter(
+                v, math.inf)]
+    rng = np.random.default_rng(3)
+    states = [np.full(5, v) for v in values]
+    states += [rng.choice(values, 5) for _ in range(3000)]
+    for r in range(5):                     # one component off at a time, the others at 0
+        for v in values:
+            x = np.zeros(5)
+            x[r] = v
+            states.append(x)
+    seen = set()
+    for x in states:
+        within = all(abs(x[r]) <= thresholds[r] for r in range(5))
+        ok = cl.divergence(x, limits) == cl.STATUS_OK
+        assert within == ok, (x, limits)
+        seen.add(ok)
+    assert seen == {True, False}
+
+
 @pytest.mark.parametrize("n, workers, align", [(10, 2, 4), (9, 3, 4), (5, 4, 4), (7, 3, 1),
                                                (100, 2, 4), (8, 1, 4)])
 def test_slices_cover_the_batch_on_block_edges(n, workers, align):
