@@ -121,10 +121,11 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
     for k in range(n_steps + 1):
         t = k * dt
         flying = 0
+        stopped = k % STOP_CHECK_EVERY == 0 and stop[0] != 0     # once per step, all lanes
         for lane in range(LANES):
             if lr[lane, LR_ACTIVE] == 0.0:
                 continue
-            if k % STOP_CHECK_EVERY == 0 and stop[0] != 0:
+            if stopped:
                 _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
                 continue
             i, seed, z_off, U, log, views = fixed[lane]

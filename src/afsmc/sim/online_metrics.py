@@ -25,7 +25,7 @@ from ..jit import njit
 
 (N_WIN, SUM_EZ2, SUM_S2, U_MEAN, U_M2, IAE, ISE, MAX_U, TV_U, U_PREV, LAST_OUT, OVERSHOOT,
  SUM_E, E0, COUNT, SUM_U2, SUM_DU2, N_LIMIT, REV_N, REV_DIR, REV_EXT, ISE_W, ISE_Q, ISE_TH, ISU,
- ACC_SIZE) = range(26)
+ BAND, E0_SIGN, ACC_SIZE) = range(28)
 
 METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_pct",
                 "steady_state_error", "max_abs_u", "total_variation_u", "window_samples",
@@ -45,6 +45,8 @@ def metrics_init(acc, step):
     acc[:] = 0.0
     acc[LAST_OUT] = -1.0
     acc[E0] = step
+    acc[BAND] = 0.02 * abs(step) if step != 0.0 else 0.02     # the settling band (m)
+    acc[E0_SIGN] = math.copysign(1.0, step)
 
 
 @njit(forceinline=True)
@@ -87,11 +89,10 @@ def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
         acc[N_LIMIT] += 1.0
     if abs(u) > acc[MAX_U]:
         acc[MAX_U] = abs(u)
-    band = 0.02 * abs(acc[E0]) if acc[E0] != 0.0 else 0.02
-    if abs(e) > band:
+    if abs(e) > acc[BAND]:                       # the band and the sign: metrics_init
         acc[LAST_OUT] = t
     if acc[E0] != 0.0:
-        over = -e * math.copysign(1.0, acc[E0])     # beyond the target, in m (see below)
+        over = -e * acc[E0_SIGN]                     # beyond the target, in m (see below)
         if over > acc[OVERSHOOT]:
             acc[OVERSHOOT] = over
     if t >= t0 and t <= t1:
