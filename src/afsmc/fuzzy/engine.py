@@ -134,8 +134,9 @@ def firing_strengths(fis, x1, x2, w):
 @njit(forceinline=True)
 def _partition_segment(table, start, x):
     """(j, row) on an ordered partition (:func:`is_partition`), x in its universe; its term
-    rows in ``table`` from ``start`` (:func:`partition_table`; start, j and row uint64): j, the first term that can be non-zero at x (the first whose falling edge ends
-    beyond x: x < d_j, or the last term), and the offset of its row. x is on that falling
+    rows in ``table`` from ``start`` (:func:`partition_table`; start, j and row uint64): j,
+    the first term that can be non-zero at x (the first whose falling edge ends beyond x:
+    x < d_j, or the last term), and the offset of its row. x is on that falling
     edge, where term j + 1 rises, when x > c_j, else on the plateau of j: the last term ends
     flat at the universe's upper end (c = d = hi), so x is never on its falling edge, and
     its d is stored as +inf (:func:`partition_table`): the scan stops there without a test of

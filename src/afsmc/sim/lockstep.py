@@ -28,6 +28,10 @@ from .closed_loop import (KERNEL_OPTIONS, N_ROWS, RUN_NAMES, STATUS_INTERRUPTED,
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
+# run_block picks each lane's fixed values from a tuple written out for four lanes, as
+# lanes' tuple helpers are.
+assert LANES == 4, "run_block's per-lane tuple is written out for four lanes"
+
 #: A lane's row of loop variables: its run tuple (closed_loop.RUN_NAMES, in that order), then
 #: whether the lane is flying, its status, the time it ended and the step it ended at.
 LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end")
