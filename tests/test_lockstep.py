@@ -109,7 +109,8 @@ def test_a_state_is_within_the_blocks_thresholds_exactly_when_it_has_not_diverge
         bound, max_pitch):
     """The lockstep kernel asks divergence() lane by lane only for a block beyond
     within_thresholds: for every state, within them is divergence() == STATUS_OK (each
-    component at, just inside and just beyond each limit, huge, infinite and NaN)."""
+    component at, just inside and just beyond each limit, huge, infinite and NaN), and the
+    kernel's test of a block of LANES states says so exactly when all of them are."""
     limits = cl.RunLimits(bound, max_pitch, math.inf, 30.0)
     thresholds = cl.within_thresholds(limits)
     assert len(thresholds) == 5 and all(math.isfinite(v) for v in thresholds)
@@ -133,6 +134,10 @@ def test_a_state_is_within_the_blocks_thresholds_exactly_when_it_has_not_diverge
         assert within == ok, (x, limits)
         seen.add(ok)
     assert seen == {True, False}
+    for first in range(0, len(states) - LANES + 1, LANES):   # the kernel's block test itself
+        X = np.array(states[first:first + LANES])
+        assert lockstep._lanes_within(X, thresholds) == all(
+            cl.divergence(x, limits) == cl.STATUS_OK for x in X)
 
 
 @pytest.mark.parametrize("n, workers, align", [(10, 2, 4), (9, 3, 4), (5, 4, 4), (7, 3, 1),
