@@ -156,8 +156,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
                     if st != STATUS_OK:
                         _end_lane(lr, lane, st, t + dt, k)
     for lane in range(last - first + 1):
-        i = first + lane
-        views = run_views(works[lane], state0.shape[0])
+        i, _, _, _, _, views = fixed[lane]            # i = first + lane: a lane that flew
         st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV], _load_run(lr, lane),
                          int(lr[lane, LR_K_END]), dt, views, metrics[i])
         status[i] = st
