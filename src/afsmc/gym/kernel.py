@@ -25,7 +25,7 @@ import numpy as np
 
 from ..control.contract import INFO_SIZE, law_step
 from ..jit import njit
-from ..sim.closed_loop import STATUS_NONFINITE, STATUS_OK, W_CTRL, W_INFO, W_STATE
+from ..sim.closed_loop import O_INFO, O_STATE, STATUS_NONFINITE, STATUS_OK
 from ..sim.stepper import (LS_DELTA, LS_K, LS_MEAS, LS_STATUS, LS_T_END, LS_THETA_REF, LS_X,
                            LS_Z_REF, loop_advance, loop_reset)
 
@@ -118,11 +118,11 @@ def fin_step(ls, work, pcache, a, w, obs, extra, limit, action):
 @njit
 def _control(ls, a, cp, cwork, n_state, extra):
     """The law's command for the loop's current sample into ``extra[X_U_CTRL]``, exactly as
-    the batch kernel calls it (same inputs, same workspace rows, the controller's period); a
+    the batch kernel calls it (same inputs and workspace vectors, the controller's period); a
     non-finite command ends the loop as the kernel does (non-finite, at this sample)."""
     u = law_step(cp, ls[LS_MEAS:LS_MEAS + N_MEAS], ls[LS_Z_REF], ls[LS_THETA_REF],
-                 a.period, cwork[W_STATE, :n_state], cwork[W_INFO, :INFO_SIZE],
-                 cwork[W_CTRL])
+                 a.period, cwork[O_STATE:O_STATE + n_state], cwork[O_INFO:O_INFO + INFO_SIZE],
+                 cwork[O_STATE + n_state:])
     extra[X_U_CTRL] = u
     if not math.isfinite(u):
         ls[LS_STATUS] = STATUS_NONFINITE
@@ -135,9 +135,9 @@ def residual_reset(ls, work, pcache, a, cp, cwork, state0, x0, obs, extra):
     :func:`afsmc.sim.closed_loop.workspace` zeroed, as the kernel's), take the law's first
     command and observe."""
     loop_reset(ls, work, pcache, a, x0)
-    cwork[:, :] = 0.0
+    cwork[:] = 0.0
     for r in range(state0.shape[0]):
-        cwork[W_STATE, r] = state0[r]
+        cwork[O_STATE + r] = state0[r]
     extra[:] = 0.0
     _control(ls, a, cp, cwork, state0.shape[0], extra)
     _observe(ls, obs, extra[X_U_CTRL])

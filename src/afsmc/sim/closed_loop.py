@@ -8,7 +8,7 @@ metric functions as the rest of the package; there is no second copy of any equa
 linear plant's vector form for the lockstep kernel (:mod:`afsmc.sim.lanes`), tested bit for bit
 against the scalar step.
 
-The kernel allocates nothing: its vectors live in a workspace the caller passes (rows ``W_*``),
+The kernel allocates nothing: its vectors live in a workspace the caller passes (``WORK_VECTORS``),
 and it is compiled without numba's reference counting (``_nrt=False``). Reference counting of
 the array arguments of every inlined call cost about 80 ns per call, more than the arithmetic
 (BENCHMARKS.md). The functions it calls are declared ``forceinline`` (:func:`afsmc.jit.njit`):
@@ -40,6 +40,7 @@ from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_up
 from ..models.nonlinear import C_U
 from .plant import N_STATE, R_COEF, reset_plant_cache, rk4_advance
 from .sensors import measure
+from .views import view
 
 (STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED,
  STATUS_TRACKING_LOST) = range(6)
@@ -70,10 +71,15 @@ LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "u_cmd", 
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_UCMD, L_UFIN, L_ZMEAS,
  L_INFO) = range(len(LOG_COLUMNS) - INFO_SIZE + 1)
 N_LOG = len(LOG_COLUMNS)
-# workspace rows (one vector each)
-(W_X, W_MEAS, W_CTRL, W_STATE, W_INFO, W_K1, W_K2, W_K3, W_K4, W_XS, W_ACC, W_REF,
- W_SAMPLE) = range(13)
-N_ROWS = 13
+#: A run's workspace (:func:`workspace`) is one flat vector: these vectors (name, length), in
+#: this order, each at a fixed offset ``O_*``, then the controller's state (``state_size``)
+#: and its scratch vector (the rest). Fixed offsets let compiled code reach every vector from
+#: the workspace's start (:func:`afsmc.sim.views.view`; BENCHMARKS.md, "Eighth pass").
+WORK_VECTORS = (("x", N_STATE), ("meas", 4), ("info", INFO_SIZE), ("acc", ACC_SIZE),
+                ("rstate", 2), ("sample", N_LOG), ("k1", N_STATE), ("k2", N_STATE),
+                ("k3", N_STATE), ("k4", N_STATE), ("xs", N_STATE))
+(O_X, O_MEAS, O_INFO, O_ACC, O_REF, O_SAMPLE, O_K1, O_K2, O_K3, O_K4, O_XS,
+ O_STATE) = np.cumsum([0] + [n for _, n in WORK_VECTORS]).tolist()
 
 
 def log_map(stored: tuple[int, ...]) -> np.ndarray:
@@ -96,10 +102,9 @@ def store_sample(log, j, columns, sample):
 
 
 def workspace(controller) -> np.ndarray:
-    """A workspace for :func:`run_one` (one per thread) for ``controller``."""
-    width = max(ACC_SIZE, N_STATE, INFO_SIZE, N_LOG, controller.state_size,
-                controller.scratch_size)
-    return np.zeros((N_ROWS, width))
+    """A workspace for :func:`run_one` (one per thread) for ``controller``: the vectors of
+    ``WORK_VECTORS``, then the controller's state and scratch vector."""
+    return np.zeros(O_STATE + controller.state_size + controller.scratch_size)
 
 
 @njit(forceinline=True)
@@ -170,12 +175,13 @@ def run_start():
 
 @njit(forceinline=True)
 def run_views(work, n_state):
-    """The vectors of one run in its workspace ``work`` (rows ``W_*``), in the order of
-    VIEW_NAMES: (x, meas, scratch, controller state, info, metric accumulators, reference
-    generator state, log sample)."""
-    return (work[W_X, :N_STATE], work[W_MEAS, :4], work[W_CTRL], work[W_STATE, :n_state],
-            work[W_INFO, :INFO_SIZE], work[W_ACC, :ACC_SIZE], work[W_REF, :2],
-            work[W_SAMPLE, :N_LOG])
+    """The vectors of one run in its workspace ``work`` (:func:`workspace`; a controller state
+    of ``n_state``), in the order of VIEW_NAMES: (x, meas, scratch, controller state, info,
+    metric accumulators, reference generator state, log sample)."""
+    return (view(work, O_X, N_STATE), view(work, O_MEAS, 4),
+            view(work, O_STATE + n_state, work.shape[0] - O_STATE - n_state),
+            view(work, O_STATE, n_state), view(work, O_INFO, INFO_SIZE),
+            view(work, O_ACC, ACC_SIZE), view(work, O_REF, 2), view(work, O_SAMPLE, N_LOG))
 
 
 @njit(forceinline=True)
@@ -183,7 +189,7 @@ def run_init(work, x0, state0, mission, z_offset):
     """Zero a run's workspace ``work`` and set its initial plant state x0, its controller
     state, its reference generator and its metric accumulators (the step a time mission asks
     for); returns the run's views of ``work`` (:func:`run_views`)."""
-    work[:, :] = 0.0
+    work[:] = 0.0
     views = run_views(work, state0.shape[0])
     x, meas, scratch, state, info, acc, rstate, sample = views
     for r in range(state0.shape[0]):
@@ -273,9 +279,9 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     reset_plant_cache(pcache)
     views = run_init(work, x0, state0, mission, z_offset)
     x = views[VIEW_X]
-    k1, k2, k3, k4 = work[W_K1, :N_STATE], work[W_K2, :N_STATE], work[W_K3, :N_STATE], \
-        work[W_K4, :N_STATE]
-    xs = work[W_XS, :N_STATE]
+    k1, k2, k3, k4 = (view(work, O_K1, N_STATE), view(work, O_K2, N_STATE),
+                      view(work, O_K3, N_STATE), view(work, O_K4, N_STATE))
+    xs = view(work, O_XS, N_STATE)
     U = plant.rows[i, R_COEF + C_U]
     run = run_start()
     status = STATUS_OK

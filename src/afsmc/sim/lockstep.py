@@ -22,15 +22,14 @@ import numpy as np
 
 from ..jit import njit
 from ..models.nonlinear import C_U
-from .closed_loop import (KERNEL_OPTIONS, N_ROWS, RUN_NAMES, STATUS_INTERRUPTED, STATUS_OK,
-                          STOP_CHECK_EVERY, W_X, control_sample, divergence, run_end, run_init,
+from .closed_loop import (KERNEL_OPTIONS, O_X, RUN_NAMES, STATUS_INTERRUPTED, STATUS_OK,
+                          STOP_CHECK_EVERY, control_sample, divergence, run_end, run_init,
                           run_start, run_views, within_thresholds)
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
-# run_block picks each lane's fixed values from a tuple written out for four lanes, as
-# lanes' tuple helpers are.
-assert LANES == 4, "run_block's per-lane tuple is written out for four lanes"
+# run_block gathers the lanes' fin angles into a 4-tuple, as lanes' tuple helpers are written.
+assert LANES == 4, "run_block's tuple of the lanes' fin angles is written out for four lanes"
 
 #: A lane's row of loop variables: its run tuple (closed_loop.RUN_NAMES, in that order), then
 #: whether the lane is flying, its status, the time it ended and the step it ended at.
@@ -44,8 +43,9 @@ LR_SIZE = len(LANE_ROW)
 
 
 def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(per-lane workspaces (LANES, rows, width) shaped like ``work``, the lane table, the
-    lanes' loop rows (LANES, LR_SIZE)) for :func:`run_lanes` (one set per thread)."""
+    """(per-lane workspaces (LANES, size) like ``work`` (:func:`closed_loop.workspace`), the
+    lane table, the lanes' loop rows (LANES, LR_SIZE)) for :func:`run_lanes` (one set per
+    thread)."""
     return (np.zeros((LANES,) + work.shape), lane_table(), np.zeros((LANES, LR_SIZE)))
 
 
@@ -91,24 +91,13 @@ def _lanes_within(X, thresholds):
 
 
 @njit(forceinline=True)
-def _lane_fixed(lane, first, last, works, state0, seeds, z_offset, plant, logs):
-    """What stays fixed for a lane through its block: (its scenario i, i's seed, depth
-    offset, speed U and log, the run's vectors in the lane's workspace (:func:`run_views`));
-    a lane beyond ``last`` gets scenario ``last``'s (it takes no part). Made once per block
-    rather than per step (BENCHMARKS.md, "Seventh pass")."""
-    i = min(first + lane, last)
-    return (i, seeds[i], z_offset[i], plant.rows[i, R_COEF + C_U], logs[i],
-            run_views(works[lane], state0.shape[0]))
-
-
-@njit(forceinline=True)
 def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0,
               n_steps, dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics,
               status, t_div, n_logged, stop, works, table, lr):
     """Scenarios first..last (at most LANES) in lockstep: what :func:`run_one` computes for
     each, written into the outputs. ``works``, ``table``, ``lr``: :func:`lanes_workspace`."""
     fill_lane_table(table, plant.rows, first, last)
-    X = works[:, W_X, :N_STATE]               # the lanes' plant states, each its run's x
+    X = works[:, O_X:O_X + N_STATE]           # the lanes' plant states, each its run's x
     for lane in range(LANES):
         i = min(first + lane, last)
         run_init(works[lane], x0[i], state0, mission, z_offset[i])
@@ -117,10 +106,6 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
     x = load_lanes(X)
     thresholds = within_thresholds(limits)
-    fixed = (_lane_fixed(0, first, last, works, state0, seeds, z_offset, plant, logs),
-             _lane_fixed(1, first, last, works, state0, seeds, z_offset, plant, logs),
-             _lane_fixed(2, first, last, works, state0, seeds, z_offset, plant, logs),
-             _lane_fixed(3, first, last, works, state0, seeds, z_offset, plant, logs))
     k = 0
     for k in range(n_steps + 1):
         t = k * dt
@@ -132,7 +117,13 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             if stopped:
                 _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
                 continue
-            i, seed, z_off, U, log, views = fixed[lane]
+            # the lane's scenario (past ``last``: last's, a lane that takes no part) and its
+            # vectors, made per step: with the vectors at fixed offsets of the lane's
+            # workspace (closed_loop.run_views) this is cheaper than picking them from a
+            # per-lane tuple by the run-time lane (BENCHMARKS.md, "Eighth pass")
+            i = min(first + lane, last)
+            seed, z_off, U, log = seeds[i], z_offset[i], plant.rows[i, R_COEF + C_U], logs[i]
+            views = run_views(works[lane], state0.shape[0])
             run = _load_run(lr, lane)
             st, run = control_sample(k, i, cp, fin, sensors, seed, mission, z_off, U, dt,
                                      ratio, period, log_every, columns, t0, t1, limits, log,
@@ -156,7 +147,8 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
                     if st != STATUS_OK:
                         _end_lane(lr, lane, st, t + dt, k)
     for lane in range(last - first + 1):
-        i, _, _, _, _, views = fixed[lane]            # i = first + lane: a lane that flew
+        i = first + lane
+        views = run_views(works[lane], state0.shape[0])
         st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV], _load_run(lr, lane),
                          int(lr[lane, LR_K_END]), dt, views, metrics[i])
         status[i] = st
@@ -178,4 +170,4 @@ def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
                   t1, limits, logs, metrics, status, t_div, n_logged, stop, works, table, lr)
 
 
-__all__ = ["LANES", "N_ROWS", "lanes_workspace", "run_block", "run_lanes"]
+__all__ = ["LANES", "lanes_workspace", "run_block", "run_lanes"]
