@@ -32,7 +32,9 @@ from .plant import N_STATE, R_COEF
 assert LANES == 4, "run_block's tuple of the lanes' fin angles is written out for four lanes"
 
 #: A lane's row of loop variables: its run tuple (closed_loop.RUN_NAMES, in that order), then
-#: whether the lane is flying, its status, the time it ended and the step it ended at.
+#: whether the lane is flying, its status, the time it ended and the step it ended at. The
+#: run's two counters (``n_logged``, ``k_law``) are kept as int64 in their slots (the row read
+#: through ``lr.view(np.int64)``), so that a step converts neither to float and back.
 LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end")
 _AT = {name: k for k, name in enumerate(LANE_ROW)}
 (LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_K_LAW, LR_ACTIVE,
@@ -50,20 +52,20 @@ def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 @njit(forceinline=True)
-def _save_run(lr, lane, run):
-    """The run tuple (:func:`run_start`) of a lane into its row."""
+def _save_run(lr, lri, lane, run):
+    """The run tuple (:func:`run_start`) of a lane into its row (``lri``: the rows as int64,
+    for the counters)."""
     u_cmd, delta, n_log, t_out, e_out, t_lost, k_law = run
-    lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lr[lane, LR_N_LOGGED] = u_cmd, delta, n_log
+    lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lri[lane, LR_N_LOGGED] = u_cmd, delta, n_log
     lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST] = t_out, e_out, t_lost
-    lr[lane, LR_K_LAW] = k_law
+    lri[lane, LR_K_LAW] = k_law
 
 
 @njit(forceinline=True)
-def _load_run(lr, lane):
+def _load_run(lr, lri, lane):
     """A lane's run tuple from its row."""
-    return (lr[lane, LR_U_CMD], lr[lane, LR_DELTA], np.int64(lr[lane, LR_N_LOGGED]),
-            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST],
-            np.int64(lr[lane, LR_K_LAW]))
+    return (lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lri[lane, LR_N_LOGGED],
+            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST], lri[lane, LR_K_LAW])
 
 
 @njit(forceinline=True)
@@ -97,11 +99,12 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
     """Scenarios first..last (at most LANES) in lockstep: what :func:`run_one` computes for
     each, written into the outputs. ``works``, ``table``, ``lr``: :func:`lanes_workspace`."""
     fill_lane_table(table, plant.rows, first, last)
+    lri = lr.view(np.int64)                   # the counters' slots (LANE_ROW)
     X = works[:, O_X:O_X + N_STATE]           # the lanes' plant states, each its run's x
     for lane in range(LANES):
         i = min(first + lane, last)
         run_init(works[lane], x0[i], state0, mission, z_offset[i])
-        _save_run(lr, lane, run_start())
+        _save_run(lr, lri, lane, run_start())
         lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
         lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
     x = load_lanes(X)
@@ -122,13 +125,15 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             # workspace (closed_loop.run_views) this is cheaper than picking them from a
             # per-lane tuple by the run-time lane (BENCHMARKS.md, "Eighth pass")
             i = min(first + lane, last)
-            seed, z_off, U, log = seeds[i], z_offset[i], plant.rows[i, R_COEF + C_U], logs[i]
+            iu = np.uint64(i)                 # unsigned: no fix-up for a negative index
+            seed, z_off, U = seeds[iu], z_offset[iu], plant.rows[iu, R_COEF + C_U]
+            log = logs[iu]
             views = run_views(works[lane], state0.shape[0])
-            run = _load_run(lr, lane)
+            run = _load_run(lr, lri, lane)
             st, run = control_sample(k, i, cp, fin, sensors, seed, mission, z_off, U, dt,
                                      ratio, period, log_every, columns, t0, t1, limits, log,
                                      views, run)
-            _save_run(lr, lane, run)
+            _save_run(lr, lri, lane, run)
             if st != STATUS_OK:
                 _end_lane(lr, lane, st, t, k)
             elif k == n_steps:
@@ -149,11 +154,12 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
     for lane in range(last - first + 1):
         i = first + lane
         views = run_views(works[lane], state0.shape[0])
-        st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV], _load_run(lr, lane),
-                         int(lr[lane, LR_K_END]), dt, views, metrics[i])
+        st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV],
+                         _load_run(lr, lri, lane), int(lr[lane, LR_K_END]), dt, views,
+                         metrics[i])
         status[i] = st
         t_div[i] = td
-        n_logged[i] = np.int64(lr[lane, LR_N_LOGGED])
+        n_logged[i] = lri[lane, LR_N_LOGGED]
 
 
 @njit(vectorise=True, **KERNEL_OPTIONS)
