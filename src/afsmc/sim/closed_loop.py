@@ -8,12 +8,13 @@ metric functions as the rest of the package; there is no second copy of any equa
 linear plant's vector form for the lockstep kernel (:mod:`afsmc.sim.lanes`), tested bit for bit
 against the scalar step.
 
-The kernel allocates nothing: its vectors live in a workspace the caller passes (``WORK_VECTORS``),
-and it is compiled without numba's reference counting (``_nrt=False``). Reference counting of
-the array arguments of every inlined call cost about 80 ns per call, more than the arithmetic
-(BENCHMARKS.md). The functions it calls are declared ``forceinline`` (:func:`afsmc.jit.njit`):
-each is typed once and LLVM inlines it, so the kernel has no call in its hot loop
-(``tests/test_kernel_build.py`` checks the machine code for calls and reference counting).
+The kernel allocates nothing: its vectors live in a workspace the caller passes
+(``WORK_VECTORS``), and it is compiled without numba's reference counting (``_nrt=False``).
+Reference counting of the array arguments of every inlined call cost about 80 ns per call,
+more than the arithmetic (BENCHMARKS.md). The functions it calls are declared
+``forceinline`` (:func:`afsmc.jit.njit`): each is typed once and LLVM inlines it, so the
+kernel has no call in its hot loop (``tests/test_kernel_build.py`` checks the machine code
+for calls and reference counting).
 The waves' phases and decays are carried from one RK4 stage to the next, and the sinusoids
 of time from one step to the next (a plant cache per thread,
 :func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of the calls to
