@@ -120,11 +120,11 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             if stopped:
                 _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
                 continue
-            # the lane's scenario (past ``last``: last's, a lane that takes no part) and its
-            # vectors, made per step: with the vectors at fixed offsets of the lane's
-            # workspace (closed_loop.run_views) this is cheaper than picking them from a
-            # per-lane tuple by the run-time lane (BENCHMARKS.md, "Eighth pass")
-            i = min(first + lane, last)
+            # the lane's scenario (a flying lane is first + lane <= last: the padded ones
+            # never fly) and its vectors, made per step: with the vectors at fixed offsets of
+            # the lane's workspace (closed_loop.run_views) this is cheaper than picking them
+            # from a per-lane tuple by the run-time lane (BENCHMARKS.md, "Eighth pass")
+            i = first + lane
             iu = np.uint64(i)                 # unsigned: no fix-up for a negative index
             seed, z_off, U = seeds[iu], z_offset[iu], plant.rows[iu, R_COEF + C_U]
             log = logs[iu]
