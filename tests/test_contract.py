@@ -165,3 +165,52 @@ def test_state_names_of_the_wrong_length_are_a_bug_not_a_fallback():
         STATE_NAMES = ("only_one",)
     with pytest.raises(TypeError, match="STATE_NAMES"):
         Wrong(0.1).state_names
+
+
+def test_a_split_step_is_its_command_then_its_update_bit_for_bit():
+    """Every law registered in two parts (contract.register_split; the AFSMC): on 400 samples
+    of measurements that sweep the sliding variable across the fuzzy units' terms, its
+    compiled command then its update give the command, the state and the logged internals of
+    its compiled whole step, to the last bit; the kernel's dispatch (law_command, law_update)
+    picks the same two; and the update is the part that moves the state (u_cr changes only
+    there), so a split that dropped or doubled it would fail."""
+    from afsmc.control.contract import (law_command, law_has_update, law_update,
+                                        registered_split)
+    from afsmc.control.laws import U_CR
+    split_types = [n for n in CONTROLLER_TYPES if law_has_update(
+        Scenario.load("paper_case2_afsmc_uncertain").controller_named(n)[0].params)]
+    assert split_types == ["afsmc"]
+    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
+    p, dt = ctrl.params, ctrl.dt
+    command, update = registered_split(p)
+    whole, parts = ctrl.init(), ctrl.init()
+    info_w, info_p = np.zeros(INFO_SIZE), np.zeros(INFO_SIZE)
+    scratch = np.zeros(ctrl.scratch_size)
+    moved = 0
+    for k in range(400):
+        t = k * dt * 25
+        y = np.array([0.2 * math.sin(0.7 * t), 0.1 * math.cos(1.3 * t), 0.3 * math.sin(t),
+                      1.0 + 2.0 * math.sin(0.5 * t)])
+        u_w = ctrl.law(p, y, 1.0, 0.01, dt, whole, info_w, scratch)
+        u_p = command(p, y, 1.0, 0.01, dt, parts, info_p, scratch)
+        before = parts[U_CR]
+        update(p, u_p, dt, parts, scratch)
+        moved += parts[U_CR] != before
+        assert u_w == u_p and np.array_equal(whole, parts) and np.array_equal(info_w, info_p)
+    assert moved > 300
+    again = ctrl.init()
+    u = law_command(p, y, 1.0, 0.01, dt, again, info_p, scratch)
+    law_update(p, u, dt, again, scratch)
+    assert u == command(p, y, 1.0, 0.01, dt, ctrl.init(), info_w, scratch)
+
+
+def test_a_split_is_registered_once_and_only_for_a_law():
+    from afsmc.control.contract import register_split
+
+    class NoLaw(NamedTuple):
+        u: float
+    with pytest.raises(TypeError, match="register_law first"):
+        register_split(NoLaw, constant_step, constant_step)
+    from afsmc.control.afsmc import AfsmcParams
+    with pytest.raises(ValueError, match="already has a split"):
+        register_split(AfsmcParams, constant_step, constant_step)

@@ -18,7 +18,8 @@ import numba
 import numpy as np
 import pytest
 
-from afsmc.control import Controller, register_law
+from afsmc.control import Controller, register_law, register_split
+
 from afsmc.jit import njit
 from afsmc.models import Disturbance, no_uncertainty, paper_uncertainty
 from afsmc.models.series import RESYNC
@@ -198,6 +199,24 @@ def test_the_lockstep_kernel_gives_every_scenario_the_scalar_kernels_numbers(
             lock.status), lock.status
 
 
+def test_a_split_law_sampled_every_fifth_step_gets_its_updates_where_the_scalar_kernel_does(
+        monkeypatch, model):
+    """The AFSMC (its step registered as a command and an update, contract.register_split)
+    with a 5 ms period on the 1 ms plant: the lockstep kernel runs each lane's update only at
+    the steps its command ran, so it gives every scenario the scalar kernel's numbers (eleven
+    scenarios, the deepest ending at once on the divergence bound, in three blocks, the last
+    one padded)."""
+    from afsmc.control import AFSMC
+    base = Scenario.load("paper_case2_afsmc_uncertain").controller()
+    ctrl = AFSMC(base.design, dt=5e-3, gains=base.gains, operating_point=base.operating_point)
+    lock, scalar = _both_kernels(monkeypatch, model, ctrl, 11, t_end=20.0, dt=DT, log_every=3,
+                                 workers=1, bound=4.5, tracking_error=1.5, tracking_time=2.0)
+    _assert_same(lock, scalar)
+    u_cr = lock.log[0, :lock.n_logged[0], cl.L_INFO + 2]      # info2 = u_cr
+    assert np.count_nonzero(np.diff(u_cr)) > 1000
+    assert lock.status.count(RunStatus.OK) == 10 and lock.t_diverged[-1] == DT   # after 1 step
+
+
 def test_a_stopped_lockstep_batch_ends_as_interrupted_like_the_scalar_one(monkeypatch, model):
     ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
     stop = np.ones(1, dtype=np.int64)
@@ -251,6 +270,59 @@ def test_a_users_own_law_flies_in_lockstep_from_a_kernel_compiled_in_memory(monk
     lock, scalar = _both_kernels(monkeypatch, model, ctrl, MIN_LOCKSTEP, t_end=2.0, dt=DT)
     _assert_same(lock, scalar)
     assert np.all(lock.log[:, :, cl.L_UFIN] == 0.02)
+
+
+class LeakyParams(NamedTuple):
+    gain: float
+    leak: float
+
+
+@njit(forceinline=True)
+def leaky_command(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """u = -v - gain e, e = z - z_ref kept in the state for the update."""
+    state[1] = y[3] - z_ref
+    info[0] = state[0]
+    return -state[0] - p.gain * state[1]
+
+
+@njit(forceinline=True)
+def leaky_update(p, u, dt, state, scratch):
+    """v <- v + dt (leak e - u / 10): reads the command and what the command stored."""
+    state[0] += dt * (p.leak * state[1] - 0.1 * u)
+
+
+@register_law(LeakyParams)
+@njit(forceinline=True)
+def leaky_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    u = leaky_command(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    leaky_update(p, u, dt, state, scratch)
+    return u
+
+
+register_split(LeakyParams, leaky_command, leaky_update)
+
+
+class LeakyIntegral(Controller):
+    name = "leaky_integral"
+    info_names = ("v",)
+    dt = 2e-3
+    state_size = 2
+
+    @property
+    def params(self):
+        return LeakyParams(0.3, 0.05)
+
+
+def test_a_users_own_split_law_flies_in_lockstep_as_in_the_scalar_kernel(monkeypatch, model):
+    """A law of the user's module registered in two parts, its update reading the command and
+    the state the command wrote, sampled every second step: the lockstep kernel (compiled in
+    memory) runs command, fins, plants, update, and agrees with the scalar kernel's whole
+    step."""
+    lock, scalar = _both_kernels(monkeypatch, model, LeakyIntegral(), MIN_LOCKSTEP, t_end=3.0,
+                                 dt=DT, log_every=5)
+    _assert_same(lock, scalar)
+    v = lock.log[:, :lock.n_logged[0], cl.L_INFO]
+    assert np.count_nonzero(np.diff(v[0])) > 200
 
 
 class NanParams(NamedTuple):

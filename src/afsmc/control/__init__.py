@@ -19,7 +19,7 @@ ADRC               linear ADRC cascade, depth -> pitch (Gao 2003)             ad
 from .adrc import ADRC
 from .afsmc import AFSMC
 from .bl_smc import BoundaryLayerSMC
-from .contract import Controller, StepInfo, law_step, register_law
+from .contract import Controller, StepInfo, law_step, register_law, register_split
 from .laws import AfsmcGains
 from .lqr import LQI, LQR
 from .pid import PID
@@ -27,4 +27,5 @@ from .smc import SMC
 from .stsmc import SuperTwistingSMC
 
 __all__ = ["ADRC", "AFSMC", "BoundaryLayerSMC", "Controller", "LQI", "LQR", "PID", "SMC",
-           "StepInfo", "SuperTwistingSMC", "AfsmcGains", "law_step", "register_law"]
+           "StepInfo", "SuperTwistingSMC", "AfsmcGains", "law_step", "register_law",
+           "register_split"]

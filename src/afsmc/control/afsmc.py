@@ -13,7 +13,7 @@ from ..jit import njit
 from ..models import ORIGIN, OperatingPoint
 from . import laws
 from ..errors import InputError
-from .contract import check_gain, register_law
+from .contract import check_gain, register_law, register_split
 from .sliding import SlidingModeController
 
 
@@ -22,24 +22,47 @@ class AfsmcParams(NamedTuple):
     ap: laws.AfsmcArrays
 
 
-@register_law(AfsmcParams)
 @njit(forceinline=True)
-def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the operating point), then
-    u_cr(k+1) = u_cr(k) + dt u_cr'(k) (forward Euler of
-    the integral in eq. (29)), held while |u| >= u_limit and the rate pushes further out
-    (conditional integration); with integral action the depth integral is held likewise."""
+def afsmc_command(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """The command of :func:`afsmc_step`: u = fin0 + u_cr(k) + u_eq (eq. (31); fin0 of the
+    operating point) from the sliding variable and the filtered s_dot (which it keeps in
+    ``state``: S_PREV, S_DOT) and the u_cr integrated up to this sample; with integral
+    action the depth integral is advanced, held while |u| >= u_limit."""
     sa, ap = p.sa, p.ap
     s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, ap.gains.tau_sdot, state)
     u_cr = state[laws.U_CR]
-    rate = laws.fuzzy_rate(ap, sa.B2, s, s_dot, scratch)
     u = sa.op.fin + u_cr + u_eq
-    if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
-        rate = 0.0                                   # anti-windup: hold the integral
-    state[laws.U_CR] = u_cr + dt * rate
     laws.integrate_depth_error(sa, u, ap.gains.u_limit, dt, y[3] - z_ref, state)
     laws.log_sliding(info, s, u_eq, u_cr, s_dot)
     return u
+
+
+@njit(forceinline=True)
+def afsmc_update(p, u, dt, state, scratch):
+    """The update of :func:`afsmc_step`, after the command u: u_cr(k+1) = u_cr(k) + dt
+    u_cr'(k) (forward Euler of the integral in eq. (29)), u_cr' from the fuzzy units at
+    the sample's s and s_dot (as the command left them in ``state``), held while
+    |u| >= u_limit and the rate pushes further out (conditional integration). u does not
+    depend on it: u_cr'(k) enters the command from the next sample on."""
+    sa, ap = p.sa, p.ap
+    rate = laws.fuzzy_rate(ap, sa.B2, state[laws.S_PREV], state[laws.S_DOT], scratch)
+    if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
+        rate = 0.0                                   # anti-windup: hold the integral
+    state[laws.U_CR] += dt * rate
+
+
+@register_law(AfsmcParams)
+@njit(forceinline=True)
+def afsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """u = fin0 + u_cr(k) + u_eq (eq. (31)), then u_cr(k+1) = u_cr(k) + dt u_cr'(k)
+    (eq. (29)): :func:`afsmc_command`, then :func:`afsmc_update` (registered as the law's
+    split step, :func:`afsmc.control.contract.register_split`)."""
+    u = afsmc_command(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    afsmc_update(p, u, dt, state, scratch)
+    return u
+
+
+register_split(AfsmcParams, afsmc_command, afsmc_update)
 
 
 class AFSMC(SlidingModeController):

@@ -20,6 +20,19 @@ The simulator's kernel calls :func:`law_step`, which numba resolves at compile t
 dispatch) and a new law never touches it. The Python noun (a :class:`Controller`) gives the
 same step to a user's own loop: ``state = ctrl.init()``, ``u, state, info = ctrl.step(...)``.
 
+A law may also register its step in two parts (:func:`register_split`): the *command*, of
+the step's signature, which returns u, and a deferred *update* of its state that u does not
+depend on (an adaptation law's integral: the AFSMC's u_cr)::
+
+    u = command(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    update(p, u, dt, state, scratch)
+
+the step being exactly the command followed by the update. The lockstep kernel
+(:mod:`afsmc.sim.lockstep`) runs the commands of a block's scenarios, then their fins and
+metrics, then their updates (:func:`law_command`, :func:`law_update`): independent work side by
+side, which the processor overlaps, where one scenario's whole step is a chain too long for it
+(BENCHMARKS.md, "Ninth pass"). Every other caller runs the whole step.
+
 Adding a controller: docs/adding-a-controller.md.
 """
 from __future__ import annotations
@@ -65,6 +78,28 @@ def registered_law(params) -> Callable:
         raise TypeError(f"no law is registered for {type(params).__name__}") from None
 
 
+#: (command, update) of the laws registered in two parts, by parameter type.
+_SPLITS: dict[type, tuple[Callable, Callable]] = {}
+
+
+def register_split(params_type: type, command: Callable, update: Callable) -> None:
+    """Register the step of the law of ``params_type`` (registered with :func:`register_law`)
+    in two parts (module docstring): ``command``, of the step's signature, returns u;
+    ``update(p, u, dt, state, scratch)`` then finishes the step. Both compiled like the step
+    (``afsmc.jit.njit(forceinline=True)``); the step must be the command followed by the
+    update (``tests/test_contract.py`` checks it for every registered split)."""
+    if params_type not in _LAWS:
+        raise TypeError(f"register_split: {params_type!r} has no law; register_law first")
+    if params_type in _SPLITS and _SPLITS[params_type] != (command, update):
+        raise ValueError(f"{params_type.__name__} already has a split step")
+    _SPLITS[params_type] = (command, update)
+
+
+def registered_split(params) -> tuple[Callable, Callable] | None:
+    """(command, update) registered for the type of ``params``, or None."""
+    return _SPLITS.get(type(params))
+
+
 def law_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """One update of the law registered for ``type(p)`` (see the module docstring).
 
@@ -73,14 +108,84 @@ def law_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     return registered_law(p)(p, y, z_ref, theta_ref, dt, state, info, scratch)
 
 
+def law_command(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """The first part of the step of the law registered for ``type(p)``: its registered
+    command (:func:`register_split`), or the whole step; :func:`law_update` finishes it."""
+    split = registered_split(p)
+    if split is None:
+        return law_step(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    return split[0](p, y, z_ref, theta_ref, dt, state, info, scratch)
+
+
+def law_update(p, u, dt, state, scratch):
+    """The rest of the step whose :func:`law_command` returned ``u``: the registered update
+    (:func:`register_split`), or nothing."""
+    split = registered_split(p)
+    if split is not None:
+        split[1](p, u, dt, state, scratch)
+
+
+def law_has_update(p) -> bool:
+    """Whether the law registered for ``type(p)`` has a deferred update
+    (:func:`register_split`); in compiled code a constant."""
+    return registered_split(p) is not None
+
+
+def _law_of(p):
+    """The parameter class of a registered law, from its numba type, or None."""
+    cls = getattr(p, "instance_class", None)
+    return cls if cls in _LAWS else None
+
+
 @overload(law_step, inline="always")
 def _law_step_typed(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    impl = _LAWS.get(getattr(p, "instance_class", None))
-    if impl is None:
+    cls = _law_of(p)
+    if cls is None:
         return None
+    impl = _LAWS[cls]
 
     def call(p, y, z_ref, theta_ref, dt, state, info, scratch):
         return impl(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    return call
+
+
+@overload(law_command, inline="always")
+def _law_command_typed(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    cls = _law_of(p)
+    if cls is None:
+        return None
+    impl = _SPLITS[cls][0] if cls in _SPLITS else _LAWS[cls]
+
+    def call(p, y, z_ref, theta_ref, dt, state, info, scratch):
+        return impl(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    return call
+
+
+@overload(law_has_update, inline="always")
+def _law_has_update_typed(p):
+    cls = _law_of(p)
+    if cls is None:
+        return None
+    split = cls in _SPLITS
+
+    def has(p):
+        return split
+    return has
+
+
+@overload(law_update, inline="always")
+def _law_update_typed(p, u, dt, state, scratch):
+    cls = _law_of(p)
+    if cls is None:
+        return None
+    if cls not in _SPLITS:
+        def nothing(p, u, dt, state, scratch):
+            return None
+        return nothing
+    impl = _SPLITS[cls][1]
+
+    def call(p, u, dt, state, scratch):
+        impl(p, u, dt, state, scratch)
     return call
 
 

@@ -20,9 +20,10 @@ of time from one step to the next (a plant cache per thread,
 :func:`afsmc.sim.plant.plant_cache`): the same right-hand side with a fraction of the calls to
 the math library (BENCHMARKS.md, "Speed 2").
 
-A step of one scenario up to its plant is :func:`control_sample`; :func:`run_one` adds the RK4
-step and the divergence test. The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same
-:func:`control_sample` for each scenario of a block and advances the block's plants at once.
+A step of one scenario up to its plant is :func:`control_sample` (:func:`control_inputs`,
+the law, :func:`control_record`); :func:`run_one` adds the RK4 step and the divergence test.
+The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same parts for the scenarios of a
+block, phase by phase, and advances the block's plants at once.
 """
 from __future__ import annotations
 
@@ -160,7 +161,9 @@ RUN_DELTA, RUN_N_LOGGED, RUN_T_LOST = (RUN_NAMES.index(n) for n in ("delta", "n_
                                                                    "t_lost"))
 #: The vectors of :func:`run_views`, in order.
 VIEW_NAMES = ("x", "meas", "scratch", "state", "info", "acc", "rstate", "sample")
-VIEW_X, VIEW_ACC = VIEW_NAMES.index("x"), VIEW_NAMES.index("acc")
+(VIEW_X, VIEW_MEAS, VIEW_SCRATCH, VIEW_STATE, VIEW_INFO, VIEW_ACC, VIEW_RSTATE,
+ VIEW_SAMPLE) = (VIEW_NAMES.index(n) for n in ("x", "meas", "scratch", "state", "info", "acc",
+                                               "rstate", "sample"))
 
 
 @njit(forceinline=True)
@@ -206,25 +209,24 @@ def run_init(work, x0, state0, mission, z_offset):
 
 
 @njit(forceinline=True)
-def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio, period,
-                   log_every, columns, t0, t1, limits, log, views, run):
-    """Step k of scenario i up to the plant's: the sensors sample, the reference advances,
-    the law runs (every ``ratio`` steps), the fin follows the command, the metrics, the
-    tracking clocks (:class:`RunLimits`) and the log take the sample. ``run``: the run's loop
-    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones).
-    Called for k = 0, 1, 2, ... in turn, each time with the tuple the last call returned
-    (the law is due when k reaches ``k_law``)."""
+def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views):
+    """What the law sees at step k of scenario i: the sensors sample (into the run's
+    ``meas``), the reference advances; returns (z_ref, theta_ref)."""
+    x, meas, rstate = views[VIEW_X], views[VIEW_MEAS], views[VIEW_RSTATE]
+    measure(x, k, seed, sensors, i, meas)
+    z_ref, v_ref = reference_update(k * dt, x[4], U, mission, z_offset, dt, rstate)
+    return z_ref, pitch_reference(v_ref, U)
+
+
+@njit(forceinline=True)
+def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z_ref, th_ref,
+                   run):
+    """The rest of step k up to the plant's, after the law: the fin follows the command, the
+    metrics, the tracking clocks (:class:`RunLimits`) and the log take the sample. Returns
+    the run's new loop variables."""
     u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
     x, meas, scratch, state, info, acc, rstate, sample = views
     t = k * dt
-    measure(x, k, seed, sensors, i, meas)
-    z_ref, v_ref = reference_update(t, x[4], U, mission, z_offset, dt, rstate)
-    th_ref = pitch_reference(v_ref, U)
-    if k == k_law:                             # k % ratio == 0: k counts up from 0
-        k_law += ratio
-        u_cmd = law_step(cp, meas, z_ref, th_ref, period, state, info, scratch)
-        if not math.isfinite(u_cmd):
-            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
     delta = fin_update(delta, u_cmd, dt, fin)
     metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
@@ -249,7 +251,30 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
             sample[L_INFO + r] = info[r]
         store_sample(log, n_logged, columns, sample)
         n_logged += 1
-    return STATUS_OK, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
+    return u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law
+
+
+@njit(forceinline=True)
+def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio, period,
+                   log_every, columns, t0, t1, limits, log, views, run):
+    """Step k of scenario i up to the plant's: the sensors sample, the reference advances
+    (:func:`control_inputs`), the law's whole step runs (every ``ratio`` steps), the fin
+    follows the command, the metrics, the tracking clocks and the log take the sample
+    (:func:`control_record`). ``run``: the run's loop variables (:func:`run_start`);
+    returns (STATUS_OK or STATUS_NONFINITE, the new ones). Called for k = 0, 1, 2, ... in
+    turn, each time with the tuple the last call returned (the law is due when k reaches
+    ``k_law``)."""
+    z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views)
+    u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
+    if k == k_law:                             # k % ratio == 0: k counts up from 0
+        k_law += ratio
+        u_cmd = law_step(cp, views[VIEW_MEAS], z_ref, th_ref, period, views[VIEW_STATE],
+                         views[VIEW_INFO], views[VIEW_SCRATCH])
+        if not math.isfinite(u_cmd):
+            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
+    return STATUS_OK, control_record(k, fin, dt, log_every, columns, t0, t1, limits, log,
+                                     views, z_ref, th_ref,
+                                     (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law))
 
 
 @njit(forceinline=True)

@@ -1,12 +1,17 @@
 """The batch kernel for the linear plant without loads: scenarios in blocks of ``LANES``, in
 lockstep.
 
-Each scenario of a block runs the same per-step code as in :func:`afsmc.sim.closed_loop.run_one`
-(:func:`afsmc.sim.closed_loop.control_sample`: sensors, reference, law, fin, metrics, tracking,
-log), one scenario after the other; then the plant advances all of them at once
-(:func:`afsmc.sim.lanes.rk4_lanes`, vectorised). Every scenario's numbers are those of
-``run_one``, bit for bit (tested), so a case gives the same result whichever kernel ran it and
-in which block. A scenario that ends (diverges, its law returns a non-finite command, or
+Each scenario of a block runs the same per-step code as in :func:`afsmc.sim.closed_loop.run_one`,
+phase by phase across the block: the sensors, the reference and the law's command for each
+scenario (:func:`afsmc.sim.closed_loop.control_inputs`,
+:func:`afsmc.control.contract.law_command`); then the fin, the metrics, the tracking clocks and
+the log for each (:func:`afsmc.sim.closed_loop.control_record`); then the plant advances all of
+them at once (:func:`afsmc.sim.lanes.rk4_lanes`, vectorised); then each law whose step is
+registered in two parts finishes it (:func:`afsmc.control.contract.law_update`: the AFSMC's
+fuzzy units and u_cr). One scenario's step is a chain of dependent operations longer than the
+processor's reorder window; a phase of four independent ones side by side is work it overlaps
+(BENCHMARKS.md, "Ninth pass"). Every scenario's numbers are those of ``run_one``, bit for bit
+(tested), so a case gives the same result whichever kernel ran it and in which block. A scenario that ends (diverges, its law returns a non-finite command, or
 is stopped) leaves the block's control loop; the block goes on until all have ended. The
 last block of a slice is padded with lanes that take no part (their plant is advanced and
 never read).
@@ -18,13 +23,17 @@ batch starts gives both kernels the same results.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..jit import njit
 from ..models.nonlinear import C_U
-from .closed_loop import (KERNEL_OPTIONS, O_X, RUN_NAMES, STATUS_INTERRUPTED, STATUS_OK,
-                          STOP_CHECK_EVERY, control_sample, divergence, run_end, run_init,
-                          run_start, run_views, within_thresholds)
+from ..control.contract import law_command, law_has_update, law_update
+from .closed_loop import (KERNEL_OPTIONS, O_X, RUN_NAMES, STATUS_INTERRUPTED, STATUS_NONFINITE,
+                          STATUS_OK, STOP_CHECK_EVERY, VIEW_INFO, VIEW_MEAS, VIEW_SCRATCH,
+                          VIEW_STATE, control_inputs, control_record, divergence, run_end,
+                          run_init, run_start, run_views, within_thresholds)
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
@@ -35,12 +44,14 @@ assert LANES == 4, "run_block's tuple of the lanes' fin angles is written out fo
 #: whether the lane is flying, its status, the time it ended and the step it ended at. The
 #: run's two counters (``n_logged``, ``k_law``) are kept as int64 in their slots (the row read
 #: through ``lr.view(np.int64)``), so that a step converts neither to float and back.
-LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end")
+#: Then the step's references, from the first phase to the second (``z_ref``, ``th_ref``), and
+#: whether the law's update is due (``due``, int64: its command ran at this step).
+LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end", "z_ref", "th_ref", "due")
 _AT = {name: k for k, name in enumerate(LANE_ROW)}
 (LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_K_LAW, LR_ACTIVE,
- LR_STATUS, LR_T_DIV, LR_K_END) = (_AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out",
-                                                    "e_out", "t_lost", "k_law", "active",
-                                                    "status", "t_div", "k_end"))
+ LR_STATUS, LR_T_DIV, LR_K_END, LR_Z_REF, LR_TH_REF, LR_DUE) = (
+    _AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost", "k_law",
+                     "active", "status", "t_div", "k_end", "z_ref", "th_ref", "due"))
 LR_SIZE = len(LANE_ROW)
 
 
@@ -107,14 +118,16 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         _save_run(lr, lri, lane, run_start())
         lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
         lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
+        lri[lane, LR_DUE] = 0
     x = load_lanes(X)
     thresholds = within_thresholds(limits)
+    n_state = state0.shape[0]
+    split = law_has_update(cp)                # a constant of the compiled kernel
     k = 0
     for k in range(n_steps + 1):
         t = k * dt
-        flying = 0
         stopped = k % STOP_CHECK_EVERY == 0 and stop[0] != 0     # once per step, all lanes
-        for lane in range(LANES):
+        for lane in range(LANES):             # 1. sensors, reference, the law's command
             if lr[lane, LR_ACTIVE] == 0.0:
                 continue
             if stopped:
@@ -126,25 +139,44 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             # from a per-lane tuple by the run-time lane (BENCHMARKS.md, "Eighth pass")
             i = first + lane
             iu = np.uint64(i)                 # unsigned: no fix-up for a negative index
-            seed, z_off, U = seeds[iu], z_offset[iu], plant.rows[iu, R_COEF + C_U]
-            log = logs[iu]
-            views = run_views(works[lane], state0.shape[0])
-            run = _load_run(lr, lri, lane)
-            st, run = control_sample(k, i, cp, fin, sensors, seed, mission, z_off, U, dt,
-                                     ratio, period, log_every, columns, t0, t1, limits, log,
-                                     views, run)
+            views = run_views(works[lane], n_state)
+            z_ref, th_ref = control_inputs(k, i, sensors, seeds[iu], mission, z_offset[iu],
+                                           plant.rows[iu, R_COEF + C_U], dt, views)
+            lr[lane, LR_Z_REF], lr[lane, LR_TH_REF] = z_ref, th_ref
+            if k == lri[lane, LR_K_LAW]:      # as closed_loop.control_sample
+                lri[lane, LR_K_LAW] += ratio
+                u_cmd = law_command(cp, views[VIEW_MEAS], z_ref, th_ref, period,
+                                    views[VIEW_STATE], views[VIEW_INFO], views[VIEW_SCRATCH])
+                lr[lane, LR_U_CMD] = u_cmd
+                if not math.isfinite(u_cmd):
+                    _end_lane(lr, lane, STATUS_NONFINITE, t, k)
+                elif split:
+                    lri[lane, LR_DUE] = 1
+        flying = 0
+        for lane in range(LANES):             # 2. fin, metrics, tracking, log
+            if lr[lane, LR_ACTIVE] == 0.0:
+                continue
+            views = run_views(works[lane], n_state)
+            run = control_record(k, fin, dt, log_every, columns, t0, t1, limits,
+                                 logs[np.uint64(first + lane)], views, lr[lane, LR_Z_REF],
+                                 lr[lane, LR_TH_REF], _load_run(lr, lri, lane))
             _save_run(lr, lri, lane, run)
-            if st != STATUS_OK:
-                _end_lane(lr, lane, st, t, k)
-            elif k == n_steps:
+            if k == n_steps:
                 _end_lane(lr, lane, STATUS_OK, -1.0, k)
             else:
                 flying += 1
-        if flying == 0:
+        if flying == 0:         # (the updates of the block's last samples: no output reads them)
             break
         u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
-        x = rk4_lanes(t, dt, x, u, table)
+        x = rk4_lanes(t, dt, x, u, table)     # 3. the plants
         store_lanes(X, x)
+        if split:                             # 4. the laws' updates, beside the plants'
+            for lane in range(LANES):
+                if lri[lane, LR_DUE] != 0:
+                    lri[lane, LR_DUE] = 0
+                    views = run_views(works[lane], n_state)
+                    law_update(cp, lr[lane, LR_U_CMD], period, views[VIEW_STATE],
+                               views[VIEW_SCRATCH])
         if not _lanes_within(X, thresholds):
             for lane in range(LANES):
                 if lr[lane, LR_ACTIVE] != 0.0:
