@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 
 from afsmc.control import Controller, register_law, register_split
-
 from afsmc.jit import njit
 from afsmc.models import Disturbance, no_uncertainty, paper_uncertainty
 from afsmc.models.series import RESYNC
