@@ -221,13 +221,13 @@ def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views):
 @njit(forceinline=True)
 def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z_ref, th_ref,
                    run):
-    """The rest of step k up to the plant's, after the law: the fin follows the command, the
-    metrics, the tracking clocks (:class:`RunLimits`) and the log take the sample. Returns
-    the run's new loop variables."""
+    """The rest of step k, after the law and the fin (``run``'s ``delta``: the fin angle the
+    plant flies this step): the metrics, the tracking clocks (:class:`RunLimits`) and the log
+    take the sample (the plant state at step k, ``views``' x). Returns the run's new loop
+    variables."""
     u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
     x, meas, scratch, state, info, acc, rstate, sample = views
     t = k * dt
-    delta = fin_update(delta, u_cmd, dt, fin)
     metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
     e_abs = abs(z_ref - x[3])
@@ -259,8 +259,8 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
                    log_every, columns, t0, t1, limits, log, views, run):
     """Step k of scenario i up to the plant's: the sensors sample, the reference advances
     (:func:`control_inputs`), the law's whole step runs (every ``ratio`` steps), the fin
-    follows the command, the metrics, the tracking clocks and the log take the sample
-    (:func:`control_record`). ``run``: the run's loop variables (:func:`run_start`);
+    follows the command (:func:`afsmc.sim.actuator.fin_update`), the metrics, the tracking
+    clocks and the log take the sample (:func:`control_record`). ``run``: the run's loop variables (:func:`run_start`);
     returns (STATUS_OK or STATUS_NONFINITE, the new ones). Called for k = 0, 1, 2, ... in
     turn, each time with the tuple the last call returned (the law is due when k reaches
     ``k_law``)."""
@@ -272,6 +272,7 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
                          views[VIEW_INFO], views[VIEW_SCRATCH])
         if not math.isfinite(u_cmd):
             return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
+    delta = fin_update(delta, u_cmd, dt, fin)
     return STATUS_OK, control_record(k, fin, dt, log_every, columns, t0, t1, limits, log,
                                      views, z_ref, th_ref,
                                      (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law))

@@ -4,16 +4,18 @@ lockstep.
 Each scenario of a block runs the same per-step code as in :func:`afsmc.sim.closed_loop.run_one`,
 phase by phase across the block: the sensors, the reference and the law's command for each
 scenario (:func:`afsmc.sim.closed_loop.control_inputs`,
-:func:`afsmc.control.contract.law_command`); then the fin, the metrics, the tracking clocks and
-the log for each (:func:`afsmc.sim.closed_loop.control_record`); then the plant advances all of
-them at once (:func:`afsmc.sim.lanes.rk4_lanes`, vectorised); then each law whose step is
-registered in two parts finishes it (:func:`afsmc.control.contract.law_update`: the AFSMC's
-fuzzy units and u_cr). One scenario's step is a chain of dependent operations longer than the
-processor's reorder window; a phase of four independent ones side by side is work it overlaps
-(BENCHMARKS.md, "Ninth pass"). Every scenario's numbers are those of ``run_one``, bit for bit
-(tested), so a case gives the same result whichever kernel ran it and in which block. A scenario that ends (diverges, its law returns a non-finite command, or
-is stopped) leaves the block's control loop; the block goes on until all have ended. The
-last block of a slice is padded with lanes that take no part (their plant is advanced and
+:func:`afsmc.control.contract.law_command`); the fin of each; the plants' RK4 step, all at
+once (:func:`afsmc.sim.lanes.rk4_lanes`, vectorised); the metrics, the tracking clocks and the
+log of each, on the state the step started from (:func:`afsmc.sim.closed_loop.control_record`;
+the new states are stored after it); then each law whose step is registered in two parts
+finishes it (:func:`afsmc.control.contract.law_update`: the AFSMC's fuzzy units and u_cr).
+One scenario's step is a chain of dependent operations longer than the processor's reorder
+window; a phase of four independent pieces of work side by side, and the plants' chain beside
+the records, are work it overlaps (BENCHMARKS.md, "Ninth pass"). Every scenario's numbers are
+those of ``run_one``, bit for bit (tested), so a case gives the same result whichever kernel
+ran it and in which block. A scenario that ends (diverges, its law returns a non-finite
+command, or is stopped) leaves the block's control loop; the block goes on until all have
+ended. The last block of a slice is padded with lanes that take no part (their plant is advanced and
 never read).
 
 A stop raised while a batch flies (Ctrl-C: the kernel's ``stop`` flag) ends the scenarios of
@@ -34,6 +36,7 @@ from .closed_loop import (KERNEL_OPTIONS, O_X, RUN_NAMES, STATUS_INTERRUPTED, ST
                           STATUS_OK, STOP_CHECK_EVERY, VIEW_INFO, VIEW_MEAS, VIEW_SCRATCH,
                           VIEW_STATE, control_inputs, control_record, divergence, run_end,
                           run_init, run_start, run_views, within_thresholds)
+from .actuator import fin_update
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
 
@@ -153,7 +156,17 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
                 elif split:
                     lri[lane, LR_DUE] = 1
         flying = 0
-        for lane in range(LANES):             # 2. fin, metrics, tracking, log
+        for lane in range(LANES):             # 2. the fins
+            if lr[lane, LR_ACTIVE] != 0.0:
+                lr[lane, LR_DELTA] = fin_update(lr[lane, LR_DELTA], lr[lane, LR_U_CMD], dt,
+                                                fin)
+                flying += 1
+        if flying == 0:
+            break
+        u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
+        x_next = rk4_lanes(t, dt, x, u, table)   # 3. the plants (stored after 4.)
+        flying = 0
+        for lane in range(LANES):             # 4. metrics, tracking, log of step k's state
             if lr[lane, LR_ACTIVE] == 0.0:
                 continue
             views = run_views(works[lane], n_state)
@@ -167,10 +180,9 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
                 flying += 1
         if flying == 0:         # (the updates of the block's last samples: no output reads them)
             break
-        u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
-        x = rk4_lanes(t, dt, x, u, table)     # 3. the plants
+        x = x_next
         store_lanes(X, x)
-        if split:                             # 4. the laws' updates, beside the plants'
+        if split:                             # 5. the laws' updates
             for lane in range(LANES):
                 if lri[lane, LR_DUE] != 0:
                     lri[lane, LR_DUE] = 0
