@@ -28,10 +28,10 @@ depend on (an adaptation law's integral: the AFSMC's u_cr)::
     update(p, u, dt, state, scratch)
 
 the step being exactly the command followed by the update. The lockstep kernel
-(:mod:`afsmc.sim.lockstep`) runs the commands of a block's scenarios, then their fins and
-metrics, then their updates (:func:`law_command`, :func:`law_update`): independent work side by
-side, which the processor overlaps, where one scenario's whole step is a chain too long for it
-(BENCHMARKS.md, "Ninth pass"). Every other caller runs the whole step.
+(:mod:`afsmc.sim.lockstep`) runs the commands of a block's scenarios, then their fins, plants
+and records, then their updates (:func:`law_command`, :func:`law_update`): independent work
+side by side, which the processor overlaps, where one scenario's whole step is a chain too
+long for it (BENCHMARKS.md, "Ninth pass"). Every other caller runs the whole step.
 
 Adding a controller: docs/adding-a-controller.md.
 """
