@@ -6,11 +6,12 @@ import subprocess
 import sys
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import pytest
 
 from afsmc.control import Controller, register_law
-from afsmc.control.contract import INFO_SIZE
+from afsmc.control.contract import INFO_SIZE, law_command, law_has_update, law_update
 from afsmc.jit import njit
 from afsmc.models import NonlinearModel, linear_model
 from afsmc.params import load_vehicle_params
@@ -167,50 +168,111 @@ def test_state_names_of_the_wrong_length_are_a_bug_not_a_fallback():
         Wrong(0.1).state_names
 
 
-def test_a_split_step_is_its_command_then_its_update_bit_for_bit():
-    """Every law registered in two parts (contract.register_split; the AFSMC): on 400 samples
-    of measurements that sweep the sliding variable across the fuzzy units' terms, its
-    compiled command then its update give the command, the state and the logged internals of
-    its compiled whole step, to the last bit; the kernel's dispatch (law_command, law_update)
-    picks the same two; and the update is the part that moves the state (u_cr changes only
-    there), so a split that dropped or doubled it would fail."""
-    from afsmc.control.contract import (law_command, law_has_update, law_update,
-                                        registered_split)
+def _afsmc_step_in_one(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """The AFSMC's step as one function, in the order of its form before the split
+    (5546dd5), from the same compiled pieces (control/laws.py) called from Python: the
+    reference the split step is held to."""
+    from afsmc.control import laws
+    sa, ap = p.sa, p.ap
+    s, u_eq, s_dot = laws.sliding_update(sa, y, z_ref, theta_ref, dt, ap.gains.tau_sdot, state)
+    u_cr = state[laws.U_CR]
+    rate = laws.fuzzy_rate(ap, sa.B2, s, s_dot, scratch)
+    u = sa.op.fin + u_cr + u_eq
+    if abs(u) >= ap.gains.u_limit and rate * u > 0.0:
+        rate = 0.0
+    state[laws.U_CR] = u_cr + dt * rate
+    laws.integrate_depth_error(sa, u, ap.gains.u_limit, dt, y[3] - z_ref, state)
+    laws.log_sliding(info, s, u_eq, u_cr, s_dot)
+    return u
+
+
+@numba.njit
+def _through_the_kernels_dispatch(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    """The command and the update as the lockstep kernel resolves them (the overloads)."""
+    u = law_command(p, y, z_ref, theta_ref, dt, state, info, scratch)
+    law_update(p, u, dt, state, scratch)
+    return u, law_has_update(p)
+
+
+def _sweep(k, dt):
+    """Measurements that sweep the sliding variable across the fuzzy units' terms."""
+    t = k * dt * 25
+    return np.array([0.2 * math.sin(0.7 * t), 0.1 * math.cos(1.3 * t), 0.3 * math.sin(t),
+                     1.0 + 2.0 * math.sin(0.5 * t)])
+
+
+@pytest.mark.parametrize("scenario", ["paper_case2_afsmc_uncertain", "nonlinear_step_remedies"])
+def test_a_split_step_is_its_command_then_its_update_bit_for_bit(scenario):
+    """Every controller type whose step is registered in two parts (contract.register_split;
+    the AFSMC) on 400 samples that sweep s across the fuzzy units' terms, as designed by the
+    paper's Case 2 (4 states, no anti-windup limit) and by nonlinear_step_remedies (integral
+    action, 15 deg limit: the hold is exercised): its compiled command then its update, the
+    same two through the kernel's dispatch (law_command, law_update), and its compiled whole
+    step give the command, the state and the logged internals of the AFSMC's step in its
+    order before the split, to the last bit; the update alone moves u_cr."""
+    from afsmc.control.contract import registered_split
     from afsmc.control.laws import U_CR
-    split_types = [n for n in CONTROLLER_TYPES if law_has_update(
-        Scenario.load("paper_case2_afsmc_uncertain").controller_named(n)[0].params)]
-    assert split_types == ["afsmc"]
-    ctrl = Scenario.load("paper_case2_afsmc_uncertain").controller()
-    p, dt = ctrl.params, ctrl.dt
-    command, update = registered_split(p)
-    whole, parts = ctrl.init(), ctrl.init()
-    info_w, info_p = np.zeros(INFO_SIZE), np.zeros(INFO_SIZE)
-    scratch = np.zeros(ctrl.scratch_size)
-    moved = 0
-    for k in range(400):
-        t = k * dt * 25
-        y = np.array([0.2 * math.sin(0.7 * t), 0.1 * math.cos(1.3 * t), 0.3 * math.sin(t),
-                      1.0 + 2.0 * math.sin(0.5 * t)])
-        u_w = ctrl.law(p, y, 1.0, 0.01, dt, whole, info_w, scratch)
-        u_p = command(p, y, 1.0, 0.01, dt, parts, info_p, scratch)
-        before = parts[U_CR]
-        update(p, u_p, dt, parts, scratch)
-        moved += parts[U_CR] != before
-        assert u_w == u_p and np.array_equal(whole, parts) and np.array_equal(info_w, info_p)
-    assert moved > 300
-    again = ctrl.init()
-    u = law_command(p, y, 1.0, 0.01, dt, again, info_p, scratch)
-    law_update(p, u, dt, again, scratch)
-    assert u == command(p, y, 1.0, 0.01, dt, ctrl.init(), info_w, scratch)
+    sc = Scenario.load(scenario)
+    splits = [n for n in CONTROLLER_TYPES if law_has_update(sc.controller_named(n)[0].params)]
+    assert splits == ["afsmc"]
+    for name in splits:
+        ctrl = sc.controller_named(name)[0]
+        p, dt = ctrl.params, ctrl.dt
+        command, update = registered_split(p)
+        states = [ctrl.init() for _ in range(4)]
+        infos = [np.zeros(INFO_SIZE) for _ in range(4)]
+        scratch = np.zeros(ctrl.scratch_size)
+        moved = held = 0
+        for k in range(400):
+            y = _sweep(k, dt)
+            args = (y, 1.0, 0.01, dt)
+            u_ref = _afsmc_step_in_one(p, *args, states[0], infos[0], scratch)
+            u_whole = ctrl.law(p, *args, states[1], infos[1], scratch)
+            u_dispatch, has = _through_the_kernels_dispatch(p, *args, states[2], infos[2],
+                                                            scratch)
+            u_parts = command(p, *args, states[3], infos[3], scratch)
+            before = states[3][U_CR]
+            update(p, u_parts, dt, states[3], scratch)
+            moved += states[3][U_CR] != before
+            held += abs(u_parts) >= ctrl.gains.u_limit
+            assert has and u_ref == u_whole == u_dispatch == u_parts, k
+            for st, inf in zip(states[1:], infos[1:]):
+                assert np.array_equal(st, states[0]) and np.array_equal(inf, infos[0]), k
+        assert moved > 150
+        assert held > 0 or ctrl.gains.u_limit == math.inf
 
 
-def test_a_split_is_registered_once_and_only_for_a_law():
-    from afsmc.control.contract import register_split
+class TwiceParams(NamedTuple):
+    u: float
+
+
+@register_law(TwiceParams)
+@njit(forceinline=True)
+def twice_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
+    return p.u
+
+
+@njit(forceinline=True)
+def twice_update(p, u, dt, state, scratch):
+    return None
+
+
+def test_a_split_is_registered_once_beside_its_law_and_only_for_a_law():
+    from afsmc.control.afsmc import AfsmcParams
+    from afsmc.control.contract import register_split, registered_split
 
     class NoLaw(NamedTuple):
         u: float
     with pytest.raises(TypeError, match="register_law first"):
-        register_split(NoLaw, constant_step, constant_step)
-    from afsmc.control.afsmc import AfsmcParams
+        register_split(NoLaw, twice_step, twice_update)
+    with pytest.raises(TypeError, match="compiled functions"):
+        register_split(TwiceParams, twice_step, None)
+    with pytest.raises(ValueError, match="beside its law"):      # not afsmc's module
+        register_split(AfsmcParams, twice_step, twice_update)
+    register_split(TwiceParams, twice_step, twice_update)
+    register_split(TwiceParams, twice_step, twice_update)        # the same pair again: fine
     with pytest.raises(ValueError, match="already has a split"):
-        register_split(AfsmcParams, constant_step, constant_step)
+        register_split(TwiceParams, twice_update, twice_update)
+    assert registered_split(TwiceParams(0.1)) == (twice_step, twice_update)
+    with pytest.raises(TypeError, match="no law is registered"):
+        law_update(NoLaw(0.0), 0.0, 1e-3, np.zeros(1), np.zeros(1))

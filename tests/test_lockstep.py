@@ -274,14 +274,16 @@ def test_a_users_own_law_flies_in_lockstep_from_a_kernel_compiled_in_memory(monk
 class LeakyParams(NamedTuple):
     gain: float
     leak: float
+    z_nan: float
 
 
 @njit(forceinline=True)
 def leaky_command(p, y, z_ref, theta_ref, dt, state, info, scratch):
-    """u = -v - gain e, e = z - z_ref kept in the state for the update."""
+    """u = -v - gain e, e = z - z_ref kept in the state for the update; a non-finite command
+    once the measured depth passes z_nan."""
     state[1] = y[3] - z_ref
     info[0] = state[0]
-    return -state[0] - p.gain * state[1]
+    return math.nan if y[3] > p.z_nan else -state[0] - p.gain * state[1]
 
 
 @njit(forceinline=True)
@@ -301,6 +303,10 @@ def leaky_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 register_split(LeakyParams, leaky_command, leaky_update)
 
 
+#: The depth beyond which LeakyIntegral's command is NaN (m).
+ZNAN = 8.0
+
+
 class LeakyIntegral(Controller):
     name = "leaky_integral"
     info_names = ("v",)
@@ -309,19 +315,23 @@ class LeakyIntegral(Controller):
 
     @property
     def params(self):
-        return LeakyParams(0.3, 0.05)
+        return LeakyParams(0.3, 0.05, ZNAN)
 
 
 def test_a_users_own_split_law_flies_in_lockstep_as_in_the_scalar_kernel(monkeypatch, model):
     """A law of the user's module registered in two parts, its update reading the command and
-    the state the command wrote, sampled every second step: the lockstep kernel (compiled in
-    memory) runs command, fins, plants, update, and agrees with the scalar kernel's whole
-    step."""
-    lock, scalar = _both_kernels(monkeypatch, model, LeakyIntegral(), MIN_LOCKSTEP, t_end=3.0,
-                                 dt=DT, log_every=5)
+    the state the command wrote, sampled every second step, its command non-finite beyond a
+    depth: the lockstep kernel (compiled in memory) runs commands, fins, plants, records,
+    updates, ends the scenarios whose command is non-finite alone, and agrees with the scalar
+    kernel's whole step."""
+    lock, scalar = _both_kernels(monkeypatch, model, LeakyIntegral(), MIN_LOCKSTEP + 1,
+                                 t_end=3.0, dt=DT, log_every=5)
     _assert_same(lock, scalar)
-    v = lock.log[:, :lock.n_logged[0], cl.L_INFO]
-    assert np.count_nonzero(np.diff(v[0])) > 200
+    nan = [s is RunStatus.DIVERGED_NONFINITE for s in lock.status]
+    assert 0 < sum(nan) < len(nan)
+    ok = nan.index(False)
+    v = lock.log[ok, :lock.n_logged[ok], cl.L_INFO]
+    assert np.count_nonzero(np.diff(v)) > 200
 
 
 class NanParams(NamedTuple):

@@ -82,21 +82,39 @@ def registered_law(params) -> Callable:
 _SPLITS: dict[type, tuple[Callable, Callable]] = {}
 
 
+def _module_of(fn) -> str:
+    """The module a (compiled) function was defined in."""
+    return getattr(getattr(fn, "py_func", fn), "__module__", "") or ""
+
+
 def register_split(params_type: type, command: Callable, update: Callable) -> None:
     """Register the step of the law of ``params_type`` (registered with :func:`register_law`)
     in two parts (module docstring): ``command``, of the step's signature, returns u;
     ``update(p, u, dt, state, scratch)`` then finishes the step. Both compiled like the step
-    (``afsmc.jit.njit(forceinline=True)``); the step must be the command followed by the
-    update (``tests/test_contract.py`` checks it for every registered split)."""
+    (``afsmc.jit.njit(forceinline=True)``) and defined in the step's module (the kernels are
+    cached by the law's module: ``afsmc.sim.closed_loop.kernel_for``); the step must be the
+    command followed by the update (``tests/test_contract.py`` checks it for the split of
+    every controller type)."""
     if params_type not in _LAWS:
         raise TypeError(f"register_split: {params_type!r} has no law; register_law first")
+    if not (callable(command) and callable(update)):
+        raise TypeError("register_split: the command and the update must be compiled "
+                        "functions (afsmc.jit.njit(forceinline=True))")
+    module = _module_of(_LAWS[params_type])
+    for part in (command, update):
+        if _module_of(part) != module:
+            raise ValueError(f"register_split: {_module_of(part) or part!r} is not the module "
+                             f"of {params_type.__name__}'s law ({module}): a split is defined "
+                             "beside its law")
     if params_type in _SPLITS and _SPLITS[params_type] != (command, update):
         raise ValueError(f"{params_type.__name__} already has a split step")
     _SPLITS[params_type] = (command, update)
 
 
 def registered_split(params) -> tuple[Callable, Callable] | None:
-    """(command, update) registered for the type of ``params``, or None."""
+    """(command, update) registered for the type of ``params``, or None (a TypeError when no
+    law is registered for it)."""
+    registered_law(params)
     return _SPLITS.get(type(params))
 
 

@@ -21,7 +21,7 @@ of time from one step to the next (a plant cache per thread,
 the math library (BENCHMARKS.md, "Speed 2").
 
 A step of one scenario up to its plant is :func:`control_sample` (:func:`control_inputs`,
-the law, :func:`control_record`); :func:`run_one` adds the RK4 step and the divergence test.
+the law, the fin, :func:`control_record`); :func:`run_one` adds the RK4 step and the divergence test.
 The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same parts for the scenarios of a
 block, phase by phase, and advances the block's plants at once.
 """
@@ -260,10 +260,10 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     """Step k of scenario i up to the plant's: the sensors sample, the reference advances
     (:func:`control_inputs`), the law's whole step runs (every ``ratio`` steps), the fin
     follows the command (:func:`afsmc.sim.actuator.fin_update`), the metrics, the tracking
-    clocks and the log take the sample (:func:`control_record`). ``run``: the run's loop variables (:func:`run_start`);
-    returns (STATUS_OK or STATUS_NONFINITE, the new ones). Called for k = 0, 1, 2, ... in
-    turn, each time with the tuple the last call returned (the law is due when k reaches
-    ``k_law``)."""
+    clocks and the log take the sample (:func:`control_record`). ``run``: the run's loop
+    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones).
+    Called for k = 0, 1, 2, ... in turn, each time with the tuple the last call returned
+    (the law is due when k reaches ``k_law``)."""
     z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views)
     u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
     if k == k_law:                             # k % ratio == 0: k counts up from 0

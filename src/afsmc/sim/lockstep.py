@@ -8,7 +8,8 @@ scenario (:func:`afsmc.sim.closed_loop.control_inputs`,
 once (:func:`afsmc.sim.lanes.rk4_lanes`, vectorised); the metrics, the tracking clocks and the
 log of each, on the state the step started from (:func:`afsmc.sim.closed_loop.control_record`;
 the new states are stored after it); then each law whose step is registered in two parts
-finishes it (:func:`afsmc.control.contract.law_update`: the AFSMC's fuzzy units and u_cr).
+finishes it (:func:`afsmc.control.contract.law_update`: the AFSMC's fuzzy units and u_cr;
+not after a block's last step, whose updates no output reads).
 One scenario's step is a chain of dependent operations longer than the processor's reorder
 window; a phase of four independent pieces of work side by side, and the plants' chain beside
 the records, are work it overlaps (BENCHMARKS.md, "Ninth pass"). Every scenario's numbers are
