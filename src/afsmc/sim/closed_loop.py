@@ -21,9 +21,9 @@ of time from one step to the next (a plant cache per thread,
 the math library (BENCHMARKS.md, "Speed 2").
 
 A step of one scenario up to its plant is :func:`control_sample` (:func:`control_inputs`,
-the law, the fin, :func:`control_record`); :func:`run_one` adds the RK4 step and the divergence test.
-The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same parts for the scenarios of a
-block, phase by phase, and advances the block's plants at once.
+the law, the fin, :func:`control_record`); :func:`run_one` adds the RK4 step and the
+divergence test. The lockstep kernel (:mod:`afsmc.sim.lockstep`) runs the same parts for the
+scenarios of a block, phase by phase, and advances the block's plants at once.
 """
 from __future__ import annotations
 

@@ -16,8 +16,8 @@ the records, are work it overlaps (BENCHMARKS.md, "Ninth pass"). Every scenario'
 those of ``run_one``, bit for bit (tested), so a case gives the same result whichever kernel
 ran it and in which block. A scenario that ends (diverges, its law returns a non-finite
 command, or is stopped) leaves the block's control loop; the block goes on until all have
-ended. The last block of a slice is padded with lanes that take no part (their plant is advanced and
-never read).
+ended. The last block of a slice is padded with lanes that take no part (their plant is
+advanced and never read).
 
 A stop raised while a batch flies (Ctrl-C: the kernel's ``stop`` flag) ends the scenarios of
 the block in flight at the same step, as interrupted; the scalar kernel would have ended one
