@@ -82,8 +82,9 @@ def registered_law(params) -> Callable:
 _SPLITS: dict[type, tuple[Callable, Callable]] = {}
 
 
-def _module_of(fn) -> str:
-    """The module a (compiled) function was defined in."""
+def module_of(fn) -> str:
+    """The module a (compiled) function was defined in ('' if it has none): what the
+    kernels' disk cache is decided by (:func:`afsmc.sim.closed_loop.kernel_for`)."""
     return getattr(getattr(fn, "py_func", fn), "__module__", "") or ""
 
 
@@ -100,10 +101,10 @@ def register_split(params_type: type, command: Callable, update: Callable) -> No
     if not (callable(command) and callable(update)):
         raise TypeError("register_split: the command and the update must be compiled "
                         "functions (afsmc.jit.njit(forceinline=True))")
-    module = _module_of(_LAWS[params_type])
+    module = module_of(_LAWS[params_type])
     for part in (command, update):
-        if _module_of(part) != module:
-            raise ValueError(f"register_split: {_module_of(part) or part!r} is not the module "
+        if module_of(part) != module:
+            raise ValueError(f"register_split: {module_of(part) or part!r} is not the module "
                              f"of {params_type.__name__}'s law ({module}): a split is defined "
                              "beside its law")
     if params_type in _SPLITS and _SPLITS[params_type] != (command, update):

@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from ..jit import checked_options, njit, notice
 
-from ..control.contract import INFO_SIZE, law_step
+from ..control.contract import INFO_SIZE, law_step, module_of
 from .actuator import fin_update
 from .missions import MISSION_TIME, reference_update
 from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
@@ -368,8 +368,7 @@ def kernel_for(controller, kernel=None):
     module, whose edits the package's cache key cannot see) the same kernel compiled in
     memory only."""
     kernel = run_batch if kernel is None else kernel
-    law = controller.law
-    module = getattr(getattr(law, "py_func", law), "__module__", "") or ""
+    module = module_of(controller.law)
     if module == "afsmc" or module.startswith("afsmc."):
         return kernel
     with _uncached_lock:                # two threads simulating at once compile it once
