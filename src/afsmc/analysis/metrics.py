@@ -15,11 +15,10 @@ from typing import Sequence
 import numpy as np
 
 from ..sim import RunStatus, SimResult
+from ..sim.online_metrics import SETTLING_BAND, settling_band
 
 #: Fin-angle power above this frequency counts as chattering (Hz).
 CHATTER_HZ = 1.0
-#: Settling band: 2 % of the step.
-SETTLING_BAND = 0.02
 
 #: Every metric of a comparison row, in table order, with its unit.
 METRICS = (
@@ -61,8 +60,9 @@ def mission_steps(mission_spec, z0: float, duration: float) -> list[Step] | None
 
 def step_response(t: np.ndarray, z: np.ndarray, step: Step) -> tuple[float | None, float | None]:
     """(settling time, overshoot %) of one step: the settling time is the last time, after
-    ``step.t0``, that |z - z_to| exceeds 2 % of |z_to - z_from| within the step (plus one
-    sample), None if z is still outside the band at the step's end; the overshoot is the
+    ``step.t0``, that |z - z_to| exceeds the settling band (SETTLING_BAND, 2 %, of
+    |z_to - z_from|: :func:`afsmc.sim.online_metrics.settling_band`, the online metrics'
+    band) within the step (plus one sample), None if z is still outside the band at the step's end; the overshoot is the
     largest excursion past z_to in the step's direction, in % of the step (>= 0)."""
     size = step.z_to - step.z_from
     sel = (t >= step.t0) & (t <= step.t1)
@@ -70,7 +70,7 @@ def step_response(t: np.ndarray, z: np.ndarray, step: Step) -> tuple[float | Non
     if len(ts) < 2:
         return None, None
     err = zs - step.z_to
-    outside = np.abs(err) > SETTLING_BAND * abs(size)
+    outside = np.abs(err) > settling_band(size)
     if outside[-1]:
         settling = None
     elif not outside.any():
@@ -134,7 +134,8 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
         if any(s.z_to == s.z_from for s in steps):
             notes["settling_time"] = "null for a step of zero size"
         if any(r[0] is None for r, s in zip(resp, steps) if s.z_to != s.z_from):
-            notes["settling_time"] = "null: not settled within the step (2 % band)"
+            notes["settling_time"] = ("null: not settled within the step "
+                                      f"({100 * SETTLING_BAND:g} % band)")
     out["rms_fin"] = float(np.sqrt(np.mean(u**2)))
     out["peak_fin"] = m["max_abs_u"]                    # online, every integration step
     out["rms_fin_rate"] = float(np.sqrt(np.mean((np.diff(u) / dt_log)**2))) if len(u) > 1 \

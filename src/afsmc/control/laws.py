@@ -28,7 +28,6 @@ from ..fuzzy.engine import FisArrays, evaluate, scratch_size
 STATE_NAMES = ("u_cr", "s_prev", "s_dot", "started", "int_z")
 STATE_SIZE = len(STATE_NAMES)
 U_CR, S_PREV, S_DOT, STARTED, INT_Z = range(STATE_SIZE)
-INFO_SIZE = 4
 INFO_S, INFO_U_EQ, INFO_U_CR, INFO_S_DOT = 0, 1, 2, 3
 
 

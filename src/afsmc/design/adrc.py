@@ -68,8 +68,32 @@ def adrc_design(model: LinearModel, *, w_cz: float, w_oz: float, w_c: float, w_o
     """Gains of (ADRC-1), (ADRC-2). ``b_theta_scale`` multiplies the model's b_theta (ADRC's
     b0 is an estimate: 1 uses the linear model's value).
 
-    Raises DesignError for bandwidths that are not finite and positive, a depth loop not
-    slower than the pitch loop, or a discrete observer with h w_o >= 1."""
+    Parameters
+    ----------
+    model : LinearModel
+        The linear model of eq. (4): b_z = -U, b_theta = B[q]; its operating point is kept.
+    w_cz, w_oz : float
+        Depth loop: controller and observer bandwidths, rad/s (finite, > 0; w_cz < w_c).
+    w_c, w_o : float
+        Pitch loop: controller and observer bandwidths, rad/s (finite, > 0).
+    theta_max : float
+        Pitch command limit of (ADRC-1), rad (> 0, at most pi/2).
+    period : float
+        Controller period h the observers are discretised at, s (h w_oz < 1, h w_o < 1).
+    b_theta_scale : float
+        Factor on the model's b_theta (> 0; 1: the linear model's value).
+
+    Returns
+    -------
+    ADRCDesign
+        The bandwidths, the gains and the discrete observer poles 1 - h w_o.
+
+    Raises
+    ------
+    DesignError
+        For bandwidths that are not finite and positive, a depth loop not slower than the
+        pitch loop, a discrete observer with h w_o >= 1, or a fin without pitch authority.
+    """
     for key, value in (("w_cz", w_cz), ("w_oz", w_oz), ("w_c", w_c), ("w_o", w_o),
                        ("theta_max", theta_max), ("period", period),
                        ("b_theta_scale", b_theta_scale)):

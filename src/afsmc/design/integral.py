@@ -12,7 +12,22 @@ import numpy as np
 
 
 def augment_with_integral(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(A_aug, B_aug) for the state [w, q, theta, z, zeta], zeta' = z (error coordinates)."""
+    """(A_aug, B_aug) for the state [w, q, theta, z, zeta], zeta' = z (error coordinates).
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        The state matrix, state [w, q, theta, z, ...] (z the fourth state).
+    B : ndarray (n,)
+        The input vector.
+
+    Returns
+    -------
+    A_aug : ndarray (n + 1, n + 1)
+        ``A`` with the row zeta' = z appended (and a zero column for zeta).
+    B_aug : ndarray (n + 1,)
+        ``B`` with a zero appended.
+    """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(-1)
     n = A.shape[0]

@@ -34,7 +34,8 @@ class LQRDesign:
     K : ndarray (n,)         u = -K [w, q, theta - theta_ref, z - z_ref(, zeta)]
     P : ndarray (n, n)       solution of (LQ-1)
     A, B : ndarray           the (augmented) design model
-    Q : ndarray (n, n), R : float   the weights
+    Q : ndarray (n, n)       the state weight
+    R : float                the fin weight (rad^-2)
     poles : ndarray          closed-loop poles eig(A - B K), sorted
     riccati_residual : float max |A^T P + P A - P B R^-1 B^T P + Q|
     integral_action : bool
@@ -58,9 +59,20 @@ def lqr_design(model: LinearModel, Q, R: float, integral_action: bool = False) -
 
     Parameters
     ----------
-    Q : n diagonal weights or an (n, n) symmetric positive semi-definite matrix, n = 4
-        ([w, q, theta, z]) or 5 with integral action (the last weighs zeta = int (z - z_ref))
-    R : float > 0, the weight of the fin angle (rad^-2)
+    model : LinearModel
+        The linear model of eq. (4); its operating point is kept.
+    Q : array_like
+        n diagonal weights or an (n, n) symmetric positive semi-definite matrix, n = 4
+        ([w, q, theta, z]) or 5 with integral action (the last weighs zeta = int (z - z_ref)).
+    R : float
+        The weight of the fin angle, rad^-2 (> 0).
+    integral_action : bool
+        Augment the state with zeta (:func:`augment_with_integral`): LQI.
+
+    Returns
+    -------
+    LQRDesign
+        The gain K = R^-1 B^T P, P of (LQ-1), the closed-loop poles and the residual.
 
     Raises
     ------

@@ -58,16 +58,31 @@ class PIDDesign:
 
     Attributes
     ----------
-    Kp_z : float (rad/m), T_z : float (s), theta_max : float (rad)   outer loop (PID-1)
-    Kp_theta, Kd_theta (s), Ki_theta (1/s) : float   inner loop (PID-2), fin rad per pitch rad
-    w_theta, zeta, ki_ratio : float   the inner loop's design values (PID-3)
-    T_f : float (s)      derivative (pitch-rate) filter; w_ref : float (rad/s) reference filter
-    a_q, a_theta, b : float   the pitch channel (from the linear model)
-    method : str              "pitch_channel" (PID-3) or "heave_pitch" (PID-4)
-    inner_poles : ndarray     poles of the inner loop on the heave-pitch dynamics
-                              [w, q, theta(, int)] of eq. (4), sorted
-    inner_stable : bool       all of them in the open left half-plane
-    operating_point : OperatingPoint   the model's (its controller's default)
+    Kp_z : float
+        Outer-loop (PID-1) gain, rad/m.
+    T_z : float
+        Outer-loop integral time, s (inf: no integral).
+    theta_max : float
+        Pitch command limit, rad.
+    Kp_theta, Kd_theta, Ki_theta : float
+        Inner-loop (PID-2) gains, fin rad per pitch rad (Kd_theta in s, Ki_theta in 1/s).
+    w_theta, zeta, ki_ratio : float
+        The inner loop's design values (PID-3): w_n (rad/s), damping ratio, Ki / (w_n Kp).
+    T_f : float
+        Derivative (pitch-rate) filter time constant, s (0: none).
+    w_ref : float
+        Reference filter frequency, rad/s (0: none).
+    a_q, a_theta, b : float
+        The pitch channel q' = a_q q + a_theta theta + b delta (from the linear model).
+    method : str
+        ``"pitch_channel"`` (PID-3) or ``"heave_pitch"`` (PID-4).
+    inner_poles : ndarray
+        Poles of the inner loop on the heave-pitch dynamics [w, q, theta(, int)] of
+        eq. (4), sorted.
+    inner_stable : bool
+        All of them in the open left half-plane.
+    operating_point : OperatingPoint
+        The model's (its controller's default).
     """
 
     Kp_z: float
@@ -96,8 +111,42 @@ def pid_design(model: LinearModel, *, Kp_z: float, T_z: float, theta_max: float,
     """Gains of (PID-1)-(PID-4) for ``model`` (see the module docstring).
 
     ``T_z = inf`` turns the outer integral off, ``ki_ratio = 0`` the inner one.
-    Raises DesignError for gains that are not finite and positive, an unknown method, or a
-    pitch channel with no fin authority."""
+
+    Parameters
+    ----------
+    model : LinearModel
+        The linear model of eq. (4) (the pitch channel and, for ``"heave_pitch"``, the
+        heave-pitch block); its operating point is kept.
+    Kp_z : float
+        Outer-loop gain of (PID-1), rad/m (finite, > 0).
+    T_z : float
+        Outer-loop integral time, s (> 0; inf: no integral).
+    theta_max : float
+        Pitch command limit, rad (> 0, at most pi/2).
+    w_theta : float
+        Inner-loop natural frequency w_n, rad/s (> 0).
+    zeta : float
+        Inner-loop damping ratio (> 0).
+    ki_ratio : float
+        Integral pole at ki_ratio w_n (>= 0; 0: no inner integral).
+    T_f : float
+        Pitch-rate filter time constant, s (>= 0; 0: none).
+    w_ref : float
+        Reference filter frequency, rad/s (>= 0; 0: none).
+    method : str
+        ``"heave_pitch"`` (PID-4) or ``"pitch_channel"`` (PID-3).
+
+    Returns
+    -------
+    PIDDesign
+        The gains, the design values and the inner loop's poles on the heave-pitch model.
+
+    Raises
+    ------
+    DesignError
+        For gains that are not finite and positive, an unknown method, a pitch channel with
+        no fin authority, or heave-pitch poles that cannot be placed.
+    """
     for key, value, inf_ok, zero_ok in (("Kp_z", Kp_z, False, False), ("T_z", T_z, True, False),
                                         ("theta_max", theta_max, False, False),
                                         ("w_theta", w_theta, False, False),

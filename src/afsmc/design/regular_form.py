@@ -45,7 +45,18 @@ class RegularForm:
 
 def qr_transform(B: np.ndarray) -> np.ndarray:
     """M from the complete (Householder) QR decomposition of B, rows reordered so the range
-    of B comes last and the sign chosen so that det(B2) > 0."""
+    of B comes last and the sign chosen so that det(B2) > 0.
+
+    Parameters
+    ----------
+    B : ndarray (n,) or (n, m)
+        The input matrix.
+
+    Returns
+    -------
+    ndarray (n, n)
+        The orthogonal M: the orthogonal complement of the range of B, then its range.
+    """
     B = np.atleast_2d(np.asarray(B, dtype=float).T).T  # (n, m)
     n, m = B.shape
     Q, R = np.linalg.qr(B, mode="complete")
@@ -60,6 +71,21 @@ def paper_transform(B: np.ndarray) -> np.ndarray:
     x1_hat = [b_q w - b_w q, theta, -z] and x2_hat = b_w w + b_q q, so B2 = |(b_w, b_q)| > 0.
     With integral action (B = [b_w, b_q, 0, 0, 0], state [w, q, theta, z, zeta]) the depth
     integral joins x1_hat with the sign of z: x1_hat = [b_q w - b_w q, theta, -z, -zeta].
+
+    Parameters
+    ----------
+    B : ndarray (4,) or (5,)
+        [b_w, b_q, 0, 0] (with integral action [b_w, b_q, 0, 0, 0]), (b_w, b_q) != 0.
+
+    Returns
+    -------
+    ndarray (4, 4) or (5, 5)
+        The orthogonal M of eq. (6).
+
+    Raises
+    ------
+    DesignError
+        If ``B`` is not of that shape.
     """
     B = np.asarray(B, dtype=float).reshape(-1)
     if B.shape not in ((4,), (5,)) or np.any(B[2:] != 0.0) or not np.any(B[:2]):

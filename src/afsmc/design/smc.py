@@ -53,6 +53,27 @@ def solve_riccati(K_star, B2, Q) -> tuple[np.ndarray, float]:
 
     Returns the stabilising P and the residual max|lhs|. Raises DesignError if no stabilising
     solution exists (e.g. K* not Hurwitz with B2 = 0, or Q not positive semi-definite).
+
+    Parameters
+    ----------
+    K_star : float or array_like (m, m)
+        K* of eq. (13), the desired reaching dynamics s' = K* s.
+    B2 : float or array_like (m, m)
+        The lower input block of the regular form.
+    Q : float or array_like (m, m)
+        The Riccati weight.
+
+    Returns
+    -------
+    P : ndarray (m, m)
+        The stabilising solution (read-only).
+    residual : float
+        max |K*^T P + P K* - P B2 B2^T P + Q|.
+
+    Raises
+    ------
+    DesignError
+        If eq. (15) has no stabilising solution.
     """
     Ks, B2, Q = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (K_star, B2, Q))
     m = Ks.shape[0]
@@ -71,12 +92,32 @@ def smc_design(rf: RegularForm, surface: SlidingSurface, K_star=-1.0, Q=2.3, rho
 
     Parameters
     ----------
-    K_star : float or (m, m)   desired s' = K* s, must be Hurwitz (paper: -1)
-    Q : float or (m, m)        Riccati weight, positive definite (paper: 2.3)
-    rho : float >= 0           robust gain of eq. (14); the paper gives only rho >= k1|x1| + k2
-                               (reading R8 explains the default 1.0)
-    sigma : float > 0          boundary-layer constant of eq. (14) (paper: 1.5)
-    r_D2 : float > 0           gamma_D2 of Assumption 1 (paper: 0.8)
+    rf : RegularForm
+        The regular form of eqs. (6)-(7).
+    surface : SlidingSurface
+        The sliding surface of eq. (9) (its C1 and sliding-mode poles).
+    K_star : float or array_like (m, m)
+        Desired reaching dynamics s' = K* s, must be Hurwitz (paper: -1).
+    Q : float or array_like (m, m)
+        Riccati weight of eq. (15), positive definite (paper: 2.3).
+    rho : float
+        Robust gain of eq. (14), >= 0; the paper gives only rho >= k1|x1| + k2 (reading R8
+        explains the default 1.0).
+    sigma : float
+        Boundary-layer constant of eq. (14), > 0 (paper: 1.5).
+    r_D2 : float
+        gamma_D2 of Assumption 1, > 0 (paper: 0.8).
+
+    Returns
+    -------
+    SMCDesign
+        K, H, L, K*, Q, P, the gains and the diagnostics (Riccati residual, sliding poles).
+
+    Raises
+    ------
+    DesignError
+        For a K* that is not Hurwitz, a Q that is not positive definite, gains out of range,
+        a singular B2, or an eq. (15) without a stabilising solution.
     """
     C1 = surface.C1
     m = rf.B2.shape[0]

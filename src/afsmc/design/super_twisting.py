@@ -48,7 +48,33 @@ def super_twisting_gains(B2: float, L_fin: float, k1: float | None = None,
     """Gains for the disturbance-rate bound ``L_fin`` (rad/s of equivalent fin angle).
 
     Defaults: k2 = 4 L and k1 = 1.05 x the smallest value (ST-1) allows. Raises DesignError
-    when (ST-1) fails and ``require_condition`` is set, naming the smallest k1."""
+    when (ST-1) fails and ``require_condition`` is set, naming the smallest k1.
+
+    Parameters
+    ----------
+    B2 : float
+        The input gain of s' (the regular form's B2; finite, not 0).
+    L_fin : float
+        Bound on the rate of the matched disturbance as an equivalent fin angle, rad/s
+        (finite, > 0): L = |B2| L_fin.
+    k1 : float, optional
+        The gain of |s|^(1/2) sign(s) (> 0); default 1.05 x the smallest (ST-1) allows.
+    k2 : float, optional
+        The gain of v' = -k2 sign(s) (> 0); default 4 L.
+    require_condition : bool
+        Refuse gains that do not satisfy (ST-1).
+
+    Returns
+    -------
+    SuperTwistingGains
+        k1, k2, L, L_fin, whether (ST-1) holds and the smallest k1 it allows.
+
+    Raises
+    ------
+    DesignError
+        For a B2 or bound that is not finite, gains that are not positive, k2 <= L without a
+        k1, or gains that fail (ST-1) when ``require_condition`` is set.
+    """
     if not (isinstance(B2, numbers.Real) and not isinstance(B2, bool) and math.isfinite(B2)
             and B2 != 0.0):
         raise DesignError(f"super_twisting_gains: B2 must be finite and not 0, found {B2!r}")

@@ -50,6 +50,27 @@ def sliding_surface(rf: RegularForm, C1=None, poles=None) -> SlidingSurface:
 
     Exactly one of ``C1`` and ``poles`` must be given. The surface is refused
     (:class:`DesignError`) unless every sliding-mode pole has a negative real part.
+
+    Parameters
+    ----------
+    rf : RegularForm
+        The regular form of eqs. (6)-(7) (A11, A12, B2).
+    C1 : array_like (m, n - m), optional
+        The surface's C1 (the paper's: [1.02, -1, -1.46]).
+    poles : array_like (n - m,), optional
+        Sliding-mode poles to place (open left half-plane; distinct with a single input):
+        Ackermann's formula for one input, ``scipy.signal.place_poles`` for more.
+
+    Returns
+    -------
+    SlidingSurface
+        C1, the achieved poles eig(A11 - A12 C1), the requested ones and the placement error.
+
+    Raises
+    ------
+    DesignError
+        If not exactly one of C1 and poles is given, C1 has the wrong size or non-finite
+        values, the poles cannot be placed, or a sliding-mode pole is not stable.
     """
     if (C1 is None) == (poles is None):
         raise DesignError("sliding_surface: give exactly one of C1 and poles")

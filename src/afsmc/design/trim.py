@@ -38,6 +38,13 @@ from ..params import VehicleParams
 
 #: Newton stops when the largest residual (m/s^2, rad/s^2 and m/s) is below this.
 TRIM_TOLERANCE = 1e-12
+#: A trim is accepted when its largest residual (same units) is below this: Newton aims at
+#: TRIM_TOLERANCE, but on a stiff branch the last step may stop a little above it.
+TRIM_ACCEPT_RESIDUAL = 1e-10
+#: :func:`linearize` takes a trim as an equilibrium of the parameters it is given when their
+#: residual at it is below this: a check that the trim belongs to these parameters (a trim of
+#: other ones is refused), not a second convergence test, so looser than the acceptance.
+LINEARIZE_RESIDUAL = 1e-8
 #: Newton steps per continuation step.
 MAX_ITERATIONS = 30
 #: Continuation steps from the neutral vehicle (net buoyancy, loads and climb rate scaled by
@@ -204,7 +211,8 @@ def trim(params: VehicleParams, U: float, *, climb_rate: float = 0.0, loads=(0.0
     Returns
     -------
     Trim
-        with its residual (below 1e-10) and whether it lies within the limits.
+        with its residual (below TRIM_ACCEPT_RESIDUAL) and whether it lies within the
+        limits.
 
     Raises
     ------
@@ -242,7 +250,7 @@ def trim(params: VehicleParams, U: float, *, climb_rate: float = 0.0, loads=(0.0
             continue
         lam, x = trial, x_new
     worst = float(np.max(np.abs(res)))
-    if lam < 1.0 or not worst <= 1e-10:
+    if lam < 1.0 or not worst <= TRIM_ACCEPT_RESIDUAL:
         asked = (f"climb rate {climb:g} m/s, loads ({z_ext:g} N, {m_ext:g} N m), current "
                  f"{v_c:g} m/s")
         why = (f"the vertical speed through the water, {abs(climb + v_c):g} m/s, needs more "
@@ -269,7 +277,7 @@ def linearize(params: VehicleParams, trim_point: Trim) -> LinearModel:
     t = trim_point
     worst = float(np.max(np.abs(trim_residual(params, t.U, t.w, t.theta, t.fin, t.climb_rate,
                                                (t.heave_force, t.pitch_moment), t.current))))
-    if not worst <= 1e-8:
+    if not worst <= LINEARIZE_RESIDUAL:
         raise InputError("<argument>", "trim", f"a trim of these parameters ('{params.name}')",
                          f"a trim of '{t.params_name}' that is no equilibrium of them "
                          f"(residual {worst:.3g})")

@@ -94,7 +94,17 @@ _RULE = re.compile(r"([^,]*),([^(]*)\(([^)]*)\)\s*:\s*(\S+)")
 @dataclass(frozen=True)
 class FisNames:
     """The names a ``.fis`` file gives that a :class:`FuzzySystem` does not hold: the
-    system's, the two inputs' and the output's (keyword arguments of :func:`to_fis`)."""
+    system's, the two inputs' and the output's (keyword arguments of :func:`to_fis`).
+
+    Attributes
+    ----------
+    name : str
+        The system's name (``[System] Name``).
+    input_names : tuple of str
+        The two inputs' names.
+    output_name : str
+        The output's name.
+    """
 
     name: str = "afsmc"
     input_names: tuple[str, str] = ("in1", "in2")
@@ -163,7 +173,22 @@ def to_fis(system: FuzzySystem, name: str = "afsmc", input_names=("in1", "in2"),
 
 def write_fis(system: FuzzySystem, path, **names) -> Path:
     """Write :func:`to_fis` of ``system`` (keyword arguments as there) to ``path``; returns
-    the path. A location that cannot be written is an InputError naming it."""
+    the path. A location that cannot be written is an InputError naming it.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The system to write.
+    path : str or Path
+        The file to write (UTF-8, ``\\n`` line ends).
+    **names
+        ``name``, ``input_names``, ``output_name`` of :func:`to_fis`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     text = to_fis(system, **names)
     path = Path(path)
     try:
@@ -179,7 +204,20 @@ def paper_unit_files(main: FuzzySystem | None = None,
     """``{"main.fis": text, "aux.fis": text}`` for the paper's two units (Tables 1 and 2,
     :mod:`afsmc.fuzzy.paper_units`) or for the given replacements, with the variables named
     after eq. (29): main unit k1_s, k2_sdot -> ucr_dot_over_k3; auxiliary unit a1_s, a2_sdot
-    -> a3. Nothing is written: the caller decides where (e.g. an output folder)."""
+    -> a3. Nothing is written: the caller decides where (e.g. an output folder).
+
+    Parameters
+    ----------
+    main : FuzzySystem, optional
+        The main unit; default Table 1's (:func:`afsmc.fuzzy.paper_units.main_unit`).
+    aux : FuzzySystem, optional
+        The auxiliary unit; default Table 2's (:func:`afsmc.fuzzy.paper_units.aux_unit`).
+
+    Returns
+    -------
+    dict of str to str
+        File name (``"main.fis"``, ``"aux.fis"``) to the file's text (:func:`to_fis`).
+    """
     from .paper_units import aux_unit, main_unit
     main = main_unit() if main is None else main
     aux = aux_unit() if aux is None else aux
@@ -347,13 +385,39 @@ def from_fis(text: str, source: str = "<string>", *, centroid_points: int = 1001
 
 def read_fis(path, **options) -> FuzzySystem:
     """:func:`from_fis` of the file at ``path`` (options as there); a missing, unreadable or
-    non-UTF-8 file is an InputError naming it."""
+    non-UTF-8 file is an InputError naming it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fis`` file.
+    **options
+        ``centroid_points``, ``fallback`` of :func:`from_fis`.
+
+    Returns
+    -------
+    FuzzySystem
+        The file's system (:func:`from_fis`, with ``path`` as the source in errors).
+    """
     return from_fis(read_text_file(path), str(path), **options)
 
 
 def fis_names(text: str, source: str = "<string>") -> FisNames:
     """The system, input and output names of a ``.fis`` text, as :func:`to_fis` takes them:
-    ``to_fis(from_fis(t), **vars(fis_names(t))) == t`` for a text :func:`to_fis` wrote."""
+    ``to_fis(from_fis(t), **vars(fis_names(t))) == t`` for a text :func:`to_fis` wrote.
+
+    Parameters
+    ----------
+    text : str
+        The ``.fis`` file's text.
+    source : str
+        Named in every error (the file's path).
+
+    Returns
+    -------
+    FisNames
+        The system's name, the two inputs' and the output's.
+    """
     doc = _parse(text, source)
     return FisNames(doc.name, (doc.inputs[0].name, doc.inputs[1].name), doc.output.name)
 

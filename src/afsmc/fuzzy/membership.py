@@ -17,7 +17,21 @@ from ..errors import InputError
 
 @njit(forceinline=True)
 def trapezoid(x, a, b, c, d):
-    """Trapezoidal membership (eq. (26)); the triangle is the case b == c. Never divides by 0."""
+    """Trapezoidal membership (eq. (26)); the triangle is the case b == c. Never divides by 0.
+
+    Parameters
+    ----------
+    x : float
+        The input.
+    a, b, c, d : float
+        The trapezoid, a <= b <= c <= d: 0 outside [a, d], rising on [a, b], 1 on [b, c],
+        falling on [c, d].
+
+    Returns
+    -------
+    float
+        The membership degree, in [0, 1].
+    """
     if x < a or x > d:
         return 0.0
     if x < b:
@@ -48,8 +62,11 @@ class TermSet:
     Attributes
     ----------
     names : tuple of str
-    mf : ndarray (n, 4)   trapezoids (a, b, c, d)
-    universe : (lo, hi)   inputs are clipped into it before evaluation (docs/fuzzy.md)
+        The terms' names (distinct), in the order of ``mf``.
+    mf : ndarray (n, 4)
+        The terms' trapezoids (a, b, c, d), a <= b <= c <= d, finite (read-only).
+    universe : tuple of float
+        (lo, hi), lo < hi: inputs are clipped into it before evaluation (docs/fuzzy.md).
     """
 
     names: tuple[str, ...]
@@ -82,7 +99,20 @@ class TermSet:
         """n terms from n + 2 sorted breakpoints: term j is the triangle over the consecutive
         triple (p_j, p_j+1, p_j+2), the first and last being shoulders (eq. (26), j = 1 and
         j = n), universe [p_0, p_n+1]. This is the reading of the paper's 9-number list
-        for 7 terms (docs/paper-reading.md, R9)."""
+        for 7 terms (docs/paper-reading.md, R9).
+
+        Parameters
+        ----------
+        names : sequence of str
+            The n terms' names.
+        points : sequence of float
+            The n + 2 breakpoints, sorted.
+
+        Returns
+        -------
+        TermSet
+            The n terms over [p_0, p_n+1].
+        """
         p = np.asarray(points, dtype=float)
         n = len(names)
         if p.shape != (n + 2,) or np.any(np.diff(p) < 0):
@@ -97,7 +127,22 @@ class TermSet:
 
     @classmethod
     def from_triangles(cls, names, triangles, universe=None) -> "TermSet":
-        """Terms from explicit triangles (a, b, c) (e.g. an output term set)."""
+        """Terms from explicit triangles (a, b, c) (e.g. an output term set).
+
+        Parameters
+        ----------
+        names : sequence of str
+            The n terms' names.
+        triangles : array_like (n, 3)
+            Each term's (a, b, c): 0 at a and c, 1 at b.
+        universe : tuple of float, optional
+            (lo, hi); default from the smallest a to the largest c.
+
+        Returns
+        -------
+        TermSet
+            The terms, each stored as the trapezoid (a, b, b, c).
+        """
         t = np.asarray(triangles, dtype=float)
         if t.ndim != 2 or t.shape[1] != 3:
             raise InputError("<argument>", "triangles", "(n, 3) triangles", f"shape {t.shape}")
@@ -112,7 +157,18 @@ class TermSet:
         return plateau_midpoints(self.mf)
 
     def degrees(self, x: float) -> np.ndarray:
-        """Membership degrees of a (clipped) scalar x."""
+        """Membership degrees of a (clipped) scalar x.
+
+        Parameters
+        ----------
+        x : float
+            The input, clipped into the universe.
+
+        Returns
+        -------
+        ndarray (n,)
+            The degree of each term, in the order of :attr:`names`.
+        """
         out = np.empty(len(self.names))
         memberships(min(max(float(x), self.universe[0]), self.universe[1]), self.mf, out)
         return out

@@ -32,7 +32,17 @@ class Defuzzifier(enum.IntEnum):
 
 @dataclass(frozen=True)
 class FiredRule:
-    """One rule that fired: its antecedent terms, consequent and strength."""
+    """One rule that fired: its antecedent terms, consequent and strength.
+
+    Attributes
+    ----------
+    input1, input2 : str
+        The antecedent terms (of the first and the second input).
+    output : str
+        The consequent term.
+    strength : float
+        The rule's firing strength, in (0, 1].
+    """
 
     input1: str
     input2: str
@@ -105,7 +115,19 @@ class FuzzySystem:
         return self._arrays  # type: ignore[attr-defined]
 
     def __call__(self, x1, x2):
-        """Evaluate at scalars or at arrays of equal shape (compiled, batched)."""
+        """Evaluate at scalars or at arrays of equal shape (compiled, batched).
+
+        Parameters
+        ----------
+        x1, x2 : float or array_like
+            The two inputs (arrays are broadcast together); clipped into the universes.
+
+        Returns
+        -------
+        float or ndarray
+            The crisp output: a float for scalar inputs, else an array of the broadcast
+            shape; ``fallback`` where no rule fires or an input is not finite.
+        """
         if np.ndim(x1) == 0 and np.ndim(x2) == 0:
             return engine.evaluate(self.arrays, float(x1), float(x2),
                                    np.empty(engine.scratch_size(self.arrays)))
@@ -117,13 +139,35 @@ class FuzzySystem:
         return out.reshape(a.shape)
 
     def strengths(self, x1: float, x2: float) -> np.ndarray:
-        """Firing strength of every rule, shape (n1, n2)."""
+        """Firing strength of every rule, shape (n1, n2).
+
+        Parameters
+        ----------
+        x1, x2 : float
+            The two inputs.
+
+        Returns
+        -------
+        ndarray (n1, n2)
+            The strength of the rule of input1 term i and input2 term j at ``[i, j]``.
+        """
         w = np.empty((len(self.input1.names), len(self.input2.names)))
         engine.firing_strengths(self.arrays, float(x1), float(x2), w)
         return w
 
     def explain(self, x1: float, x2: float) -> list[FiredRule]:
-        """The rules that fire at (x1, x2), strongest first (for debugging a rule base)."""
+        """The rules that fire at (x1, x2), strongest first (for debugging a rule base).
+
+        Parameters
+        ----------
+        x1, x2 : float
+            The two inputs.
+
+        Returns
+        -------
+        list of FiredRule
+            The rules with a positive strength, strongest first.
+        """
         w = self.strengths(x1, x2)
         fired = [FiredRule(self.input1.names[i], self.input2.names[j], self.rules[i][j],
                            float(w[i, j]))

@@ -33,7 +33,17 @@ def _finite(x) -> bool:
 @dataclass(frozen=True)
 class WaveField:
     """Spectral description of the sea: significant height Hs (m), peak period Tp (s),
-    K components."""
+    K components.
+
+    Attributes
+    ----------
+    Hs : float
+        Significant wave height, m (>= 0; 0: no waves).
+    Tp : float
+        Peak period, s (> 0).
+    components : int
+        K, the number of spectral components (1 to 10000).
+    """
 
     Hs: float = 0.0
     Tp: float = 8.0
@@ -48,7 +58,20 @@ class WaveField:
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                         np.ndarray]:
-        """(amplitude, omega, k, phase) arrays of length K; phases drawn from ``rng``."""
+        """(amplitude, omega, k, phase) arrays of length K; phases drawn from ``rng``.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The source of the random phases.
+
+        Returns
+        -------
+        amplitude, omega, k, phase : ndarray
+            Amplitudes a_i (m), frequencies omega_i (rad/s), deep-water wave numbers
+            k_i = omega_i^2 / g (rad/m) and phases (rad) of the K components; empty arrays
+            when Hs = 0.
+        """
         return pierson_moskowitz_components(self.Hs, self.Tp, self.components, rng)
 
 
@@ -157,7 +180,21 @@ def wave_loads_cached(t, x_n, z, waves, i, half_mass, L, cache):
 @dataclass(frozen=True)
 class Disturbance:
     """External loads: constant and sinusoidal heave force (N) and pitch moment (N m), a vertical
-    current (m/s, down positive) and waves. Hull length L (m) for the wave moment."""
+    current (m/s, down positive) and waves. Hull length L (m) for the wave moment.
+
+    Attributes
+    ----------
+    heave_force, heave_force_amp, heave_force_omega : float
+        The heave force Z0 + Z_amp sin(omega_Z t): Z0 and Z_amp in N, omega_Z in rad/s.
+    pitch_moment, pitch_moment_amp, pitch_moment_omega : float
+        The pitch moment M0 + M_amp sin(omega_M t): M0 and M_amp in N m, omega_M in rad/s.
+    vertical_current : float
+        Vertical current v_c, m/s (down positive).
+    waves : WaveField
+        The sea (default: none, Hs = 0).
+    hull_length : float
+        L, m (> 0): the wave loads are taken at the centroids of the hull halves, x_n +- L/4.
+    """
 
     heave_force: float = 0.0
     heave_force_amp: float = 0.0

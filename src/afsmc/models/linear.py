@@ -24,7 +24,17 @@ class OperatingPoint(NamedTuple):
     """The equilibrium a linear model is taken about (q = 0, any depth): heave velocity
     ``w`` (m/s), pitch ``theta`` (rad) and stern-plane angle ``fin`` (rad). Eq. (3) is taken
     about the origin; :func:`afsmc.design.linearize` about a trim. A controller designed on
-    the model sees the deviations w - w0, theta - theta0 and adds ``fin`` as feed-forward."""
+    the model sees the deviations w - w0, theta - theta0 and adds ``fin`` as feed-forward.
+
+    Attributes
+    ----------
+    w : float
+        Heave velocity w0 at the equilibrium, m/s.
+    theta : float
+        Pitch theta0 at the equilibrium, rad.
+    fin : float
+        Stern-plane angle at the equilibrium, rad (the controllers' feed-forward).
+    """
 
     w: float = 0.0
     theta: float = 0.0
@@ -73,6 +83,18 @@ def linear_model(params: VehicleParams, U: float = DEFAULT_SPEED) -> LinearModel
           [1,      0,           -U, 0]],     B' = [Z_uu_ds U^2, M_uu_ds U^2, 0, 0]^T.
 
     The last row is the linearised kinematics z' = w cos(theta) - U sin(theta) of eq. (2).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The vehicle's coefficients (SI units).
+    U : float
+        Forward speed, m/s (finite, > 0; default :data:`DEFAULT_SPEED`, reading R4).
+
+    Returns
+    -------
+    LinearModel
+        A, B and the matrices T, A', B' they come from (read-only arrays), about the origin.
     """
     if not (isinstance(U, (int, float)) and math.isfinite(U) and U > 0):
         raise InputError("<argument>", "U", "a finite forward speed > 0 m/s", repr(U))

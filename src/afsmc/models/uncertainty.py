@@ -27,7 +27,23 @@ def _frozen(a, shape, key) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Parametric uncertainty and disturbance of eq. (5). Immutable; arrays are read-only."""
+    """Parametric uncertainty and disturbance of eq. (5). Immutable; arrays are read-only.
+
+    Attributes
+    ----------
+    dA_const, dA_sin : ndarray (4, 4)
+        Delta A(t) = dA_const + dA_sin sin(omega_a t), state [w, q, theta, z] (finite).
+    omega_a : float
+        Frequency of Delta A's sinusoid, rad/s.
+    dB : ndarray (4,)
+        Delta B, the input uncertainty.
+    N : ndarray (4,)
+        The disturbance's input vector.
+    n_const, n_amp, omega_n : float
+        The disturbance signal n(t) = n_const + n_amp sin(omega_n t) (omega_n in rad/s).
+    name : str
+        A label (``"paper"``, ``"nominal"``, ``"custom"``).
+    """
 
     dA_const: np.ndarray = field(default_factory=lambda: np.zeros((4, 4)))
     dA_sin: np.ndarray = field(default_factory=lambda: np.zeros((4, 4)))
@@ -50,21 +66,56 @@ class Uncertainty:
                 raise InputError("<argument>", key, "a finite number", repr(value))
 
     def delta_A(self, t: float) -> np.ndarray:
-        """Delta A(t) of eq. (5)."""
+        """Delta A(t) of eq. (5).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        ndarray (4, 4)
+            dA_const + dA_sin sin(omega_a t).
+        """
         return self.dA_const + self.dA_sin * math.sin(self.omega_a * t)
 
     def n(self, t: float) -> float:
-        """The disturbance signal n(t) of eq. (5)."""
+        """The disturbance signal n(t) of eq. (5).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        float
+            n_const + n_amp sin(omega_n t).
+        """
         return self.n_const + self.n_amp * math.sin(self.omega_n * t)
 
 
 def no_uncertainty() -> Uncertainty:
-    """The nominal model, eq. (4)."""
+    """The nominal model, eq. (4).
+
+    Returns
+    -------
+    Uncertainty
+        All zero, named ``"nominal"``.
+    """
     return Uncertainty(name="nominal")
 
 
 def paper_uncertainty() -> Uncertainty:
-    """Delta A(t), Delta B, N, n(t) as printed in "Simulation results" (the "paper" default)."""
+    """Delta A(t), Delta B, N, n(t) as printed in "Simulation results" (the "paper" default).
+
+    Returns
+    -------
+    Uncertainty
+        Delta A = 0.1, 0.01, 0.769 at (1, 4), (2, 4), (3, 4) plus 0.1 sin(t) at (4, 1),
+        Delta B = 0, N = [-0.0722, -0.722, 0, 0], n(t) = 2; named ``"paper"``.
+    """
     dA = np.zeros((4, 4))
     dA[0, 3], dA[1, 3], dA[2, 3] = 0.1, 0.01, 0.769
     dA_sin = np.zeros((4, 4))

@@ -47,6 +47,48 @@ class VehicleParams:
     Names follow Prestero (2001): ``Z_ww`` is Z_w|w|, ``Z_uu_ds`` is Z_uu_delta_s, etc.
     Constructed directly, it is validated like a file (finite values of the right sign,
     positive definite inertia), with ``"<argument>"`` as the source in messages.
+
+    Attributes
+    ----------
+    name : str
+        The set's name (a shipped set's file name, e.g. ``"chen2019"``).
+    source : str
+        Where the numbers come from (a citation).
+    mass : float
+        m, kg (> 0).
+    weight : float
+        W = m g, N (> 0; within 1 % of m g, g = 9.81 m/s^2).
+    buoyancy : float
+        B0, N (> 0).
+    I_yy : float
+        Pitch moment of inertia, kg m^2 (> 0).
+    x_G, z_G : float
+        Centre of gravity in body axes, m.
+    x_B, z_B : float
+        Centre of buoyancy in body axes, m.
+    Z_wdot : float
+        Added mass in heave, kg (<= 0).
+    Z_qdot : float
+        Heave added mass due to q_dot, kg m / rad.
+    M_wdot : float
+        Pitch added inertia due to w_dot, kg m.
+    M_qdot : float
+        Added inertia in pitch, kg m^2 / rad (<= 0).
+    Z_uw, Z_uq : float
+        Linear heave damping (multiplied by the forward speed U), kg / m and kg / rad.
+    M_uw, M_uq : float
+        Linear pitch damping (multiplied by U), kg and kg m / rad.
+    Z_ww : float
+        Z_w|w|, quadratic heave damping, kg / m (<= 0).
+    Z_qq : float
+        Z_q|q|, kg m / rad^2.
+    M_ww : float
+        M_w|w|, kg.
+    M_qq : float
+        M_q|q|, quadratic pitch damping, kg m^2 / rad^2 (<= 0).
+    Z_uu_ds, M_uu_ds : float
+        Stern-plane heave force and pitch moment per U^2 delta_s, kg / (m rad) and kg / rad
+        (not both zero).
     """
 
     name: str
@@ -93,7 +135,19 @@ class VehicleParams:
         return _inertia(vars(self), x_G=self.x_G)
 
     def replace(self, **changes: float) -> "VehicleParams":
-        """A copy with some coefficients changed, validated like a file."""
+        """A copy with some coefficients changed, validated like a file.
+
+        Parameters
+        ----------
+        **changes : float
+            New values by field name (SI units); an unknown name raises
+            :class:`afsmc.errors.InputError`.
+
+        Returns
+        -------
+        VehicleParams
+            The changed, validated copy.
+        """
         data = {f.name: getattr(self, f.name) for f in fields(self)}
         unknown = set(changes) - set(data)
         if unknown:
@@ -108,13 +162,30 @@ COEFFICIENTS: tuple[str, ...] = tuple(k for ks in _SCHEMA.values() for k in ks)
 
 
 def available_parameter_sets() -> list[str]:
-    """Names of the parameter sets shipped with the package."""
+    """Names of the parameter sets shipped with the package.
+
+    Returns
+    -------
+    list of str
+        The names, sorted (e.g. ``["chen2019", "prestero2001"]``).
+    """
     folder = resources.files("afsmc.params") / "data"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
 def load_vehicle_params(name_or_path: str | Path) -> VehicleParams:
-    """Load a shipped parameter set by name (``"chen2019"``) or a TOML file by path."""
+    """Load a shipped parameter set by name (``"chen2019"``) or a TOML file by path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name of :func:`available_parameter_sets`, or the path of a parameter file.
+
+    Returns
+    -------
+    VehicleParams
+        The validated set; a file that is not valid raises :class:`afsmc.errors.InputError`.
+    """
     text, source = _read(name_or_path)
     return _parsed(text, source)
 

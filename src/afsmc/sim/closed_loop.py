@@ -109,15 +109,20 @@ def workspace(controller) -> np.ndarray:
     return np.zeros(O_STATE + controller.state_size + controller.scratch_size)
 
 
+#: The pitch reference flies at most this share of the speed vertically: |v_ref / U| is
+#: clipped to it (0.9: a pitch of at most asin(0.9) = 64.2 deg).
+MAX_CLIMB_SLOPE = 0.9
+
+
 @njit(forceinline=True)
 def pitch_reference(v_ref, U):
     """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
-    |v_ref / U| clipped to 0.9. A rate of +-0 (a step, a hold) gives -(v_ref U), the same
+    |v_ref / U| clipped to MAX_CLIMB_SLOPE. A rate of +-0 (a step, a hold) gives -(v_ref U), the same
     signed zero for any finite U != 0 (models refuse others), without the division and the
     call to asin."""
     if v_ref == 0.0:
         return -(v_ref * U)
-    return -math.asin(min(max(v_ref / U, -0.9), 0.9))
+    return -math.asin(min(max(v_ref / U, -MAX_CLIMB_SLOPE), MAX_CLIMB_SLOPE))
 
 
 @njit(forceinline=True)

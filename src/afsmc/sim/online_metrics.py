@@ -34,9 +34,21 @@ METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_p
 (M_EZ, M_EU, M_ES, M_IAE, M_ISE, M_SETTLING, M_OVERSHOOT, M_SSE, M_MAX_U, M_TV_U, M_WINDOW,
  M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU) = range(19)
 assert len(METRIC_NAMES) == M_ISU + 1
+#: The settling band: a fraction of the step's size (2 %); the one declaration of it, read
+#: online here and offline by :func:`afsmc.analysis.metrics.step_response`.
+SETTLING_BAND = 0.02
+#: The band of a run whose reference makes no net depth change (m).
+ZERO_STEP_BAND = 0.02
 #: A fin reversal counts once the fin has turned back by more than this from its last
 #: extreme (rad; 0.1 deg): sensor-noise dither below it is not chattering.
 REVERSAL_BAND = math.radians(0.1)
+
+
+@njit
+def settling_band(step):
+    """The settling band (m) of a step of ``step`` metres: SETTLING_BAND of its size, or
+    ZERO_STEP_BAND for a step of zero."""
+    return SETTLING_BAND * abs(step) if step != 0.0 else ZERO_STEP_BAND
 
 
 @njit
@@ -45,7 +57,7 @@ def metrics_init(acc, step):
     acc[:] = 0.0
     acc[LAST_OUT] = -1.0
     acc[E0] = step
-    acc[BAND] = 0.02 * abs(step) if step != 0.0 else 0.02     # the settling band (m)
+    acc[BAND] = settling_band(step)
     acc[E0_SIGN] = math.copysign(1.0, step)
 
 
