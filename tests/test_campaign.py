@@ -308,6 +308,18 @@ def test_settling_and_overshoot_only_for_a_depth_step(tmp_path, reference):
     assert df.loc[~df["status"].str.startswith("diverged"), "overshoot_pct"].notna().all()
 
 
+def test_an_unsettled_step_is_null_in_the_table_not_inf(reference):
+    """A step still outside the settling band at the end has no settling time: null in the
+    campaign table (the online metric's inf stays in the kernel), so that the quantiles and
+    the report count it as "not settled" instead of an infinite time."""
+    _, df = reference
+    from afsmc.sim import RunStatus
+    flown = df[df["status"].isin([RunStatus.OK.value, RunStatus.TRACKING_LOST.value])]
+    unsettled = flown["settling_time"].isna()
+    assert unsettled.any() and not unsettled.all()     # 4 s is too short for most steps
+    assert not np.isinf(flown["settling_time"].to_numpy(dtype=float)).any()
+
+
 def test_waves_of_a_scenario_do_not_depend_on_the_rest_of_the_batch():
     from afsmc.models import Disturbance, WaveField
     from afsmc.sim import simulate

@@ -81,6 +81,45 @@ def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,
     return lo, hi
 
 
+def paired_interval(a: np.ndarray, b: np.ndarray, statistic, rng: np.random.Generator,
+                    confidence: float = CONFIDENCE,
+                    resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float, float]:
+    """The paired difference ``statistic(a) - statistic(b)`` and its percentile-bootstrap
+    interval at ``confidence``.
+
+    Parameters
+    ----------
+    a, b : (n,) arrays
+        One value per case under two controllers on the same cases and seeds (paired).
+    statistic : callable
+        Maps an (n,) array to a number (a mean, a quantile, a CVaR, ...).
+    rng : numpy.random.Generator
+        Draws the resampled cases: ``resamples`` times n case indices with replacement, the
+        same indices for ``a`` and ``b`` (the pairing is kept).
+    confidence : float
+        Two-sided level: the interval is the (1 - confidence) / 2 and (1 + confidence) / 2
+        quantiles of the resampled differences.
+    resamples : int
+        Bootstrap resamples.
+
+    Returns
+    -------
+    (difference, low, high) : tuple of float
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim != 1 or a.shape != b.shape or len(a) == 0:
+        raise ValueError(f"paired_interval: two (n,) arrays of one length, found shapes "
+                         f"{a.shape} and {b.shape}")
+    n = len(a)
+    diffs = np.empty(resamples)
+    for r in range(resamples):
+        idx = rng.integers(0, n, n)
+        diffs[r] = statistic(a[idx]) - statistic(b[idx])
+    tail = (1.0 - confidence) / 2.0
+    lo, hi = np.quantile(diffs, [tail, 1.0 - tail])
+    return float(statistic(a) - statistic(b)), float(lo), float(hi)
+
+
 def summarize(df, controllers, seed: int) -> list[dict]:
     """Rows of summary.csv (module docstring) from the campaign table ``df``."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), BOOTSTRAP_ENTROPY]))

@@ -20,7 +20,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
-from ..campaign.summary import BOOTSTRAP_RESAMPLES, wilson_interval
+from ..campaign.summary import (BOOTSTRAP_RESAMPLES, CONFIDENCE, paired_interval,
+                                wilson_interval)
 from ..campaign.toml_out import toml_text
 from ..outputs import command_line, dumps_json, library_versions, short_number
 from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
@@ -33,6 +34,8 @@ ENSEMBLES = ("tuning", "held-out")
 #: Tag mixed into the held-out seed for the paired bootstrap's random numbers.
 PAIRED_TAG = 0x50414952                                   # "PAIR"
 GAINS = ("tuned", "given")
+#: The intervals' level as printed: from the one CONFIDENCE that computes them.
+LEVEL = f"{100 * CONFIDENCE:g} %"
 
 
 def write_outputs(setup, studies, target: Path, workers: int, ensemble,
@@ -281,15 +284,15 @@ def _markdown(setup, studies, best, scores, refused, others=()) -> str:
     if pairs:
         ref = pairs[0][1]
         out += ["", f"Paired on the held-out cases (same cases, same seeds), tuned gains: J of "
-                f"each controller minus J of {ref}, with a 95 % bootstrap interval over the "
+                f"each controller minus J of {ref}, with a {LEVEL} bootstrap interval over the "
                 "cases (an interval that excludes 0: the difference is not the luck of the "
-                "draw):", "", f"| controller | J - J({ref}) | 95 % interval |",
+                "draw):", "", f"| controller | J - J({ref}) | {LEVEL} interval |",
                 "|---|---:|---|"]
         out += [f"| {n} | {d:+.4g} | [{lo:+.4g}, {hi:+.4g}] |" for n, _, d, lo, hi in pairs]
     gains = tuned_vs_given(setup, scores)
     if gains:
         out += ["", "Tuned minus given gains, paired on the held-out cases (negative: tuning "
-                "helped):", "", "| controller | J tuned - J given | 95 % interval |",
+                "helped):", "", f"| controller | J tuned - J given | {LEVEL} interval |",
                 "|---|---:|---|"]
         out += [f"| {n} | {d:+.4g} | [{lo:+.4g}, {hi:+.4g}] |" for n, d, lo, hi in gains]
         worse = [n for n, d, lo, hi in gains if lo > 0]
@@ -330,15 +333,11 @@ def _markdown(setup, studies, best, scores, refused, others=()) -> str:
 def paired_difference(a: np.ndarray, b: np.ndarray, kind: str, level: float, seed: int,
                       resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float, float]:
     """rho(a) - rho(b) over paired cases (the same cases and seeds under two controllers) and
-    its 95 % percentile-bootstrap interval, resampling the cases."""
+    its 95 % percentile-bootstrap interval, resampling the cases: the campaign summary's
+    :func:`afsmc.campaign.summary.paired_interval` with the objective's risk measure rho
+    (:func:`afsmc.tune.objective.risk`) as the statistic."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), PAIRED_TAG]))
-    n = len(a)
-    diffs = np.empty(resamples)
-    for r in range(resamples):
-        idx = rng.integers(0, n, n)
-        diffs[r] = risk(a[idx], kind, level) - risk(b[idx], kind, level)
-    lo, hi = np.quantile(diffs, [0.025, 0.975])
-    return risk(a, kind, level) - risk(b, kind, level), float(lo), float(hi)
+    return paired_interval(a, b, lambda x: risk(x, kind, level), rng, CONFIDENCE, resamples)
 
 
 def paired_table(setup, scores) -> list[tuple[str, str, float, float, float]]:
