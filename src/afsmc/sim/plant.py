@@ -136,6 +136,24 @@ def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> Pl
 NO_PLANT_CACHE = None
 
 
+#: The classical RK4 tableau (Butcher), the one place it is written: stage times t + c dt,
+#: the weights a that form the next stage's state x + a dt k, and the final weights as
+#: integers b over their sum, x + dt / sum(b) (k1 + 2 k2 + 2 k3 + k4), summed as written.
+RK4_C = (0.0, 0.5, 0.5, 1.0)
+RK4_A = (0.5, 0.5, 1.0)
+RK4_B = (1.0, 2.0, 2.0, 1.0)
+RK4_B_SUM = sum(RK4_B)
+#: Derived from RK4_C: the distinct stage times (t, t + dt/2, t + dt; the sinusoids of time
+#: are evaluated once at each), which of them each stage reads, and whether a stage's time
+#: is new (the carried sinusoids turn on to it).
+RK4_TIMES = tuple(sorted(set(RK4_C)))
+RK4_STAGE_TIME = tuple(RK4_TIMES.index(c) for c in RK4_C)
+RK4_NEW_TIME = tuple(j > 0 and RK4_C[j] != RK4_C[j - 1] for j in range(len(RK4_C)))
+# The carried sinusoids (carried_sines, the lanes) reach t + dt by equal turns of RK4_TIMES[1]
+# dt: they hold only for stage times spaced evenly, as the classical tableau's are.
+assert RK4_TIMES == (0.0, RK4_TIMES[1], 2 * RK4_TIMES[1]) and RK4_TIMES[2] == 1.0
+
+
 # The sinusoids of time of a scenario row, in the order of time_sines: Delta A(t), n(t), the
 # heave force and the pitch moment.
 (SINE_DA, SINE_N, SINE_Z, SINE_M) = range(4)
@@ -191,10 +209,11 @@ def time_sines(t, row):
 @njit(forceinline=True)
 def sine_start(omega, on, t, dt):
     """(cos, sin) of a sinusoid's phase omega t, evaluated directly, and of the turn
-    omega dt / 2 it makes in half a step; a sinusoid that is off: (1, 0, 1, 0), no turn."""
+    omega dt / 2 it makes in half a step (RK4_TIMES[1]); a sinusoid that is off: (1, 0, 1, 0),
+    no turn."""
     if on:
-        return (math.cos(omega * t), math.sin(omega * t), math.cos(0.5 * omega * dt),
-                math.sin(0.5 * omega * dt))
+        return (math.cos(omega * t), math.sin(omega * t), math.cos(RK4_TIMES[1] * omega * dt),
+                math.sin(RK4_TIMES[1] * omega * dt))
     return 1.0, 0.0, 1.0, 0.0
 
 
@@ -367,10 +386,6 @@ def _add_scaled(x, a, k):
             x[4] + a * k[4])
 
 
-#: The classical RK4 tableau: stage times t + c dt and the weights that form the next stage's
-#: state x + a dt k (Butcher; the final weights 1/6, 2/6, 2/6, 1/6 are written out below).
-RK4_C = (0.0, 0.5, 0.5, 1.0)
-RK4_A = (0.5, 0.5, 1.0)
 
 
 @njit(forceinline=True)
@@ -396,22 +411,23 @@ def rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     scratch vectors; k2..k4 are not used (kept for the callers' shape)."""
     row, waves, kind = p.rows[i], p.waves, p.kind
     if cache is None:
-        s0, s_half, s_end = (time_sines(t, row), time_sines(t + 0.5 * dt, row),
-                             time_sines(t + dt, row))
+        s0, s_half, s_end = (time_sines(t, row), time_sines(t + RK4_TIMES[1] * dt, row),
+                             time_sines(t + RK4_TIMES[2] * dt, row))
     else:
         s0, s_half, s_end = carried_sines(t, dt, row, cache)
     x0 = (x[0], x[1], x[2], x[3], x[4])
     stage_x = x0
     total = x0                                 # k1 + 2 k2 + 2 k3 + k4, summed stage by stage
     for stage in range(4):
-        sines = s0 if stage == 0 else s_end if stage == 3 else s_half
+        at = RK4_STAGE_TIME[stage]
+        sines = s0 if at == 0 else s_half if at == 1 else s_end
         k = plant_derivative(t + RK4_C[stage] * dt, stage_x, u, kind, row, waves, i, cache,
                              sines, xs, k1)
         if stage == 0:
             total = k
         else:
-            total = _add_scaled(total, 1.0 if stage == 3 else 2.0, k)
+            total = _add_scaled(total, RK4_B[stage], k)
         if stage < 3:
             stage_x = _add_scaled(x0, RK4_A[stage] * dt, k)
     for r in range(N_STATE):
-        x[r] += dt / 6.0 * total[r]
+        x[r] += dt / RK4_B_SUM * total[r]
