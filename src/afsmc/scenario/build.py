@@ -17,10 +17,11 @@ from ..errors import InputError, parse_toml, read_text_file
 from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, WaveField,
                       linear_model, no_uncertainty, paper_uncertainty)
 from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
-from ..sim import Fins, Mission, Sensor, Sensors, SimResult, simulate
+from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulate
 from ..control.contract import INFO_SIZE
 from ..sim.closed_loop import LOG_COLUMNS
-from ..sim.simulate import LOG_DTYPES, check_log_memory
+from ..sim.options import LOG_DTYPES
+from ..sim.simulate import check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                ControllerSpec, _SlidingBase)
 from .gains import Gains, apply_gains
@@ -344,12 +345,13 @@ class Scenario:
             for line in self.feasibility_warnings():
                 warnings.warn(line, FeasibilityWarning, stacklevel=2)
         controller = controller if controller is not None else self.controller()
+        opts = self.sim_options(log=log,
+                                log_dtype=self.spec.log_dtype if log else "float64",
+                                log_columns=self.log_columns(controller) if log else None)
         return simulate(self.plant(), controller, self.initial_state(), 0.0,
                         self.uncertainty(), disturbance=self.disturbance(),
-                        sensors=self.sensors(), seeds=[self.spec.seed], log=log,
-                        log_dtype=self.spec.log_dtype if log else "float64",
-                        log_columns=self.log_columns(controller) if log else None,
-                        **self.run_options())
+                        sensors=self.sensors(), seeds=[self.spec.seed], fins=self.fins(),
+                        mission=self.mission(), options=opts)
 
     def initial_state(self) -> np.ndarray:
         """[w, q, theta, z] at t = 0."""
@@ -359,14 +361,33 @@ class Scenario:
         """Delta A, Delta B, N n(t) of eq. (5) when ``uncertainty.paper``, else none."""
         return paper_uncertainty() if self.spec.uncertainty.paper else no_uncertainty()
 
+    def sim_options(self, **changes) -> SimOptions:
+        """The file's settings of a run as a :class:`afsmc.sim.SimOptions`: ``duration``,
+        ``dt``, ``log_every``, ``window``, ``max_pitch_deg`` and ``[tracking]``.
+
+        Parameters
+        ----------
+        **changes
+            Fields of SimOptions to set on top (``log=False``, ``workers=2``, ...).
+
+        Returns
+        -------
+        SimOptions
+        """
+        s = self.spec
+        return SimOptions(t_end=s.duration, dt=s.dt, log_every=s.log_every,
+                          window=s.window if s.window is not None else (0.0, None),
+                          max_pitch_deg=s.max_pitch_deg, tracking_error=s.tracking.error,
+                          tracking_time=s.tracking.time).replace(**changes)
+
     def run_options(self) -> dict:
         """The keyword arguments of :func:`afsmc.sim.simulate` that a batch of runs must share
         (everything but the plant's parameters, disturbance, uncertainty, sensors, initial
-        state, seed and the controller): fins, mission, duration, steps, log spacing, window,
-        limits."""
-        s = self.spec
-        return dict(fins=self.fins(), mission=self.mission(),
-                    t_end=s.duration, dt=s.dt, log_every=s.log_every,
-                    window=s.window if s.window is not None else (0.0, None),
-                    max_pitch_deg=s.max_pitch_deg, tracking_error=s.tracking.error,
-                    tracking_time=s.tracking.time)
+        state, seed and the controller).
+
+        Returns
+        -------
+        dict
+            ``fins``, ``mission`` and ``options`` (:meth:`sim_options`).
+        """
+        return dict(fins=self.fins(), mission=self.mission(), options=self.sim_options())

@@ -215,7 +215,7 @@ class ScenarioSpec(_Strict):
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
     window: tuple[Time, Time] | None = None
     log_every: Annotated[int, Field(strict=True, ge=1)] = 1
-    #: The number type of a logged run's samples (afsmc.sim.simulate.LOG_DTYPES): "float32"
+    #: The number type of a logged run's samples (afsmc.sim.options.LOG_DTYPES): "float32"
     #: halves the memory of a long run; campaigns (metrics only) ignore it.
     log_dtype: Literal["float64", "float32"] = "float64"
     #: The columns a logged run keeps (afsmc.scenario.build.Scenario.log_columns): these and

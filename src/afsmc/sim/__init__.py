@@ -2,9 +2,10 @@
 from .actuator import Fins
 from .missions import Mission
 from .plant import PlantBatch, PlantKind, linear_batch, linear_plant_rhs, plant_batch, rk4_step
+from .options import SimOptions
 from .sensors import Sensor, Sensors
 from .simulate import RunStatus, SimResult, simulate
 
 __all__ = ["Fins", "Mission", "PlantBatch", "PlantKind", "linear_batch", "linear_plant_rhs",
-           "plant_batch", "rk4_step", "RunStatus", "SimResult", "Sensor", "Sensors",
-           "simulate"]
+           "plant_batch", "rk4_step", "RunStatus", "SimOptions", "SimResult", "Sensor",
+           "Sensors", "simulate"]

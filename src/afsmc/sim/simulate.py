@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import enum
 import math
-import numbers
 import os
 import threading
 import time
@@ -24,6 +23,7 @@ from .missions import Mission
 from .online_metrics import METRIC_NAMES
 from .lanes import LANES, lanes_apply
 from .plant import N_STATE, PlantKind, plant_batch, plant_cache
+from .options import SimOptions
 from .sensors import Sensors, sensor_batch
 
 
@@ -51,8 +51,6 @@ def status_of(code: int) -> RunStatus:
 
 #: Share of the available memory a log may take before :func:`simulate` refuses to start.
 LOG_MEMORY_SHARE = 0.5
-#: Most integration steps one call may take (about a month of CPU time per scenario).
-MAX_STEPS = 1e13
 
 
 @dataclass(frozen=True)
@@ -211,11 +209,6 @@ def available_memory() -> int:
     return avail
 
 
-#: The number types a log may be kept in (``simulate(log_dtype=...)``, the scenario file's
-#: ``log_dtype``): float32 halves the memory and keeps about 7 significant digits.
-LOG_DTYPES = {"float64": np.float64, "float32": np.float32}
-
-
 def resolve_log_columns(columns: Sequence[str] | None, info_names: Sequence[str],
                         source: str = "<argument>", key: str = "log_columns"
                         ) -> tuple[tuple[int, ...], tuple[str, ...]]:
@@ -300,15 +293,6 @@ def _per_scenario(value, n, default, cls, key):
     return items
 
 
-def check_positive(values: dict, may_be_inf: tuple[str, ...] = ()) -> None:
-    """Refuse (InputError naming the key) a value of ``values`` (key -> value) that is not a
-    number > 0, finite unless its key is in ``may_be_inf``."""
-    for key, val in values.items():
-        if not (isinstance(val, numbers.Real) and not isinstance(val, bool) and val > 0
-                and (math.isfinite(val) or key in may_be_inf)):
-            raise InputError("<argument>", key, "a finite number > 0", repr(val))
-
-
 def steps_per_period(period: float, dt: float) -> int:
     """The integration steps of one controller period: ``period / dt``, which must be a whole
     number >= 1 (else an InputError on ``dt``)."""
@@ -363,55 +347,61 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              sensors: Sensors | Sequence[Sensors] | None = None,
              mission: Mission | None = None,
              rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
-             t_end: float = 50.0, dt: float = 1e-3,
-             log: bool = True, log_every: int = 1,
-             log_columns: Sequence[str] | None = None, log_dtype: str = "float64",
-             window: tuple[float, float | None] = (0.0, None), bound: float = 1e4,
-             max_pitch_deg: float = math.inf, tracking_error: float = math.inf,
-             tracking_time: float = 30.0, workers: int | None = None,
-             stop: np.ndarray | None = None) -> SimResult:
+             options: SimOptions | None = None, stop: np.ndarray | None = None,
+             **settings) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
     ----------
-    model : LinearModel (eq. (5)) or NonlinearModel
-    x0 : (4,), (5,), (n, 4) or (n, 5)  initial [w, q, theta, z(, x_n)]
-    z_ref : float or (n,)  depth offset added to ``mission`` (default mission: constant 0)
-    uncertainty : Uncertainty or n of them: Delta A, Delta B, N n(t) of eq. (5) (linear plant)
-    disturbance : Disturbance or n of them: loads, vertical current, waves
-    params : n VehicleParams, per-scenario coefficients (parametric uncertainty); default: the
-             model's
-    fins, mission : actuator and reference (defaults: ideal, constant 0)
-    sensors : Sensors or n of them (default: perfect)
-    seeds : n integers, one per scenario: every random draw of scenario i (sensor noise, wave
-            phases) comes from seeds[i] alone, so a scenario re-run alone with its seed gives
-            the same numbers whatever the batch, its order or the number of workers
-    rng : numpy Generator, an alternative to ``seeds``: draws the n scenario seeds.
-          One of the two is required for sensor noise and waves
-    t_end, dt : duration and RK4 step (s); t_end a whole number (>= 1) of steps, the controller
-                period a whole number of steps
-    log, log_every : store every ``log_every``-th sample (False: metrics only, O(n) memory)
-    log_columns : the columns to keep ("t" always; names of ``cl.LOG_COLUMNS`` and the
-            controller's ``info_names``); None: every column (15 numbers a sample)
-    log_dtype : "float64" (default) or "float32" (half the memory, ~7 significant digits;
-            compiles a kernel of its own the first time)
-    window : (t0, t1) of E_z, E_u, E_s (t1 None: t_end)
-    bound : a state component (w, q, theta, z) beyond this magnitude is a divergence
-    max_pitch_deg : |theta| beyond this is a divergence (loss of control); default: no limit
-    tracking_error, tracking_time : a run whose |z_ref - z| stays beyond ``tracking_error`` (m)
-            for longer than ``tracking_time`` (s) without coming ``tracking_error`` nearer
-            flies on but ends as "tracking lost" at that moment (``cl.RunLimits``); default:
-            never
-    workers : threads (cores) for the batch; None: all cores
-    stop : an int64 array of shape (1,) that another thread may set to 1 to end the runs
-           within a few thousand steps (their status: interrupted); default: a private flag
-           (Ctrl-C in the calling thread sets it)
+    model : LinearModel or NonlinearModel
+        The plant: eq. (5) (built from ``params``) or the nonlinear vertical plane.
+    controller : Controller
+        Any law of the contract (:mod:`afsmc.control.contract`).
+    x0 : array_like
+        (4,), (5,), (n, 4) or (n, 5): initial [w, q, theta, z(, x_n)].
+    z_ref : float or array_like
+        (n,) depth offset added to ``mission`` (default mission: constant 0).
+    uncertainty : Uncertainty or sequence of Uncertainty, optional
+        Delta A, Delta B, N n(t) of eq. (5) (linear plant), one or n.
+    disturbance : Disturbance or sequence of Disturbance, optional
+        Loads, vertical current, waves, one or n.
+    params : sequence of VehicleParams, optional
+        n per-scenario coefficient sets (parametric uncertainty); default: the model's.
+    fins : Fins, optional
+        The actuator (default: ideal).
+    sensors : Sensors or sequence of Sensors, optional
+        One or n (default: perfect).
+    mission : Mission, optional
+        The reference (default: constant 0).
+    rng : numpy.random.Generator, optional
+        An alternative to ``seeds``: draws the n scenario seeds. One of the two is required
+        for sensor noise and waves.
+    seeds : sequence of int, optional
+        n integers, one per scenario: every random draw of scenario i (sensor noise, wave
+        phases) comes from seeds[i] alone, so a scenario re-run alone with its seed gives the
+        same numbers whatever the batch, its order or the number of workers.
+    options : SimOptions, optional
+        Duration, step, log, window, limits, workers (:class:`afsmc.sim.SimOptions`);
+        default: ``SimOptions()``.
+    stop : ndarray, optional
+        An int64 array of shape (1,) that another thread may set to 1 to end the runs within
+        a few thousand steps (their status: interrupted); default: a private flag (Ctrl-C in
+        the calling thread sets it).
+    **settings
+        Fields of :class:`SimOptions` (``t_end=10.0``, ``log=False``, ...), applied on top of
+        ``options`` (:meth:`SimOptions.replace`).
+
+    Returns
+    -------
+    SimResult
+        Statuses, times of divergence, online metrics and the log.
 
     Raises
     ------
     InputError
-        for inputs of the wrong shape or non-finite values, and for a log that would not fit
-        in memory (the message gives the size and the way out: ``log=False``, ``log_every``).
+        for inputs of the wrong shape or non-finite values, an unknown setting, and for a log
+        that would not fit in memory (the message gives the size and the way out:
+        ``log=False``, ``log_every``).
     KeyboardInterrupt
         on Ctrl-C, within a few milliseconds of simulated work per thread.
     """
@@ -424,43 +414,25 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     if not isinstance(model, (LinearModel, NonlinearModel)):
         raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
                          type(model).__name__)
+    if options is not None and not isinstance(options, SimOptions):
+        raise InputError("<argument>", "options", "an afsmc.sim.SimOptions",
+                         type(options).__name__)
+    opts = (options or SimOptions()).replace(**settings)
     x0b, zr, dists, prm, uncs, sens_list = scenario_inputs(
         model, x0, z_ref, uncertainty, disturbance, params, sensors)
     n = x0b.shape[0]
     fins = fins or Fins()
     mission = mission or Mission.constant(0.0)
-    check_positive({"t_end": t_end, "dt": dt, "bound": bound, "max_pitch_deg": max_pitch_deg,
-                    "tracking_error": tracking_error, "tracking_time": tracking_time},
-                   may_be_inf=("max_pitch_deg", "tracking_error"))
-    steps = t_end / dt
-    if not steps <= MAX_STEPS:
-        raise InputError("<argument>", "t_end", f"at most {MAX_STEPS:.0e} steps of dt = {dt} s",
-                         repr(t_end))
-    if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
-        raise InputError("<argument>", "t_end", f"a whole number (>= 1) of steps dt = {dt} s",
-                         repr(t_end))
-    ratio = steps_per_period(controller.dt, dt)
-    if not (isinstance(log_every, numbers.Integral) and not isinstance(log_every, bool)
-            and log_every >= 1):
-        raise InputError("<argument>", "log_every", "an integer >= 1", repr(log_every))
-    n_steps = int(round(t_end / dt))
-    if not (isinstance(log_dtype, str) and log_dtype in LOG_DTYPES):
-        raise InputError("<argument>", "log_dtype", " or ".join(LOG_DTYPES), repr(log_dtype))
-    stored, names = resolve_log_columns(log_columns, controller.info_names)
-    dtype = LOG_DTYPES[log_dtype]
-    if log:
-        check_log_memory(n, n_steps, log_every, columns=len(stored),
-                         itemsize=np.dtype(dtype).itemsize)
-    plant, sens, seed_arr = pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt)
-    try:
-        t0, t1 = float(window[0]), float(t_end if window[1] is None else window[1])
-    except (TypeError, ValueError, IndexError):
-        t0 = t1 = math.nan
-    if not (0.0 <= t0 < t1 <= t_end + 1e-9 * t_end):
-        raise InputError("<argument>", "window", f"(t0, t1) with 0 <= t0 < t1 <= t_end = {t_end}",
-                         repr(window))
-    n_rows = n_steps // log_every + 1 if log else 0
-    logs = np.full((n, n_rows, len(stored)), np.nan, dtype=dtype)
+    ratio = steps_per_period(controller.dt, opts.dt)
+    n_steps = opts.n_steps
+    stored, names = resolve_log_columns(opts.log_columns, controller.info_names)
+    if opts.log:
+        check_log_memory(n, n_steps, opts.log_every, columns=len(stored),
+                         itemsize=np.dtype(opts.dtype).itemsize)
+    plant, sens, seed_arr = pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, opts.dt)
+    t0, t1 = opts.window_bounds
+    n_rows = n_steps // opts.log_every + 1 if opts.log else 0
+    logs = np.full((n, n_rows, len(stored)), np.nan, dtype=opts.dtype)
     metrics = np.empty((n, len(METRIC_NAMES)))
     status = np.empty(n, dtype=np.int64)
     t_div = np.empty(n)
@@ -470,21 +442,36 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         raise InputError("<argument>", "controller.init()", f"{controller.state_size} numbers",
                          f"shape {state0.shape}")
     args = (plant, controller.params, state0, fins.arrays, sens, seed_arr, mission.arrays(), zr,
-            x0b, n_steps, float(dt), int(ratio), float(controller.dt), int(log_every),
-            cl.log_map(stored), t0, t1,
-            cl.RunLimits(float(bound), math.radians(max_pitch_deg), float(tracking_error),
-                         float(tracking_time)), logs, metrics, status, t_div, n_logged)
+            x0b, n_steps, float(opts.dt), int(ratio), float(controller.dt),
+            int(opts.log_every), cl.log_map(stored), t0, t1, run_limits(opts), logs, metrics,
+            status, t_div, n_logged)
     if stop is not None and not (isinstance(stop, np.ndarray) and stop.shape == (1,)
                                  and stop.dtype == np.int64):
         raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
                          repr(stop))
     kernel, scratch, align = batch_kernel(controller, plant, n)
-    kernel_cpu = _run_threaded(n, workers, kernel, scratch, args, stop, align)
+    kernel_cpu = _run_threaded(n, opts.workers, kernel, scratch, args, stop, align)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
     metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}
     if not controller.sliding_variable:
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
-    return SimResult(st, t_div, metric_arrays, logs if log else None, n_logged, (t0, t1),
+    return SimResult(st, t_div, metric_arrays, logs if opts.log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
                      bool(controller.sliding_variable), kernel_cpu, names)
+
+
+def run_limits(opts: SimOptions) -> cl.RunLimits:
+    """The kernel's :class:`afsmc.sim.closed_loop.RunLimits` of ``opts``.
+
+    Parameters
+    ----------
+    opts : SimOptions
+
+    Returns
+    -------
+    RunLimits
+        bound, max_pitch (rad), track_error, track_time as floats.
+    """
+    return cl.RunLimits(float(opts.bound), math.radians(opts.max_pitch_deg),
+                        float(opts.tracking_error), float(opts.tracking_time))

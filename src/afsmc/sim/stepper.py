@@ -164,7 +164,8 @@ class PlantStepper:
                  disturbance=None, params=None, fins: Fins | None = None, sensors=None,
                  mission: Mission | None = None, seed: int = 0, dt: float = 1e-3,
                  bound: float = 1e4, max_pitch_deg: float = math.inf):
-        from .simulate import check_positive, pack_plant, scenario_inputs, steps_per_period
+        from .options import check_positive
+        from .simulate import pack_plant, scenario_inputs, steps_per_period
         if not isinstance(model, (LinearModel, NonlinearModel)):
             raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
                              type(model).__name__)
