@@ -25,6 +25,24 @@ from .provenance import run_manifest
 
 @dataclass(frozen=True)
 class ComparisonRow:
+    """One controller's row of a comparison (:func:`run_comparison`).
+
+    Attributes
+    ----------
+    name : str
+        The controller's type (``"afsmc"``, ``"pid"``, ...).
+    controller : Controller
+        The controller that flew.
+    gains_from : str
+        Where its gains come from (:meth:`afsmc.scenario.Scenario.controller_named`).
+    result : SimResult
+        Its run.
+    metrics : dict
+        The run's metrics (:func:`afsmc.analysis.metrics.run_metrics`).
+    notes : dict
+        Notes on the metrics, the design's warnings and the scenario's feasibility warnings.
+    """
+
     name: str
     controller: Controller
     gains_from: str
@@ -34,7 +52,23 @@ class ComparisonRow:
 
 
 def parse_controllers(text: str) -> list[str]:
-    """``"afsmc,smc,pid"`` -> ["afsmc", "smc", "pid"] (names checked when built)."""
+    """``"afsmc,smc,pid"`` -> ["afsmc", "smc", "pid"] (names checked when built).
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated controller names (the ``--controllers`` option).
+
+    Returns
+    -------
+    list of str
+        The names, stripped, in order.
+
+    Raises
+    ------
+    InputError
+        For an empty list or a name given twice.
+    """
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise InputError("--controllers", "", "a comma-separated list of controller names",
@@ -45,12 +79,39 @@ def parse_controllers(text: str) -> list[str]:
 
 
 def build_controllers(scenario: Scenario, names: Sequence[str]) -> list[tuple[str, Controller, str]]:
-    """Each named controller and where its gains come from (all built before any run)."""
+    """Each named controller and where its gains come from (all built before any run).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the controllers are built for.
+    names : sequence of str
+        Controller types (:func:`parse_controllers`).
+
+    Returns
+    -------
+    list of tuple
+        ``(name, controller, gains_from)`` for each name
+        (:meth:`afsmc.scenario.Scenario.controller_named`).
+    """
     return [(name, *scenario.controller_named(name)) for name in names]
 
 
 def run_comparison(scenario: Scenario, built) -> list[ComparisonRow]:
-    """Run every controller of ``built`` on ``scenario`` (same seed for all)."""
+    """Run every controller of ``built`` on ``scenario`` (same seed for all).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to fly.
+    built : sequence of tuple
+        ``(name, controller, gains_from)``, as :func:`build_controllers` gives them.
+
+    Returns
+    -------
+    list of ComparisonRow
+        One row per controller, in order: its run, metrics and notes.
+    """
     spec = scenario.spec
     fin_max = math.radians(spec.fins.max_deg)
     steps = mission_steps(spec.mission, spec.plant.initial.z, spec.duration)
@@ -108,7 +169,23 @@ def _notes_lines(rows: list[ComparisonRow]) -> list[str]:
 def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -> list[Path]:
     """comparison.csv / .json / .md, checks.json (the designs' checks,
     :mod:`afsmc.analysis.evidence`), manifest.json (:mod:`afsmc.analysis.provenance`) and
-    the two figures."""
+    the two figures.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the rows flew.
+    rows : list of ComparisonRow
+        The rows of :func:`run_comparison`.
+    out : Path
+        The output folder (created if missing).
+
+    Returns
+    -------
+    list of Path
+        comparison.csv, comparison.json, checks.json, manifest.json, comparison.md,
+        overlay.png and metrics.png.
+    """
     from .plots import plot_metric_bars, plot_overlay
     out.mkdir(parents=True, exist_ok=True)
     header = ["controller", "gains_from", "status", "t_diverged", *METRIC_NAMES]

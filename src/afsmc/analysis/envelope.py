@@ -28,7 +28,33 @@ class Envelope:
     """Trims of one parameter set: ``level`` over speed, ``climbs`` over climb rate at
     ``speed`` (None where no trim exists), the limits (rad), the speed intervals in which
     level flight is feasible and ``min_speed``: the slowest speed from which every faster
-    speed of the range is feasible (None: the fastest is not)."""
+    speed of the range is feasible (None: the fastest is not).
+
+    Attributes
+    ----------
+    params : VehicleParams
+        The parameter set.
+    speeds : ndarray
+        The speeds of the level-flight sweep, m/s.
+    level : list of Trim or None
+        The level-flight trim at each of ``speeds`` (None: no trim).
+    speed : float
+        The speed of the climb-rate sweep, m/s.
+    climb_rates : ndarray
+        The climb rates of that sweep, m/s, up positive.
+    climbs : list of Trim or None
+        The trim at each climb rate (None: no trim).
+    fin_limit, pitch_limit : float
+        The limits feasibility is checked against, rad.
+    feasible_speeds : list of tuple of float
+        The (lo, hi) intervals of feasible level flight, m/s (:func:`feasible_speeds`).
+    min_speed : float or None
+        The slowest speed to hold depth, m/s (None: not even the fastest).
+    loads : tuple of float
+        The constant heave force (N) and pitch moment (N m) of the trims.
+    current : float
+        The vertical current of the trims, m/s, down positive.
+    """
 
     params: VehicleParams
     speeds: np.ndarray
@@ -72,7 +98,22 @@ def feasible_speeds(params: VehicleParams, lo: float, hi: float,
                     **kw) -> list[tuple[float, float]]:
     """The speed intervals in [lo, hi] in which level flight is feasible (a 0.05 m/s scan,
     each boundary bisected to SPEED_RESOLUTION). There can be more than one: at low speed a
-    bottom-heavy vehicle can hold depth nose-down, on its z_G righting moment."""
+    bottom-heavy vehicle can hold depth nose-down, on its z_G righting moment.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The parameter set.
+    lo, hi : float
+        The speed range, m/s.
+    **kw
+        ``loads``, ``current``, ``fin_limit``, ``pitch_limit`` of :func:`afsmc.design.trim`.
+
+    Returns
+    -------
+    list of tuple of float
+        The (start, end) intervals of feasible level flight, m/s, in increasing order.
+    """
     scan = np.unique(np.append(np.arange(lo, hi, 0.05), hi))
     ok = [_feasible(_trim_or_none(params, float(U), **kw)) for U in scan]
     out, start = [], (float(scan[0]) if ok[0] else None)
@@ -94,7 +135,39 @@ def flight_envelope(params: VehicleParams, fin_limit: float, pitch_limit: float 
                     loads=(0.0, 0.0), current: float = 0.0,
                     points: int = SWEEP_POINTS) -> Envelope:
     """Level trims over ``speeds`` (lo, hi) and trims over climb rates in
-    [-climb_max, climb_max] (default: half the speed) at ``speed``."""
+    [-climb_max, climb_max] (default: half the speed) at ``speed``.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The parameter set.
+    fin_limit : float
+        Fin angle limit of feasibility, rad.
+    pitch_limit : float
+        Pitch limit of feasibility, rad (inf: none).
+    speeds : tuple of float
+        (lo, hi) of the level-flight sweep, m/s, 0 < lo < hi.
+    speed : float
+        Speed of the climb-rate sweep, m/s.
+    climb_max : float, optional
+        Largest climb rate of that sweep, m/s (> 0); default half of ``speed``.
+    loads : tuple of float
+        Constant heave force (N) and pitch moment (N m).
+    current : float
+        Vertical current, m/s, down positive.
+    points : int
+        Points of each sweep.
+
+    Returns
+    -------
+    Envelope
+        The two sweeps, the feasible speed intervals and the slowest speed to hold depth.
+
+    Raises
+    ------
+    InputError
+        For a bad speed range or climb rate, or what :func:`afsmc.design.trim` refuses.
+    """
     lo, hi = (float(v) for v in speeds)
     if not (0 < lo < hi and math.isfinite(hi)):
         raise InputError("<argument>", "speeds", "0 < lo < hi (m/s)", repr(speeds))
@@ -128,7 +201,20 @@ def _row(sweep: str, U: float, rate: float, t: Trim | None) -> list[str]:
 
 
 def write_envelope(env: Envelope, out: Path) -> list[Path]:
-    """envelope.csv (both sweeps), envelope.json (limits, slowest speed) and envelope.png."""
+    """envelope.csv (both sweeps), envelope.json (limits, slowest speed) and envelope.png.
+
+    Parameters
+    ----------
+    env : Envelope
+        The envelope (:func:`flight_envelope`).
+    out : Path
+        The output folder (created if missing).
+
+    Returns
+    -------
+    list of Path
+        envelope.csv, envelope.json and envelope.png.
+    """
     from .plots import plot_envelope
     out.mkdir(parents=True, exist_ok=True)
     path = out / "envelope.csv"
@@ -155,7 +241,19 @@ def write_envelope(env: Envelope, out: Path) -> list[Path]:
 
 
 def summary(env: Envelope) -> list[str]:
-    """The lines ``afsmc envelope`` prints."""
+    """The lines ``afsmc envelope`` prints.
+
+    Parameters
+    ----------
+    env : Envelope
+        The envelope (:func:`flight_envelope`).
+
+    Returns
+    -------
+    list of str
+        The parameter set and limits, the slowest speed, the feasible speeds and the feasible
+        climb rates.
+    """
     lim = f"|fin| <= {math.degrees(env.fin_limit):g} deg" + (
         "" if math.isinf(env.pitch_limit) else
         f", |pitch| <= {math.degrees(env.pitch_limit):g} deg")

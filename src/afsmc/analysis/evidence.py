@@ -35,14 +35,39 @@ def _pairs(z) -> list[list[float]]:
 
 
 def model_record(model) -> dict:
-    """A, B of a linear design model and its open-loop poles (eq. (4))."""
+    """A, B of a linear design model and its open-loop poles (eq. (4)).
+
+    Parameters
+    ----------
+    model : LinearModel
+        The design model.
+
+    Returns
+    -------
+    dict
+        U, the parameter set's name, the state names, A, B and the open-loop poles as
+        [re, im] pairs.
+    """
     return {"U": model.U, "parameter_set": model.params.name, "state": ["w", "q", "theta", "z"],
             "A": model.A.tolist(), "B": model.B.tolist(),
             "open_loop_poles": _pairs(np.sort_complex(np.linalg.eigvals(model.A)))}
 
 
 def sliding_record(d: SMCDesign) -> dict:
-    """The design chain's matrices and diagnostics (eqs. (6)-(15))."""
+    """The design chain's matrices and diagnostics (eqs. (6)-(15)).
+
+    Parameters
+    ----------
+    d : SMCDesign
+        A single-input sliding design.
+
+    Returns
+    -------
+    dict
+        M, C1, K, H, L, K*, Q, P, the Riccati residual, rho, sigma, r_D2, the sliding poles
+        (as [re, im] pairs), whether they are stable and the boundary layer
+        (:func:`boundary_layer`).
+    """
     poles = np.asarray(d.sliding_poles)
     return {"M": d.M.tolist(), "C1": d.C1.ravel().tolist(), "K": float(d.K[0, 0]),
             "H": d.H.tolist(), "L": d.L.ravel().tolist(), "K_star": float(d.K_star[0, 0]),
@@ -54,14 +79,40 @@ def sliding_record(d: SMCDesign) -> dict:
 
 
 def boundary_layer(d: SMCDesign) -> float:
-    """s_b = sqrt(2 rho sigma / lambda_min(Q)): outside |s| <= s_b, eq. (25) makes V' < 0."""
+    """s_b = sqrt(2 rho sigma / lambda_min(Q)): outside |s| <= s_b, eq. (25) makes V' < 0.
+
+    Parameters
+    ----------
+    d : SMCDesign
+        The sliding design (rho, sigma, Q).
+
+    Returns
+    -------
+    float
+        s_b, in the units of s (inf when lambda_min(Q) <= 0).
+    """
     lam = float(np.min(np.linalg.eigvalsh(np.atleast_2d(d.Q))))
     return math.sqrt(2.0 * d.rho * d.sigma / lam) if lam > 0 else math.inf
 
 
 def reaching_check(s: np.ndarray, d: SMCDesign) -> dict:
     """The share of logged samples outside the boundary layer where V = s P s does not
-    decrease to the next sample (module docstring; eqs. (16), (25))."""
+    decrease to the next sample (module docstring; eqs. (16), (25)).
+
+    Parameters
+    ----------
+    s : ndarray
+        The logged sliding variable (non-finite samples are dropped).
+    d : SMCDesign
+        The design that flew (P and the boundary layer).
+
+    Returns
+    -------
+    dict
+        ``boundary_layer`` (s_b), ``samples`` (pairs of samples), ``outside`` (samples with
+        |s_k| > s_b), ``not_decreasing`` (of those, with V_{k+1} >= V_k) and
+        ``share_not_decreasing`` (their share, 0 when none is outside).
+    """
     s = np.asarray(s, dtype=float)
     s = s[np.isfinite(s)]
     P = float(np.atleast_2d(d.P)[0, 0])
@@ -77,7 +128,20 @@ def reaching_check(s: np.ndarray, d: SMCDesign) -> dict:
 
 
 def trim_record(t: Trim | str) -> dict:
-    """One trim (or the sentence of a flight without one) as plain numbers, degrees."""
+    """One trim (or the sentence of a flight without one) as plain numbers, degrees.
+
+    Parameters
+    ----------
+    t : Trim or str
+        The trim, or the sentence saying which flight has none.
+
+    Returns
+    -------
+    dict
+        The flight, speed, climb rate, fin and pitch (degrees), w, the fin limit, margin and
+        share used, the pitch limit and ``feasible``; for a sentence, only ``flight`` and
+        ``feasible`` (False).
+    """
     if isinstance(t, str):
         return {"flight": t, "feasible": False}
     limit = math.degrees(t.fin_limit)
@@ -90,7 +154,24 @@ def trim_record(t: Trim | str) -> dict:
 
 def controller_checks(controller, result: SimResult | None = None, i: int = 0) -> dict:
     """A controller's design record and, for a sliding-mode one flown in ``result``
-    (scenario ``i``), the reaching check along its logged s."""
+    (scenario ``i``), the reaching check along its logged s.
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller.
+    result : SimResult, optional
+        A run it flew (with a log) for the reaching check.
+    i : int
+        The scenario of ``result`` to check.
+
+    Returns
+    -------
+    dict
+        ``type``, ``gains`` (:meth:`afsmc.control.Controller.describe`), and where they
+        apply ``sliding`` (:func:`sliding_record`), ``reaching`` (:func:`reaching_check`)
+        and ``design_warnings``.
+    """
     out = {"type": controller.name, "gains": controller.describe()}
     design = getattr(controller, "design", None)
     if isinstance(design, SMCDesign):
@@ -104,13 +185,39 @@ def controller_checks(controller, result: SimResult | None = None, i: int = 0) -
 
 
 def checks_document(scenarios: list[dict]) -> dict:
-    """``checks.json``: one :func:`scenario_checks` record per scenario flown."""
+    """``checks.json``: one :func:`scenario_checks` record per scenario flown.
+
+    Parameters
+    ----------
+    scenarios : list of dict
+        The :func:`scenario_checks` records.
+
+    Returns
+    -------
+    dict
+        The document: its ``format`` and the ``scenarios``.
+    """
     return {"format": FORMAT, "scenarios": scenarios}
 
 
 def scenario_checks(scenario: Scenario, runs) -> dict:
     """A scenario's design model and trims, and per run (``runs``: (label, controller,
-    result) triples) the controller's checks."""
+    result) triples) the controller's checks.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario flown.
+    runs : iterable of tuple
+        (label, controller, result) of each run.
+
+    Returns
+    -------
+    dict
+        The scenario's name, plant, speed and fin limit, its design model
+        (:func:`model_record`), its trims (:func:`trim_record`) and each run's
+        :func:`controller_checks` under its label.
+    """
     plant = scenario.spec.plant
     trims = [trim_record(t) for t in scenario.feasibility()]
     return {"scenario": scenario.spec.name, "plant": plant.model, "speed": plant.speed,

@@ -21,7 +21,21 @@ ERRORS = ("E_z", "E_u", "E_s")
 
 def design_record(scenario: Scenario) -> dict:
     """Everything design.json holds: model, transform, blocks, gains, diagnostics. For a
-    controller that is not a sliding-mode one: the model and the controller's gains."""
+    controller that is not a sliding-mode one: the model and the controller's gains.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario whose design is recorded.
+
+    Returns
+    -------
+    dict
+        The design model (:func:`afsmc.analysis.evidence.model_record`), for a sliding-mode
+        controller M, the blocks of eq. (7), B2 and the design chain
+        (:func:`afsmc.analysis.evidence.sliding_record`), and the controller's
+        :meth:`~afsmc.control.Controller.describe`.
+    """
     model = model_record(scenario.design_model())
     if scenario.spec.controller.type not in SLIDING_TYPES:
         return {**model, "controller": scenario.controller().describe()}
@@ -43,7 +57,20 @@ def _json_number(x: float):
 
 
 def table3_rows(results: dict[tuple[str, str], SimResult]) -> list[dict]:
-    """One row per run: ours, the paper's where published, the SMC/AFSMC ratios."""
+    """One row per run: ours, the paper's where published, the SMC/AFSMC ratios.
+
+    Parameters
+    ----------
+    results : dict
+        (controller, model) -> the run, for each of the paper's cases (``CASES``).
+
+    Returns
+    -------
+    list of dict
+        Per case: case, controller, model, our E_z, E_u, E_s (eq. (32); None where not
+        finite), the published ones (``paper_*``), the status and the window; the AFSMC row
+        also holds the SMC / AFSMC ratios, ours and the paper's.
+    """
     rows = []
     ours = {key: res.scenario_metrics(0) for key, res in results.items()}
     for case, ctrl, mdl in CASES:
@@ -67,6 +94,20 @@ def table3_rows(results: dict[tuple[str, str], SimResult]) -> list[dict]:
 
 
 def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
+    """table3.csv and table3.json of the rows of :func:`table3_rows`.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows (:func:`table3_rows`).
+    out : Path
+        The folder to write into (it must exist).
+
+    Returns
+    -------
+    csv_path, json_path : Path
+        The two files (in the CSV, None is an empty cell and a list is space-separated).
+    """
     keys = list(dict.fromkeys(k for row in rows for k in row))
     csv_path, json_path = out / "table3.csv", out / "table3.json"
     with csv_path.open("w", newline="") as fh:
@@ -81,6 +122,18 @@ def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
 
 
 def format_table(rows: list[dict]) -> str:
+    """Table 3 as fixed-width text: each error ours beside the paper's.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows (:func:`table3_rows`).
+
+    Returns
+    -------
+    str
+        A header, a rule and one line per case (``-`` where a value is missing).
+    """
     head = f"{'case':<5}{'controller':<11}{'model':<10}" + "".join(
         f"{e + ' ours':>12}{e + ' paper':>12}" for e in ERRORS)
     lines = [head, "-" * len(head)]
@@ -97,7 +150,22 @@ def _fmt(v) -> str:
 def run_paper(out: Path) -> tuple[list[dict], list[Path]]:
     """Run the paper's cases (the shipped paper scenarios) and write every artefact: Table 3,
     design.json, checks.json (:mod:`afsmc.analysis.evidence`), manifest.json
-    (:mod:`afsmc.analysis.provenance`) and the figures."""
+    (:mod:`afsmc.analysis.provenance`) and the figures.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (created if missing).
+
+    Returns
+    -------
+    rows : list of dict
+        Table 3 (:func:`table3_rows`).
+    paths : list of Path
+        The files written: table3.csv, table3.json, design.json, checks.json,
+        manifest.json and the figures (fig5, fig6, fig3, fig4, real_fins,
+        main_unit_surface).
+    """
     out.mkdir(parents=True, exist_ok=True)
     main, aux = main_unit(), aux_unit()
     prepare_fuzzy_figures(main, aux)

@@ -46,10 +46,36 @@ SCENARIOS = {("smc", "nominal"): "paper_case1_smc_nominal",
 
 
 def paper_scenario(controller: str = "afsmc", model: str = "uncertain") -> Scenario:
-    """The shipped scenario of one of the paper's runs."""
+    """The shipped scenario of one of the paper's runs.
+
+    Parameters
+    ----------
+    controller : str
+        ``"smc"`` or ``"afsmc"``.
+    model : str
+        ``"nominal"`` or ``"uncertain"`` (the AFSMC's run is on the uncertain model only).
+
+    Returns
+    -------
+    Scenario
+        The shipped ``paper_case*`` scenario of that run.
+    """
     return Scenario.load(SCENARIOS[(controller, model)])
 
 
 def run_case(controller: str, model: str) -> SimResult:
-    """Simulate one of the paper's runs ("smc"/"afsmc" on "nominal"/"uncertain")."""
+    """Simulate one of the paper's runs ("smc"/"afsmc" on "nominal"/"uncertain").
+
+    Parameters
+    ----------
+    controller : str
+        ``"smc"`` or ``"afsmc"``.
+    model : str
+        ``"nominal"`` or ``"uncertain"`` (:func:`paper_scenario`).
+
+    Returns
+    -------
+    SimResult
+        The run of :func:`paper_scenario`.
+    """
     return paper_scenario(controller, model).run()

@@ -45,7 +45,14 @@ class FigurePool:
 
     On Linux the workers are forked when the pool is entered, before the caller starts any
     thread, and inherit the imported matplotlib; elsewhere, or with ``processes`` 0, each
-    figure is drawn in this process when :meth:`paths` is called."""
+    figure is drawn in this process when :meth:`paths` is called.
+
+    Parameters
+    ----------
+    processes : int, optional
+        Worker processes; default one per core up to 4, none on a single core (0: draw in
+        this process).
+    """
 
     def __init__(self, processes: int | None = None):
         if processes is None:                   # one per core, up to 4; none on one core
@@ -69,14 +76,29 @@ class FigurePool:
             self._pool = None
 
     def draw(self, plot: Callable[..., Path], *args) -> None:
-        """Queue ``plot(*args)``, which writes one figure and returns its path."""
+        """Queue ``plot(*args)``, which writes one figure and returns its path.
+
+        Parameters
+        ----------
+        plot : callable
+            A module-level plotting function of this module (picklable).
+        *args
+            Its arguments (picklable).
+        """
         if self._pool is None:
             self._queued.append((plot, args))
         else:
             self._queued.append(self._pool.apply_async(plot, args))
 
     def paths(self) -> list[Path]:
-        """The paths of every figure queued, once all are written."""
+        """The paths of every figure queued, once all are written.
+
+        Returns
+        -------
+        list of Path
+            The figures' paths, in the order queued (the queue is emptied; an error of a
+            figure is raised here).
+        """
         out = [job[0](*job[1]) if isinstance(job, tuple) else job.get()
                for job in self._queued]
         self._queued = []
@@ -86,7 +108,13 @@ class FigurePool:
 def prepare_fuzzy_figures(*units: FuzzySystem) -> None:
     """Compile (or load from the disk cache) the fuzzy code that :func:`plot_membership` and
     :func:`plot_control_surface` call, in this process: workers of a :class:`FigurePool`
-    entered afterwards inherit it, instead of each compiling it again (and each saying so)."""
+    entered afterwards inherit it, instead of each compiling it again (and each saying so).
+
+    Parameters
+    ----------
+    *units : FuzzySystem
+        The fuzzy units whose figures are to be drawn.
+    """
     for fis in units:
         fis(np.zeros((1, 1)), np.zeros((1, 1)))
         for terms in (fis.input1, fis.input2, fis.output):
@@ -96,7 +124,22 @@ def prepare_fuzzy_figures(*units: FuzzySystem) -> None:
 def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
     """Depth, sliding variable and control action against time (the layout of Figures 5, 6).
     A run that diverged is drawn up to its divergence and marked. When a controller has no
-    sliding variable, the middle panel shows the pitch angle instead."""
+    sliding variable, the middle panel shows the pitch angle instead.
+
+    Parameters
+    ----------
+    runs : sequence of (str, SimResult)
+        Label and run (its scenario 0) of each curve; the first run's reference is drawn.
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title (cut at 100 characters).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     fin_peak = 0.0
     sliding = all(res.sliding_variable and res.info_names[:1] == ("s",) for _, res in runs)
@@ -143,7 +186,24 @@ def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
 
 
 def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str]) -> Path:
-    """Input and output membership functions of a fuzzy unit (Figures 3, 4)."""
+    """Input and output membership functions of a fuzzy unit (Figures 3, 4).
+
+    Parameters
+    ----------
+    fis : FuzzySystem
+        The unit (one panel for both inputs when they share a term set).
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title.
+    labels : sequence of str
+        The x-axis label of each panel: the inputs', then the output's.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     sets = [fis.input1, fis.output] if fis.input1 is fis.input2 else \
         [fis.input1, fis.input2, fis.output]
     fig, axes = plt.subplots(len(sets), 1, figsize=(8, 2.8 * len(sets)))
@@ -156,7 +216,26 @@ def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[s
 
 def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str],
                          points: int = 121) -> Path:
-    """Output of a two-input unit over its input universes (as MATLAB's gensurf)."""
+    """Output of a two-input unit over its input universes (as MATLAB's gensurf).
+
+    Parameters
+    ----------
+    fis : FuzzySystem
+        The unit.
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title.
+    labels : sequence of str
+        The labels of the two inputs and the output.
+    points : int
+        Grid points along each input.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     x1 = np.linspace(*fis.input1.universe, points)
     x2 = np.linspace(*fis.input2.universe, points)
     g1, g2 = np.meshgrid(x1, x2, indexing="ij")
@@ -173,7 +252,22 @@ def plot_control_surface(fis: FuzzySystem, path: Path, title: str, labels: Seque
 
 def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) -> Path:
     """Depth (with the reference), pitch and fin angle of several runs of one scenario; a run
-    that diverged is drawn up to its divergence and marked."""
+    that diverged is drawn up to its divergence and marked.
+
+    Parameters
+    ----------
+    runs : sequence of (str, SimResult)
+        Label and run (its scenario 0) of each curve; the first run's reference is drawn.
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title (cut at 100 characters).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
     for label, res in runs:
         ser = res.series(0)
@@ -208,7 +302,23 @@ def _bar_value(value) -> float | None:
 def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -> Path:
     """Each metric divided by the largest (worst) value among the controllers, one group of
     bars per metric (1: the worst, 0: none; lower is better); a metric not applicable to a
-    controller, or a step that did not settle, is left out of its bars."""
+    controller, or a step that did not settle, is left out of its bars.
+
+    Parameters
+    ----------
+    rows : sequence of (str, dict)
+        Label and metrics (:func:`afsmc.analysis.metrics.run_metrics`) of each controller;
+        the first row's metric names are the groups.
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     names = list(rows[0][1]) if rows else []
     fig, ax = plt.subplots(figsize=(12, 5.5))
     width = 0.8 / max(1, len(rows))
@@ -254,7 +364,20 @@ def _runs(xs, feasible) -> list[tuple[float, float]]:
 
 def plot_envelope(env, path: Path) -> Path:
     """Trim fin angle and pitch against speed (top) and against climb rate at one speed
-    (bottom); the feasible region shaded, the limits dashed, points with no trim left out."""
+    (bottom); the feasible region shaded, the limits dashed, points with no trim left out.
+
+    Parameters
+    ----------
+    env : Envelope
+        The envelope (:func:`afsmc.analysis.envelope.flight_envelope`).
+    path : Path
+        The PNG to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     fig, axes = plt.subplots(2, 1, figsize=(8, 8))
     fin_lim, pitch_lim = np.degrees(env.fin_limit), np.degrees(env.pitch_limit)
     sweeps = ((axes[0], env.speeds, env.level, "speed U (m/s)"),

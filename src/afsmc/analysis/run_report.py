@@ -24,7 +24,22 @@ TIMESERIES_COLUMNS = ("t", "z", "z_ref", "theta", "q", "w", "u_cmd", "u_fin", "x
 
 def write_timeseries_csv(path: Path, ser: dict, columns: tuple[str, ...]) -> Path:
     """The columns of ``ser`` as CSV, shortest round-trip numbers, written in chunks (a long
-    log is never all Python floats at once)."""
+    log is never all Python floats at once).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    ser : dict
+        Column name -> array (:meth:`afsmc.sim.SimResult.series`).
+    columns : tuple of str
+        The columns to write, in order.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
@@ -38,7 +53,22 @@ def write_timeseries_csv(path: Path, ser: dict, columns: tuple[str, ...]) -> Pat
 def write_timeseries_parquet(path: Path, ser: dict, columns: tuple[str, ...]) -> Path:
     """The columns of ``ser`` as one Parquet table, in the log's number type (float64, or
     float32 for a scenario with ``log_dtype = "float32"``): about a third of the CSV's size
-    for a long run, and read back bit for bit (pyarrow, pandas, polars, DuckDB)."""
+    for a long run, and read back bit for bit (pyarrow, pandas, polars, DuckDB).
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    ser : dict
+        Column name -> array (:meth:`afsmc.sim.SimResult.series`).
+    columns : tuple of str
+        The columns to write, in order.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
     pq.write_table(pa.table({c: ser[c] for c in columns}), path)
@@ -50,7 +80,31 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
     """timeseries.csv (or timeseries.parquet: ``timeseries`` of TIMESERIES_FORMATS),
     metrics.json (with the feasibility ``warnings``, default: the scenario's), checks.json
     (the design's checks, :mod:`afsmc.analysis.evidence`), manifest.json
-    (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of ``result``."""
+    (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of ``result``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario flown.
+    result : SimResult
+        Its run (scenario 0 is written).
+    out : Path
+        The output folder (created if missing).
+    warnings : list of str, optional
+        The feasibility warnings for metrics.json; default the scenario's.
+    timeseries : str
+        ``"csv"`` or ``"parquet"`` (``TIMESERIES_FORMATS``).
+
+    Returns
+    -------
+    list of Path
+        The time series, metrics.json, checks.json, manifest.json and response.png.
+
+    Raises
+    ------
+    ValueError
+        For a ``timeseries`` format not in ``TIMESERIES_FORMATS``.
+    """
     if timeseries not in TIMESERIES_FORMATS:
         raise ValueError(f"timeseries: expected one of {TIMESERIES_FORMATS}, found "
                          f"{timeseries!r}")

@@ -22,7 +22,13 @@ class LocalExecutor:
     """Chunks one after another in this process, each on ``workers`` threads (default: all
     cores) through the compiled batch kernel; while a chunk flies, a helper thread prepares
     the next (its scenarios, trims and designs), so the cores do not wait for it. Ctrl-C
-    stops the chunk in flight within a few milliseconds (it is discarded) and propagates."""
+    stops the chunk in flight within a few milliseconds (it is discarded) and propagates.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Threads per chunk (>= 1); default the number of cores.
+    """
 
     def __init__(self, workers: int | None = None):
         if workers is not None and not (isinstance(workers, int) and workers >= 1):
@@ -30,9 +36,32 @@ class LocalExecutor:
         self.workers = workers or os.cpu_count() or 1
 
     def describe(self) -> str:
+        """Where the chunks run, for the progress line.
+
+        Returns
+        -------
+        str
+            ``"in-process, N thread(s)"``.
+        """
         return f"in-process, {self.workers} thread(s)"
 
     def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
+        """Fly ``chunks`` of ``plan`` one after another, preparing the next meanwhile.
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The campaign.
+        chunks : sequence of int
+            The chunks to run.
+
+        Yields
+        ------
+        chunk : int
+            A chunk, in the order given.
+        table : pyarrow.Table
+            Its table (:func:`afsmc.campaign.chunk.fly_chunk`).
+        """
         stop = np.zeros(1, dtype=np.int64)
         chunks = list(chunks)
         helper = ThreadPoolExecutor(max_workers=1)
@@ -71,7 +100,21 @@ class DaskExecutor:
     started for the run. The workers need the same afsmc version (checked per chunk); the
     driver writes every file, so the workers need no access to the output folder. A base
     scenario or parameter file given by path must be readable at that path on the
-    workers."""
+    workers.
+
+    Parameters
+    ----------
+    address : str, optional
+        The address of a running scheduler.
+    local_workers : int, optional
+        Worker processes of a local cluster (>= 1). Exactly one of the two is given.
+
+    Raises
+    ------
+    InputError
+        For neither or both of the two, a bad number of workers, or without
+        ``dask.distributed`` installed.
+    """
 
     def __init__(self, address: str | None = None, local_workers: int | None = None):
         if (address is None) == (local_workers is None):
@@ -85,6 +128,13 @@ class DaskExecutor:
         self.distributed = _import_distributed()
 
     def describe(self) -> str:
+        """Where the chunks run, for the progress line.
+
+        Returns
+        -------
+        str
+            The scheduler's address or the size of the local cluster.
+        """
         return (f"Dask scheduler {self.address}" if self.address
                 else f"local Dask cluster of {self.local_workers} worker process(es)")
 
@@ -101,6 +151,30 @@ class DaskExecutor:
         return d.Client(cluster), cluster
 
     def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
+        """Submit ``chunks`` of ``plan`` to the cluster (one task per chunk, one thread
+        each) and yield them as they finish; the client (and a local cluster) is closed at
+        the end, and unfinished tasks cancelled.
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The campaign (scattered to every worker).
+        chunks : sequence of int
+            The chunks to run.
+
+        Yields
+        ------
+        chunk : int
+            A chunk, in the order they finish.
+        table : pyarrow.Table
+            Its table (:func:`afsmc.campaign.chunk.run_chunk`).
+
+        Raises
+        ------
+        InputError
+            For a scheduler that cannot be reached, or a worker running another afsmc
+            version.
+        """
         client, cluster = self._client()
         futures = []
         try:

@@ -49,7 +49,20 @@ def case_seed_sequence(seed: int, case: int) -> np.random.SeedSequence:
 
 
 def case_seed(seed: int, case: int) -> int:
-    """The scenario seed of case ``case`` (0 <= seed < 2**63)."""
+    """The scenario seed of case ``case`` (0 <= seed < 2**63).
+
+    Parameters
+    ----------
+    seed : int
+        The campaign's seed.
+    case : int
+        The case's index.
+
+    Returns
+    -------
+    int
+        The first 63 bits of the state of ``SeedSequence(seed, spawn_key=(case,))``.
+    """
     return int(case_seed_sequence(seed, case).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
@@ -158,26 +171,64 @@ class CampaignPlan:
 
     @property
     def n_cases(self) -> int:
+        """The number of cases (the spec's)."""
         return self.spec.n_cases
 
     @property
     def chunk_size(self) -> int:
+        """Cases per chunk (the spec's)."""
         return self.spec.chunk_size
 
     @property
     def n_chunks(self) -> int:
+        """The number of chunks, the last one possibly short."""
         return -(-self.n_cases // self.chunk_size)
 
     def chunk_cases(self, chunk: int) -> range:
+        """The cases of chunk ``chunk``.
+
+        Parameters
+        ----------
+        chunk : int
+            The chunk's index.
+
+        Returns
+        -------
+        range
+            Its case indices (the last chunk's up to ``n_cases``).
+        """
         lo = chunk * self.chunk_size
         return range(lo, min(self.n_cases, lo + self.chunk_size))
 
     def seed(self, case: int) -> int:
+        """The scenario seed of case ``case`` (:func:`case_seed`).
+
+        Parameters
+        ----------
+        case : int
+            The case's index.
+
+        Returns
+        -------
+        int
+            Its seed, 0 <= seed < 2**63.
+        """
         return case_seed(self.spec.seed, case)
 
     def overrides(self, case: int) -> dict[str, float | int]:
         """The factor values of ``case`` by dotted key (integers where the factor's values
-        are integers)."""
+        are integers).
+
+        Parameters
+        ----------
+        case : int
+            The case's index.
+
+        Returns
+        -------
+        dict
+            Dotted scenario key -> the case's value, in the factors' order.
+        """
         out = {}
         for j, (name, f) in enumerate(self.spec.factors.items()):
             v = float(self.values[case, j])
@@ -186,7 +237,18 @@ class CampaignPlan:
 
     def case_document(self, case: int) -> dict:
         """The scenario document of ``case``: the base with the factor values and the case
-        seed (what ``afsmc campaign case`` writes)."""
+        seed (what ``afsmc campaign case`` writes).
+
+        Parameters
+        ----------
+        case : int
+            The case's index.
+
+        Returns
+        -------
+        dict
+            The scenario's TOML document, named ``<campaign>_case_<case>``.
+        """
         raw = copy.deepcopy(self.base_raw)
         for name, v in self.overrides(case).items():
             set_key(raw, name, v, self.source, f"factors.{name}")
@@ -195,6 +257,19 @@ class CampaignPlan:
         return raw
 
     def case_scenario(self, case: int) -> Scenario:
+        """The scenario of ``case`` (:meth:`case_document`, read relative to the base
+        scenario's folder).
+
+        Parameters
+        ----------
+        case : int
+            The case's index.
+
+        Returns
+        -------
+        Scenario
+            The validated scenario.
+        """
         folder = Path(self.base_source).parent
         return Scenario.from_dict(self.case_document(case), folder,
                                   f"{self.base_source} (case {case} of {self.source})")
@@ -202,7 +277,19 @@ class CampaignPlan:
     def fingerprint(self, exclude: tuple[str, ...] = ()) -> str:
         """sha256 of everything in the files the results depend on: the campaign spec (with
         its factors' order), the base scenario document, the parameter set it names (its
-        values) and a seabed profile's bytes; ``exclude``: campaign keys left out."""
+        values) and a seabed profile's bytes; ``exclude``: campaign keys left out.
+
+        Parameters
+        ----------
+        exclude : tuple of str
+            Campaign keys left out of the fingerprint (``chunk_size``, ``tuning`` and
+            ``requirements`` always are).
+
+        Returns
+        -------
+        str
+            The sha256 hex digest.
+        """
         base = Scenario.from_dict(self.base_raw, Path(self.base_source).parent,
                                   self.base_source)
         vehicle = base.base_vehicle()
@@ -227,7 +314,31 @@ def make_plan(spec: CampaignSpec, folder: Path, source: str,
               gains: Gains | None = None) -> CampaignPlan:
     """Resolve the base scenario (with the overlay ``gains`` laid over it), draw the design
     and check every factor against the scenario schema at the smallest and largest value the
-    cases take (InputError naming the campaign file and the factor)."""
+    cases take (InputError naming the campaign file and the factor).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The validated campaign.
+    folder : Path
+        The campaign file's folder (a relative base scenario path is read from it).
+    source : str
+        The campaign file, named in errors.
+    gains : Gains, optional
+        A gains overlay laid over the base scenario.
+
+    Returns
+    -------
+    CampaignPlan
+        The plan, the factor values drawn (read-only); up to ``FULL_CHECK_CASES`` cases,
+        every case's scenario is checked too.
+
+    Raises
+    ------
+    InputError
+        For a base scenario that does not exist or is not valid, or factor values that the
+        scenario refuses.
+    """
     where = spec.scenario
     if where in shipped_scenarios():
         path = scenario_path(where)
@@ -265,7 +376,20 @@ def _check_cases(plan: CampaignPlan) -> None:
 
 def load_plan(path: str | Path, gains: Gains | None = None) -> CampaignPlan:
     """Read a campaign file (or a shipped campaign by name) and plan it (``gains``: an
-    overlay laid over its base scenario)."""
+    overlay laid over its base scenario).
+
+    Parameters
+    ----------
+    path : str or Path
+        The campaign file, or a shipped campaign's name.
+    gains : Gains, optional
+        A gains overlay laid over the base scenario.
+
+    Returns
+    -------
+    CampaignPlan
+        The plan (:func:`make_plan`).
+    """
     spec, folder = load_campaign(path)
     return make_plan(spec, folder, str(path), gains)
 

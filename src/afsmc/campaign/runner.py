@@ -14,7 +14,21 @@ from .store import CampaignStore, open_store
 @dataclass(frozen=True)
 class CampaignOutcome:
     """What a run did: chunks computed now, chunks done before (resumed), total, the
-    folder and the files of the summary."""
+    folder and the files of the summary.
+
+    Attributes
+    ----------
+    computed : int
+        Chunks computed by this run.
+    resumed : int
+        Chunks found done in the folder (a resumed run).
+    total : int
+        The campaign's chunks.
+    folder : Path
+        The campaign folder.
+    summary_files : tuple of Path
+        The summary's files (none when the summary was not written).
+    """
 
     computed: int
     resumed: int
@@ -29,7 +43,37 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
     """Run every missing chunk of ``plan`` into the folder ``out`` (created, or resumed when
     it holds this campaign) with ``executor`` (default :class:`LocalExecutor`), then write
     the summary (unless not ``summary``). ``after_chunk(c)`` is called after chunk c's file is in place (for
-    tests). Ctrl-C (KeyboardInterrupt) leaves every finished chunk in place."""
+    tests). Ctrl-C (KeyboardInterrupt) leaves every finished chunk in place.
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+        The campaign (:func:`afsmc.campaign.make_plan`, :func:`afsmc.campaign.load_plan`).
+    out : str or Path
+        The campaign folder: new, or this campaign's to resume it.
+    executor : LocalExecutor or DaskExecutor, optional
+        Where the chunks run; default a :class:`LocalExecutor` on every core.
+    overwrite : bool
+        Replace the folder and all it holds (moved aside, and discarded once the first new
+        chunk is written; restored if the run stops before that).
+    progress : bool
+        Show a progress bar on stderr.
+    summary : bool
+        Write the summary at the end.
+    after_chunk : callable, optional
+        Called with each chunk's index once its file is in place.
+
+    Returns
+    -------
+    CampaignOutcome
+        The chunks computed and resumed, the total, the folder and the summary's files.
+
+    Raises
+    ------
+    InputError
+        For a folder that holds another campaign's output or anything else (without
+        ``overwrite``).
+    """
     from tqdm import tqdm
 
     from .summary import write_summary

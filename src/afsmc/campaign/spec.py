@@ -104,7 +104,42 @@ DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "truncated_normal", "choice
 
 
 class CampaignSpec(_Strict):
-    """A validated campaign file (docs/campaigns.md)."""
+    """A validated campaign file (docs/campaigns.md).
+
+    Attributes
+    ----------
+    schema_version : int
+        1.
+    name : str
+        The campaign's name.
+    description : str
+        Free text.
+    scenario : str
+        The base scenario: a shipped scenario's name, or a file relative to the campaign
+        file.
+    controllers : list of str
+        The controller types every case flies, each once.
+    cases : int or None
+        The number of cases (required unless ``design = "grid"``, where it is not given).
+    seed : int
+        The master seed every case's seed and factor values come from.
+    design : str
+        ``"monte_carlo"``, ``"latin_hypercube"``, ``"sobol"`` or ``"grid"``.
+    chunk_size : int
+        Cases per chunk (one Parquet file each).
+    feasibility : bool
+        Trim each case of a nonlinear plant against its fin and pitch limits (the results'
+        ``feasible`` and ``warnings`` columns; False leaves them null).
+    factors : dict
+        Dotted scenario key -> its distribution (uniform, log_uniform, normal,
+        truncated_normal, choice, grid).
+    tuning : dict or None
+        The ``[tuning]`` table, read by ``afsmc tune`` (:mod:`afsmc.tune.spec`), not by
+        campaigns.
+    requirements : dict or None
+        The ``[requirements]`` table, read by ``afsmc report``: pass/fail bounds on the
+        summary; not part of the results (nor of the fingerprint).
+    """
 
     schema_version: Annotated[int, Field(strict=True, ge=1, le=1)]
     name: Name
@@ -156,12 +191,14 @@ class CampaignSpec(_Strict):
 
     @property
     def n_cases(self) -> int:
+        """The number of cases: ``cases``, or the product of the grids' sizes."""
         if self.design == "grid":
             return math.prod(len(f.values) for f in self.factors.values())
         return int(self.cases)
 
     @property
     def factor_names(self) -> tuple[str, ...]:
+        """The factors' dotted keys, in the file's order (the plan's columns)."""
         return tuple(self.factors)
 
 
@@ -207,7 +244,25 @@ def flatten_factors(table, source: str, prefix: str = "") -> dict:
 
 
 def parse_campaign(raw: dict, source: str) -> CampaignSpec:
-    """A campaign TOML document (parsed) -> :class:`CampaignSpec`, or an InputError."""
+    """A campaign TOML document (parsed) -> :class:`CampaignSpec`, or an InputError.
+
+    Parameters
+    ----------
+    raw : dict
+        The parsed TOML document (factors as quoted keys or nested tables).
+    source : str
+        The file, named in errors.
+
+    Returns
+    -------
+    CampaignSpec
+        The validated campaign.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, the key, what was expected and what was found.
+    """
     if isinstance(raw, dict) and "factors" in raw:
         raw = {**raw, "factors": flatten_factors(raw["factors"], source)}
         for path in raw["factors"]:
@@ -244,7 +299,25 @@ def _input_error(source: str, err: dict) -> InputError:
 
 
 def load_campaign(path: str | Path) -> tuple[CampaignSpec, Path]:
-    """Read and validate a campaign file: the spec and the folder relative paths refer to."""
+    """Read and validate a campaign file: the spec and the folder relative paths refer to.
+
+    Parameters
+    ----------
+    path : str or Path
+        A campaign TOML file, or a shipped campaign's name.
+
+    Returns
+    -------
+    spec : CampaignSpec
+        The validated campaign.
+    folder : Path
+        The file's folder (its relative paths are read from it).
+
+    Raises
+    ------
+    InputError
+        For a file that does not exist or is not a valid campaign.
+    """
     path = Path(path)
     if not path.exists():
         from .shipped import shipped_campaigns, shipped_path

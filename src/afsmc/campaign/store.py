@@ -210,7 +210,23 @@ def _remove_temporaries(store: CampaignStore) -> None:
 
 
 def open_existing(folder: Path) -> CampaignStore:
-    """A campaign folder for reading (status, summary, load)."""
+    """A campaign folder for reading (status, summary, load).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The campaign folder.
+
+    Returns
+    -------
+    CampaignStore
+        The folder and its manifest (not locked).
+
+    Raises
+    ------
+    InputError
+        For a folder without a readable campaign manifest.
+    """
     folder = Path(folder)
     return CampaignStore(folder, read_manifest(folder))
 
@@ -218,7 +234,28 @@ def open_existing(folder: Path) -> CampaignStore:
 def load(folder, *, as_: str = "pandas", allow_partial: bool = False):
     """The results of a campaign folder, one row per case and controller, ordered by case
     then controller: a pandas DataFrame (``as_="pandas"``) or a pyarrow Table
-    (``as_="arrow"``). An unfinished campaign is refused unless ``allow_partial``."""
+    (``as_="arrow"``). An unfinished campaign is refused unless ``allow_partial``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The campaign folder.
+    as_ : str
+        ``"pandas"`` or ``"arrow"``.
+    allow_partial : bool
+        Read the finished chunks of an unfinished campaign.
+
+    Returns
+    -------
+    pandas.DataFrame or pyarrow.Table
+        The finished chunks' rows.
+
+    Raises
+    ------
+    InputError
+        For an unknown ``as_``, an unfinished campaign (without ``allow_partial``) or one
+        with no finished chunk.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
     if as_ not in ("pandas", "arrow"):

@@ -74,7 +74,17 @@ def adrc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 class ADRC(DesignedController):
     """Linear ADRC cascade with the gains of an :class:`ADRCDesign` (its period is the
-    controller's: the observers are discretised at it)."""
+    controller's: the observers are discretised at it).
+
+    Parameters
+    ----------
+    design : ADRCDesign
+        The gains (:func:`afsmc.design.adrc_design`); its ``period`` is the controller period.
+    u_limit : float
+        Fin command limit the pitch observer is fed with, rad (> 0; inf: off).
+    operating_point : OperatingPoint, optional
+        The equilibrium the law sees deviations from; default the design's.
+    """
 
     name = "adrc"
     STATE_LENGTH = len(STATE_NAMES)
@@ -99,6 +109,13 @@ class ADRC(DesignedController):
             d.b_theta, u_limit, op.theta, op.fin)))
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            The four bandwidths (rad/s), b_z, b_theta, theta_max_deg (degrees) and u_limit.
+        """
         d = self.design
         return {"w_cz": d.w_cz, "w_oz": d.w_oz, "w_c": d.w_c, "w_o": d.w_o, "b_z": d.b_z,
                 "b_theta": d.b_theta, "theta_max_deg": math.degrees(d.theta_max),

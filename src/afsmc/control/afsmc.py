@@ -69,7 +69,23 @@ class AFSMC(SlidingModeController):
     """The adaptive fuzzy SMC of eqs. (29), (31): u = fin0 + u_cr + u_eq (fin0: the fin of the
     operating point), u_cr integrated from the
     main fuzzy unit scaled by the auxiliary one. ``gains``: k1, k2, k3, a1, a2, the s_dot
-    filter and the anti-windup limit (:class:`AfsmcGains`)."""
+    filter and the anti-windup limit (:class:`AfsmcGains`).
+
+    Parameters
+    ----------
+    design : SMCDesign
+        The sliding design (:func:`afsmc.design.smc_design`): surface, K, L, P and B2.
+    dt : float
+        Controller period, s (> 0).
+    gains : AfsmcGains, optional
+        The fuzzy units' scalings, the s_dot filter and the anti-windup limit; default the
+        paper's (:class:`AfsmcGains`).
+    main, aux : FuzzySystem, optional
+        The main and auxiliary fuzzy units; default Tables 1 and 2
+        (:mod:`afsmc.fuzzy.paper_units`).
+    operating_point : OperatingPoint
+        The equilibrium the design model was taken about (ORIGIN for eq. (4)).
+    """
 
     name = "afsmc"
 
@@ -100,6 +116,14 @@ class AFSMC(SlidingModeController):
         return laws.fuzzy_scratch_size(self.main.arrays, self.aux.arrays)
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            The sliding design's record (:meth:`SlidingModeController.gains_record`) with
+            k1, k2, k3, a1, a2 and tau_sdot.
+        """
         g = self.gains
         return {**super().gains_record(), **{k: getattr(g, k) for k in
                 ("k1", "k2", "k3", "a1", "a2", "tau_sdot")}}

@@ -46,7 +46,23 @@ def bl_smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 class BoundaryLayerSMC(SlidingModeController):
     """The SMC of eqs. (11)-(14) with the switching term in a boundary layer of width ``phi``
-    (units of s). ``u_limit``: anti-windup limit of the depth integral (inf: off)."""
+    (units of s). ``u_limit``: anti-windup limit of the depth integral (inf: off).
+
+    Parameters
+    ----------
+    design : SMCDesign
+        The sliding design (:func:`afsmc.design.smc_design`).
+    phi : float
+        Boundary-layer width, in the units of s (> 0): sat(s / phi) replaces sign(s).
+    dt : float
+        Controller period, s (> 0).
+    u_limit : float
+        Anti-windup limit of the depth integral, rad (inf: off).
+    tau_sdot : float
+        Time constant of the logged, filtered s_dot, s (> 0).
+    operating_point : OperatingPoint
+        The equilibrium the design model was taken about (ORIGIN for eq. (4)).
+    """
 
     name = "bl_smc"
 
@@ -60,4 +76,11 @@ class BoundaryLayerSMC(SlidingModeController):
         return BlSmcParams(self.sliding, self.phi, self.u_limit, self.tau_sdot)
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            The sliding design's record (:meth:`SlidingModeController.gains_record`) with phi.
+        """
         return {**super().gains_record(), "phi": self.phi}

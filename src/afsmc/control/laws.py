@@ -50,8 +50,22 @@ class SlidingArrays(NamedTuple):
 class AfsmcGains(NamedTuple):
     """Scalings of the two fuzzy units (paper: k1 = 1.5, k2 = 1, k3 = 30, a1 = 1, a2 = 2), the
     time constant of the s_dot filter (reading R11) and the anti-windup limit (rad): when finite,
-    u_cr stops integrating while |u_cr + u_eq| >= u_limit and the rate pushes further out
-    (conditional integration). inf: off, as in the paper."""
+    u_cr stops integrating while |u| >= u_limit (u = fin0 + u_cr + u_eq) and the rate pushes
+    further out (conditional integration). inf: off, as in the paper.
+
+    Attributes
+    ----------
+    k1, k2 : float
+        Input scalings of the main unit: it reads (k1 s, k2 s_dot) (eq. (29)).
+    k3 : float
+        Output scaling of the main unit: u_cr' = sign(B2) k3 a3 W1^T Phi1 (eq. (29)).
+    a1, a2 : float
+        Input scalings of the auxiliary unit, which gives a3 from (a1 s, a2 s_dot).
+    tau_sdot : float
+        Time constant of the s_dot filter, s (reading R11).
+    u_limit : float
+        Anti-windup limit, rad (inf: off).
+    """
 
     k1: float = 1.5
     k2: float = 1.0

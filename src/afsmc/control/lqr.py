@@ -72,6 +72,14 @@ class _StateFeedback(DesignedController):
                                                  u_limit, self._operating_point)))
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            K, the diagonal of Q, R, the closed-loop poles (as strings), integral_action and
+            u_limit.
+        """
         d = self.design
         return {"K": d.K.tolist(), "Q_diag": np.diag(d.Q).tolist(), "R": d.R,
                 "poles": [str(complex(p)) for p in d.poles], "integral_action": d.integral_action,
@@ -79,14 +87,38 @@ class _StateFeedback(DesignedController):
 
 
 class LQR(_StateFeedback):
-    """State feedback u = -K e from an LQR design (no integral action)."""
+    """State feedback u = -K e from an LQR design (no integral action).
+
+    Parameters
+    ----------
+    design : LQRDesign
+        A design of :func:`afsmc.design.lqr_design` with ``integral_action=False``.
+    dt : float
+        Controller period, s (> 0).
+    u_limit : float
+        Anti-windup limit, rad (inf: off; without integral action nothing winds up).
+    operating_point : OperatingPoint, optional
+        The equilibrium the law sees deviations from; default the design's.
+    """
 
     name = "lqr"
     integral = False
 
 
 class LQI(_StateFeedback):
-    """LQR with integral action on depth (a design with ``integral_action=True``)."""
+    """LQR with integral action on depth (a design with ``integral_action=True``).
+
+    Parameters
+    ----------
+    design : LQRDesign
+        A design of :func:`afsmc.design.lqr_design` with ``integral_action=True``.
+    dt : float
+        Controller period, s (> 0): zeta is integrated by forward Euler at it.
+    u_limit : float
+        Anti-windup limit, rad: zeta is held while |u| >= u_limit (inf: off).
+    operating_point : OperatingPoint, optional
+        The equilibrium the law sees deviations from; default the design's.
+    """
 
     name = "lqi"
     integral = True

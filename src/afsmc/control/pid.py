@@ -76,7 +76,19 @@ def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 
 class PID(DesignedController):
-    """Fossen's successive-loop depth PID with the gains of a :class:`PIDDesign`."""
+    """Fossen's successive-loop depth PID with the gains of a :class:`PIDDesign`.
+
+    Parameters
+    ----------
+    design : PIDDesign
+        The gains (:func:`afsmc.design.pid_design`).
+    dt : float
+        Controller period h, s (> 0).
+    u_limit : float
+        Anti-windup limit of the integrators, rad (inf: off).
+    operating_point : OperatingPoint, optional
+        The equilibrium the law sees deviations from; default the design's.
+    """
 
     name = "pid"
     STATE_LENGTH = len(STATE_NAMES)
@@ -101,6 +113,14 @@ class PID(DesignedController):
             d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit, op.theta, op.fin)))
 
     def design_warnings(self) -> list[str]:
+        """What the design found wrong but flies anyway.
+
+        Returns
+        -------
+        list of str
+            One message when the pitch loop is unstable on the linear heave-pitch model
+            (naming its rightmost pole), else none.
+        """
         d = self.design
         if d.inner_stable:
             return []
@@ -109,6 +129,14 @@ class PID(DesignedController):
                 f"(pole {complex(worst):.3g}); docs/controllers.md"]
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            The gains and design values of the :class:`PIDDesign` (theta_max in degrees,
+            the inner poles as strings) and u_limit.
+        """
         d = self.design
         return {"Kp_z": d.Kp_z, "T_z": d.T_z, "theta_max_deg": math.degrees(d.theta_max),
                 "Kp_theta": d.Kp_theta, "Kd_theta": d.Kd_theta, "Ki_theta": d.Ki_theta,

@@ -64,6 +64,14 @@ class SlidingModeController(Controller):
         return laws.STATE_SIZE
 
     def gains_record(self) -> dict:
+        """The sliding design's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            C1, the sliding poles (real numbers, or strings when complex), K_star, rho,
+            sigma, r_D2, integral_action and u_limit.
+        """
         d = self.design
         return {"C1": d.C1.ravel().tolist(), "sliding_poles": [complex(p).real if
                 abs(complex(p).imag) < 1e-12 else str(p) for p in d.sliding_poles],

@@ -36,7 +36,21 @@ def smc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 class SMC(SlidingModeController):
     """The robust SMC of eqs. (11)-(14), (30). ``u_limit`` (rad): the anti-windup limit of the
-    depth integral of a design with integral action (inf: off)."""
+    depth integral of a design with integral action (inf: off).
+
+    Parameters
+    ----------
+    design : SMCDesign
+        The sliding design (:func:`afsmc.design.smc_design`).
+    dt : float
+        Controller period, s (> 0).
+    u_limit : float
+        Anti-windup limit of the depth integral, rad (inf: off).
+    tau_sdot : float
+        Time constant of the logged, filtered s_dot, s (> 0).
+    operating_point : OperatingPoint
+        The equilibrium the design model was taken about (ORIGIN for eq. (4)).
+    """
 
     name = "smc"
 

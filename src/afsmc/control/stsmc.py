@@ -56,7 +56,24 @@ def stsmc_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
 
 class SuperTwistingSMC(SlidingModeController):
     """Super-twisting SMC on the sliding surface of ``design`` with ``gains`` from
-    :func:`afsmc.design.super_twisting_gains` (checked there against condition ST-1)."""
+    :func:`afsmc.design.super_twisting_gains` (checked there against condition ST-1).
+
+    Parameters
+    ----------
+    design : SMCDesign
+        The sliding design (:func:`afsmc.design.smc_design`): its surface and B2.
+    gains : SuperTwistingGains
+        k1, k2 (:func:`afsmc.design.super_twisting_gains`).
+    dt : float
+        Controller period, s (> 0).
+    u_limit : float
+        Anti-windup limit of the super-twisting integral v and the depth integral, rad
+        (inf: off).
+    tau_sdot : float
+        Time constant of the logged, filtered s_dot, s (> 0).
+    operating_point : OperatingPoint
+        The equilibrium the design model was taken about (ORIGIN for eq. (4)).
+    """
 
     name = "stsmc"
 
@@ -76,11 +93,26 @@ class SuperTwistingSMC(SlidingModeController):
         return StsmcParams(self.sliding, g.k1, g.k2, self.u_limit, self.tau_sdot)
 
     def design_warnings(self) -> list[str]:
+        """What the design found wrong but flies anyway.
+
+        Returns
+        -------
+        list of str
+            One message when the gains do not satisfy condition ST-1, else none.
+        """
         g = self.gains
         return [] if g.condition_st1 else [
             f"k1 = {g.k1:.4g}, k2 = {g.k2:.4g} do not satisfy condition ST-1 (L = {g.L:.4g})"]
 
     def gains_record(self) -> dict:
+        """The law's gains as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            The sliding design's record (:meth:`SlidingModeController.gains_record`) with
+            k1, k2, L, L_fin, condition_st1 and k1_min.
+        """
         g = self.gains
         return {**super().gains_record(), "k1": g.k1, "k2": g.k2, "L": g.L, "L_fin": g.L_fin,
                 "condition_st1": g.condition_st1, "k1_min": g.k1_min}

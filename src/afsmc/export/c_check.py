@@ -41,7 +41,13 @@ class CompileError(RuntimeError):
 def find_compiler() -> list[str] | None:
     """The C compiler's command: ``$CC`` if set (split like a shell word list, e.g.
     ``ccache gcc``; None if its program is not found), else the first of cc, gcc, clang on
-    the PATH; None when there is none."""
+    the PATH; None when there is none.
+
+    Returns
+    -------
+    list of str or None
+        The program's absolute path and its further words, or None.
+    """
     cc = os.environ.get("CC")
     if cc:
         try:
@@ -74,7 +80,29 @@ def compile_shared(src: CSource, folder, compiler: list[str] | None = None) -> P
     """Write ``src`` into ``folder`` and compile it into a shared library there (the proof's
     flags plus -shared -fPIC); returns its path, a name of its own for each build (a library
     loaded once stays loaded under its path). Raises NoCompiler, or CompileError with the
-    compiler's message (a warning is an error)."""
+    compiler's message (a warning is an error).
+
+    Parameters
+    ----------
+    src : CSource
+        The generated code (:func:`afsmc.export.generate_c`).
+    folder : str or Path
+        An existing folder: the sources and the library are written there.
+    compiler : list of str, optional
+        The compiler's command; default :func:`find_compiler`.
+
+    Returns
+    -------
+    Path
+        The shared library, ``lib<prefix>-<unique>.so`` in ``folder``.
+
+    Raises
+    ------
+    NoCompiler
+        When no compiler is given or found.
+    CompileError
+        When the compiler fails, warns or writes no library.
+    """
     compiler = compiler or find_compiler()
     if compiler is None:
         raise _no_compiler()
@@ -101,7 +129,19 @@ def compile_shared(src: CSource, folder, compiler: list[str] | None = None) -> P
 
 class CController:
     """A compiled generated controller, called through ctypes: ``init()``, ``step(y, z_ref,
-    theta_ref) -> (status, u, info)``. The state lives in the C struct (``state``)."""
+    theta_ref) -> (status, u, info)``. The state lives in the C struct (``state``).
+
+    Parameters
+    ----------
+    lib_path : str or Path
+        The shared library (:func:`compile_shared`).
+    prefix : str
+        The C names' prefix (``PREFIX_init``, ``PREFIX_step_info``).
+    precision : str
+        ``"double"`` or ``"float"``, as the code was generated.
+    state_size : int
+        The controller's state length.
+    """
 
     def __init__(self, lib_path, prefix: str, precision: str, state_size: int):
         real = ctypes.c_double if precision == "double" else ctypes.c_float
@@ -125,9 +165,30 @@ class CController:
         self.init()
 
     def init(self) -> None:
+        """Reset the C state (``PREFIX_init``)."""
         self._init(ctypes.byref(self.state))
 
     def step(self, y, z_ref: float, theta_ref: float):
+        """One control update of the C code (``PREFIX_step_info``).
+
+        Parameters
+        ----------
+        y : sequence of float
+            The measurements [w, q, theta, z] (m/s, rad/s, rad, m; further entries ignored).
+        z_ref : float
+            Depth reference, m.
+        theta_ref : float
+            Pitch reference that goes with the reference's depth rate, rad.
+
+        Returns
+        -------
+        status : int
+            0 (``PREFIX_OK``), or ``PREFIX_NONFINITE_INPUT`` when an input is not finite.
+        u : float
+            The fin command, rad.
+        info : list of float
+            The logged internals (``INFO_SIZE`` entries).
+        """
         self._y.w, self._y.q, self._y.theta, self._y.z = (float(v) for v in y[:4])
         self._ref.z_ref, self._ref.theta_ref = float(z_ref), float(theta_ref)
         status = self._step(ctypes.byref(self.state), ctypes.byref(self._y),
@@ -137,12 +198,37 @@ class CController:
 
     @property
     def x(self) -> np.ndarray:
+        """A copy of the C state vector, as floats."""
         return np.array(self.state.x[:], dtype=float)
 
 
 @dataclass(frozen=True)
 class CCheck:
-    """What :func:`check_c` measured."""
+    """What :func:`check_c` measured.
+
+    Attributes
+    ----------
+    controller : str
+        The controller's type.
+    precision : str
+        ``"double"`` or ``"float"``.
+    samples : int
+        Samples compared.
+    max_abs_du : float
+        Largest |u_C - u_Python| over the samples, rad.
+    max_rel_du : float
+        The same relative to the largest |u_Python|.
+    max_abs_dstate : float
+        Largest state difference at the end.
+    status : int
+        The loop's status (0: flew every sample asked for).
+    status_name : str
+        The :class:`afsmc.sim.RunStatus` of it (``"ok"``, ``"diverged (...)"``).
+    t_flown : float
+        Seconds flown (samples x period; after a divergence, its time).
+    compiler : str
+        The compiler's command.
+    """
 
     controller: str
     precision: str
@@ -157,9 +243,19 @@ class CCheck:
 
     @property
     def ok(self) -> bool:
+        """Whether the loop flew every sample asked for (``status`` 0)."""
         return self.status == 0
 
     def summary(self) -> str:
+        """The check in one line.
+
+        Returns
+        -------
+        str
+            The build, the largest fin command difference (absolute and relative), the
+            samples and seconds flown, the state difference at the end and, when the loop
+            ended early, why.
+        """
         flown = "" if self.ok else f"; the loop {self.status_name} at t = {self.t_flown:.3f} s"
         return (f"{self.precision} build of {self.controller}: max |u_C - u_Python| = "
                 f"{self.max_abs_du:.3g} rad ({self.max_rel_du:.3g} of max |u|) over "
@@ -167,7 +263,13 @@ class CCheck:
                 f"{self.max_abs_dstate:.3g}{flown}")
 
     def record(self) -> dict:
-        """The check as plain numbers (check.json)."""
+        """The check as plain numbers (check.json).
+
+        Returns
+        -------
+        dict
+            Every attribute by name.
+        """
         return asdict(self)
 
 
@@ -178,7 +280,38 @@ def check_c(controller, stepper, src: CSource, *, samples: int | None = None,
     ``samples`` controller periods (default: 50 s), comparing at every sample with
     ``controller`` stepped on the same measurements (module docstring). The loop is flown by
     the C command; a loop that diverges ends the check early (``status``, ``t_flown``). The
-    build happens in a private folder (inside ``folder`` if given), removed afterwards."""
+    build happens in a private folder (inside ``folder`` if given), removed afterwards.
+
+    Parameters
+    ----------
+    controller : Controller
+        The compiled Python controller the code was generated for.
+    stepper : PlantStepper
+        The closed loop's plant (:class:`afsmc.sim.stepper.PlantStepper`) at the
+        controller's period.
+    src : CSource
+        The generated code (:func:`afsmc.export.generate_c`).
+    samples : int, optional
+        Controller periods to fly; default 50 s of them.
+    folder : str or Path, optional
+        Where the private build folder is made; default the system's temporary folder.
+    compiler : list of str, optional
+        The compiler's command; default :func:`find_compiler`.
+
+    Returns
+    -------
+    CCheck
+        The largest differences of fin command and state, and how far the loop flew.
+
+    Raises
+    ------
+    InputError
+        For code generated for another controller, or a stepper of another period.
+    NoCompiler
+        When no compiler is found.
+    CompileError
+        When the code does not compile or the library does not load.
+    """
     if src.controller != controller.name:
         raise InputError("<argument>", "src", f"code generated for {controller.name}",
                          f"code of {src.controller}")

@@ -64,7 +64,19 @@ _FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\
 
 @dataclass(frozen=True)
 class CSource:
-    """Generated files of one controller: ``files`` maps a file name to its text."""
+    """Generated files of one controller: ``files`` maps a file name to its text.
+
+    Attributes
+    ----------
+    prefix : str
+        The C names' prefix (the files are ``PREFIX.h`` and ``PREFIX.c``).
+    precision : str
+        ``"double"`` or ``"float"``.
+    controller : str
+        The controller's type (``"afsmc"``, ...).
+    files : dict
+        File name -> its text.
+    """
 
     prefix: str
     precision: str
@@ -73,14 +85,27 @@ class CSource:
 
     @property
     def header(self) -> str:
+        """The text of ``PREFIX.h``, the interface."""
         return self.files[f"{self.prefix}.h"]
 
     @property
     def source(self) -> str:
+        """The text of ``PREFIX.c``, the controller."""
         return self.files[f"{self.prefix}.c"]
 
     def write(self, folder) -> list[Path]:
-        """Write every file into ``folder`` (which must exist); returns the paths."""
+        """Write every file into ``folder`` (which must exist); returns the paths.
+
+        Parameters
+        ----------
+        folder : str or Path
+            An existing folder.
+
+        Returns
+        -------
+        list of Path
+            The files written (UTF-8), in the order of ``files``.
+        """
         folder = Path(folder)
         paths = []
         for name, text in self.files.items():

@@ -31,7 +31,23 @@ ACTION_MODES = ("fin", "residual")
 
 
 class RewardWeights(NamedTuple):
-    """The reward's weights (the equation: :class:`DepthEnv`). SI units, radians."""
+    """The reward's weights (the equation: :class:`DepthEnv`). SI units, radians.
+
+    Attributes
+    ----------
+    depth : float
+        On (z - z_ref)^2, 1/m^2.
+    pitch : float
+        On (theta - theta_ref)^2, 1/rad^2.
+    fin : float
+        On delta^2, 1/rad^2.
+    fin_rate : float
+        On ((delta - delta_prev) / T)^2, s^2/rad^2.
+    action : float
+        On a^2 (the clipped action), 1/rad^2.
+    divergence : float
+        Per step left in the episode, on a divergence.
+    """
 
     depth: float = 1.0          # 1/m^2, on (z - z_ref)^2
     pitch: float = 0.0          # 1/rad^2, on (theta - theta_ref)^2
@@ -328,7 +344,22 @@ class DepthEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode (see the class docstring, "Seeding"); returns (observation,
-        info)."""
+        info).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds :attr:`np_random` (a campaign's factor values, then the scenario seed).
+        options : dict, optional
+            None or ``{}``: the environment takes no reset options.
+
+        Returns
+        -------
+        observation : ndarray
+            The first observation (float32, class docstring).
+        info : dict
+            The step info (class docstring) with ``scenario_seed`` and ``factors``.
+        """
         super().reset(seed=seed)
         if options:
             raise InputError("<argument>", "options", "no reset options (None or {})",
@@ -369,7 +400,27 @@ class DepthEnv(gymnasium.Env):
 
     def step(self, action):
         """Fly one controller period; returns (observation, reward, terminated, truncated,
-        info) (see the class docstring)."""
+        info) (see the class docstring).
+
+        Parameters
+        ----------
+        action : float or array_like
+            One number, rad (an array of shape (1,)): the fin command, or the residual added
+            to the controller's command; clipped to the action limit.
+
+        Returns
+        -------
+        observation : ndarray
+            The observation at the next sample (float32).
+        reward : float
+            The step's reward, or -w_divergence (N - n) on a divergence.
+        terminated : bool
+            The loop diverged.
+        truncated : bool
+            The episode's N steps are flown.
+        info : dict
+            The step info (class docstring).
+        """
         cost = self._step(*self._args, _action_value(action))
         status = int(self._ls[LS_STATUS])
         self._n += 1
@@ -421,4 +472,5 @@ class DepthEnv(gymnasium.Env):
 
     @property
     def action_mode(self) -> str:
+        """``"fin"`` or ``"residual"``: what the action is."""
         return self._mode

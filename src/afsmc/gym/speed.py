@@ -34,6 +34,20 @@ def measure_env_speed(steps: int = 200_000, scenario=None, modes=("fin", "residu
     process's CPU time (``time.process_time``), so other work on the machine does not read
     as a slow environment.
 
+    Parameters
+    ----------
+    steps : int
+        Timed steps per mode.
+    scenario : str, path or Scenario, optional
+        The scenario (:class:`~afsmc.gym.DepthEnv`'s ``scenario``); default the
+        environment's.
+    modes : sequence of str
+        The action modes to time (``"fin"``, ``"residual"``).
+    controller : str, optional
+        Residual mode's controller type; default the scenario's ``[controller]``.
+    seed : int
+        Seed of the resets and of the actions.
+
     Returns
     -------
     dict

@@ -105,6 +105,11 @@ def _version(text: str) -> tuple[int, ...]:
 def require_control():
     """The ``control`` module (python-control >= 0.10).
 
+    Returns
+    -------
+    module
+        ``control``, imported.
+
     Raises
     ------
     OptionalDependencyError (an ImportError)
@@ -207,7 +212,18 @@ def controller_state_names(controller: Controller) -> list[str]:
     """Names of the controller's state vector: its ``state_names`` when it gives one
     distinct name per entry, else python-control's ``x[k]`` (a controller whose
     ``STATE_NAMES`` has the wrong length raises TypeError from ``state_names``: a bug in
-    its class, not a naming choice)."""
+    its class, not a naming choice).
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller.
+
+    Returns
+    -------
+    list of str
+        One name per entry of its state vector.
+    """
     n = controller.state_size
     names = getattr(controller, "state_names", None)
     if (isinstance(names, (tuple, list)) and len(names) == n and len(set(names)) == n

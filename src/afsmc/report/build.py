@@ -58,7 +58,32 @@ def write_report(folder, requirements: tuple[dict, str] | None = None,
     cases are flown again and plotted (off: the page says so); ``kind``: the command that
     wrote the folder, when its marker is not written yet (``afsmc paper`` writes its report
     before the folder is moved into place) and ``shown_as`` the folder's name on the page
-    then (its final place, not the temporary one)."""
+    then (its final place, not the temporary one).
+
+    Parameters
+    ----------
+    folder : str or Path
+        An output folder of ``paper``, ``simulate``, ``compare``, ``campaign`` or ``tune``.
+    requirements : tuple of (dict, str), optional
+        A ``[requirements]`` table and its source, instead of the folder's own (not for a
+        ``paper`` folder).
+    resimulate : bool
+        Fly a campaign's worst and median cases again and plot them.
+    kind : str, optional
+        The command that wrote the folder, when its marker is not written yet.
+    shown_as : Path, optional
+        The folder's name on the page; default ``folder``.
+
+    Returns
+    -------
+    Path
+        ``folder/report.html``.
+
+    Raises
+    ------
+    InputError
+        For a folder no command of afsmc wrote, or requirements for a paper folder.
+    """
     f = open_folder(folder, kind)
     if requirements is not None and f.kind == "paper":
         raise InputError("--requirements", "", "a folder of simulate, compare or campaign (the "

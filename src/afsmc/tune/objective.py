@@ -81,7 +81,23 @@ def violation(value: float, bound: float) -> float:
 
 
 def risk(values: np.ndarray, kind: str, level: float) -> float:
-    """rho of eq. (T-2) over ``values`` (1-D, finite); nan for no values."""
+    """rho of eq. (T-2) over ``values`` (1-D, finite); nan for no values.
+
+    Parameters
+    ----------
+    values : ndarray
+        The values, 1-D, finite.
+    kind : str
+        ``"mean"``, ``"quantile"`` or ``"cvar"``.
+    level : float
+        The quantile's level, or the CVaR's (the mean of the worst ceil((1 - level) n)
+        values); unused for the mean.
+
+    Returns
+    -------
+    float
+        rho(values); nan for no values.
+    """
     x = np.sort(np.asarray(values, dtype=float))
     if x.size == 0:
         return math.nan
@@ -112,7 +128,24 @@ def metric_values(table: pa.Table, metric: str, durations: np.ndarray) -> np.nda
 
 
 def score(table: pa.Table, spec: TuningSpec, durations: np.ndarray) -> Score:
-    """Eqs. (T-1)-(T-3) for the rows of ``table`` (one controller, one row per case)."""
+    """Eqs. (T-1)-(T-3) for the rows of ``table`` (one controller, one row per case).
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        Campaign rows of one controller, one per case (the metrics and ``failed``; with
+        ``feasible``, the infeasible cases are left out under ``skip_infeasible``).
+    spec : TuningSpec
+        The objective, the constraints, the failure cost and the penalty.
+    durations : ndarray
+        Each row's run duration, s (the settling time of a case that never settles).
+
+    Returns
+    -------
+    Score
+        rho(J), the penalised value (T-3), feasibility, each constraint's value and bound,
+        and the cases scored, failed and skipped.
+    """
     n_all = table.num_rows
     if spec.skip_infeasible and "feasible" in table.column_names:
         keep = np.array([v is not False for v in table.column("feasible").to_pylist()])

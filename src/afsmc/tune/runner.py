@@ -34,7 +34,27 @@ MARKER_FILES = (STUDY_FILE, "tuning.json")
 class TuningSetup:
     """A validated tuning: the campaign plan, the ``[tuning]`` table, what each controller's
     study tunes (``candidates``) and where its given gains come from, the tuning ensemble's
-    size, the held-out plan, and each study's fingerprint."""
+    size, the held-out plan, and each study's fingerprint.
+
+    Attributes
+    ----------
+    plan : CampaignPlan
+        The campaign the candidates are scored on.
+    tuning : TuningSpec
+        The ``[tuning]`` table (with the command line's sampler and seed).
+    source : str
+        The campaign file.
+    candidates : dict
+        Controller type -> what its study tunes (base table, search space, given values).
+    gains_from : dict
+        Controller type -> where its base table comes from.
+    n_tuning : int
+        Cases of the tuning ensemble.
+    holdout : CampaignPlan
+        The held-out ensemble (the campaign with another seed).
+    fingerprints : dict
+        Controller type -> its study's fingerprint.
+    """
 
     plan: CampaignPlan
     tuning: TuningSpec
@@ -47,10 +67,12 @@ class TuningSetup:
 
     @property
     def n_holdout(self) -> int:
+        """Cases of the held-out ensemble."""
         return self.holdout.n_cases
 
     @property
     def holdout_seed(self) -> int:
+        """The held-out ensemble's campaign seed."""
         return self.holdout.spec.seed
 
     @property
@@ -76,7 +98,26 @@ def load_setup(campaign: str, names: list[str], sampler: str | None = None,
                seed: int | None = None, gains: Gains | None = None) -> TuningSetup:
     """Read the campaign file and its ``[tuning]`` table, plan the campaign and the held-out
     ensemble, and resolve each controller's base table and search space (InputError on any
-    mistake, before anything flies)."""
+    mistake, before anything flies).
+
+    Parameters
+    ----------
+    campaign : str
+        A campaign file with a ``[tuning]`` table, or a shipped campaign's name.
+    names : list of str
+        The controller types to tune.
+    sampler : str, optional
+        The sampler, instead of the table's.
+    seed : int, optional
+        The sampler's seed, in [0, 2**32), instead of the table's.
+    gains : Gains, optional
+        A gains overlay laid over the base scenario.
+
+    Returns
+    -------
+    TuningSetup
+        The plans, the tuning table and each controller's candidate and fingerprint.
+    """
     spec, folder = load_campaign(campaign)
     tuning = parse_tuning(spec, str(campaign))
     update = {}
@@ -154,7 +195,28 @@ class TuningOutcome:
 def run_tuning(setup: TuningSetup, out, n_trials: int, workers: int | None = None,
                overwrite: bool = False, progress: bool = True) -> TuningOutcome:
     """Tune every controller of ``setup`` to ``n_trials`` trials (continuing the studies in
-    ``out``), evaluate the best gains on the held-out ensemble and write the folder."""
+    ``out``), evaluate the best gains on the held-out ensemble and write the folder.
+
+    Parameters
+    ----------
+    setup : TuningSetup
+        The tuning (:func:`load_setup`).
+    out : str or Path
+        The tuning folder: new, empty, or a tuning folder to continue.
+    n_trials : int
+        Trials per study, in [1, 100000] (a study that has them is not searched further).
+    workers : int, optional
+        Threads; default the number of cores.
+    overwrite : bool
+        Start the studies afresh in an existing folder.
+    progress : bool
+        Report progress on stderr.
+
+    Returns
+    -------
+    TuningOutcome
+        The folder, the trials done per study and the files written.
+    """
     from .report import write_outputs
     check_trials(n_trials)
     workers = max(1, workers or os.cpu_count() or 1)

@@ -53,7 +53,21 @@ _ALTERNATIVES = {"poles": "C1", "C1": "poles"}
 
 @dataclass(frozen=True)
 class Param:
-    """One searched key: ``size`` values (1 for a scalar) each in [low, high]."""
+    """One searched key: ``size`` values (1 for a scalar) each in [low, high].
+
+    Attributes
+    ----------
+    key : str
+        The key's dotted path in the controller table (``K_star``, ``afsmc.k3``).
+    low, high : float
+        The bounds of each value.
+    log : bool
+        Searched on a log scale (of the magnitude, for a negative range).
+    size : int
+        The number of values (1 for a scalar).
+    is_list : bool
+        The key holds a list of numbers (``poles``, ``C1``, an LQR's ``Q``).
+    """
 
     key: str
     low: float
@@ -63,7 +77,13 @@ class Param:
     is_list: bool = False
 
     def names(self) -> list[str]:
-        """The parameter names: ``key``, or ``key[0]``, ``key[1]``, ... ."""
+        """The parameter names: ``key``, or ``key[0]``, ``key[1]``, ... .
+
+        Returns
+        -------
+        list of str
+            One name per value.
+        """
         if not self.is_list:
             return [self.key]
         return [f"{self.key}[{j}]" for j in range(self.size)]
@@ -74,7 +94,18 @@ class Param:
         return self.log and self.high < 0
 
     def sampler_name(self, name: str) -> str:
-        """The sampler's name for value ``name``: "poles[0] magnitude" when on_magnitude."""
+        """The sampler's name for value ``name``: "poles[0] magnitude" when on_magnitude.
+
+        Parameters
+        ----------
+        name : str
+            One of :meth:`names`.
+
+        Returns
+        -------
+        str
+            ``name``, or ``"<name> magnitude"`` when :attr:`on_magnitude`.
+        """
         return f"{name} magnitude" if self.on_magnitude else name
 
 
@@ -106,7 +137,29 @@ def _get(table: dict, key: str):
 
 def search_space(name: str, table: dict, tuning: TuningSpec, source: str) -> list[Param]:
     """The parameters tuned for controller ``name`` (its base ``table``): the shipped space
-    with the file's ``[tuning.space.NAME]`` laid over it; InputError for a bad entry."""
+    with the file's ``[tuning.space.NAME]`` laid over it; InputError for a bad entry.
+
+    Parameters
+    ----------
+    name : str
+        The controller type.
+    table : dict
+        Its base controller table (the sizes of list keys depend on it).
+    tuning : TuningSpec
+        The ``[tuning]`` table (its ``space``).
+    source : str
+        The campaign file, named in errors.
+
+    Returns
+    -------
+    list of Param
+        The searched keys.
+
+    Raises
+    ------
+    InputError
+        For a bad entry, no key left to search, or two keys that define the same surface.
+    """
     shipped = DEFAULT_SPACES.get(name, {})    # a law added without a space: the file's only
     merged = {k: dict(v) for k, v in shipped.items()}
     for key, p in tuning.space.get(name, {}).items():

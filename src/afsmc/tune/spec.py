@@ -84,7 +84,36 @@ class ConstraintSpec(_Strict):
 
 
 class TuningSpec(_Strict):
-    """A validated ``[tuning]`` table (docs/tuning.md)."""
+    """A validated ``[tuning]`` table (docs/tuning.md).
+
+    Attributes
+    ----------
+    cases : int or None
+        The tuning ensemble: the campaign's first ``cases`` cases (None: all).
+    holdout_cases : int or None
+        The held-out ensemble's size (None: as many as the tuning ensemble).
+    holdout_seed : int or None
+        The held-out ensemble's campaign seed (None: derived from the campaign's,
+        :meth:`holdout_seed_for`).
+    sampler : str
+        ``"tpe"`` or ``"cmaes"``.
+    sampler_seed : int
+        The sampler's seed.
+    startup_trials : int
+        TPE: random trials before the model is used.
+    failure_cost : float
+        The cost J of a failed case (diverged or tracking lost).
+    skip_infeasible : bool
+        Score only the cases whose trim is feasible (the campaign's ``feasible`` column).
+    penalty : float
+        Per unit of constraint violation (T-3).
+    objective : ObjectiveSpec
+        The metrics' weights of (T-1) and the risk measure of (T-2).
+    constraints : dict
+        Metric (or ``max_failure_pct``) -> its bound, or a table of bound, risk and level.
+    space : dict
+        Controller type -> key -> a search-space entry overriding the shipped space.
+    """
 
     cases: Annotated[int, Field(strict=True, ge=1, le=MAX_CASES)] | None = None
     holdout_cases: Annotated[int, Field(strict=True, ge=1, le=MAX_CASES)] | None = None
@@ -115,7 +144,22 @@ class TuningSpec(_Strict):
         return v
 
     def constraint(self, name: str) -> tuple[float, str, float]:
-        """(bound, risk, level) of the constraint ``name`` (defaults: the objective's)."""
+        """(bound, risk, level) of the constraint ``name`` (defaults: the objective's).
+
+        Parameters
+        ----------
+        name : str
+            A key of :attr:`constraints`.
+
+        Returns
+        -------
+        bound : float
+            The constraint's bound.
+        risk : str
+            Its risk measure (``"mean"``, ``"quantile"``, ``"cvar"``).
+        level : float
+            Its level.
+        """
         c = self.constraints[name]
         if isinstance(c, float):
             return c, self.objective.risk, self.objective.level
@@ -124,7 +168,19 @@ class TuningSpec(_Strict):
 
     def holdout_seed_for(self, campaign_seed: int) -> int:
         """The held-out ensemble's seed: ``holdout_seed``, else one derived from the
-        campaign's seed (never the campaign's seed itself)."""
+        campaign's seed (never the campaign's seed itself).
+
+        Parameters
+        ----------
+        campaign_seed : int
+            The campaign's seed.
+
+        Returns
+        -------
+        int
+            ``holdout_seed``, or the top 63 bits of the state of
+            ``SeedSequence([campaign_seed, HOLDOUT_TAG])`` modulo ``MAX_SEED + 1``.
+        """
         if self.holdout_seed is not None:
             return self.holdout_seed
         state = np.random.SeedSequence([int(campaign_seed), HOLDOUT_TAG]).generate_state(
@@ -134,7 +190,26 @@ class TuningSpec(_Strict):
 
 def parse_tuning(campaign: CampaignSpec, source: str) -> TuningSpec:
     """The campaign's ``[tuning]`` table (defaults when the file has none), checked against
-    the campaign: ``cases`` at most the campaign's."""
+    the campaign: ``cases`` at most the campaign's.
+
+    Parameters
+    ----------
+    campaign : CampaignSpec
+        The validated campaign (its ``tuning`` table, cases, seed and design).
+    source : str
+        The campaign file, named in errors.
+
+    Returns
+    -------
+    TuningSpec
+        The validated table.
+
+    Raises
+    ------
+    InputError
+        For an invalid table, more cases than the campaign's, a held-out seed equal to the
+        campaign's, or ``holdout_cases`` with a grid design.
+    """
     raw = campaign.tuning or {}
     try:
         spec = TuningSpec.model_validate(raw)
