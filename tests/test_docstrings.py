@@ -135,7 +135,6 @@ PENDING_RESERVED: set[tuple[str, str]] = {
     ("afsmc.scenario.build.Scenario.regular_form", "returns"),
     ("afsmc.scenario.build.Scenario.run", "parameters"),
     ("afsmc.scenario.build.Scenario.run", "returns"),
-    ("afsmc.scenario.build.Scenario.run_options", "returns"),
     ("afsmc.scenario.build.Scenario.sensors", "docstring"),
     ("afsmc.scenario.build.Scenario.uncertainty", "returns"),
     ("afsmc.scenario.build.Scenario.vehicle", "returns"),
@@ -189,8 +188,6 @@ PENDING_RESERVED: set[tuple[str, str]] = {
     ("afsmc.sim.simulate.SimResult.scenario_metrics", "docstring"),
     ("afsmc.sim.simulate.SimResult.series", "parameters"),
     ("afsmc.sim.simulate.SimResult.series", "returns"),
-    ("afsmc.sim.simulate.simulate", "parameters"),
-    ("afsmc.sim.simulate.simulate", "returns"),
 }
 
 SECTIONS_PARAMS = ("Parameters", "Other Parameters")
