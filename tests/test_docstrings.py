@@ -67,44 +67,6 @@ NOT_API = ("bench",)
 #: ``afsmc.campaign.chunk``, ``afsmc.models.nonlinear``). Each entry is ``(qualified name,
 #: check)``; the test of an entry must fail, so remove the entry when its docstring is fixed.
 PENDING_RESERVED: set[tuple[str, str]] = {
-    # afsmc/analysis/metrics.py
-    ("afsmc.analysis.metrics.Step", "parameters"),
-    ("afsmc.analysis.metrics.chattering_index", "parameters"),
-    ("afsmc.analysis.metrics.chattering_index", "returns"),
-    ("afsmc.analysis.metrics.mission_steps", "parameters"),
-    ("afsmc.analysis.metrics.mission_steps", "returns"),
-    ("afsmc.analysis.metrics.run_metrics", "parameters"),
-    ("afsmc.analysis.metrics.run_metrics", "returns"),
-    ("afsmc.analysis.metrics.step_response", "parameters"),
-    ("afsmc.analysis.metrics.step_response", "returns"),
-    ("afsmc.analysis.metrics.worst_step", "parameters"),
-    ("afsmc.analysis.metrics.worst_step", "returns"),
-    # afsmc/campaign/summary.py
-    ("afsmc.campaign.summary.wilson_interval", "parameters"),
-    ("afsmc.campaign.summary.wilson_interval", "returns"),
-    # afsmc/control/contract.py
-    ("afsmc.control.contract.Controller.describe", "returns"),
-    ("afsmc.control.contract.Controller.design_warnings", "returns"),
-    ("afsmc.control.contract.Controller.gains_record", "returns"),
-    ("afsmc.control.contract.Controller.init", "returns"),
-    ("afsmc.control.contract.Controller.step", "parameters"),
-    ("afsmc.control.contract.Controller.step", "returns"),
-    ("afsmc.control.contract.StepInfo", "parameters"),
-    ("afsmc.control.contract.StepInfo.as_dict", "docstring"),
-    ("afsmc.control.contract.law_step", "parameters"),
-    ("afsmc.control.contract.law_step", "returns"),
-    ("afsmc.control.contract.register_law", "parameters"),
-    ("afsmc.control.contract.register_law", "returns"),
-    ("afsmc.control.contract.register_split", "parameters"),
-    # afsmc/design/trim.py
-    ("afsmc.design.trim.NoTrimError", "parameters"),
-    ("afsmc.design.trim.Trim.flight", "returns"),
-    ("afsmc.design.trim.Trim.operating_point", "docstring"),
-    ("afsmc.design.trim.Trim.problems", "returns"),
-    ("afsmc.design.trim.linearize", "parameters"),
-    ("afsmc.design.trim.linearize", "returns"),
-    # afsmc/models/nonlinear.py
-    ("afsmc.models.nonlinear.NonlinearModel", "parameters"),
     # afsmc/scenario/build.py
     ("afsmc.scenario.build.Scenario", "parameters"),
     ("afsmc.scenario.build.Scenario.base_vehicle", "returns"),
@@ -150,44 +112,6 @@ PENDING_RESERVED: set[tuple[str, str]] = {
     ("afsmc.scenario.load.load_scenario", "returns"),
     # afsmc/scenario/shipped.py
     ("afsmc.scenario.shipped.shipped_scenarios", "returns"),
-    # afsmc/sim/actuator.py
-    ("afsmc.sim.actuator.Fins", "parameters"),
-    ("afsmc.sim.actuator.Fins.arrays", "docstring"),
-    ("afsmc.sim.actuator.Fins.ideal", "docstring"),
-    # afsmc/sim/missions.py
-    ("afsmc.sim.missions.Mission", "parameters"),
-    ("afsmc.sim.missions.Mission.arrays", "docstring"),
-    ("afsmc.sim.missions.Mission.constant", "docstring"),
-    ("afsmc.sim.missions.Mission.ramp", "docstring"),
-    ("afsmc.sim.missions.Mission.seabed", "docstring"),
-    ("afsmc.sim.missions.Mission.seabed_csv", "parameters"),
-    ("afsmc.sim.missions.Mission.seabed_csv", "returns"),
-    ("afsmc.sim.missions.Mission.steady_rates", "parameters"),
-    ("afsmc.sim.missions.Mission.steady_rates", "returns"),
-    ("afsmc.sim.missions.Mission.steps", "parameters"),
-    ("afsmc.sim.missions.Mission.steps", "returns"),
-    ("afsmc.sim.missions.Mission.yoyo", "parameters"),
-    ("afsmc.sim.missions.Mission.yoyo", "returns"),
-    # afsmc/sim/plant.py
-    ("afsmc.sim.plant.PlantBatch", "parameters"),
-    ("afsmc.sim.plant.PlantKind", "docstring"),
-    ("afsmc.sim.plant.linear_batch", "parameters"),
-    ("afsmc.sim.plant.linear_batch", "returns"),
-    ("afsmc.sim.plant.linear_plant_rhs", "parameters"),
-    ("afsmc.sim.plant.plant_batch", "parameters"),
-    ("afsmc.sim.plant.plant_batch", "returns"),
-    ("afsmc.sim.plant.rk4_step", "parameters"),
-    # afsmc/sim/sensors.py
-    ("afsmc.sim.sensors.Sensor", "parameters"),
-    ("afsmc.sim.sensors.Sensors", "parameters"),
-    ("afsmc.sim.sensors.Sensors.arrays", "parameters"),
-    ("afsmc.sim.sensors.Sensors.arrays", "returns"),
-    # afsmc/sim/simulate.py
-    ("afsmc.sim.simulate.SimResult.message", "docstring"),
-    ("afsmc.sim.simulate.SimResult.ok", "docstring"),
-    ("afsmc.sim.simulate.SimResult.scenario_metrics", "docstring"),
-    ("afsmc.sim.simulate.SimResult.series", "parameters"),
-    ("afsmc.sim.simulate.SimResult.series", "returns"),
 }
 
 SECTIONS_PARAMS = ("Parameters", "Other Parameters")

@@ -32,7 +32,20 @@ METRIC_NAMES = tuple(name for name, _ in METRICS)
 
 @dataclass(frozen=True)
 class Step:
-    """One depth step of a mission: from ``t0`` (s) to ``t1``, ``z_from`` -> ``z_to`` (m)."""
+    """One depth step of a mission: from ``t0`` (s) to ``t1``, ``z_from`` -> ``z_to`` (m).
+
+    Parameters
+    ----------
+    t0 : float
+        Time the step is commanded (s).
+    t1 : float
+        Time the step ends (s): the next step's ``t0``, or the end of the run.
+    z_from : float
+        Depth commanded before the step (m, positive down): the mission's previous depth, or
+        the initial depth for the first step.
+    z_to : float
+        Depth the step commands (m, positive down).
+    """
 
     t0: float
     t1: float
@@ -42,7 +55,27 @@ class Step:
 
 def mission_steps(mission_spec, z0: float, duration: float) -> list[Step] | None:
     """The steps of a ``constant`` or ``steps`` mission (the first from the initial depth
-    ``z0``); None for missions without steps (ramp, yo-yo, seabed)."""
+    ``z0``); None for missions without steps (ramp, yo-yo, seabed).
+
+    Parameters
+    ----------
+    mission_spec : MissionSpec
+        A scenario file's ``[mission]`` (``Scenario.spec.mission``, of
+        :mod:`afsmc.scenario.schema`): its ``type``, and the ``depth`` of a constant mission
+        or the ``times`` (s) and ``depths`` (m) of a steps mission.
+    z0 : float
+        The vehicle's initial depth (m, positive down): where the first step starts from.
+    duration : float
+        The run's duration (s): the end of the last step.
+
+    Returns
+    -------
+    list of Step or None
+        A constant mission: one step over the whole run, ``z0`` -> its depth. A steps
+        mission: one step from each time to the next (the last to ``duration``), steps that
+        do not last (a time repeated, or at or after ``duration``) left out. None for the
+        other missions.
+    """
     kind = mission_spec.type
     if kind == "constant":
         return [Step(0.0, duration, z0, mission_spec.depth)]
@@ -62,8 +95,31 @@ def step_response(t: np.ndarray, z: np.ndarray, step: Step) -> tuple[float | Non
     """(settling time, overshoot %) of one step: the settling time is the last time, after
     ``step.t0``, that |z - z_to| exceeds the settling band (SETTLING_BAND, 2 %, of
     |z_to - z_from|: :func:`afsmc.sim.online_metrics.settling_band`, the online metrics'
-    band) within the step (plus one sample), None if z is still outside the band at the step's end; the overshoot is the
-    largest excursion past z_to in the step's direction, in % of the step (>= 0)."""
+    band) within the step (plus one sample), None if z is still outside the band at the
+    step's end; the overshoot is the largest excursion past z_to in the step's direction, in
+    % of the step (>= 0).
+
+    Parameters
+    ----------
+    t : ndarray (samples,)
+        The log's times (s), increasing.
+    z : ndarray (samples,)
+        The logged depth (m, positive down) at ``t``.
+    step : Step
+        The step; the samples with ``step.t0 <= t <= step.t1`` are judged. Its size
+        ``z_to - z_from`` must not be 0 (:func:`run_metrics` does not call it for such a
+        step).
+
+    Returns
+    -------
+    settling_time : float or None
+        Seconds from ``step.t0`` to the sample after the last one outside the band; 0 if no
+        sample of the step is outside it; None if the last sample is, or if fewer than 2
+        samples fall within the step.
+    overshoot_pct : float or None
+        The largest excursion past ``z_to`` in the step's direction, in % of |z_to - z_from|
+        (0 when z never passes ``z_to``); None if fewer than 2 samples fall within the step.
+    """
     size = step.z_to - step.z_from
     sel = (t >= step.t0) & (t <= step.t1)
     ts, zs = t[sel], z[sel]
@@ -86,7 +142,23 @@ def chattering_index(u: np.ndarray, dt: float, cutoff_hz: float = CHATTER_HZ) ->
     """Fraction of the fin angle's power (mean removed) above ``cutoff_hz``: sum of |U_k|^2
     over f_k > cutoff over the sum over f_k > 0 (one-sided periodogram of the logged
     samples). None when the log's Nyquist frequency is not above the cut-off; 0 for a fin
-    that is constant to within 1e-12 of its magnitude (rounding has no spectrum to judge)."""
+    that is constant to within 1e-12 of its magnitude (rounding has no spectrum to judge).
+
+    Parameters
+    ----------
+    u : ndarray (samples,)
+        The logged fin angle (rad), evenly sampled.
+    dt : float
+        The log's sample interval (s): the integration step times ``log_every``.
+    cutoff_hz : float
+        Power above this frequency (Hz) counts as chattering (default CHATTER_HZ, 1 Hz).
+
+    Returns
+    -------
+    float or None
+        The fraction, in [0, 1]; None for fewer than 4 samples or a Nyquist frequency
+        0.5 / dt not above ``cutoff_hz``.
+    """
     if len(u) < 4 or 0.5 / dt <= cutoff_hz:
         return None
     power = np.abs(np.fft.rfft(u - u.mean()))**2
@@ -99,7 +171,20 @@ def chattering_index(u: np.ndarray, dt: float, cutoff_hz: float = CHATTER_HZ) ->
 
 def worst_step(value):
     """One number for a metric: the value itself, or for a per-step metric the worst (largest)
-    step; None when not applicable or when a step did not settle."""
+    step; None when not applicable or when a step did not settle.
+
+    Parameters
+    ----------
+    value : float, None or list of (float or None)
+        A value of the ``metrics`` of :func:`run_metrics`: a number, None, or (settling time
+        and overshoot) one entry per step.
+
+    Returns
+    -------
+    float or None
+        ``value`` itself when it is not a list; for a list, its largest entry, or None when
+        the list is empty or any entry is None.
+    """
     if isinstance(value, list):
         return None if not value or any(v is None for v in value) else max(value)
     return value
@@ -107,11 +192,31 @@ def worst_step(value):
 
 def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
                 steps: Sequence[Step] | None = None) -> tuple[dict, dict]:
-    """(metrics, notes) of scenario ``i`` of a logged ``result``; ``fin_max``: the fin limit
-    (rad; inf: none); ``steps``: the mission's steps (None: not a step mission).
+    """(metrics, notes) of scenario ``i`` of a logged ``result``.
 
-    ``metrics`` maps each of METRIC_NAMES to a number, None, or (settling time and overshoot)
-    a list with one entry per step; ``notes`` says why a value is None."""
+    Parameters
+    ----------
+    result : SimResult
+        A batch run with its log (``log=True``; :meth:`afsmc.sim.SimResult.series` refuses
+        one without).
+    i : int
+        The scenario of the batch.
+    fin_max : float
+        The fin limit (rad; inf: none): the share of samples at it is ``fin_limit_pct``.
+    steps : sequence of Step or None
+        The mission's steps (:func:`mission_steps`; None: not a step mission, no settling
+        time or overshoot).
+
+    Returns
+    -------
+    metrics : dict
+        Maps each of METRIC_NAMES, in order, to a number, None, or (settling time and
+        overshoot) a list with one entry per step. Every value is None for a run cut short
+        (diverged or interrupted): numbers over part of a run are not compared.
+    notes : dict of str
+        Says why a value is None (by metric name; "all" for a run cut short), and gives the
+        run's status (key "status") for a run that lost tracking but flew to the end.
+    """
     notes: dict[str, str] = {}
     if result.status[i] not in (RunStatus.OK, RunStatus.TRACKING_LOST):    # cut short
         return {k: None for k in METRIC_NAMES}, {"all": f"not compared: {result.message(i)}"}

@@ -44,7 +44,26 @@ BOOTSTRAP_BATCH_VALUES = 5_000_000
 
 def wilson_interval(failures: int, n: int, confidence: float = CONFIDENCE) -> tuple[float,
                                                                                      float]:
-    """The Wilson score interval of a binomial proportion ``failures / n``."""
+    """The Wilson score interval of a binomial proportion ``failures / n``.
+
+    (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), p = failures / n, z the
+    standard normal quantile Phi^-1(1/2 + confidence/2) (module docstring).
+
+    Parameters
+    ----------
+    failures : int
+        Runs that failed (0 <= failures <= n).
+    n : int
+        Runs in all.
+    confidence : float
+        Two-sided confidence level, in (0, 1) (default CONFIDENCE, 0.95).
+
+    Returns
+    -------
+    (low, high) : tuple of float
+        The interval, within [0, 1]: exactly 0 (1) at its lower (upper) end when no (every)
+        run failed; (nan, nan) when n <= 0.
+    """
     if n <= 0:
         return math.nan, math.nan
     z = stats.norm.ppf(0.5 + confidence / 2)

@@ -56,7 +56,28 @@ _LAWS: dict[type, Callable] = {}
 
 def register_law(params_type: type):
     """Register the compiled ``step`` of the law whose parameters are ``params_type`` (a
-    NamedTuple class used by no other law). Use as a decorator above ``@njit``."""
+    NamedTuple class used by no other law). Use as a decorator above ``@njit``.
+
+    Parameters
+    ----------
+    params_type : type
+        The law's parameter class, a NamedTuple: :func:`law_step` is resolved from the type
+        of its ``p``.
+
+    Returns
+    -------
+    callable
+        The decorator: it registers the compiled step it is given, of the signature
+        ``step(p, y, z_ref, theta_ref, dt, state, info, scratch) -> u`` (module docstring),
+        and returns it unchanged.
+
+    Raises
+    ------
+    TypeError
+        If ``params_type`` is not a NamedTuple class.
+    ValueError
+        From the decorator, if ``params_type`` already has another step.
+    """
     if not (isinstance(params_type, type) and issubclass(params_type, tuple)
             and hasattr(params_type, "_fields")):
         raise TypeError(f"register_law needs a NamedTuple class, not {params_type!r}")
@@ -95,7 +116,28 @@ def register_split(params_type: type, command: Callable, update: Callable) -> No
     (``afsmc.jit.njit(forceinline=True)``) and defined in the step's module (the kernels are
     cached by the law's module: ``afsmc.sim.closed_loop.kernel_for``); the step must be the
     command followed by the update (``tests/test_contract.py`` checks it for the split of
-    every controller type)."""
+    every controller type).
+
+    Parameters
+    ----------
+    params_type : type
+        The law's parameter class (a NamedTuple), already registered with
+        :func:`register_law`.
+    command : callable
+        ``command(p, y, z_ref, theta_ref, dt, state, info, scratch) -> u``: the step up to
+        the fin command u (rad), of the step's signature.
+    update : callable
+        ``update(p, u, dt, state, scratch)``: the rest of the step, the deferred update of
+        ``state`` (in place) that u does not depend on.
+
+    Raises
+    ------
+    TypeError
+        If ``params_type`` has no law, or ``command`` or ``update`` is not callable.
+    ValueError
+        If ``command`` or ``update`` is not defined in the module of the law's step, or
+        ``params_type`` already has another split.
+    """
     if params_type not in _LAWS:
         raise TypeError(f"register_split: {params_type!r} has no law; register_law first")
     if not (callable(command) and callable(update)):
@@ -123,7 +165,38 @@ def law_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     """One update of the law registered for ``type(p)`` (see the module docstring).
 
     In compiled code, numba replaces this call by the registered step at compile time; in
-    Python (and under NUMBA_DISABLE_JIT) it looks the step up and calls it."""
+    Python (and under NUMBA_DISABLE_JIT) it looks the step up and calls it.
+
+    Parameters
+    ----------
+    p : NamedTuple
+        The law's parameters (an instance of a class registered with :func:`register_law`).
+    y : ndarray (4,)
+        The measured state [w, q, theta, z] (m/s, rad/s, rad, m).
+    z_ref : float
+        Depth reference (m, positive down).
+    theta_ref : float
+        Pitch reference that goes with the reference's depth rate, -asin(z_ref' / U) (rad;
+        0 for a constant depth).
+    dt : float
+        The controller period (s): the step is called once per period.
+    state : ndarray (state_size,)
+        The law's state vector, updated in place.
+    info : ndarray (INFO_SIZE,)
+        Written with the law's logged internals (names in ``info_names``).
+    scratch : ndarray (scratch_size,)
+        A work vector (the law allocates nothing).
+
+    Returns
+    -------
+    float
+        The fin command u (rad), before the fins' saturation, rate limit and lag.
+
+    Raises
+    ------
+    TypeError
+        In Python, when no law is registered for ``type(p)``.
+    """
     return registered_law(p)(p, y, z_ref, theta_ref, dt, state, info, scratch)
 
 
@@ -209,7 +282,18 @@ def _law_update_typed(p, u, dt, state, scratch):
 
 
 class StepInfo:
-    """The logged internals of one control update, by name (``info.s``, ``info["s"]``)."""
+    """The logged internals of one control update, by name (``info.s``, ``info["s"]``).
+
+    Read-only; :meth:`Controller.step` returns one.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The internals' names (the controller's ``info_names``).
+    values : iterable of float
+        Their values, in the order of ``names`` (stored as floats; extra values beyond
+        ``names`` are dropped).
+    """
 
     __slots__ = ("_values",)
 
@@ -229,6 +313,14 @@ class StepInfo:
         raise AttributeError("StepInfo is read-only")
 
     def as_dict(self) -> dict[str, float]:
+        """The internals as a new dict.
+
+        Returns
+        -------
+        dict of str to float
+            Name -> value, in the order of the names (a copy: changing it changes nothing
+            here).
+        """
         return dict(self._values)
 
     def __repr__(self) -> str:
@@ -294,7 +386,13 @@ class Controller(abc.ABC):
 
     def init(self) -> np.ndarray:
         """The initial state (zeros unless a law says otherwise: every law starts its
-        filters and observers from its first measurement)."""
+        filters and observers from its first measurement).
+
+        Returns
+        -------
+        ndarray (state_size,)
+            A new state vector, for the first :meth:`step`.
+        """
         return np.zeros(self.state_size)
 
     def step(self, x, z_ref: float, state: np.ndarray, theta_ref: float = 0.0):
@@ -303,6 +401,28 @@ class Controller(abc.ABC):
 
         Returns ``(u, new_state, info)``: the fin command (rad, before the fins), the new
         state and a :class:`StepInfo`; ``state`` is not modified.
+
+        Parameters
+        ----------
+        x : array_like (4,) or (5,)
+            The measured state [w, q, theta, z] (m/s, rad/s, rad, m, depth positive down);
+            a fifth entry (x_n, the horizontal position) is accepted and ignored.
+        z_ref : float
+            Depth reference (m, positive down).
+        state : ndarray (state_size,)
+            The controller state, from :meth:`init` or the previous step.
+        theta_ref : float
+            Pitch reference (rad), -asin(dz_ref/dt / U) for a reference changing depth at
+            dz_ref/dt; 0 for a constant depth.
+
+        Returns
+        -------
+        u : float
+            The fin command (rad), before the fins' saturation, rate limit and lag.
+        new_state : ndarray (state_size,)
+            The state after the update (a new array), for the next step.
+        info : StepInfo
+            The law's logged internals (``info_names``) of this update.
 
         Raises
         ------
@@ -327,7 +447,15 @@ class Controller(abc.ABC):
         return float(u), new, StepInfo(self.info_names, info[:len(self.info_names)])
 
     def describe(self) -> dict:
-        """Name, period and the parameters as plain numbers (for reports)."""
+        """Name, period and the parameters as plain numbers (for reports).
+
+        Returns
+        -------
+        dict
+            ``type`` (the controller's ``name``), ``period`` (s), the entries of
+            :meth:`gains_record`, and, for a law designed about a trim, ``operating_point``
+            (``w`` in m/s, ``theta_deg`` and ``fin_deg`` in degrees).
+        """
         out = {"type": self.name, "period": self.dt, **self.gains_record()}
         op = self.operating_point
         if op != ORIGIN:
@@ -336,12 +464,24 @@ class Controller(abc.ABC):
         return out
 
     def gains_record(self) -> dict:
-        """The law's gains as plain numbers (subclasses override with their own names)."""
+        """The law's gains as plain numbers (subclasses override with their own names).
+
+        Returns
+        -------
+        dict
+            Gain name -> plain value (a number, a list of them, a string); empty here.
+        """
         return {}
 
     def design_warnings(self) -> list[str]:
         """What the design found wrong but flies anyway (e.g. an inner loop that is unstable
-        on the linear model); reports print these beside the results."""
+        on the linear model); reports print these beside the results.
+
+        Returns
+        -------
+        list of str
+            One sentence per problem; empty here (and for a design without problems).
+        """
         return []
 
 

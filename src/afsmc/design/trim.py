@@ -56,7 +56,22 @@ MAX_TRIM_ANGLE = math.radians(60.0)
 
 
 class NoTrimError(InputError):
-    """The vehicle has no equilibrium for what was asked (the request itself was valid)."""
+    """The vehicle has no equilibrium for what was asked (the request itself was valid).
+
+    Raised by :func:`trim`; an :class:`afsmc.errors.InputError`, so the CLI reports it as one.
+
+    Parameters
+    ----------
+    source : str
+        The file, or ``"<argument>"`` for a value passed in code.
+    key : str
+        The key the trim was refused for (:func:`trim`: ``"U"``, the speed).
+    expected : str
+        What was needed: a speed at which the parameter set has an equilibrium within the
+        angle limits, with what was asked (climb rate, loads, current).
+    found : str
+        The speed, and why it has no trim.
+    """
 
 
 @dataclass(frozen=True)
@@ -113,6 +128,8 @@ class Trim:
 
     @property
     def operating_point(self) -> OperatingPoint:
+        """(w, theta, fin) of the trim as an :class:`afsmc.models.OperatingPoint` (m/s, rad,
+        rad): the equilibrium a controller designed about it takes deviations from."""
         return OperatingPoint(self.w, self.theta, self.fin)
 
     @property
@@ -121,7 +138,14 @@ class Trim:
         return np.array([self.w, 0.0, self.theta, 0.0])
 
     def flight(self) -> str:
-        """"holding depth at 1.5 m/s" or "climbing at 0.30 m/s at 1.5 m/s"."""
+        """"holding depth at 1.5 m/s" or "climbing at 0.30 m/s at 1.5 m/s".
+
+        Returns
+        -------
+        str
+            The flight the trim holds, in words: holding depth, or climbing or diving at
+            |climb_rate| (m/s), at the surge speed U (m/s).
+        """
         if self.climb_rate == 0.0:
             return f"holding depth at {self.U:g} m/s"
         verb = "climbing" if self.climb_rate > 0 else "diving"
@@ -129,7 +153,14 @@ class Trim:
 
     def problems(self) -> list[str]:
         """One sentence per limit the trim exceeds (empty when feasible), e.g. "holding depth at
-        1 m/s needs -17.0 deg of fin; the limit is 15 deg"."""
+        1 m/s needs -17.0 deg of fin; the limit is 15 deg".
+
+        Returns
+        -------
+        list of str
+            The fin limit's sentence (if |fin| > fin_limit), then the pitch limit's (if
+            |theta| > pitch_limit).
+        """
         out = []
         if not self.fin_ok:
             out.append(f"{self.flight()} needs {math.degrees(self.fin):.1f} deg of fin; the "
@@ -270,7 +301,28 @@ def linearize(params: VehicleParams, trim_point: Trim) -> LinearModel:
     nonlinear model (:func:`afsmc.models.nonlinear.nonlinear_jacobian`) at the trim, as a
     :class:`LinearModel` whose ``operating_point`` is the trim. ``T``, ``A_prime``, ``B_prime``
     are the mass matrix and T A, T B (the form of eq. (3)). With W = B, z_G = x_G = 0 in level
-    flight this is :func:`afsmc.models.linear_model` (tested)."""
+    flight this is :func:`afsmc.models.linear_model` (tested).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The parameter set: the one ``trim_point`` was solved for (or any other of which it is
+        an equilibrium, to LINEARIZE_RESIDUAL).
+    trim_point : Trim
+        The equilibrium (:func:`trim`); its speed ``U`` is the model's.
+
+    Returns
+    -------
+    LinearModel
+        A (4, 4) and B (4,) on the deviations of [w, q, theta, z] and the stern plane from
+        the trim, T, A_prime, B_prime (read-only), U, ``params`` and the trim's
+        ``operating_point``.
+
+    Raises
+    ------
+    InputError
+        If ``trim_point`` is not a :class:`Trim`, or not an equilibrium of ``params``.
+    """
     if not isinstance(trim_point, Trim):
         raise InputError("<argument>", "trim", "a Trim (afsmc.design.trim)",
                          type(trim_point).__name__)

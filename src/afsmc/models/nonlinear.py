@@ -83,7 +83,21 @@ def nonlinear_rhs(x, ds, c, o, z_ext, m_ext, v_c, dx):
 
 @dataclass(frozen=True)
 class NonlinearModel:
-    """The nonlinear plant of this module for a parameter set at surge speed U (m/s)."""
+    """The nonlinear plant of this module for a parameter set at surge speed U (m/s).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The vehicle's parameters (rigid body, hydrostatics, hydrodynamic coefficients).
+    U : float
+        Surge speed through the water (m/s), constant, finite and > 0 (default
+        DEFAULT_SPEED, 1.5 m/s).
+
+    Raises
+    ------
+    InputError
+        On creation, for a speed that is not a finite number > 0.
+    """
 
     params: VehicleParams
     U: float = DEFAULT_SPEED

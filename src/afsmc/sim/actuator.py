@@ -25,7 +25,24 @@ class FinArrays(NamedTuple):
 
 @dataclass(frozen=True)
 class Fins:
-    """Stern-plane limits. Defaults: ideal (no limit, no lag), as in the paper."""
+    """Stern-plane limits. Defaults: ideal (no limit, no lag), as in the paper.
+
+    The command is saturated, lagged and rate limited as the module docstring writes it.
+
+    Parameters
+    ----------
+    max_deg : float
+        Largest |fin angle| (deg), > 0; inf: no saturation.
+    rate_deg_s : float
+        Largest |fin rate| (deg/s), > 0; inf: no rate limit.
+    tau : float
+        Time constant of the first-order servo lag (s), finite, >= 0; 0: no lag.
+
+    Raises
+    ------
+    InputError
+        On creation, for a value that is not a number in its range.
+    """
 
     max_deg: float = math.inf
     rate_deg_s: float = math.inf
@@ -42,11 +59,15 @@ class Fins:
 
     @property
     def arrays(self) -> FinArrays:
+        """The limits as the compiled kernel reads them (:func:`fin_update`): a ``FinArrays``
+        of max_angle (rad), max_rate (rad/s) and tau (s)."""
         return FinArrays(math.radians(self.max_deg), math.radians(self.rate_deg_s),
                          float(self.tau))
 
     @property
     def ideal(self) -> bool:
+        """True when the fins follow the command exactly: no angle limit, no rate limit and
+        no lag (the defaults, the paper's fins)."""
         return math.isinf(self.max_deg) and math.isinf(self.rate_deg_s) and self.tau == 0.0
 
 

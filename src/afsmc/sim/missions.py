@@ -42,7 +42,40 @@ class MissionArrays(NamedTuple):
 
 @dataclass(frozen=True)
 class Mission:
-    """A depth profile and the limits of its reference generator (SI units)."""
+    """A depth profile and the limits of its reference generator (SI units).
+
+    The profile is piecewise linear through the points (xs[j], zs[j]), held beyond the ends;
+    a repeated abscissa is a jump. Build one with the constructors (:meth:`constant`,
+    :meth:`steps`, :meth:`ramp`, :meth:`yoyo`, :meth:`seabed`, :meth:`seabed_csv`).
+
+    Parameters
+    ----------
+    xs : tuple of float
+        The points' abscissae, finite and non-decreasing: time (s) for a mission over time,
+        horizontal position x_n (m) for seabed following. 1 to MAX_MISSION_POINTS points.
+    zs : tuple of float
+        The points' depths (m, positive down), finite: the raw depth reference over time, or
+        the seabed's depth for seabed following.
+    kind : int
+        MISSION_TIME (0: the profile is over time) or MISSION_SEABED (1: over position,
+        z_ref = seabed(x_n + U lookahead_s) - altitude).
+    altitude : float
+        Seabed following: the height above the seabed to hold (m).
+    lookahead_s : float
+        Seabed following: the look-ahead time T_look (s); the seabed is read U T_look ahead
+        of the vehicle.
+    max_rate : float
+        Largest depth rate v_max of the reference generator (m/s), > 0; inf: no limit.
+    max_accel : float
+        Largest depth acceleration a_max of the reference generator (m/s^2), > 0; inf: no
+        limit.
+
+    Raises
+    ------
+    InputError
+        On creation, for points that are not matching lists of 1 to MAX_MISSION_POINTS
+        finite values with non-decreasing abscissae, or limits that are not > 0.
+    """
 
     xs: tuple[float, ...]
     zs: tuple[float, ...]
@@ -71,11 +104,47 @@ class Mission:
     # constructors ----------------------------------------------------------------------
     @classmethod
     def constant(cls, depth: float, **limits) -> "Mission":
+        """Hold one depth from t = 0 (the reference generator starts from the vehicle's
+        initial depth, so with limits the step to it is a ramp).
+
+        Parameters
+        ----------
+        depth : float
+            The depth to hold (m, positive down).
+        **limits
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2): the reference generator's limits
+            (:class:`Mission`; default inf, none).
+
+        Returns
+        -------
+        Mission
+            A mission over time with one point.
+        """
         return cls((0.0,), (float(depth),), **limits)
 
     @classmethod
     def steps(cls, times: Sequence[float], depths: Sequence[float], **limits) -> "Mission":
-        """Depth ``depths[j]`` from ``times[j]`` on (times ascending, first usually 0)."""
+        """Depth ``depths[j]`` from ``times[j]`` on (times ascending, first usually 0).
+
+        Each change of depth is a jump of the raw profile (a step), which the reference
+        generator's limits, if any, turn into a ramp. Before ``times[0]`` the depth is
+        ``depths[0]``.
+
+        Parameters
+        ----------
+        times : sequence of float
+            When each depth is commanded (s), non-decreasing.
+        depths : sequence of float
+            The depths (m, positive down), one per time.
+        **limits
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2): the reference generator's limits
+            (:class:`Mission`; default inf, none).
+
+        Returns
+        -------
+        Mission
+            A mission over time.
+        """
         xs, zs = [], []
         for j, (t, z) in enumerate(zip(times, depths)):
             if j:
@@ -87,12 +156,57 @@ class Mission:
 
     @classmethod
     def ramp(cls, z0: float, z1: float, t0: float, t1: float, **limits) -> "Mission":
+        """Depth ``z0`` until ``t0``, then at a constant rate to ``z1`` at ``t1``, held after.
+
+        Parameters
+        ----------
+        z0, z1 : float
+            The depths before and after the ramp (m, positive down).
+        t0, t1 : float
+            When the ramp starts and ends (s), 0 <= t0 <= t1.
+        **limits
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2): the reference generator's limits
+            (:class:`Mission`; default inf, none).
+
+        Returns
+        -------
+        Mission
+            A mission over time.
+        """
         return cls((0.0, float(t0), float(t1)), (float(z0), float(z0), float(z1)), **limits)
 
     @classmethod
     def yoyo(cls, top: float, bottom: float, vertical_speed: float, cycles: int,
              t_start: float = 0.0, **limits) -> "Mission":
-        """Sawtooth between ``top`` and ``bottom`` at ``vertical_speed`` m/s, from top."""
+        """Sawtooth between ``top`` and ``bottom`` at ``vertical_speed`` m/s, from top.
+
+        Holds ``top`` until ``t_start``, then flies ``cycles`` times down to ``bottom`` and
+        back up, each leg lasting |bottom - top| / vertical_speed, and holds ``top`` after.
+
+        Parameters
+        ----------
+        top, bottom : float
+            The depths it turns at (m, positive down), different.
+        vertical_speed : float
+            The depth rate of the legs (m/s), > 0.
+        cycles : int
+            Down-and-up cycles, 1 <= cycles < MAX_MISSION_POINTS / 2.
+        t_start : float
+            When the first dive starts (s).
+        **limits
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2): the reference generator's limits
+            (:class:`Mission`; default inf, none).
+
+        Returns
+        -------
+        Mission
+            A mission over time.
+
+        Raises
+        ------
+        InputError
+            For a speed <= 0, a number of cycles out of range, or ``top == bottom``.
+        """
         if not (isinstance(cycles, int) and vertical_speed > 0
                 and 1 <= cycles < MAX_MISSION_POINTS // 2 and bottom != top):
             raise InputError("<mission>", "yoyo", "vertical_speed > 0, 1 <= cycles < "
@@ -108,12 +222,57 @@ class Mission:
     @classmethod
     def seabed(cls, x: Sequence[float], depth: Sequence[float], altitude: float,
                lookahead_s: float = 2.0, **limits) -> "Mission":
+        """Follow the seabed at a height: z_ref = seabed(x_n + U lookahead_s) - altitude.
+
+        Parameters
+        ----------
+        x : sequence of float
+            Horizontal positions of the profile (m), non-decreasing.
+        depth : sequence of float
+            The seabed's depth at each position (m, positive down).
+        altitude : float
+            The height above the seabed to hold (m).
+        lookahead_s : float
+            Look-ahead time T_look (s): the seabed is read U T_look ahead of the vehicle.
+        **limits
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2): the reference generator's limits
+            (:class:`Mission`; default inf, none).
+
+        Returns
+        -------
+        Mission
+            A seabed-following mission (kind MISSION_SEABED).
+        """
         return cls(tuple(map(float, x)), tuple(map(float, depth)), MISSION_SEABED,
                    float(altitude), float(lookahead_s), **limits)
 
     @classmethod
     def seabed_csv(cls, path: str | Path, altitude: float, **kw) -> "Mission":
-        """Seabed profile from a CSV with columns x (m) and depth (m, positive down)."""
+        """Seabed profile from a CSV with columns x (m) and depth (m, positive down).
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file: a header naming the columns ``x`` and ``depth`` (others are
+            ignored), then at least two rows of finite numbers, x strictly increasing.
+        altitude : float
+            The height above the seabed to hold (m).
+        **kw
+            Passed to :meth:`seabed`: ``lookahead_s`` (s), ``max_rate`` (m/s) and
+            ``max_accel`` (m/s^2).
+
+        Returns
+        -------
+        Mission
+            A seabed-following mission (:meth:`seabed`).
+
+        Raises
+        ------
+        InputError
+            Naming the file (and the line) when it is missing or unreadable, lacks the
+            columns, has a row that is not two finite numbers, or has fewer than two rows or
+            an x that does not increase.
+        """
         path = Path(path)
         if not path.exists():
             raise InputError(str(path), "<file>", "an existing CSV of x, depth", "no such file")
@@ -143,7 +302,22 @@ class Mission:
         both >= 0: the profile's slopes (over x_n at speed U for seabed following), no more
         than ``max_rate``; a jump (a raw step, or from the start depth ``z_start`` to the
         profile's first depth) is no steady flight unless ``max_rate`` turns it into a ramp
-        at that rate."""
+        at that rate.
+
+        Parameters
+        ----------
+        U : float
+            Surge speed (m/s): turns a seabed profile's slopes over x_n into rates over time
+            (not used for a mission over time).
+        z_start : float or None
+            The vehicle's initial depth (m, positive down), the reference's start; None: the
+            profile's first depth (no jump to it).
+
+        Returns
+        -------
+        dive, climb : float
+            The steepest steady dive rate and climb rate (m/s), each >= 0 (0: none).
+        """
         xs, zs = np.asarray(self.xs, dtype=float), np.asarray(self.zs, dtype=float)
         if self.kind == MISSION_SEABED:
             zs = zs - self.altitude                 # the depth reference, not the seabed
@@ -160,6 +334,14 @@ class Mission:
         return float(dive), float(climb)
 
     def arrays(self) -> MissionArrays:
+        """The mission as the compiled reference generator reads it (:func:`reference_update`).
+
+        Returns
+        -------
+        MissionArrays
+            kind, xs and zs (float arrays), altitude (m), lookahead (s), v_max (m/s) and
+            a_max (m/s^2).
+        """
         return MissionArrays(int(self.kind), np.asarray(self.xs, dtype=float),
                              np.asarray(self.zs, dtype=float), float(self.altitude),
                              float(self.lookahead_s), float(self.max_rate),

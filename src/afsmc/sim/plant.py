@@ -33,6 +33,10 @@ N_STATE = 5
 
 
 class PlantKind(enum.IntEnum):
+    """Which plant a batch flies (module docstring): ``LINEAR``, eq. (5) of Chen et al. with
+    the external loads through R^-1 (eq. (3)), or ``NONLINEAR``, the model of
+    :mod:`afsmc.models.nonlinear`."""
+
     LINEAR = PLANT_LINEAR
     NONLINEAR = PLANT_NONLINEAR
 
@@ -52,7 +56,22 @@ class PlantBatch(NamedTuple):
     phase) or None when no scenario of the batch has wave components. Whether there are waves
     is part of the batch's *type*, so that the kernel numba compiles for a batch without them
     holds no wave sum (a first compile of the paper's kernels is that much shorter); the plant
-    kind is a value, so one kernel flies both plants (the paper's figures need both)."""
+    kind is a value, so one kernel flies both plants (the paper's figures need both).
+
+    Built by :func:`plant_batch` (or :func:`linear_batch`).
+
+    Parameters
+    ----------
+    kind : int
+        The plant, a :class:`PlantKind` value (PLANT_LINEAR 0, PLANT_NONLINEAR 1).
+    rows : ndarray (n, ROW_SIZE)
+        One packed row of floats per scenario (the layout ``R_*``: A + dA_const, dA_sin,
+        B + dB, N, the n(t) and dA(t) parameters, the loads, the coefficient vector).
+    waves : ndarray (4, n, K) or None
+        Per scenario, its wave components' amplitude (m), omega (rad/s), wave number k
+        (rad/m) and phase (rad), zero-padded to the batch's most components K; None when no
+        scenario has waves.
+    """
 
     kind: int
     rows: np.ndarray
@@ -100,7 +119,37 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
                 seeds: Sequence[int] | None = None) -> PlantBatch:
     """Stack n scenarios. ``params[i]`` may differ per scenario (parametric uncertainty);
     scenario i's wave phases are drawn from :func:`wave_generator` of ``seeds[i]`` (required
-    when a scenario has waves), so they do not depend on the rest of the batch."""
+    when a scenario has waves), so they do not depend on the rest of the batch.
+
+    Parameters
+    ----------
+    kind : PlantKind
+        The plant the batch flies, linear (eq. (5)) or nonlinear.
+    params : sequence of VehicleParams
+        One per scenario (n = ``len(params)``): the linear plant's A, B are those of
+        :func:`afsmc.models.linear_model` (eq. (4)) of each distinct set at speed ``U``; the
+        nonlinear plant reads the set's coefficients.
+    U : float
+        Surge speed through the water (m/s), the same for every scenario.
+    uncertainties : sequence of Uncertainty
+        One per scenario: Delta A(t), Delta B and the disturbance N n(t) of eq. (5) (read by
+        the linear plant; the nonlinear plant does not use them).
+    disturbances : sequence of Disturbance
+        One per scenario: external heave force and pitch moment (N, N m), vertical current
+        (m/s) and waves, on either plant.
+    seeds : sequence of int or None
+        One per scenario, the seed of its wave phases; None when no scenario has waves.
+
+    Returns
+    -------
+    PlantBatch
+        The n scenarios' rows, and their wave components (None when none has waves).
+
+    Raises
+    ------
+    ValueError
+        If a scenario has waves and ``seeds`` is None.
+    """
     n = len(params)
     models: dict[int, LinearModel] = {}          # one linear model per distinct parameter set
     for p in params:
@@ -125,7 +174,21 @@ def plant_batch(kind: PlantKind, params: Sequence[VehicleParams], U: float,
 
 
 def linear_batch(model: LinearModel, uncertainties: Sequence[Uncertainty]) -> PlantBatch:
-    """Eq. (5) for n scenarios sharing one nominal model, no external loads."""
+    """Eq. (5) for n scenarios sharing one nominal model, no external loads.
+
+    Parameters
+    ----------
+    model : LinearModel
+        The nominal model (its ``params`` and speed ``U``), eq. (4).
+    uncertainties : sequence of Uncertainty
+        One per scenario (n = ``len(uncertainties)``): Delta A(t), Delta B and N n(t) of
+        eq. (5).
+
+    Returns
+    -------
+    PlantBatch
+        A linear-plant batch (:func:`plant_batch`) without loads or waves.
+    """
     n = len(uncertainties)
     return plant_batch(PlantKind.LINEAR, [model.params] * n, model.U, uncertainties,
                        [Disturbance()] * n)
@@ -307,7 +370,27 @@ def external_loads(t, x_n, z, row, waves, i, cache, sines):
 
 @njit(forceinline=True)
 def linear_plant_rhs(t, x, u, row, waves, i, dx):
-    """Eq. (5) for one scenario, its waves summed directly: :func:`linear_rhs`."""
+    """Eq. (5) for one scenario, its waves summed directly: :func:`linear_rhs`.
+
+    Compiled (numba); writes dx and returns nothing.
+
+    Parameters
+    ----------
+    t : float
+        Time (s): the sinusoids of Delta A(t), n(t) and the loads are evaluated at it.
+    x : ndarray (5,)
+        The state [w, q, theta, z, x_n] (m/s, rad/s, rad, m, m).
+    u : float
+        The stern-plane angle (rad).
+    row : ndarray (ROW_SIZE,)
+        The scenario's row of a :class:`PlantBatch` (``rows[i]``).
+    waves : ndarray (4, n, K) or None
+        The batch's wave components (``PlantBatch.waves``).
+    i : int
+        The scenario's index in ``waves``.
+    dx : ndarray (5,)
+        Written with x'.
+    """
     linear_rhs(t, x, u, row, waves, i, dx, NO_PLANT_CACHE, time_sines(t, row))
 
 
@@ -390,7 +473,32 @@ def _add_scaled(x, a, k):
 
 @njit(forceinline=True)
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
-    """:func:`rk4_advance` with the waves summed directly (no cache)."""
+    """:func:`rk4_advance` with the waves summed directly (no cache).
+
+    One classical RK4 step of the plant with u held (zero-order hold), x <- x(t + dt) in
+    place; compiled (numba), returns nothing.
+
+    Parameters
+    ----------
+    t : float
+        Time at the start of the step (s).
+    x : ndarray (5,)
+        The state [w, q, theta, z, x_n] (m/s, rad/s, rad, m, m), advanced in place.
+    u : float
+        The stern-plane angle (rad), held over the step.
+    dt : float
+        The step (s).
+    p : PlantBatch
+        The batch whose scenario ``i`` is stepped (its kind, rows and waves).
+    i : int
+        The scenario's index in ``p``.
+    k1 : ndarray (N_STATE,)
+        A scratch vector (the nonlinear plant's right-hand side works on arrays).
+    k2, k3, k4 : ndarray (N_STATE,)
+        Not used (kept for the callers' shape).
+    xs : ndarray (N_STATE,)
+        A scratch vector, like ``k1``.
+    """
     rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, NO_PLANT_CACHE)
 
 

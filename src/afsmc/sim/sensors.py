@@ -34,7 +34,27 @@ class SensorArrays(NamedTuple):
 @dataclass(frozen=True)
 class Sensor:
     """One channel: noise standard deviation, bias (SI units, radians) and sample rate (Hz;
-    0 = every integration step)."""
+    0 = every integration step).
+
+    The measurement is y = x_c + bias + noise_std n, n ~ N(0, 1), sampled and held (module
+    docstring).
+
+    Parameters
+    ----------
+    noise_std : float
+        Standard deviation sigma of the white Gaussian noise, in the channel's unit (m/s,
+        rad/s, rad or m), finite, >= 0.
+    bias : float
+        Constant offset added to every sample, in the channel's unit, finite.
+    rate_hz : float
+        Sample rate (Hz), finite, >= 0; 0: every integration step. The period is rounded to
+        a whole number of integration steps (at least one).
+
+    Raises
+    ------
+    InputError
+        On creation, for a value that is not a finite number in its range.
+    """
 
     noise_std: float = 0.0
     bias: float = 0.0
@@ -51,7 +71,19 @@ class Sensor:
 
 @dataclass(frozen=True)
 class Sensors:
-    """The four channels the controllers see. Default: perfect, every step (as in the paper)."""
+    """The four channels the controllers see. Default: perfect, every step (as in the paper).
+
+    Parameters
+    ----------
+    w : Sensor
+        Heave velocity (m/s).
+    q : Sensor
+        Pitch rate (rad/s).
+    theta : Sensor
+        Pitch (rad).
+    z : Sensor
+        Depth (m, positive down).
+    """
 
     w: Sensor = field(default_factory=Sensor)
     q: Sensor = field(default_factory=Sensor)
@@ -59,7 +91,19 @@ class Sensors:
     z: Sensor = field(default_factory=Sensor)
 
     def arrays(self, dt: float) -> SensorArrays:
-        """These sensors as a batch of one scenario."""
+        """These sensors as a batch of one scenario.
+
+        Parameters
+        ----------
+        dt : float
+            The integration step (s): sets each channel's period in steps.
+
+        Returns
+        -------
+        SensorArrays
+            sigma, bias and period_steps of shape (1, 4) (channels w, q, theta, z), and
+            whether the sensors are perfect (:func:`sensor_batch`).
+        """
         return sensor_batch([self], dt)
 
 

@@ -92,15 +92,46 @@ class SimResult:
 
     @property
     def ok(self) -> np.ndarray:
+        """Per scenario, whether it ended OK (:attr:`RunStatus.OK`): a bool array (n,)."""
         return np.array([s is RunStatus.OK for s in self.status])
 
     def message(self, i: int = 0) -> str:
+        """How scenario ``i`` ended, in words.
+
+        Parameters
+        ----------
+        i : int
+            The scenario of the batch.
+
+        Returns
+        -------
+        str
+            The status's text ("ok"), or for a run that did not end OK the text and when,
+            e.g. "diverged (non-finite state or control) at t = 12.3450 s".
+        """
         st = self.status[i]
         return st.value if st is RunStatus.OK else f"{st.value} at t = {self.t_diverged[i]:.4f} s"
 
     def series(self, i: int = 0) -> dict[str, np.ndarray]:
         """Logged columns of scenario i, up to divergence if it diverged: the plant's and the
-        reference's (``cl.LOG_COLUMNS``) and the controller's internals by their names."""
+        reference's (``cl.LOG_COLUMNS``) and the controller's internals by their names.
+
+        Parameters
+        ----------
+        i : int
+            The scenario of the batch.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Column name -> its ``n_logged[i]`` samples (views of the log), for the columns
+            kept (``log_names``; unused internal slots left out).
+
+        Raises
+        ------
+        ValueError
+            If the run was simulated without a log (``log=False``).
+        """
         if self.log is None:
             raise ValueError("this run was simulated with log=False")
         rows = self.log[i, : self.n_logged[i]]
@@ -109,6 +140,18 @@ class SimResult:
         return {name: rows[:, k] for k, name in enumerate(names) if name not in unused}
 
     def scenario_metrics(self, i: int = 0) -> dict[str, float]:
+        """The online metrics of scenario ``i`` (:mod:`afsmc.sim.online_metrics`).
+
+        Parameters
+        ----------
+        i : int
+            The scenario of the batch.
+
+        Returns
+        -------
+        dict of str to float
+            Metric name -> its value for scenario ``i`` (the ``metrics`` arrays' entry i).
+        """
         return {k: float(v[i]) for k, v in self.metrics.items()}
 
 
