@@ -15,13 +15,14 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+from pydantic import (Field, StrictBool, ValidationError,
                       model_validator)
 
 from ..errors import InputError, parse_toml, read_text_file, short_repr
 from ..scenario.controller_specs import CONTROLLER_TYPES
 from ..scenario.load import error_at
 from ..scenario.ranges import MAX_SEED, Name, Text
+from ..scenario.ranges import Strict
 
 #: Most cases a campaign may have (the plan holds one row of factor values per case).
 MAX_CASES = 10_000_000
@@ -40,11 +41,7 @@ Value = Union[Annotated[int, Field(strict=True)], Number]
 Values = Annotated[list[Value], Field(min_length=1, max_length=100_000)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class _Interval(_Strict):
+class _Interval(Strict):
     low: Number
     high: Number
 
@@ -68,7 +65,7 @@ class LogUniform(_Interval):
     low: Positive
 
 
-class Normal(_Strict):
+class Normal(Strict):
     """Normal with mean ``mean`` and standard deviation ``std``."""
 
     distribution: Literal["normal"]
@@ -84,14 +81,14 @@ class TruncatedNormal(_Interval):
     std: Positive
 
 
-class Choice(_Strict):
+class Choice(Strict):
     """One of ``values``, each equally likely."""
 
     distribution: Literal["choice"]
     values: Values
 
 
-class Grid(_Strict):
+class Grid(Strict):
     """Every one of ``values`` (design = "grid": the cases are the product of the grids)."""
 
     distribution: Literal["grid"]
@@ -103,7 +100,7 @@ Factor = Annotated[Union[Uniform, LogUniform, Normal, TruncatedNormal, Choice, G
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "truncated_normal", "choice", "grid")
 
 
-class CampaignSpec(_Strict):
+class CampaignSpec(Strict):
     """A validated campaign file (docs/campaigns.md).
 
     Attributes

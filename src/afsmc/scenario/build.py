@@ -23,7 +23,7 @@ from ..sim.closed_loop import LOG_COLUMNS
 from ..sim.options import LOG_DTYPES
 from ..sim.simulate import check_log_memory
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
-                               ControllerSpec, _SlidingBase)
+                               BuildContext, ControllerSpec, SlidingSpec)
 from .gains import Gains, apply_gains
 from .load import load_scenario, scenario_path, validate_scenario
 from .schema import ScenarioSpec
@@ -166,7 +166,7 @@ class Scenario:
     # -- controller ------------------------------------------------------------------
     def _sliding_spec(self):
         c = self.spec.controller
-        if not isinstance(c, _SlidingBase):
+        if not isinstance(c, SlidingSpec):
             raise InputError(self.source, "controller.type", "a sliding-mode controller (" +
                              ", ".join(SLIDING_TYPES) + ") for a sliding-mode design", c.type)
         return c
@@ -181,9 +181,19 @@ class Scenario:
         one is refused naming the key."""
         return self._sliding_spec().design(self.design_model(), self.source, "controller")
 
+    def build_context(self) -> BuildContext:
+        """What this scenario's controller tables need to build their laws.
+
+        Returns
+        -------
+        BuildContext
+            The file, the fin limit and :meth:`design_model`.
+        """
+        return BuildContext(self.source, self.spec.fins.max_deg, self.design_model)
+
     def controller(self) -> Controller:
         """The controller of the ``[controller]`` table."""
-        return self.spec.controller.build(self, "controller")
+        return self.spec.controller.build(self.build_context(), "controller")
 
     def _named_spec(self, name: str):
         """(spec, key, where, defaulted) of :meth:`controller_named`: ``defaulted`` when the
@@ -201,7 +211,7 @@ class Scenario:
             return base, "controller", "[controller]", False
         common = {"type": name, "period": base.period, "anti_windup": base.anti_windup}
         if name in SLIDING_TYPES:
-            if isinstance(base, _SlidingBase):
+            if isinstance(base, SlidingSpec):
                 keys, where = {**base.surface_keys(), **common}, \
                     "[controller] surface, type defaults"
             else:
@@ -228,10 +238,10 @@ class Scenario:
         when that is a sliding-mode one; period and anti_windup from ``[controller]``)."""
         spec, key, where, defaulted = self._named_spec(name)
         if not defaulted:
-            return spec.build(self, key), where
+            return spec.build(self.build_context(), key), where
         base = self.spec.controller
         try:
-            return spec.build(self, key), where
+            return spec.build(self.build_context(), key), where
         except InputError as exc:
             raise InputError(self.source, key, f"gains for {name} that work "
                              f"in this scenario: the {where} (period {base.period} s from "
@@ -286,7 +296,7 @@ class Scenario:
         self.plant()
         self.controller()
         for name, spec in self.spec.controllers.items():
-            spec.build(self, f"controllers.{name}")
+            spec.build(self.build_context(), f"controllers.{name}")
         self.fins()
         self.sensors()
         self.disturbance()

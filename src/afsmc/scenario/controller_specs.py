@@ -9,10 +9,11 @@ one entry in ``ControllerSpec`` below (docs/adding-a-controller.md).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Annotated, Literal, Union
+from dataclasses import dataclass
+from typing import Annotated, Callable, Literal, Union
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationInfo, field_validator,
+from pydantic import (Field, StrictBool, ValidationInfo, field_validator,
                       model_validator)
 
 from ..control import (ADRC, AFSMC, LQI, LQR, PID, SMC, AfsmcGains, BoundaryLayerSMC,
@@ -24,30 +25,68 @@ from ..design.lqr import bryson_weights
 from ..design.pid import PID_METHODS, PID_PRESETS
 from ..errors import DesignError, InputError
 from ..models import LinearModel
-from .ranges import MAX_GAIN, MAX_TIME, MIN_DT, Gain, NegativeGain, NonNegGain, _range
-
-if TYPE_CHECKING:
-    from .build import Scenario
+from .ranges import (MAX_GAIN, MAX_TIME, MIN_DT, Gain, NegativeGain, NonNegGain, Strict,
+                     bounded)
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+@dataclass(frozen=True)
+class BuildContext:
+    """What a controller table needs of its scenario to build its law, and nothing more: the
+    specs do not reach back into :class:`afsmc.scenario.Scenario`.
+
+    Parameters
+    ----------
+    source : str
+        The scenario file, for messages.
+    fin_max_deg : float
+        The fins' angle limit (deg; inf: none): the anti-windup limit and ADRC's.
+    design_model : callable
+        ``design_model()`` -> the :class:`afsmc.models.LinearModel` the laws are designed on
+        (called only by the tables that design: it may trim the vehicle).
+    """
+
+    source: str
+    fin_max_deg: float
+    design_model: Callable[[], LinearModel]
 
 
-class _ControllerBase(_Strict):
-    period: _range(MIN_DT, MAX_TIME) = 1e-3
+class _ControllerBase(Strict):
+    period: bounded(MIN_DT, MAX_TIME) = 1e-3
     anti_windup: StrictBool = False
 
-    def u_limit(self, scenario: "Scenario") -> float:
-        """The anti-windup limit: the fin limit (rad) when ``anti_windup``, else inf."""
-        return math.radians(scenario.spec.fins.max_deg) if self.anti_windup else math.inf
+    def u_limit(self, ctx: BuildContext) -> float:
+        """The anti-windup limit.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+
+        Returns
+        -------
+        float
+            The fin limit (rad) when ``anti_windup``, else inf.
+        """
+        return math.radians(ctx.fin_max_deg) if self.anti_windup else math.inf
 
     @property
     def preset_name(self) -> str | None:
         """The named gain set this table stands on (None: the type has no presets)."""
         return None
 
-    def build(self, scenario: "Scenario", key: str) -> Controller:  # pragma: no cover
+    def build(self, ctx: BuildContext, key: str) -> Controller:  # pragma: no cover
+        """The law of this table.
+
+        Parameters
+        ----------
+        ctx : BuildContext
+            What the table needs of its scenario.
+        key : str
+            The table's dotted key in the file, for messages.
+
+        Returns
+        -------
+        Controller
+        """
         raise NotImplementedError
 
 
@@ -56,12 +95,13 @@ def _design_error(source: str, key: str, expected: str, exc: Exception) -> Input
 
 
 # -- the sliding-mode family ---------------------------------------------------------------
-class _SlidingBase(_ControllerBase):
-    """``transform`` is required: the fitted "paper" M (reading R5) or the Householder "qr"."""
+class SlidingSpec(_ControllerBase):
+    """The sliding-mode family's common table (the surface, eqs. (6)-(9)): ``transform`` is
+    required, the fitted "paper" M (reading R5) or the Householder "qr"."""
 
     transform: Literal["paper", "qr"]
     integral_action: StrictBool = False
-    C1: list[_range(-MAX_GAIN, MAX_GAIN)] | None = None
+    C1: list[bounded(-MAX_GAIN, MAX_GAIN)] | None = None
     poles: list[NegativeGain] | None = None
     K_star: NegativeGain = -1.0
     Q: Gain = 2.3
@@ -118,54 +158,54 @@ class _SlidingBase(_ControllerBase):
 
     def surface_keys(self) -> dict:
         """The keys every sliding-mode type shares (to fly another law on this surface)."""
-        return {k: getattr(self, k) for k in _SlidingBase.model_fields}
+        return {k: getattr(self, k) for k in SlidingSpec.model_fields}
 
 
-class AfsmcSpec(_Strict):
+class AfsmcSpec(Strict):
     k1: Gain = 1.5
     k2: Gain = 1.0
     k3: Gain = 30.0
     a1: Gain = 1.0
     a2: Gain = 2.0
-    tau_sdot: _range(0.0, 1e3, lo_open=True) = 0.02
+    tau_sdot: bounded(0.0, 1e3, lo_open=True) = 0.02
 
 
-class SmcControllerSpec(_SlidingBase):
+class SmcControllerSpec(SlidingSpec):
     type: Literal["smc"]
 
-    def build(self, scenario, key):
-        model = scenario.design_model()
-        d = self.design(model, scenario.source, key)
-        return SMC(d, self.period, u_limit=self.u_limit(scenario),
+    def build(self, ctx, key):
+        model = ctx.design_model()
+        d = self.design(model, ctx.source, key)
+        return SMC(d, self.period, u_limit=self.u_limit(ctx),
                    operating_point=model.operating_point)
 
 
-class AfsmcControllerSpec(_SlidingBase):
+class AfsmcControllerSpec(SlidingSpec):
     type: Literal["afsmc"]
     afsmc: AfsmcSpec = AfsmcSpec()
 
-    def build(self, scenario, key):
-        model = scenario.design_model()
-        d = self.design(model, scenario.source, key)
+    def build(self, ctx, key):
+        model = ctx.design_model()
+        d = self.design(model, ctx.source, key)
         return AFSMC(d, self.period, AfsmcGains(**self.afsmc.model_dump(),
-                                                u_limit=self.u_limit(scenario)),
+                                                u_limit=self.u_limit(ctx)),
                      operating_point=model.operating_point)
 
 
-class BlSmcControllerSpec(_SlidingBase):
+class BlSmcControllerSpec(SlidingSpec):
     """``phi``: width of the boundary layer, in the units of s."""
 
     type: Literal["bl_smc"]
     phi: Gain = 0.2
 
-    def build(self, scenario, key):
-        model = scenario.design_model()
-        d = self.design(model, scenario.source, key)
-        return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(scenario),
+    def build(self, ctx, key):
+        model = ctx.design_model()
+        d = self.design(model, ctx.source, key)
+        return BoundaryLayerSMC(d, self.phi, self.period, u_limit=self.u_limit(ctx),
                                 operating_point=model.operating_point)
 
 
-class StsmcControllerSpec(_SlidingBase):
+class StsmcControllerSpec(SlidingSpec):
     """``L_fin`` (rad/s): bound on the rate of the matched disturbance, as a fin angle;
     ``k1``, ``k2``: gains (default: from L_fin, afsmc.design.super_twisting);
     ``require_condition``: refuse gains that do not satisfy Levant's condition (ST-1)."""
@@ -176,9 +216,9 @@ class StsmcControllerSpec(_SlidingBase):
     k2: Gain | None = None
     require_condition: StrictBool = True
 
-    def build(self, scenario, key):
-        model = scenario.design_model()
-        d = self.design(model, scenario.source, key)
+    def build(self, ctx, key):
+        model = ctx.design_model()
+        d = self.design(model, ctx.source, key)
         try:
             g = super_twisting_gains(float(d.B2[0, 0]), self.L_fin, self.k1, self.k2,
                                      self.require_condition)
@@ -186,9 +226,9 @@ class StsmcControllerSpec(_SlidingBase):
             L = abs(float(d.B2[0, 0])) * self.L_fin
             which = "k2" if self.k2 is not None and self.k2 <= L else \
                 ("k1" if self.k1 is not None else "L_fin")
-            raise _design_error(scenario.source, f"{key}.{which}", "super-twisting gains that "
+            raise _design_error(ctx.source, f"{key}.{which}", "super-twisting gains that "
                                 "satisfy condition ST-1 (docs/controllers.md)", exc) from None
-        return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(scenario),
+        return SuperTwistingSMC(d, g, self.period, u_limit=self.u_limit(ctx),
                                 operating_point=model.operating_point)
 
 
@@ -203,13 +243,13 @@ class PidControllerSpec(_ControllerBase):
     type: Literal["pid"]
     preset: PidPreset = "tuned"
     Kp_z: Gain | None = None
-    T_z: _range(0.0, MAX_TIME, lo_open=True, inf=True) | None = None
-    theta_max_deg: _range(0.0, 90.0, lo_open=True) | None = None
+    T_z: bounded(0.0, MAX_TIME, lo_open=True, inf=True) | None = None
+    theta_max_deg: bounded(0.0, 90.0, lo_open=True) | None = None
     w_theta: Gain | None = None
     zeta: Gain | None = None
     ki_ratio: NonNegGain | None = None
-    T_f: _range(0.0, 1e3) | None = None
-    w_ref: _range(0.0, 1e3) | None = None
+    T_f: bounded(0.0, 1e3) | None = None
+    w_ref: bounded(0.0, 1e3) | None = None
     method: Literal[PID_METHODS] | None = None  # type: ignore[valid-type]
 
     @property
@@ -223,17 +263,17 @@ class PidControllerSpec(_ControllerBase):
                  if v is not None}
         return {**PID_PRESETS[self.preset], **given}
 
-    def build(self, scenario, key):
+    def build(self, ctx, key):
         g = self.gains()
         try:
-            d = pid_design(scenario.design_model(), Kp_z=g["Kp_z"], T_z=g["T_z"],
+            d = pid_design(ctx.design_model(), Kp_z=g["Kp_z"], T_z=g["T_z"],
                            theta_max=math.radians(g["theta_max_deg"]), w_theta=g["w_theta"],
                            zeta=g["zeta"], ki_ratio=g["ki_ratio"], T_f=g["T_f"],
                            w_ref=g["w_ref"], method=g["method"])
         except DesignError as exc:
-            raise _design_error(scenario.source, key, "a PID design (docs/controllers.md)",
+            raise _design_error(ctx.source, key, "a PID design (docs/controllers.md)",
                                 exc) from None
-        return PID(d, self.period, u_limit=self.u_limit(scenario))
+        return PID(d, self.period, u_limit=self.u_limit(ctx))
 
 
 class LqrControllerSpec(_ControllerBase):
@@ -258,15 +298,15 @@ class LqrControllerSpec(_ControllerBase):
         Q, R = bryson_weights(self.type == "lqi")
         return (list(self.Q) if self.Q is not None else Q), (self.R if self.R is not None else R)
 
-    def build(self, scenario, key):
+    def build(self, ctx, key):
         Q, R = self.weights()
         try:
-            d = lqr_design(scenario.design_model(), Q, R, integral_action=self.type == "lqi")
+            d = lqr_design(ctx.design_model(), Q, R, integral_action=self.type == "lqi")
         except DesignError as exc:
-            raise _design_error(scenario.source, f"{key}.Q", "weights with a stabilising "
+            raise _design_error(ctx.source, f"{key}.Q", "weights with a stabilising "
                                 "Riccati solution (eq. LQ-1)", exc) from None
         cls = LQI if self.type == "lqi" else LQR
-        return cls(d, self.period, u_limit=self.u_limit(scenario))
+        return cls(d, self.period, u_limit=self.u_limit(ctx))
 
 
 class AdrcControllerSpec(_ControllerBase):
@@ -279,20 +319,20 @@ class AdrcControllerSpec(_ControllerBase):
     w_oz: Gain = ADRC_DEFAULTS["w_oz"]
     w_c: Gain = ADRC_DEFAULTS["w_c"]
     w_o: Gain = ADRC_DEFAULTS["w_o"]
-    theta_max_deg: _range(0.0, 90.0, lo_open=True) = ADRC_DEFAULTS["theta_max_deg"]
-    b_theta_scale: _range(0.01, 100.0) = ADRC_DEFAULTS["b_theta_scale"]
+    theta_max_deg: bounded(0.0, 90.0, lo_open=True) = ADRC_DEFAULTS["theta_max_deg"]
+    b_theta_scale: bounded(0.01, 100.0) = ADRC_DEFAULTS["b_theta_scale"]
 
-    def build(self, scenario, key):
+    def build(self, ctx, key):
         try:
-            d = adrc_design(scenario.design_model(), w_cz=self.w_cz, w_oz=self.w_oz,
+            d = adrc_design(ctx.design_model(), w_cz=self.w_cz, w_oz=self.w_oz,
                             w_c=self.w_c, w_o=self.w_o,
                             theta_max=math.radians(self.theta_max_deg), period=self.period,
                             b_theta_scale=self.b_theta_scale)
         except DesignError as exc:
-            raise _design_error(scenario.source, key, "an ADRC design (docs/controllers.md)",
+            raise _design_error(ctx.source, key, "an ADRC design (docs/controllers.md)",
                                 exc) from None
         # the pitch observer must see the fin angle the fins can make, anti_windup or not
-        return ADRC(d, u_limit=math.radians(scenario.spec.fins.max_deg))
+        return ADRC(d, u_limit=math.radians(ctx.fin_max_deg))
 
 
 ControllerSpec = Annotated[Union[SmcControllerSpec, AfsmcControllerSpec, BlSmcControllerSpec,

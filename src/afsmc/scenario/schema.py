@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+from pydantic import (Field, StrictBool, ValidationError,
                       field_validator, model_validator)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
@@ -21,8 +21,8 @@ from ..sim.closed_loop import L_INFO, LOG_COLUMNS
 from ..sim.missions import MAX_MISSION_POINTS
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
-from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
-                     MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Text, Time, _range)
+from .ranges import (Strict, MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
+                     MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Text, Time, bounded)
 
 
 def _refuse(key: str, message: str, value):
@@ -32,18 +32,14 @@ def _refuse(key: str, message: str, value):
         loc=tuple(key.split(".")), input=value)])
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class InitialState(_Strict):
+class InitialState(Strict):
     """Initial [w, q, theta, z]; pitch and pitch rate in radians or in degrees (one of each)."""
 
-    w: _range(-10.0, 10.0) = 0.0                       # m/s
-    q: _range(-10.0, 10.0) | None = None               # rad/s
-    q_deg_s: _range(-573.0, 573.0) | None = None
-    theta: _range(-math.pi, math.pi) | None = None
-    theta_deg: _range(-180.0, 180.0) | None = None
+    w: bounded(-10.0, 10.0) = 0.0                       # m/s
+    q: bounded(-10.0, 10.0) | None = None               # rad/s
+    q_deg_s: bounded(-573.0, 573.0) | None = None
+    theta: bounded(-math.pi, math.pi) | None = None
+    theta_deg: bounded(-180.0, 180.0) | None = None
     z: Depth = 0.0
 
     @model_validator(mode="after")
@@ -59,7 +55,7 @@ class InitialState(_Strict):
         return [self.w, q, th, self.z]
 
 
-class PlantSpec(_Strict):
+class PlantSpec(Strict):
     """``design_point``: the equilibrium the controllers' linear design model is taken about:
     ``"origin"`` (eq. (4): w = theta = 0, fin 0) or ``"trim"`` (the level-flight trim of the
     nonlinear plant at ``speed`` with the constant loads and current; the controllers add its
@@ -67,21 +63,21 @@ class PlantSpec(_Strict):
 
     model: Literal["linear", "nonlinear"] = "linear"
     parameters: Annotated[str, Field(strict=True, min_length=1, max_length=4000)] = "chen2019"
-    speed: _range(MIN_SPEED, MAX_SPEED) = 1.5
+    speed: bounded(MIN_SPEED, MAX_SPEED) = 1.5
     design_point: Literal["origin", "trim"] = "origin"
     initial: InitialState = InitialState()
 
 
-class TrackingSpec(_Strict):
+class TrackingSpec(Strict):
     """A run whose depth error |z_ref - z| stays beyond ``error`` (m) for longer than ``time``
     (s) without coming ``error`` nearer ends as "tracking lost" (it flies on to the end;
     ``error = inf``: never; afsmc.sim.closed_loop.RunLimits)."""
 
-    error: _range(0.0, MAX_DEPTH, lo_open=True, inf=True) = 1.0
-    time: _range(0.0, MAX_TIME, lo_open=True) = 30.0
+    error: bounded(0.0, MAX_DEPTH, lo_open=True, inf=True) = 1.0
+    time: bounded(0.0, MAX_TIME, lo_open=True) = 30.0
 
 
-class UncertaintySpec(_Strict):
+class UncertaintySpec(Strict):
     """``paper``: Delta A(t), Delta B, N n(t) of eq. (5) as printed (linear plant only).
     ``coefficient_pct``: +-% change of named parameter-set coefficients (any plant)."""
 
@@ -90,12 +86,12 @@ class UncertaintySpec(_Strict):
                           Annotated[float, Field(strict=True, gt=-100, lt=100)]] = {}
 
 
-class FinSpec(_Strict):
+class FinSpec(Strict):
     """``max_deg`` and ``rate_deg_s`` accept ``inf`` (TOML) or ``"inf"`` for "no limit"."""
 
-    max_deg: _range(0.0, 90.0, lo_open=True, inf=True) = math.inf
-    rate_deg_s: _range(0.0, 1e6, lo_open=True, inf=True) = math.inf
-    tau: _range(0.0, 1e3) = 0.0
+    max_deg: bounded(0.0, 90.0, lo_open=True, inf=True) = math.inf
+    rate_deg_s: bounded(0.0, 1e6, lo_open=True, inf=True) = math.inf
+    tau: bounded(0.0, 1e3) = 0.0
 
     @field_validator("max_deg", "rate_deg_s", mode="before")
     @classmethod
@@ -103,13 +99,13 @@ class FinSpec(_Strict):
         return math.inf if isinstance(v, str) and v.strip().lower() == "inf" else v
 
 
-class SensorSpec(_Strict):
-    noise_std: _range(0.0, 1e3) = 0.0
-    bias: _range(-1e3, 1e3) = 0.0
-    rate_hz: _range(0.0, 1e6) = 0.0
+class SensorSpec(Strict):
+    noise_std: bounded(0.0, 1e3) = 0.0
+    bias: bounded(-1e3, 1e3) = 0.0
+    rate_hz: bounded(0.0, 1e6) = 0.0
 
 
-class SensorsSpec(_Strict):
+class SensorsSpec(Strict):
     """Per channel, in its SI unit: w (m/s), q (rad/s), theta (rad), z (m)."""
 
     w: SensorSpec = SensorSpec()
@@ -118,27 +114,27 @@ class SensorsSpec(_Strict):
     z: SensorSpec = SensorSpec()
 
 
-class WaveSpec(_Strict):
-    Hs: _range(0.0, MAX_HS) = 0.0
-    Tp: _range(MIN_TP, MAX_TP) = 8.0
+class WaveSpec(Strict):
+    Hs: bounded(0.0, MAX_HS) = 0.0
+    Tp: bounded(MIN_TP, MAX_TP) = 8.0
     components: Annotated[int, Field(strict=True, ge=1, le=500)] = 30
 
 
-class DisturbanceSpec(_Strict):
+class DisturbanceSpec(Strict):
     heave_force: Load = 0.0
     heave_force_amp: Load = 0.0
     heave_force_omega: Omega = 0.0
     pitch_moment: Load = 0.0
     pitch_moment_amp: Load = 0.0
     pitch_moment_omega: Omega = 0.0
-    vertical_current: _range(-10.0, 10.0) = 0.0
-    hull_length: _range(0.0, 100.0, lo_open=True) = 1.6
+    vertical_current: bounded(-10.0, 10.0) = 0.0
+    hull_length: bounded(0.0, 100.0, lo_open=True) = 1.6
     waves: WaveSpec = WaveSpec()
 
 
-class _Limits(_Strict):
-    max_rate: _range(0.0, 100.0, lo_open=True, inf=True) = math.inf
-    max_accel: _range(0.0, 100.0, lo_open=True, inf=True) = math.inf
+class _Limits(Strict):
+    max_rate: bounded(0.0, 100.0, lo_open=True, inf=True) = math.inf
+    max_accel: bounded(0.0, 100.0, lo_open=True, inf=True) = math.inf
 
 
 class ConstantMission(_Limits):
@@ -178,7 +174,7 @@ class YoyoMission(_Limits):
     type: Literal["yoyo"]
     top: Depth
     bottom: Depth
-    vertical_speed: _range(0.0, 10.0, lo_open=True)
+    vertical_speed: bounded(0.0, 10.0, lo_open=True)
     cycles: Annotated[int, Field(strict=True, ge=1, le=MAX_MISSION_POINTS // 2 - 1)]
     t_start: Time = 0.0
 
@@ -192,8 +188,8 @@ class YoyoMission(_Limits):
 class SeabedMission(_Limits):
     type: Literal["seabed"]
     profile_csv: Annotated[str, Field(strict=True, min_length=1, max_length=4000)]
-    altitude: _range(0.0, MAX_DEPTH, lo_open=True)
-    lookahead_s: _range(0.0, 1e3) = 2.0
+    altitude: bounded(0.0, MAX_DEPTH, lo_open=True)
+    lookahead_s: bounded(0.0, 1e3) = 2.0
 
 
 MISSION_TYPES = ("constant", "steps", "ramp", "yoyo", "seabed")
@@ -206,12 +202,12 @@ MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMi
 LOGGABLE = LOG_COLUMNS[:L_INFO] + ("internals",)
 
 
-class ScenarioSpec(_Strict):
+class ScenarioSpec(Strict):
     schema_version: Annotated[int, Field(strict=True, ge=1, le=1)]
     name: Name
     description: Text = ""
-    duration: _range(0.0, MAX_TIME, lo_open=True)
-    dt: _range(MIN_DT, MAX_DT) = 1e-3
+    duration: bounded(0.0, MAX_TIME, lo_open=True)
+    dt: bounded(MIN_DT, MAX_DT) = 1e-3
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
     window: tuple[Time, Time] | None = None
     log_every: Annotated[int, Field(strict=True, ge=1)] = 1
@@ -221,7 +217,7 @@ class ScenarioSpec(_Strict):
     #: The columns a logged run keeps (afsmc.scenario.build.Scenario.log_columns): these and
     #: the ones afsmc's figures and checks read; None: every column.
     log_columns: list[Literal[LOGGABLE]] | None = None  # type: ignore[valid-type]
-    max_pitch_deg: _range(0.0, 180.0, lo_open=True, inf=True) = math.inf
+    max_pitch_deg: bounded(0.0, 180.0, lo_open=True, inf=True) = math.inf
     tracking: TrackingSpec = TrackingSpec()
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()

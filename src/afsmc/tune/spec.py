@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, StrictBool, ValidationError,
+from pydantic import (Field, StrictBool, ValidationError,
                       field_validator, model_validator)
 
 from ..campaign.columns import METRIC_NAMES
@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..scenario.controller_specs import CONTROLLER_TYPES
 from ..scenario.load import error_at
 from ..scenario.ranges import MAX_SEED
+from ..scenario.ranges import Strict
 from .names import SAMPLERS
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
@@ -33,11 +34,7 @@ DEFAULT_WEIGHTS = {"IAE": 1.0}
 HOLDOUT_TAG = 0x484F4C44                                    # "HOLD"
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ObjectiveSpec(_Strict):
+class ObjectiveSpec(Strict):
     """J_i = sum_m weights[m] * metric_m(case i) per case; the trial's objective is the
     ``risk`` of J over the ensemble (mean; the ``level`` quantile; or CVaR: the mean of the
     worst (1 - level) share of cases)."""
@@ -53,7 +50,7 @@ class ObjectiveSpec(_Strict):
         return self
 
 
-class ParamSpec(_Strict):
+class ParamSpec(Strict):
     """A search-space entry: bounds (a list key such as ``poles`` or ``Q`` takes them for
     each of its values), log scale (bounds of one sign; a negative range is searched on the
     log of its magnitude), or ``search = false`` to leave a shipped entry out."""
@@ -74,7 +71,7 @@ class ParamSpec(_Strict):
         return self
 
 
-class ConstraintSpec(_Strict):
+class ConstraintSpec(Strict):
     """A bound on a metric's risk measure over the cases that did not fail: ``max``, with
     its own ``risk`` and ``level`` (default: the objective's)."""
 
@@ -83,7 +80,7 @@ class ConstraintSpec(_Strict):
     level: Annotated[float, Field(strict=True, gt=0.0, lt=1.0)] | None = None
 
 
-class TuningSpec(_Strict):
+class TuningSpec(Strict):
     """A validated ``[tuning]`` table (docs/tuning.md).
 
     Attributes
