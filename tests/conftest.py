@@ -23,3 +23,20 @@ def design(scenario):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20190401)
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--corpus", action="append", default=[], metavar="sample|all|TEXT",
+        help="bad-input corpus cases for tests/test_bad_input_corpus.py: 'sample' (the "
+             "default: a fixed, seeded sample of about 30), 'all' (every case, about 35 "
+             "minutes), or TEXT: the cases whose id contains it; repeatable")
+
+
+def pytest_report_header(config):
+    chosen = config.getoption("corpus") or ["sample"]
+    if chosen == ["sample"]:
+        from bad_input_helpers import SAMPLE_SEED, SAMPLE_SIZE
+        return (f"bad-input corpus: a sample of {SAMPLE_SIZE} cases (seed {SAMPLE_SEED}); "
+                "--corpus=all for every case")
+    return f"bad-input corpus: --corpus={' --corpus='.join(chosen)}"

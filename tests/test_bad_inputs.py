@@ -1,5 +1,7 @@
 """Bad input is refused at the edge with file, key, expected and found; never a traceback,
-never silently accepted (hardening issue, items 3, 5, 8 and 10)."""
+never silently accepted (hardening issue, items 3, 5, 8 and 10). What a refusal must name is
+the bad-input corpus' rule (bad_input_helpers.assert_names); the corpus itself runs in
+test_bad_input_corpus.py."""
 import math
 
 import numpy as np
@@ -10,20 +12,23 @@ from afsmc.errors import InputError
 from afsmc.fuzzy import FuzzySystem, TermSet
 from afsmc.params import load_vehicle_params
 from afsmc.scenario import Scenario
+from bad_input_helpers import assert_names
 
 BASE = (Scenario.load("nonlinear_step_remedies").folder / "nonlinear_step_remedies.toml").read_text()
 PAPER = (Scenario.load("paper_case2_afsmc_uncertain").folder /
          "paper_case2_afsmc_uncertain.toml").read_text()
 
 
-def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
+def _refused(tmp_path, text, build=False, name="bad_scenario.toml", key=None):
+    """The InputError of a scenario file, whose message names the file (and ``key``) by the
+    bad-input corpus' rule."""
     f = tmp_path / name
     f.write_text(text) if isinstance(text, str) else f.write_bytes(text)
     with pytest.raises(InputError) as info:
         sc = Scenario.load(f)
         if build:
             sc.check()
-    assert name in str(info.value) or name in info.value.source
+    assert_names(info.value, file=name, key=key)
     return info.value
 
 
@@ -60,7 +65,7 @@ def _refused(tmp_path, text, build=False, name="bad_scenario.toml"):
      "disturbance.waves.components", "1000000"),
 ])
 def test_scenario_values_refused(tmp_path, edit, key, found):
-    err = _refused(tmp_path, BASE.replace(*edit))
+    err = _refused(tmp_path, BASE.replace(*edit), key=key)
     assert err.key.startswith(key), str(err)
     assert found in str(err), str(err)
 
@@ -215,5 +220,5 @@ def test_evaluate_batch_with_more_input2_terms_than_outputs():
     (("period = 0.001", "period = 61.0"), "controller.period"),
 ])
 def test_checks_across_tables_name_the_key(tmp_path, edit, key):
-    err = _refused(tmp_path, BASE.replace(*edit))
+    err = _refused(tmp_path, BASE.replace(*edit), key=key)
     assert err.key == key, str(err)
