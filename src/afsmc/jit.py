@@ -23,8 +23,14 @@ The temporary-folder fallback is created private (mode 0700) and refused if it i
 belongs to another user or is writable by others. numba's ``NUMBA_CACHE_LOCATOR_CLASSES``, if
 set, is ignored here (with a notice): the package's locator must decide.
 
-This module uses numba's caching internals (``numba.core.caching``: tested with numba 0.68);
-if a numba release changes them, compilation goes on without the disk cache, with a notice.
+**numba's internals, in one place.** Besides its public API the package relies on a few of
+numba's internals (:data:`INTERNALS`: the caching classes, the ``_nrt`` option, the per-library
+``SLP_VECTORIZE`` switch, the array-building helpers of :mod:`afsmc.sim.views`). Each is probed
+here at import; a numba release that moves one leaves the package running in a *degraded mode*
+(no disk cache, reference counting in the kernel, no vectorised lanes), which is said once on
+stderr and recorded in :func:`degraded`. The test suite fails in a degraded mode
+(``tests/test_numba_surface.py``), and CI runs the numba-sensitive tests once more on the newest
+numba release (``.ci/run``), so that a release that moves them is seen before users pin to it.
 """
 from __future__ import annotations
 
@@ -51,10 +57,58 @@ _noticed: set[str] = set()
 
 
 def notice(message: str) -> None:
-    """Print a one-line notice on stderr, once per process and message."""
+    """Print a one-line notice on stderr, once per process and message.
+
+    Parameters
+    ----------
+    message : str
+        The notice, without the "afsmc: " prefix.
+    """
     if message not in _noticed:
         _noticed.add(message)
         print(f"afsmc: {message}", file=sys.stderr)
+
+
+#: What this process runs without: the feature (a key of :data:`DEGRADED_FEATURES`) -> why.
+_degraded: dict[str, str] = {}
+#: The features a degraded mode loses, and what that costs.
+DEGRADED_FEATURES = {
+    "disk cache": "every process compiles the kernels again (10-30 s per controller type)",
+    "kernel without reference counting": "the batch kernel is about 4x slower per step",
+    "vectorised lanes": "the lockstep kernel's blocks of four scenarios are not vectorised",
+    "fixed-offset views": "sim.views cannot build its views",
+}
+
+
+def degrade(feature: str, why: str) -> None:
+    """Record that this process runs without ``feature`` and say so once on stderr.
+
+    Parameters
+    ----------
+    feature : str
+        A key of :data:`DEGRADED_FEATURES`.
+    why : str
+        The notice: what happened and what to do.
+    """
+    if feature not in DEGRADED_FEATURES:
+        raise ValueError(f"unknown feature {feature!r}")
+    _degraded.setdefault(feature, why)
+    notice(why)
+
+
+def degraded() -> dict[str, str]:
+    """The features this process runs without, and why (empty: none).
+
+    Returns
+    -------
+    dict
+        feature (:data:`DEGRADED_FEATURES`) -> the reason given when it was lost; the numba
+        internals that are missing (:func:`missing_internals`) included.
+    """
+    out = {DEGRADED_FEATURE_OF[name]: f"numba {numba.__version__} lacks {what}"
+           for name, what in missing_internals().items()}
+    out.update(_degraded)
+    return out
 
 
 def source_key() -> str:
@@ -137,15 +191,15 @@ def _resolve_cache_dir() -> Path | None:
                 pass
             _prune(root, folder)
             return folder
-    notice(f"no writable cache folder (tried {', '.join(tried)}); compiled kernels are not kept "
-           "between runs (set AFSMC_CACHE_DIR to a writable folder)")
+    degrade("disk cache", f"no writable cache folder (tried {', '.join(tried)}); compiled "
+            "kernels are not kept between runs (set AFSMC_CACHE_DIR to a writable folder)")
     return None
 
 
 CACHE_DIR: Path | None = _resolve_cache_dir()
 if CACHE_DIR is not None and numba.config.CACHE_LOCATOR_CLASSES:
-    notice("NUMBA_CACHE_LOCATOR_CLASSES is set; afsmc compiles without its disk cache (its "
-           "cache must be keyed on the package's sources)")
+    degrade("disk cache", "NUMBA_CACHE_LOCATOR_CLASSES is set; afsmc compiles without its "
+            "disk cache (its cache must be keyed on the package's sources)")
     CACHE_DIR = None
 
 
@@ -153,8 +207,8 @@ try:
     _LocatorBase, _ImplBase, _CacheBase = (caching._CacheLocator,
                                            caching.CompileResultCacheImpl, caching.FunctionCache)
 except AttributeError:                  # a numba whose caching internals moved
-    notice(f"numba {numba.__version__}'s cache internals are not the ones afsmc knows; "
-           "compiling without the disk cache")
+    degrade("disk cache", f"numba {numba.__version__}'s cache internals are not the ones "
+            "afsmc knows; compiling without the disk cache")
     CACHE_DIR = None
     _LocatorBase = _ImplBase = _CacheBase = object
 
@@ -249,8 +303,8 @@ def _attach_cache(dispatcher: Dispatcher, cache_class: type = RecoveringCache) -
     except RuntimeError:                # no locator: no writable folder; compile in memory
         pass
     except (AttributeError, TypeError) as exc:         # numba's internals changed
-        notice(f"cannot attach the disk cache ({type(exc).__name__}: {exc}); compiling "
-               "without it")
+        degrade("disk cache", f"cannot attach the disk cache ({type(exc).__name__}: {exc}); "
+                "compiling without it")
 
 
 #: The options that leave numba's Python (and C-callable) wrappers out of a compiled function.
@@ -359,8 +413,9 @@ def checked_options(options: dict) -> dict:
     """``options`` without the ones this numba does not know (with a notice)."""
     if _NRT_OPTION in options and not nrt_option_supported():
         options = {k: v for k, v in options.items() if k != _NRT_OPTION}
-        notice(f"numba {numba.__version__} does not accept the option {_NRT_OPTION}=False; the "
-               f"simulation kernel is compiled with reference counting ({NRT_SLOWDOWN})")
+        degrade("kernel without reference counting",
+                f"numba {numba.__version__} does not accept the option {_NRT_OPTION}=False; "
+                f"the simulation kernel is compiled with reference counting ({NRT_SLOWDOWN})")
     return options
 
 
@@ -379,6 +434,9 @@ def mark_vectorised(dispatcher) -> None:
     lets the setting be changed per compilation (:func:`slp_option_supported`)."""
     if slp_option_supported():
         setattr(dispatcher, _VECTORISE_MARK, True)
+    else:
+        degrade("vectorised lanes", f"numba {numba.__version__} does not read SLP_VECTORIZE "
+                "per compilation; the lockstep kernel is compiled without LLVM's vectoriser")
 
 
 def slp_option_supported() -> bool:
@@ -463,6 +521,59 @@ def njit(*args, **options):
     if args and callable(args[0]):
         return decorate(args[0])
     return decorate
+
+
+def _has(path: str) -> bool:
+    """Whether the dotted ``path`` (a module, then attributes) exists in this numba."""
+    import importlib
+    parts = path.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for name in parts[cut:]:
+            if not hasattr(obj, name):
+                return False
+            obj = getattr(obj, name)
+        return True
+    return False
+
+
+#: The numba internals (not its public API) the package relies on, each by the names it
+#: reads: a missing one is a degraded mode (module docstring).
+INTERNALS = {
+    "caching": ("numba.core.caching._CacheLocator.ensure_cache_path",
+                "numba.core.caching.CompileResultCacheImpl._locator_classes",
+                "numba.core.caching.FunctionCache._impl_class",
+                "numba.core.caching.IndexDataCacheFile"),
+    "nrt option": ("numba.core.cpu.CPUTargetOptions._nrt",),
+    "SLP switch": ("numba.core.config.SLP_VECTORIZE",
+                   "numba.core.codegen.CPUCodegen._pass_builder"),
+    "compile events": ("numba.core.event.Listener", "numba.core.event.register"),
+    "array building": ("numba.np.arrayobj.make_array", "numba.np.arrayobj.populate_array",
+                       "numba.core.imputils.impl_ret_borrowed", "numba.extending.intrinsic"),
+}
+#: The feature each internal's absence costs.
+DEGRADED_FEATURE_OF = {"caching": "disk cache", "nrt option": "kernel without reference counting",
+                       "SLP switch": "vectorised lanes", "compile events": "vectorised lanes",
+                       "array building": "fixed-offset views"}
+
+
+def missing_internals() -> dict[str, str]:
+    """The internals of :data:`INTERNALS` this numba lacks.
+
+    Returns
+    -------
+    dict
+        internal -> the names not found (comma-separated); empty on a numba the package knows.
+    """
+    out = {}
+    for name, paths in INTERNALS.items():
+        lost = [p for p in paths if not _has(p)]
+        if lost:
+            out[name] = ", ".join(lost)
+    return out
 
 
 class CompileNotice(event.Listener):

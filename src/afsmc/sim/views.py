@@ -20,10 +20,18 @@ it. Run without the JIT (``NUMBA_DISABLE_JIT``), it is the plain slice.
 from __future__ import annotations
 
 import numba
-from numba import types
-from numba.core.imputils import impl_ret_borrowed
-from numba.extending import intrinsic
-from numba.np.arrayobj import make_array, populate_array
+
+from ..jit import degrade, njit
+
+try:                         # numba internals (afsmc.jit.INTERNALS, "array building")
+    from numba import types
+    from numba.core.imputils import impl_ret_borrowed
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array, populate_array
+except ImportError as exc:   # pragma: no cover - a numba that moved them
+    intrinsic = None
+    degrade("fixed-offset views", f"numba {numba.__version__} moved the array-building helpers "
+            f"of afsmc.sim.views ({exc}); the kernel takes plain slices (slower)")
 
 
 def _view_python(work, offset, length):
@@ -31,7 +39,6 @@ def _view_python(work, offset, length):
     return work[offset:offset + length]
 
 
-@intrinsic
 def _view_compiled(typingctx, work, offset, length):
     """The 1-D C-contiguous array of ``length`` elements of ``work`` (1-D, C-contiguous) from
     element ``offset``: a view sharing ``work``'s data (and its reference, counted as numba's
@@ -56,7 +63,14 @@ def _view_compiled(typingctx, work, offset, length):
 
 
 #: ``view(work, offset, length)``: ``work[offset:offset + length]`` of a flat workspace, made
-#: from its start (module docstring).
-view = _view_python if numba.config.DISABLE_JIT else _view_compiled
+#: from its start (module docstring); the plain slice without the JIT, or in the degraded
+#: mode of a numba without the helpers (compiled as numba's own slice).
+if numba.config.DISABLE_JIT:
+    view = _view_python
+elif intrinsic is None:                                 # pragma: no cover
+    view = njit(forceinline=True)(_view_python)
+else:
+    _view_compiled = intrinsic(_view_compiled)
+    view = _view_compiled
 
 __all__ = ["view"]
