@@ -32,9 +32,7 @@ extra does not need numpydoc; where numpydoc is installed (the ``docs`` extra), 
 checked against ``numpydoc.docscrape`` on every docstring checked here, and numpydoc must read
 every one of them without a warning.
 
-Failures in files another engineer is refactoring are listed in :data:`PENDING_RESERVED`; their
-tests are expected to fail (``xfail(strict=True)``), so a fix makes the test fail until its
-entry is removed.
+There are no exemptions: every check of every public callable must pass.
 """
 from __future__ import annotations
 
@@ -60,59 +58,6 @@ MODULES = ("analysis",)
 
 #: Subpackages that are not part of the library's API (their docstrings say so).
 NOT_API = ("bench",)
-
-#: Temporary: failures in files another engineer is refactoring now (``afsmc.sim``,
-#: ``afsmc.scenario``, ``afsmc.jit``, ``afsmc.control.contract``, ``afsmc.analysis.metrics``,
-#: ``afsmc.design.trim``, ``afsmc.tune.report``, ``afsmc.campaign.summary``,
-#: ``afsmc.campaign.chunk``, ``afsmc.models.nonlinear``). Each entry is ``(qualified name,
-#: check)``; the test of an entry must fail, so remove the entry when its docstring is fixed.
-PENDING_RESERVED: set[tuple[str, str]] = {
-    # afsmc/scenario/build.py
-    ("afsmc.scenario.build.Scenario", "parameters"),
-    ("afsmc.scenario.build.Scenario.base_vehicle", "returns"),
-    ("afsmc.scenario.build.Scenario.check", "parameters"),
-    ("afsmc.scenario.build.Scenario.check_log", "parameters"),
-    ("afsmc.scenario.build.Scenario.controller", "returns"),
-    ("afsmc.scenario.build.Scenario.controller_named", "parameters"),
-    ("afsmc.scenario.build.Scenario.controller_named", "returns"),
-    ("afsmc.scenario.build.Scenario.controller_table", "parameters"),
-    ("afsmc.scenario.build.Scenario.controller_table", "returns"),
-    ("afsmc.scenario.build.Scenario.design", "returns"),
-    ("afsmc.scenario.build.Scenario.design_model", "returns"),
-    ("afsmc.scenario.build.Scenario.design_trim", "returns"),
-    ("afsmc.scenario.build.Scenario.disturbance", "docstring"),
-    ("afsmc.scenario.build.Scenario.feasibility", "returns"),
-    ("afsmc.scenario.build.Scenario.feasibility_warnings", "returns"),
-    ("afsmc.scenario.build.Scenario.fins", "docstring"),
-    ("afsmc.scenario.build.Scenario.from_dict", "parameters"),
-    ("afsmc.scenario.build.Scenario.from_dict", "returns"),
-    ("afsmc.scenario.build.Scenario.initial_state", "returns"),
-    ("afsmc.scenario.build.Scenario.load", "parameters"),
-    ("afsmc.scenario.build.Scenario.load", "returns"),
-    ("afsmc.scenario.build.Scenario.log_columns", "parameters"),
-    ("afsmc.scenario.build.Scenario.log_columns", "returns"),
-    ("afsmc.scenario.build.Scenario.mission", "docstring"),
-    ("afsmc.scenario.build.Scenario.operating_point", "returns"),
-    ("afsmc.scenario.build.Scenario.plant", "docstring"),
-    ("afsmc.scenario.build.Scenario.regular_form", "returns"),
-    ("afsmc.scenario.build.Scenario.run", "parameters"),
-    ("afsmc.scenario.build.Scenario.run", "returns"),
-    ("afsmc.scenario.build.Scenario.sensors", "docstring"),
-    ("afsmc.scenario.build.Scenario.uncertainty", "returns"),
-    ("afsmc.scenario.build.Scenario.vehicle", "returns"),
-    # afsmc/scenario/gains.py
-    ("afsmc.scenario.gains.Gains", "parameters"),
-    ("afsmc.scenario.gains.Gains.names", "docstring"),
-    ("afsmc.scenario.gains.apply_gains", "parameters"),
-    ("afsmc.scenario.gains.apply_gains", "returns"),
-    ("afsmc.scenario.gains.load_gains", "parameters"),
-    ("afsmc.scenario.gains.load_gains", "returns"),
-    # afsmc/scenario/load.py
-    ("afsmc.scenario.load.load_scenario", "parameters"),
-    ("afsmc.scenario.load.load_scenario", "returns"),
-    # afsmc/scenario/shipped.py
-    ("afsmc.scenario.shipped.shipped_scenarios", "returns"),
-}
 
 SECTIONS_PARAMS = ("Parameters", "Other Parameters")
 SECTIONS_RETURNS = ("Returns", "Yields")
@@ -416,22 +361,12 @@ CHECKS = ("docstring", "parameters", "returns")
 def _cases():
     for item in ITEMS:
         for check in CHECKS:
-            marks = ()
-            if (item.qualname, check) in PENDING_RESERVED:
-                marks = (pytest.mark.xfail(strict=True, reason="reserved file: pending"),)
-            yield pytest.param(item, check, id=f"{item.qualname}-{check}", marks=marks)
+            yield pytest.param(item, check, id=f"{item.qualname}-{check}")
 
 
 @pytest.mark.parametrize(("item", "check"), list(_cases()))
 def test_docstring(item, check):
     assert not problems(item, check), f"{item.qualname}: {'; '.join(problems(item, check))}"
-
-
-def test_pending_entries_exist():
-    """Every PENDING_RESERVED entry names a checked callable and a check."""
-    names = {it.qualname for it in ITEMS}
-    stale = {(q, c) for q, c in PENDING_RESERVED if q not in names or c not in CHECKS}
-    assert not stale
 
 
 def test_every_subpackage_is_classified_and_has_a_page():

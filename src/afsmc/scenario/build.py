@@ -41,7 +41,24 @@ ALWAYS_LOGGED = ("t", "z", "z_ref", "theta", "u_cmd", "u_fin")
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario and everything built from it."""
+    """A validated scenario and everything built from it.
+
+    Build one with :meth:`load` (a shipped scenario or a file, optionally with a gains
+    overlay) or :meth:`from_dict` (a parsed document); each method builds one part of the run
+    (plant, controllers, fins, sensors, disturbance, mission, options) from the spec, and
+    :meth:`run` flies it.
+
+    Parameters
+    ----------
+    spec : ScenarioSpec
+        The validated scenario file (:mod:`afsmc.scenario.schema`).
+    folder : pathlib.Path
+        The folder that the file's relative paths (``plant.parameters``,
+        ``mission.profile_csv``) refer to: the scenario file's own.
+    source : str
+        The name of the scenario in error messages: the name or path it was loaded from
+        (with the gains overlay, if any).
+    """
 
     spec: ScenarioSpec
     folder: Path
@@ -50,7 +67,29 @@ class Scenario:
     @classmethod
     def load(cls, name_or_path, gains: Gains | None = None) -> "Scenario":
         """A shipped scenario by name or a file; ``gains``: an overlay laid over it
-        (:mod:`afsmc.scenario.gains`)."""
+        (:mod:`afsmc.scenario.gains`).
+
+        Parameters
+        ----------
+        name_or_path : str or pathlib.Path
+            The name of a shipped scenario (:func:`afsmc.scenario.shipped_scenarios`) or the
+            path of a scenario TOML file.
+        gains : Gains or None
+            A gains overlay (:func:`afsmc.scenario.load_gains`) laid over the document before
+            it is validated (:func:`afsmc.scenario.apply_gains`); None: the file as it is.
+
+        Returns
+        -------
+        Scenario
+            The validated scenario; its ``folder`` is the file's folder and its ``source``
+            the name or path given (followed by "with gains FILE" with an overlay).
+
+        Raises
+        ------
+        InputError
+            If the file does not exist, cannot be read or parsed, or is not a valid scenario
+            (with the overlay), naming the file and the key.
+        """
         if gains is None:
             spec, folder = load_scenario(name_or_path)
             return cls(spec, folder, str(name_or_path))
@@ -62,12 +101,47 @@ class Scenario:
     @classmethod
     def from_dict(cls, raw: dict, folder, source: str) -> "Scenario":
         """A scenario from a parsed TOML document; relative paths refer to ``folder``;
-        ``source`` names it in error messages."""
+        ``source`` names it in error messages.
+
+        Parameters
+        ----------
+        raw : dict
+            The parsed scenario document (TOML tables as dicts), validated here.
+        folder : str or pathlib.Path
+            The folder that the document's relative paths (``plant.parameters``,
+            ``mission.profile_csv``) refer to.
+        source : str
+            The name of the document in error messages (a file name, or e.g. ``"<argument>"``).
+
+        Returns
+        -------
+        Scenario
+            The validated scenario.
+
+        Raises
+        ------
+        InputError
+            If ``raw`` is not a valid scenario, naming ``source`` and the key.
+        """
         return cls(validate_scenario(raw, source), Path(folder), source)
 
     # -- plant -----------------------------------------------------------------------
     def base_vehicle(self) -> VehicleParams:
-        """The parameter set as named (a shipped name, or a .toml path relative to the file)."""
+        """The parameter set as named (a shipped name, or a .toml path relative to the file).
+
+        Returns
+        -------
+        VehicleParams
+            The parameter set ``plant.parameters`` names, as the file holds it (no
+            ``uncertainty.coefficient_pct`` change: :meth:`vehicle` applies those).
+
+        Raises
+        ------
+        InputError
+            If the set is neither a shipped name nor a readable parameter file (naming this
+            scenario and ``plant.parameters``), or a value inside the parameter file is refused
+            (naming that file and its key).
+        """
         p = self.spec.plant.parameters
         where = p if p in available_parameter_sets() else self.folder / p
         try:
@@ -79,7 +153,21 @@ class Scenario:
                              f"{p!r}: {exc.found}") from None
 
     def vehicle(self) -> VehicleParams:
-        """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied."""
+        """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied.
+
+        Returns
+        -------
+        VehicleParams
+            :meth:`base_vehicle` with each named coefficient multiplied by (1 + pct / 100);
+            a change of ``mass`` changes ``weight`` (W = m g) in proportion unless ``weight``
+            is named too.
+
+        Raises
+        ------
+        InputError
+            Naming ``uncertainty.coefficient_pct``: a percentage of a coefficient that is 0 in
+            the set, or a change that makes the parameter set invalid.
+        """
         base = self.base_vehicle()
         pct = self.spec.uncertainty.coefficient_pct
         for name in pct:
@@ -101,7 +189,20 @@ class Scenario:
     def design_model(self) -> LinearModel:
         """The nominal linear model the controllers are designed on (no coefficient change):
         eq. (4) about the origin, or the nonlinear plant linearised about its level-flight
-        trim (``plant.design_point = "trim"``)."""
+        trim (``plant.design_point = "trim"``).
+
+        Returns
+        -------
+        LinearModel
+            The model of :meth:`base_vehicle` at ``plant.speed`` (m/s): ``linear_model``
+            (operating point at the origin), or ``linearize`` about :meth:`design_trim`.
+
+        Raises
+        ------
+        InputError
+            If the parameter set cannot be read, or (``"trim"``) it has no trim within the
+            fin and pitch limits (naming ``plant.design_point``).
+        """
         if self.spec.plant.design_point == "trim":
             return linearize(self.base_vehicle(), self.design_trim())
         return linear_model(self.base_vehicle(), self.spec.plant.speed)
@@ -116,7 +217,20 @@ class Scenario:
                     pitch_limit=math.radians(s.max_pitch_deg))
 
     def design_trim(self) -> Trim:
-        """The level-flight trim of the nominal parameter set the design is taken about."""
+        """The level-flight trim of the nominal parameter set the design is taken about.
+
+        Returns
+        -------
+        Trim
+            The equilibrium of :meth:`base_vehicle` holding depth at ``plant.speed`` (m/s)
+            under the constant loads ``disturbance.heave_force`` (N), ``pitch_moment`` (N m)
+            and ``vertical_current`` (m/s), within ``fins.max_deg`` and ``max_pitch_deg``.
+
+        Raises
+        ------
+        InputError
+            Naming ``plant.design_point``, if there is no such trim.
+        """
         try:
             return self._trim(self.base_vehicle())
         except InputError as exc:
@@ -125,14 +239,31 @@ class Scenario:
 
     def operating_point(self) -> OperatingPoint:
         """Where the controllers' design model is taken about (their feed-forward): the
-        design model's operating point."""
+        design model's operating point.
+
+        Returns
+        -------
+        OperatingPoint
+            (w, theta, fin) of :meth:`design_model` (m/s, rad, rad): all zero about the
+            origin, the trim's about ``"trim"``.
+        """
         return self.design_model().operating_point
 
     def feasibility(self) -> list[Trim | str]:
         """The trims this run needs of its plant (coefficient changes applied; nonlinear plant
         only, the linear plant has no trim): level flight, and the steepest dive and climb
         its reference commands (:meth:`afsmc.sim.Mission.steady_rates`). A flight with no
-        trim at all is given as a sentence instead."""
+        trim at all is given as a sentence instead.
+
+        Returns
+        -------
+        list of Trim or str
+            Holding depth, then the steepest dive and the steepest climb (when the mission
+            has them), each a :class:`afsmc.design.Trim` at ``plant.speed`` (m/s) checked
+            against ``fins.max_deg`` and ``max_pitch_deg``, or a sentence saying that flight
+            has no trim with |pitch| and |fin| <= ``MAX_TRIM_ANGLE`` (60 deg). Empty for
+            the linear plant.
+        """
         if self.spec.plant.model != "nonlinear":
             return []
         params = self.vehicle()
@@ -152,13 +283,29 @@ class Scenario:
     def feasibility_warnings(self) -> list[str]:
         """One line per trim of :meth:`feasibility` that needs more fin or pitch than the
         scenario allows (``fins.max_deg``, ``max_pitch_deg``), e.g. "holding depth at 1 m/s
-        needs -17.0 deg of fin; the limit is 15 deg"."""
+        needs -17.0 deg of fin; the limit is 15 deg".
+
+        Returns
+        -------
+        list of str
+            The sentences (a trim's :meth:`afsmc.design.Trim.problems`, or the sentence of a
+            flight with no trim); empty when every trim is within the limits, and for the
+            linear plant.
+        """
         lines = []
         for t in self.feasibility():
             lines += [t] if isinstance(t, str) else t.problems()
         return lines
 
     def plant(self) -> LinearModel | NonlinearModel:
+        """The plant the run flies: ``plant.model`` of :meth:`vehicle` at ``plant.speed``.
+
+        Returns
+        -------
+        LinearModel or NonlinearModel
+            Eq. (4) (``"linear"``) or the nonlinear model (``"nonlinear"``) of the parameter
+            set with ``uncertainty.coefficient_pct`` applied, at the surge speed (m/s).
+        """
         params, U = self.vehicle(), self.spec.plant.speed
         return linear_model(params, U) if self.spec.plant.model == "linear" else \
             NonlinearModel(params, U)
@@ -173,12 +320,37 @@ class Scenario:
 
     def regular_form(self) -> RegularForm:
         """Eqs. (6)-(7) for the design model (augmented with the depth integral if asked);
-        sliding-mode controllers only."""
+        sliding-mode controllers only.
+
+        Returns
+        -------
+        RegularForm
+            The regular form of :meth:`design_model` under the ``[controller]`` table's
+            transform (and ``integral_action``).
+
+        Raises
+        ------
+        InputError
+            Naming ``controller.type``, if ``[controller]`` is not a sliding-mode controller.
+        """
         return self._sliding_spec().regular_form(self.design_model())
 
     def design(self) -> SMCDesign:
         """The SMC design of eqs. (6)-(15) of a sliding-mode ``[controller]``; an impossible
-        one is refused naming the key."""
+        one is refused naming the key.
+
+        Returns
+        -------
+        SMCDesign
+            The surface, K, H, L, K*, P and the robust gains of ``[controller]`` on
+            :meth:`design_model`.
+
+        Raises
+        ------
+        InputError
+            Naming ``controller.type`` if ``[controller]`` is not a sliding-mode controller,
+            or the key of ``[controller]`` that makes the design impossible.
+        """
         return self._sliding_spec().design(self.design_model(), self.source, "controller")
 
     def build_context(self) -> BuildContext:
@@ -192,7 +364,19 @@ class Scenario:
         return BuildContext(self.source, self.spec.fins.max_deg, self.design_model)
 
     def controller(self) -> Controller:
-        """The controller of the ``[controller]`` table."""
+        """The controller of the ``[controller]`` table.
+
+        Returns
+        -------
+        Controller
+            The law ``[controller]`` describes, built (designed, for the sliding-mode types)
+            on :meth:`build_context`.
+
+        Raises
+        ------
+        InputError
+            Naming the key of ``[controller]`` whose value cannot be built.
+        """
         return self.spec.controller.build(self.build_context(), "controller")
 
     def _named_spec(self, name: str):
@@ -227,7 +411,26 @@ class Scenario:
     def controller_table(self, name: str) -> tuple[dict, str]:
         """The controller table :meth:`controller_named` flies for ``name`` (as a
         ``[controllers.NAME]`` entry would give it: keys left to a preset stay out) and where
-        its gains come from."""
+        its gains come from.
+
+        Parameters
+        ----------
+        name : str
+            A controller type (``afsmc.scenario.controller_specs.CONTROLLER_TYPES``).
+
+        Returns
+        -------
+        table : dict
+            The table's keys and values (None values left out), with ``type``.
+        where : str
+            Where its gains come from, as :meth:`controller_named` gives it (e.g.
+            ``"[controllers.afsmc]"``, ``"[controller]"``, ``"preset ..."``).
+
+        Raises
+        ------
+        InputError
+            If ``name`` is not a controller type (naming ``--controllers``).
+        """
         spec, _, where, _ = self._named_spec(name)
         return spec.model_dump(exclude_none=True), where
 
@@ -235,7 +438,29 @@ class Scenario:
         """The controller of type ``name`` for a comparison, and where its gains come from:
         ``[controllers.NAME]`` if the file has it, else ``[controller]`` if that is of this
         type, else the type's preset (sliding-mode types on the ``[controller]`` surface
-        when that is a sliding-mode one; period and anti_windup from ``[controller]``)."""
+        when that is a sliding-mode one; period and anti_windup from ``[controller]``).
+
+        Parameters
+        ----------
+        name : str
+            A controller type (``afsmc.scenario.controller_specs.CONTROLLER_TYPES``).
+
+        Returns
+        -------
+        controller : Controller
+            The law, built on :meth:`build_context`.
+        where : str
+            Where its gains come from: ``"[controllers.NAME]"`` (with the preset it is laid
+            on, if any), ``"[controller]"``, ``"[controller] surface, type defaults"``,
+            ``"sliding-mode preset"``, ``"preset"`` or ``"preset NAME"``.
+
+        Raises
+        ------
+        InputError
+            If ``name`` is not a controller type (naming ``--controllers``), or its table
+            cannot be built (naming the table's key; for a defaulted table, asking for a
+            ``[controllers.NAME]`` table).
+        """
         spec, key, where, defaulted = self._named_spec(name)
         if not defaulted:
             return spec.build(self.build_context(), key), where
@@ -251,19 +476,58 @@ class Scenario:
     # -- environment -----------------------------------------------------------------
     # The spec tables use the field names of the core dataclasses: build them by keyword.
     def fins(self) -> Fins:
+        """The stern plane's limits of the ``[fins]`` table.
+
+        Returns
+        -------
+        Fins
+            ``max_deg`` (deg), ``rate_deg_s`` (deg/s) and ``tau`` (s) as the file gives them.
+        """
         return Fins(**self.spec.fins.model_dump())
 
     def sensors(self) -> Sensors:
+        """The four channels of the ``[sensors]`` table.
+
+        Returns
+        -------
+        Sensors
+            w (m/s), q (rad/s), theta (rad) and z (m), each with the file's ``noise_std``,
+            ``bias`` (the channel's unit) and ``rate_hz`` (Hz).
+        """
         s = self.spec.sensors
         return Sensors(**{ch: Sensor(**getattr(s, ch).model_dump())
                           for ch in ("w", "q", "theta", "z")})
 
     def disturbance(self) -> Disturbance:
+        """The external loads of the ``[disturbance]`` table.
+
+        Returns
+        -------
+        Disturbance
+            The heave force (N) and pitch moment (N m), constant and sinusoidal, the
+            vertical current (m/s), the hull length (m) and the waves of
+            ``[disturbance.waves]`` (Hs in m, Tp in s).
+        """
         d = self.spec.disturbance
         return Disturbance(**d.model_dump(exclude={"waves"}),
                            waves=WaveField(**d.waves.model_dump()))
 
     def mission(self) -> Mission:
+        """The depth profile of the ``[mission]`` table and its reference limits.
+
+        Returns
+        -------
+        Mission
+            The ``mission.type`` constructor's profile (constant, steps, ramp, yoyo, or a
+            seabed profile read from ``profile_csv``, relative to the scenario's folder) with
+            ``max_rate`` (m/s) and ``max_accel`` (m/s^2).
+
+        Raises
+        ------
+        InputError
+            Naming ``mission.KEY`` and this scenario: a profile the constructor refuses, or
+            a ``profile_csv`` that cannot be read.
+        """
         try:
             return self._mission()
         except InputError as exc:
@@ -291,8 +555,19 @@ class Scenario:
     def check(self, log: bool = True) -> None:
         """Build every part of the run (plant, design, controller and the ``[controllers]``
         tables, fins, sensors, disturbance, mission) and (``log``) check that its log fits in
-        memory, so that a mistake is reported before anything runs or is written. Raises
-        InputError naming this file and the key."""
+        memory, so that a mistake is reported before anything runs or is written.
+
+        Parameters
+        ----------
+        log : bool
+            Also check that the log of one run fits in memory (:meth:`check_log`); False for
+            a use that logs nothing.
+
+        Raises
+        ------
+        InputError
+            Naming this file and the key.
+        """
         self.plant()
         self.controller()
         for name, spec in self.spec.controllers.items():
@@ -313,7 +588,20 @@ class Scenario:
         """The columns a logged run of this scenario under ``controller`` keeps: every one
         (None) unless the file names ``log_columns``; then those ("internals": the
         controller's ``info_names``) and the ones afsmc's figures and checks read,
-        :data:`ALWAYS_LOGGED` and the sliding variable s of a controller that has one."""
+        :data:`ALWAYS_LOGGED` and the sliding variable s of a controller that has one.
+
+        Parameters
+        ----------
+        controller : Controller
+            The controller the run flies: its ``info_names`` are the internals it logs
+            (whether it has ``"s"``, what ``"internals"`` stands for).
+
+        Returns
+        -------
+        list of str or None
+            The column names, each once, :data:`ALWAYS_LOGGED` first (the
+            ``log_columns`` of :class:`afsmc.sim.SimOptions`); None: every column.
+        """
         chosen = self.spec.log_columns
         if chosen is None:
             return None
@@ -332,7 +620,22 @@ class Scenario:
 
     def check_log(self, runs: int = 1) -> None:
         """Refuse (InputError naming this file) logs of ``runs`` runs of this scenario that
-        would not fit in memory."""
+        would not fit in memory.
+
+        The size is ``runs`` x (n_steps // log_every + 1) samples x the columns
+        (:meth:`log_columns`, at most) x the bytes of ``log_dtype``.
+
+        Parameters
+        ----------
+        runs : int
+            How many logged runs are held at once (e.g. one per controller of a comparison).
+
+        Raises
+        ------
+        InputError
+            Naming this file and ``duration / log_every``, with what would make the log
+            smaller.
+        """
         itemsize = np.dtype(LOG_DTYPES[self.spec.log_dtype]).itemsize
         check_log_memory(runs, self.n_steps, self.spec.log_every, self.source,
                          "duration / log_every", "shorten the duration" +
@@ -348,7 +651,31 @@ class Scenario:
         """Simulate the scenario under its ``[controller]`` (or ``controller``); every random
         draw comes from ``seed`` alone, so two controllers see the same noise and waves.
         With ``warn``, each of :meth:`feasibility_warnings` is issued first as a
-        :class:`FeasibilityWarning` (the run still flies; its status says what happened)."""
+        :class:`FeasibilityWarning` (the run still flies; its status says what happened).
+
+        Parameters
+        ----------
+        log : bool
+            Keep the log (checked to fit in memory first: :meth:`check_log`), in the file's
+            ``log_dtype`` and :meth:`log_columns`; False: metrics only.
+        controller : Controller or None
+            The controller to fly instead of ``[controller]`` (its period a whole number of
+            ``dt``); None: :meth:`controller`.
+        warn : bool
+            Issue :meth:`feasibility_warnings` as :class:`FeasibilityWarning` first.
+
+        Returns
+        -------
+        SimResult
+            The outcome of the one run (a batch of one scenario): status, metrics and, with
+            ``log``, the log.
+
+        Raises
+        ------
+        InputError
+            If a part of the run cannot be built or its log would not fit in memory, naming
+            this file and the key.
+        """
         if log:
             self.check_log()
         if warn:
@@ -364,11 +691,25 @@ class Scenario:
                         mission=self.mission(), options=opts)
 
     def initial_state(self) -> np.ndarray:
-        """[w, q, theta, z] at t = 0."""
+        """[w, q, theta, z] at t = 0.
+
+        Returns
+        -------
+        ndarray (4,)
+            ``plant.initial``: w (m/s), q (rad/s), theta (rad), z (m); a pitch or pitch rate
+            given in degrees is converted to radians.
+        """
         return np.array(self.spec.plant.initial.vector())
 
     def uncertainty(self):
-        """Delta A, Delta B, N n(t) of eq. (5) when ``uncertainty.paper``, else none."""
+        """Delta A, Delta B, N n(t) of eq. (5) when ``uncertainty.paper``, else none.
+
+        Returns
+        -------
+        Uncertainty
+            :func:`afsmc.models.paper_uncertainty` when ``uncertainty.paper``, else
+            :func:`afsmc.models.no_uncertainty` (all zero).
+        """
         return paper_uncertainty() if self.spec.uncertainty.paper else no_uncertainty()
 
     def sim_options(self, **changes) -> SimOptions:
@@ -383,6 +724,14 @@ class Scenario:
         Returns
         -------
         SimOptions
+            ``t_end`` = ``duration`` (s), ``dt`` (s), ``log_every``, ``window`` (s; (0, None)
+            when the file gives none: the whole run), ``max_pitch_deg`` (deg) and
+            ``tracking_error`` (m), ``tracking_time`` (s), with ``changes`` applied.
+
+        Raises
+        ------
+        InputError
+            Naming the field, for a change that SimOptions refuses.
         """
         s = self.spec
         return SimOptions(t_end=s.duration, dt=s.dt, log_every=s.log_every,

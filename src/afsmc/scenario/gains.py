@@ -33,13 +33,26 @@ _HEADER_KEYS = ("schema_version",)
 
 @dataclass(frozen=True)
 class Gains:
-    """The controller tables of an overlay file, by controller type (validated)."""
+    """The controller tables of an overlay file, by controller type (validated).
+
+    Read one with :func:`load_gains`; lay it over a scenario document with :func:`apply_gains`
+    (or :meth:`afsmc.scenario.Scenario.load`).
+
+    Parameters
+    ----------
+    source : str
+        The overlay file, for messages (and the scenario's ``source``: "... with gains FILE").
+    tables : dict
+        Controller type -> its whole ``[controllers.NAME]`` table (a dict with ``type`` set
+        to NAME), each validated as a controller table.
+    """
 
     source: str
     tables: dict
 
     @property
     def names(self) -> list[str]:
+        """The controller types the overlay holds, in the file's order."""
         return list(self.tables)
 
 
@@ -80,7 +93,25 @@ def parse_gains(raw: dict, source: str) -> Gains:
 
 
 def load_gains(path: str | Path) -> Gains:
-    """Read and validate an overlay file."""
+    """Read and validate an overlay file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The overlay TOML file (e.g. the ``best.toml`` that ``afsmc tune`` writes).
+
+    Returns
+    -------
+    Gains
+        Its ``[controllers.NAME]`` tables, ``source`` the path.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: the file cannot be read or parsed, has a key other than
+        ``schema_version`` and ``[controllers]``, no table, a NAME that is not a controller
+        type, or a table that is not a valid controller table.
+    """
     raw = parse_toml(read_text_file(path), str(path))
     return parse_gains(raw, str(path))
 
@@ -92,7 +123,21 @@ def gains_option(path: str | Path | None) -> Gains | None:
 
 def apply_gains(raw: dict, gains: Gains | None) -> dict:
     """A copy of the scenario document ``raw`` with ``gains`` laid over it (module
-    docstring); ``raw`` itself is unchanged."""
+    docstring); ``raw`` itself is unchanged.
+
+    Parameters
+    ----------
+    raw : dict
+        A parsed scenario document (not yet validated).
+    gains : Gains or None
+        The overlay; None: nothing is laid over.
+
+    Returns
+    -------
+    dict
+        A deep copy of ``raw`` in which each of the overlay's tables is the
+        ``[controllers.NAME]`` entry, and is ``[controller]`` too when that is of NAME's type.
+    """
     out = copy.deepcopy(raw)
     if gains is None:
         return out

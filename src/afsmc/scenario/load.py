@@ -14,7 +14,28 @@ from .shipped import scenario_path
 
 
 def load_scenario(name_or_path: str | Path) -> tuple[ScenarioSpec, Path]:
-    """Parse and validate; returns the spec and the folder that relative paths refer to."""
+    """Parse and validate; returns the spec and the folder that relative paths refer to.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        The name of a shipped scenario (:func:`afsmc.scenario.shipped_scenarios`) or the
+        path of a scenario TOML file.
+
+    Returns
+    -------
+    spec : ScenarioSpec
+        The validated scenario.
+    folder : pathlib.Path
+        The folder of the file, that its relative paths (``plant.parameters``,
+        ``mission.profile_csv``) refer to.
+
+    Raises
+    ------
+    InputError
+        If there is no such file or shipped scenario, or the file cannot be read, parsed or
+        validated, naming the file and the key.
+    """
     path = scenario_path(name_or_path)
     raw = parse_toml(read_text_file(path), str(path))
     return validate_scenario(raw, str(path)), path.parent

@@ -9,7 +9,14 @@ from ..errors import InputError
 
 
 def shipped_scenarios() -> list[str]:
-    """Names of the example scenarios shipped in the package."""
+    """Names of the example scenarios shipped in the package.
+
+    Returns
+    -------
+    list of str
+        The names (file names without ``.toml``) of the package's ``scenarios`` folder,
+        sorted; each is accepted wherever a scenario file is (:func:`scenario_path`).
+    """
     folder = resources.files("afsmc") / "scenarios"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
