@@ -40,3 +40,15 @@ def pytest_report_header(config):
         return (f"bad-input corpus: a sample of {SAMPLE_SIZE} cases (seed {SAMPLE_SEED}); "
                 "--corpus=all for every case")
     return f"bad-input corpus: --corpus={' --corpus='.join(chosen)}"
+
+
+@pytest.fixture(autouse=True)
+def _degradations_stay_in_their_test():
+    """A test that simulates a degraded numba (a refused option, a missing internal) records it
+    in afsmc.jit's registry; restore the registry after each test, so that
+    tests/test_numba_surface.py sees only the degradations of the process itself."""
+    from afsmc import jit
+    saved = dict(jit._degraded)
+    yield
+    jit._degraded.clear()
+    jit._degraded.update(saved)

@@ -80,8 +80,36 @@ N_LOG = len(LOG_COLUMNS)
 WORK_VECTORS = (("x", N_STATE), ("meas", 4), ("info", INFO_SIZE), ("acc", ACC_SIZE),
                 ("rstate", 2), ("sample", N_LOG), ("k1", N_STATE), ("k2", N_STATE),
                 ("k3", N_STATE), ("k4", N_STATE), ("xs", N_STATE))
-(O_X, O_MEAS, O_INFO, O_ACC, O_REF, O_SAMPLE, O_K1, O_K2, O_K3, O_K4, O_XS,
- O_STATE) = np.cumsum([0] + [n for _, n in WORK_VECTORS]).tolist()
+
+
+def layout(vectors) -> dict[str, int]:
+    """The offset of each vector of ``vectors`` ((name, length), in order) in a flat vector
+    that holds them one after the other, by name; ``"end"``: the length of them all.
+
+    Parameters
+    ----------
+    vectors : sequence of (str, int)
+
+    Returns
+    -------
+    dict
+        name -> offset, and "end".
+    """
+    out, at = {}, 0
+    for name, length in vectors:
+        out[name] = at
+        at += int(length)
+    out["end"] = at
+    return out
+
+
+#: Each vector's offset in a run's workspace, by name (from WORK_VECTORS alone); the
+#: controller's state starts where they end.
+WORK_OFFSETS = layout(WORK_VECTORS)
+O_X, O_MEAS, O_INFO, O_ACC = (WORK_OFFSETS[n] for n in ("x", "meas", "info", "acc"))
+O_REF, O_SAMPLE, O_XS = WORK_OFFSETS["rstate"], WORK_OFFSETS["sample"], WORK_OFFSETS["xs"]
+O_K1, O_K2, O_K3, O_K4 = (WORK_OFFSETS[n] for n in ("k1", "k2", "k3", "k4"))
+O_STATE = WORK_OFFSETS["end"]
 
 
 def log_map(stored: tuple[int, ...]) -> np.ndarray:
@@ -159,57 +187,79 @@ def within_thresholds(limits):
     return a, a, b, a, _FLOAT_MAX
 
 
-#: The slots of a run's loop variables (:func:`control_sample`'s ``run`` tuple), in order.
-RUN_NAMES = ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost", "k_law")
-N_RUN = len(RUN_NAMES)
-RUN_DELTA, RUN_N_LOGGED, RUN_T_LOST = (RUN_NAMES.index(n) for n in ("delta", "n_logged",
-                                                                   "t_lost"))
-#: The vectors of :func:`run_views`, in order.
-VIEW_NAMES = ("x", "meas", "scratch", "state", "info", "acc", "rstate", "sample")
-(VIEW_X, VIEW_MEAS, VIEW_SCRATCH, VIEW_STATE, VIEW_INFO, VIEW_ACC, VIEW_RSTATE,
- VIEW_SAMPLE) = (VIEW_NAMES.index(n) for n in ("x", "meas", "scratch", "state", "info", "acc",
-                                               "rstate", "sample"))
+class Run(NamedTuple):
+    """A run's loop variables, carried from one step to the next (:func:`run_start`,
+    :func:`control_sample`): the law's last command ``u_cmd`` and the fin angle ``delta``
+    (rad), the samples logged ``n_logged``, the tracking clocks (``t_out``: since when
+    |z_ref - z| has been beyond ``track_error`` without progress, or -1; ``e_out``: the error
+    when that clock started; ``t_lost``: when tracking was lost, or -1), and ``k_law``, the
+    step of the law's next call (a counter, not ``k % ratio``, whose integer division cost a
+    step about 30 instructions). The counters are int64."""
+
+    u_cmd: float
+    delta: float
+    n_logged: int
+    t_out: float
+    e_out: float
+    t_lost: float
+    k_law: int
+
+
+#: The names of :class:`Run`'s slots, in order.
+RUN_NAMES = Run._fields
+
+
+class Views(NamedTuple):
+    """The vectors of one run in its workspace (:func:`run_views`): the plant state ``x``,
+    the measurements ``meas``, the law's ``scratch``, the controller ``state``, its logged
+    internals ``info``, the metric accumulators ``acc``, the reference generator's state
+    ``rstate`` and the log's ``sample``."""
+
+    x: np.ndarray
+    meas: np.ndarray
+    scratch: np.ndarray
+    state: np.ndarray
+    info: np.ndarray
+    acc: np.ndarray
+    rstate: np.ndarray
+    sample: np.ndarray
 
 
 @njit(forceinline=True)
 def run_start():
-    """A run's loop variables before its first step: the command and the fin at 0, nothing
-    logged, the tracking clocks stopped (``t_out``: since when |z_ref - z| has been beyond
-    ``track_error`` without progress; ``e_out``: the error when that clock started;
-    ``t_lost``: when tracking was lost, or -1), the law due at step 0 (``k_law``: the step
-    of its next call; a counter, not ``k % ratio``, whose integer division cost a step
-    about 30 instructions)."""
-    return 0.0, 0.0, np.int64(0), -1.0, 0.0, -1.0, np.int64(0)
+    """A run's :class:`Run` before its first step: the command and the fin at 0, nothing
+    logged, the tracking clocks stopped, the law due at step 0."""
+    return Run(u_cmd=0.0, delta=0.0, n_logged=np.int64(0), t_out=-1.0, e_out=0.0,
+               t_lost=-1.0, k_law=np.int64(0))
 
 
 @njit(forceinline=True)
 def run_views(work, n_state):
-    """The vectors of one run in its workspace ``work`` (:func:`workspace`; a controller state
-    of ``n_state``), in the order of VIEW_NAMES: (x, meas, scratch, controller state, info,
-    metric accumulators, reference generator state, log sample)."""
-    return (view(work, O_X, N_STATE), view(work, O_MEAS, 4),
-            view(work, O_STATE + n_state, work.shape[0] - O_STATE - n_state),
-            view(work, O_STATE, n_state), view(work, O_INFO, INFO_SIZE),
-            view(work, O_ACC, ACC_SIZE), view(work, O_REF, 2), view(work, O_SAMPLE, N_LOG))
+    """The :class:`Views` of one run in its workspace ``work`` (:func:`workspace`; a
+    controller state of ``n_state``), each at its fixed offset (``WORK_OFFSETS``)."""
+    return Views(x=view(work, O_X, N_STATE), meas=view(work, O_MEAS, 4),
+                 scratch=view(work, O_STATE + n_state, work.shape[0] - O_STATE - n_state),
+                 state=view(work, O_STATE, n_state), info=view(work, O_INFO, INFO_SIZE),
+                 acc=view(work, O_ACC, ACC_SIZE), rstate=view(work, O_REF, 2),
+                 sample=view(work, O_SAMPLE, N_LOG))
 
 
 @njit(forceinline=True)
 def run_init(work, x0, state0, mission, z_offset):
     """Zero a run's workspace ``work`` and set its initial plant state x0, its controller
     state, its reference generator and its metric accumulators (the step a time mission asks
-    for); returns the run's views of ``work`` (:func:`run_views`)."""
+    for); returns the run's :class:`Views` of ``work`` (:func:`run_views`)."""
     work[:] = 0.0
     views = run_views(work, state0.shape[0])
-    x, meas, scratch, state, info, acc, rstate, sample = views
     for r in range(state0.shape[0]):
-        state[r] = state0[r]
+        views.state[r] = state0[r]
     for r in range(N_STATE):
-        x[r] = x0[r]
-    rstate[0] = x0[3]
+        views.x[r] = x0[r]
+    views.rstate[0] = x0[3]
     step = 0.0
     if mission.kind == MISSION_TIME:
         step = mission.zs[-1] + z_offset - x0[3]
-    metrics_init(acc, step)
+    metrics_init(views.acc, step)
     return views
 
 
@@ -217,9 +267,9 @@ def run_init(work, x0, state0, mission, z_offset):
 def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views):
     """What the law sees at step k of scenario i: the sensors sample (into the run's
     ``meas``), the reference advances; returns (z_ref, theta_ref)."""
-    x, meas, rstate = views[VIEW_X], views[VIEW_MEAS], views[VIEW_RSTATE]
-    measure(x, k, seed, sensors, i, meas)
-    z_ref, v_ref = reference_update(k * dt, x[4], U, mission, z_offset, dt, rstate)
+    measure(views.x, k, seed, sensors, i, views.meas)
+    z_ref, v_ref = reference_update(k * dt, views.x[4], U, mission, z_offset, dt,
+                                    views.rstate)
     return z_ref, pitch_reference(v_ref, U)
 
 
@@ -228,12 +278,12 @@ def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z
                    run):
     """The rest of step k, after the law and the fin (``run``'s ``delta``: the fin angle the
     plant flies this step): the metrics, the tracking clocks (:class:`RunLimits`) and the log
-    take the sample (the plant state at step k, ``views``' x). Returns the run's new loop
-    variables."""
-    u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
-    x, meas, scratch, state, info, acc, rstate, sample = views
+    take the sample (the plant state at step k, ``views``' x). Returns the run's new
+    :class:`Run`."""
+    x, info, sample = views.x, views.info, views.sample
+    t_out, e_out, t_lost, n_logged = run.t_out, run.e_out, run.t_lost, run.n_logged
     t = k * dt
-    metrics_update(acc, t, dt, z_ref - x[3], info[0], delta, x[0], x[1], x[2],
+    metrics_update(views.acc, t, dt, z_ref - x[3], info[0], run.delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
     e_abs = abs(z_ref - x[3])
     if e_abs > limits.track_error:
@@ -249,14 +299,15 @@ def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z
             sample[L_W + r] = x[r]
         sample[L_ZREF] = z_ref
         sample[L_THREF] = th_ref
-        sample[L_UCMD] = u_cmd
-        sample[L_UFIN] = delta
-        sample[L_ZMEAS] = meas[3]
+        sample[L_UCMD] = run.u_cmd
+        sample[L_UFIN] = run.delta
+        sample[L_ZMEAS] = views.meas[3]
         for r in range(INFO_SIZE):
             sample[L_INFO + r] = info[r]
         store_sample(log, n_logged, columns, sample)
         n_logged += 1
-    return u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law
+    return Run(u_cmd=run.u_cmd, delta=run.delta, n_logged=n_logged, t_out=t_out, e_out=e_out,
+               t_lost=t_lost, k_law=run.k_law)
 
 
 @njit(forceinline=True)
@@ -266,30 +317,34 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     (:func:`control_inputs`), the law's whole step runs (every ``ratio`` steps), the fin
     follows the command (:func:`afsmc.sim.actuator.fin_update`), the metrics, the tracking
     clocks and the log take the sample (:func:`control_record`). ``run``: the run's loop
-    variables (:func:`run_start`); returns (STATUS_OK or STATUS_NONFINITE, the new ones).
-    Called for k = 0, 1, 2, ... in turn, each time with the tuple the last call returned
-    (the law is due when k reaches ``k_law``)."""
+    variables (:class:`Run`, from :func:`run_start`); returns (STATUS_OK or
+    STATUS_NONFINITE, the new ones). Called for k = 0, 1, 2, ... in turn, each time with the
+    Run the last call returned (the law is due when k reaches ``k_law``)."""
     z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views)
-    u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law = run
+    u_cmd, k_law = run.u_cmd, run.k_law
     if k == k_law:                             # k % ratio == 0: k counts up from 0
         k_law += ratio
-        u_cmd = law_step(cp, views[VIEW_MEAS], z_ref, th_ref, period, views[VIEW_STATE],
-                         views[VIEW_INFO], views[VIEW_SCRATCH])
+        u_cmd = law_step(cp, views.meas, z_ref, th_ref, period, views.state, views.info,
+                         views.scratch)
         if not math.isfinite(u_cmd):
-            return STATUS_NONFINITE, (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law)
-    delta = fin_update(delta, u_cmd, dt, fin)
+            return STATUS_NONFINITE, Run(u_cmd=u_cmd, delta=run.delta,
+                                         n_logged=run.n_logged, t_out=run.t_out,
+                                         e_out=run.e_out, t_lost=run.t_lost, k_law=k_law)
+    delta = fin_update(run.delta, u_cmd, dt, fin)
     return STATUS_OK, control_record(k, fin, dt, log_every, columns, t0, t1, limits, log,
                                      views, z_ref, th_ref,
-                                     (u_cmd, delta, n_logged, t_out, e_out, t_lost, k_law))
+                                     Run(u_cmd=u_cmd, delta=delta, n_logged=run.n_logged,
+                                         t_out=run.t_out, e_out=run.e_out,
+                                         t_lost=run.t_lost, k_law=k_law))
 
 
 @njit(forceinline=True)
 def run_end(status, t_div, run, k, dt, views, metrics):
     """(status, time) of a run that ended at step k (tracking lost counts now: the run flew
     to its end), and its metrics written into ``metrics``."""
-    if status == STATUS_OK and run[RUN_T_LOST] >= 0.0:
-        status, t_div = STATUS_TRACKING_LOST, run[RUN_T_LOST]
-    metrics_finalize(views[VIEW_ACC], dt, k * dt, metrics)
+    if status == STATUS_OK and run.t_lost >= 0.0:
+        status, t_div = STATUS_TRACKING_LOST, run.t_lost
+    metrics_finalize(views.acc, dt, k * dt, metrics)
     return status, t_div
 
 
@@ -310,7 +365,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     then RK4 (:func:`afsmc.sim.plant.rk4_advance`) and the divergence test."""
     reset_plant_cache(pcache)
     views = run_init(work, x0, state0, mission, z_offset)
-    x = views[VIEW_X]
+    x = views.x
     k1, k2, k3, k4 = (view(work, O_K1, N_STATE), view(work, O_K2, N_STATE),
                       view(work, O_K3, N_STATE), view(work, O_K4, N_STATE))
     xs = view(work, O_XS, N_STATE)
@@ -332,13 +387,13 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             break
         if k == n_steps:
             break
-        rk4_advance(t, x, run[RUN_DELTA], dt, plant, i, k1, k2, k3, k4, xs, pcache)
+        rk4_advance(t, x, run.delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
         status = divergence(x, limits)
         if status != STATUS_OK:
             t_div = t + dt
             break
     status, t_div = run_end(status, t_div, run, k, dt, views, metrics)
-    return status, t_div, run[RUN_N_LOGGED]
+    return status, t_div, run.n_logged
 
 
 #: How the batch kernel is compiled: releasing the GIL, without reference counting.

@@ -24,7 +24,7 @@ import numpy as np
 from ..jit import njit
 from ..models.nonlinear import C_U
 from .plant import (N_STATE, PLANT_LINEAR, R_A, R_B, R_COEF, R_DA_SIN, R_LOADS_ON, R_N,
-                    R_N_AMP, R_N_CONST, RK4_A, RK4_B, RK4_B_SUM, RK4_NEW_TIME, ROW_SIZE,
+                    R_N_AMP, R_N_CONST, RK4_A, RK4_B_SUM, ROW_SIZE, rk4_new_time, rk4_weight,
                     SINE_DA, SINE_N, sine_omegas, sine_start, sines_carry_on)
 
 #: Scenarios advanced together: four float64 lanes fill one AVX2 register (the tuple helpers
@@ -181,14 +181,14 @@ def rk4_lanes(t, dt, x, u, table):
     stage_x = x0
     total = x0
     for stage in range(4):
-        if RK4_NEW_TIME[stage]:                # the next distinct stage time
+        if rk4_new_time(stage):                # the next distinct stage time
             ca, sa = _turn(ca, sa, rca, rsa)
             cn, sn = _turn(cn, sn, rcn, rsn)
         k = _eq5_lanes(table, u, sa, sn, stage_x)
         if stage == 0:
             total = k
         else:
-            total = _axpy(total, RK4_B[stage], k)
+            total = _axpy(total, rk4_weight(stage), k)
         if stage < 3:
             stage_x = _axpy(x0, RK4_A[stage] * dt, k)
     for lane in range(LANES):

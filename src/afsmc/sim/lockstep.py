@@ -27,6 +27,7 @@ batch starts gives both kernels the same results.
 from __future__ import annotations
 
 import math
+import typing
 
 import numpy as np
 
@@ -34,9 +35,9 @@ from ..jit import njit
 from ..models.nonlinear import C_U
 from ..control.contract import law_command, law_has_update, law_update
 from .closed_loop import (KERNEL_OPTIONS, O_X, RUN_NAMES, STATUS_INTERRUPTED, STATUS_NONFINITE,
-                          STATUS_OK, STOP_CHECK_EVERY, VIEW_INFO, VIEW_MEAS, VIEW_SCRATCH,
-                          VIEW_STATE, control_inputs, control_record, divergence, run_end,
-                          run_init, run_start, run_views, within_thresholds)
+                          STATUS_OK, STOP_CHECK_EVERY, Run, control_inputs, control_record,
+                          divergence, run_end, run_init, run_start, run_views,
+                          within_thresholds)
 from .actuator import fin_update
 from .lanes import LANES, fill_lane_table, lane_table, load_lanes, rk4_lanes, store_lanes
 from .plant import N_STATE, R_COEF
@@ -44,51 +45,67 @@ from .plant import N_STATE, R_COEF
 # run_block gathers the lanes' fin angles into a 4-tuple, as lanes' tuple helpers are written.
 assert LANES == 4, "run_block's tuple of the lanes' fin angles is written out for four lanes"
 
-#: A lane's row of loop variables: its run tuple (closed_loop.RUN_NAMES, in that order), then
-#: whether the lane is flying, its status, the time it ended and the step it ended at. The
-#: run's two counters (``n_logged``, ``k_law``) are kept as int64 in their slots (the row read
-#: through ``lr.view(np.int64)``), so that a step converts neither to float and back.
-#: Then the step's references, from the first phase to the second (``z_ref``, ``th_ref``), and
-#: whether the law's update is due (``due``, int64: its command ran at this step).
-LANE_ROW = RUN_NAMES + ("active", "status", "t_div", "k_end", "z_ref", "th_ref", "due")
-_AT = {name: k for k, name in enumerate(LANE_ROW)}
-(LR_U_CMD, LR_DELTA, LR_N_LOGGED, LR_T_OUT, LR_E_OUT, LR_T_LOST, LR_K_LAW, LR_ACTIVE,
- LR_STATUS, LR_T_DIV, LR_K_END, LR_Z_REF, LR_TH_REF, LR_DUE) = (
-    _AT[n] for n in ("u_cmd", "delta", "n_logged", "t_out", "e_out", "t_lost", "k_law",
-                     "active", "status", "t_div", "k_end", "z_ref", "th_ref", "due"))
-LR_SIZE = len(LANE_ROW)
+_RUN_TYPES = typing.get_type_hints(Run)
+#: A lane's own loop variables, beside its :class:`~afsmc.sim.closed_loop.Run`: the time and
+#: the step it ended at, the step's references from the first phase to the second (``z_ref``,
+#: ``th_ref``), whether the lane is flying, its status, and whether the law's update is due
+#: (its command ran at this step).
+LANE_EXTRA = (("t_div", float), ("z_ref", float), ("th_ref", float), ("active", int),
+              ("status", int), ("k_end", int), ("due", int))
+#: The lanes' loop variables as one record per lane (a structured array of LANES records):
+#: Run's slots, then LANE_EXTRA, each of its type (float64, or int64 for the counters and
+#: flags, so that a step converts neither to float and back). Generated from the names: a
+#: slot added to Run is a field here, read and written by name. One record per lane keeps a
+#: lane's variables at one base address, as one float64 row did, with 26 fewer instructions
+#: per scenario-step than two typed rows (BENCHMARKS.md, "Tenth pass").
+LANE_DTYPE = np.dtype([(n, np.float64 if t is float else np.int64)
+                       for n, t in [*((n, _RUN_TYPES[n]) for n in RUN_NAMES), *LANE_EXTRA]])
 
 
 def lanes_workspace(work: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(per-lane workspaces (LANES, size) like ``work`` (:func:`closed_loop.workspace`), the
-    lane table, the lanes' loop rows (LANES, LR_SIZE)) for :func:`run_lanes` (one set per
-    thread)."""
-    return (np.zeros((LANES,) + work.shape), lane_table(), np.zeros((LANES, LR_SIZE)))
+    """The scratch arrays of :func:`run_lanes` (one set per thread).
+
+    Parameters
+    ----------
+    work : ndarray
+        A run's workspace (:func:`afsmc.sim.closed_loop.workspace`), the shape of each
+        lane's.
+
+    Returns
+    -------
+    (works, table, lanes) : tuple of ndarray
+        The lanes' workspaces (LANES, size), the lane table
+        (:func:`afsmc.sim.lanes.lane_table`), and the lanes' records (LANES,) of
+        :data:`LANE_DTYPE`.
+    """
+    return (np.zeros((LANES,) + work.shape), lane_table(), np.zeros(LANES, dtype=LANE_DTYPE))
 
 
 @njit(forceinline=True)
-def _save_run(lr, lri, lane, run):
-    """The run tuple (:func:`run_start`) of a lane into its row (``lri``: the rows as int64,
-    for the counters)."""
-    u_cmd, delta, n_log, t_out, e_out, t_lost, k_law = run
-    lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lri[lane, LR_N_LOGGED] = u_cmd, delta, n_log
-    lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST] = t_out, e_out, t_lost
-    lri[lane, LR_K_LAW] = k_law
+def _save_run(ln, lane, run):
+    """A lane's :class:`Run` into its record."""
+    r = ln[lane]
+    r["u_cmd"], r["delta"], r["n_logged"] = run.u_cmd, run.delta, run.n_logged
+    r["t_out"], r["e_out"], r["t_lost"] = run.t_out, run.e_out, run.t_lost
+    r["k_law"] = run.k_law
 
 
 @njit(forceinline=True)
-def _load_run(lr, lri, lane):
-    """A lane's run tuple from its row."""
-    return (lr[lane, LR_U_CMD], lr[lane, LR_DELTA], lri[lane, LR_N_LOGGED],
-            lr[lane, LR_T_OUT], lr[lane, LR_E_OUT], lr[lane, LR_T_LOST], lri[lane, LR_K_LAW])
+def _load_run(ln, lane):
+    """A lane's :class:`Run` from its record."""
+    r = ln[lane]
+    return Run(u_cmd=r["u_cmd"], delta=r["delta"], n_logged=r["n_logged"], t_out=r["t_out"],
+               e_out=r["e_out"], t_lost=r["t_lost"], k_law=r["k_law"])
 
 
 @njit(forceinline=True)
-def _end_lane(lr, lane, status, t_div, k):
-    lr[lane, LR_ACTIVE] = 0.0
-    lr[lane, LR_STATUS] = status
-    lr[lane, LR_T_DIV] = t_div
-    lr[lane, LR_K_END] = k
+def _end_lane(ln, lane, status, t_div, k):
+    """The lane stops flying: its status, and the time and step it ended at."""
+    r = ln[lane]
+    r["active"] = 0
+    r["status"] = status
+    r["t_div"] = t_div
+    r["k_end"] = k
 
 
 @njit(forceinline=True)
@@ -110,19 +127,19 @@ def _lanes_within(X, thresholds):
 @njit(forceinline=True)
 def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0,
               n_steps, dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics,
-              status, t_div, n_logged, stop, works, table, lr):
+              status, t_div, n_logged, stop, works, table, ln):
     """Scenarios first..last (at most LANES) in lockstep: what :func:`run_one` computes for
-    each, written into the outputs. ``works``, ``table``, ``lr``: :func:`lanes_workspace`."""
+    each, written into the outputs. ``works``, ``table``, ``ln`` (the lanes' records):
+    :func:`lanes_workspace`."""
     fill_lane_table(table, plant.rows, first, last)
-    lri = lr.view(np.int64)                   # the counters' slots (LANE_ROW)
     X = works[:, O_X:O_X + N_STATE]           # the lanes' plant states, each its run's x
     for lane in range(LANES):
         i = min(first + lane, last)
         run_init(works[lane], x0[i], state0, mission, z_offset[i])
-        _save_run(lr, lri, lane, run_start())
-        lr[lane, LR_ACTIVE] = 1.0 if first + lane <= last else 0.0
-        lr[lane, LR_STATUS], lr[lane, LR_T_DIV], lr[lane, LR_K_END] = STATUS_OK, -1.0, 0.0
-        lri[lane, LR_DUE] = 0
+        _save_run(ln, lane, run_start())
+        ln[lane]["active"] = 1 if first + lane <= last else 0
+        ln[lane]["status"], ln[lane]["t_div"], ln[lane]["k_end"] = STATUS_OK, -1.0, 0
+        ln[lane]["due"] = 0
     x = load_lanes(X)
     thresholds = within_thresholds(limits)
     n_state = state0.shape[0]
@@ -132,10 +149,10 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         t = k * dt
         stopped = k % STOP_CHECK_EVERY == 0 and stop[0] != 0     # once per step, all lanes
         for lane in range(LANES):             # 1. sensors, reference, the law's command
-            if lr[lane, LR_ACTIVE] == 0.0:
+            if ln[lane]["active"] == 0:
                 continue
             if stopped:
-                _end_lane(lr, lane, STATUS_INTERRUPTED, t, k)
+                _end_lane(ln, lane, STATUS_INTERRUPTED, t, k)
                 continue
             # the lane's scenario (a flying lane is first + lane <= last: the padded ones
             # never fly) and its vectors, made per step: with the vectors at fixed offsets of
@@ -146,37 +163,37 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             views = run_views(works[lane], n_state)
             z_ref, th_ref = control_inputs(k, i, sensors, seeds[iu], mission, z_offset[iu],
                                            plant.rows[iu, R_COEF + C_U], dt, views)
-            lr[lane, LR_Z_REF], lr[lane, LR_TH_REF] = z_ref, th_ref
-            if k == lri[lane, LR_K_LAW]:      # as closed_loop.control_sample
-                lri[lane, LR_K_LAW] += ratio
-                u_cmd = law_command(cp, views[VIEW_MEAS], z_ref, th_ref, period,
-                                    views[VIEW_STATE], views[VIEW_INFO], views[VIEW_SCRATCH])
-                lr[lane, LR_U_CMD] = u_cmd
+            ln[lane]["z_ref"], ln[lane]["th_ref"] = z_ref, th_ref
+            if k == ln[lane]["k_law"]:       # as closed_loop.control_sample
+                ln[lane]["k_law"] += ratio
+                u_cmd = law_command(cp, views.meas, z_ref, th_ref, period, views.state,
+                                    views.info, views.scratch)
+                ln[lane]["u_cmd"] = u_cmd
                 if not math.isfinite(u_cmd):
-                    _end_lane(lr, lane, STATUS_NONFINITE, t, k)
+                    _end_lane(ln, lane, STATUS_NONFINITE, t, k)
                 elif split:
-                    lri[lane, LR_DUE] = 1
+                    ln[lane]["due"] = 1
         flying = 0
         for lane in range(LANES):             # 2. the fins
-            if lr[lane, LR_ACTIVE] != 0.0:
-                lr[lane, LR_DELTA] = fin_update(lr[lane, LR_DELTA], lr[lane, LR_U_CMD], dt,
+            if ln[lane]["active"] != 0:
+                ln[lane]["delta"] = fin_update(ln[lane]["delta"], ln[lane]["u_cmd"], dt,
                                                 fin)
                 flying += 1
         if flying == 0:
             break
-        u = (lr[0, LR_DELTA], lr[1, LR_DELTA], lr[2, LR_DELTA], lr[3, LR_DELTA])
+        u = (ln[0]["delta"], ln[1]["delta"], ln[2]["delta"], ln[3]["delta"])
         x_next = rk4_lanes(t, dt, x, u, table)   # 3. the plants (stored after 4.)
         flying = 0
         for lane in range(LANES):             # 4. metrics, tracking, log of step k's state
-            if lr[lane, LR_ACTIVE] == 0.0:
+            if ln[lane]["active"] == 0:
                 continue
             views = run_views(works[lane], n_state)
             run = control_record(k, fin, dt, log_every, columns, t0, t1, limits,
-                                 logs[np.uint64(first + lane)], views, lr[lane, LR_Z_REF],
-                                 lr[lane, LR_TH_REF], _load_run(lr, lri, lane))
-            _save_run(lr, lri, lane, run)
+                                 logs[np.uint64(first + lane)], views, ln[lane]["z_ref"],
+                                 ln[lane]["th_ref"], _load_run(ln, lane))
+            _save_run(ln, lane, run)
             if k == n_steps:
-                _end_lane(lr, lane, STATUS_OK, -1.0, k)
+                _end_lane(ln, lane, STATUS_OK, -1.0, k)
             else:
                 flying += 1
         if flying == 0:         # (the updates of the block's last samples: no output reads them)
@@ -185,32 +202,30 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         store_lanes(X, x)
         if split:                             # 5. the laws' updates
             for lane in range(LANES):
-                if lri[lane, LR_DUE] != 0:
-                    lri[lane, LR_DUE] = 0
+                if ln[lane]["due"] != 0:
+                    ln[lane]["due"] = 0
                     views = run_views(works[lane], n_state)
-                    law_update(cp, lr[lane, LR_U_CMD], period, views[VIEW_STATE],
-                               views[VIEW_SCRATCH])
+                    law_update(cp, ln[lane]["u_cmd"], period, views.state, views.scratch)
         if not _lanes_within(X, thresholds):
             for lane in range(LANES):
-                if lr[lane, LR_ACTIVE] != 0.0:
+                if ln[lane]["active"] != 0:
                     st = divergence(X[lane], limits)
                     if st != STATUS_OK:
-                        _end_lane(lr, lane, st, t + dt, k)
+                        _end_lane(ln, lane, st, t + dt, k)
     for lane in range(last - first + 1):
         i = first + lane
         views = run_views(works[lane], state0.shape[0])
-        st, td = run_end(int(lr[lane, LR_STATUS]), lr[lane, LR_T_DIV],
-                         _load_run(lr, lri, lane), int(lr[lane, LR_K_END]), dt, views,
-                         metrics[i])
+        st, td = run_end(ln[lane]["status"], ln[lane]["t_div"], _load_run(ln, lane),
+                         ln[lane]["k_end"], dt, views, metrics[i])
         status[i] = st
         t_div[i] = td
-        n_logged[i] = lri[lane, LR_N_LOGGED]
+        n_logged[i] = ln[lane]["n_logged"]
 
 
 @njit(vectorise=True, **KERNEL_OPTIONS)
 def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset, x0, n_steps,
               dt, ratio, period, log_every, columns, t0, t1, limits, logs, metrics, status,
-              t_div, n_logged, stop, works, table, lr):
+              t_div, n_logged, stop, works, table, ln):
     """:func:`afsmc.sim.closed_loop.run_batch` for a batch whose plant the lanes cover
     (:func:`afsmc.sim.lanes.lanes_apply`): scenarios lo..hi-1 in blocks of LANES
     (:func:`run_block`). Compiled with the SLP vectoriser (:func:`afsmc.jit.njit`), once per
@@ -218,7 +233,7 @@ def run_lanes(lo, hi, plant, cp, state0, fin, sensors, seeds, mission, z_offset,
     for first in range(lo, hi, LANES):
         run_block(first, min(first + LANES, hi) - 1, plant, cp, state0, fin, sensors, seeds,
                   mission, z_offset, x0, n_steps, dt, ratio, period, log_every, columns, t0,
-                  t1, limits, logs, metrics, status, t_div, n_logged, stop, works, table, lr)
+                  t1, limits, logs, metrics, status, t_div, n_logged, stop, works, table, ln)
 
 
 __all__ = ["LANES", "lanes_workspace", "run_block", "run_lanes"]

@@ -207,14 +207,46 @@ RK4_A = (0.5, 0.5, 1.0)
 RK4_B = (1.0, 2.0, 2.0, 1.0)
 RK4_B_SUM = sum(RK4_B)
 #: Derived from RK4_C: the distinct stage times (t, t + dt/2, t + dt; the sinusoids of time
-#: are evaluated once at each), which of them each stage reads, and whether a stage's time
-#: is new (the carried sinusoids turn on to it).
+#: are evaluated once at each).
 RK4_TIMES = tuple(sorted(set(RK4_C)))
-RK4_STAGE_TIME = tuple(RK4_TIMES.index(c) for c in RK4_C)
-RK4_NEW_TIME = tuple(j > 0 and RK4_C[j] != RK4_C[j - 1] for j in range(len(RK4_C)))
 # The carried sinusoids (carried_sines, the lanes) reach t + dt by equal turns of RK4_TIMES[1]
 # dt: they hold only for stage times spaced evenly, as the classical tableau's are.
 assert RK4_TIMES == (0.0, RK4_TIMES[1], 2 * RK4_TIMES[1]) and RK4_TIMES[2] == 1.0
+
+
+# The stage loop's three questions, as branch-free expressions of the stage number: an index
+# into the tableau's tuples by the run-time stage costs a switch per stage (54 instructions a
+# lockstep scenario-step; BENCHMARKS.md, "Tenth pass"). _check_rk4_stages() holds each to the
+# tableau at import, so the tableau stays the one place the method is written.
+@njit(forceinline=True)
+def rk4_weight(stage):
+    """RK4_B[stage] of a stage after the first (1, 2 or 3)."""
+    return 1.0 if stage == 3 else 2.0
+
+
+@njit(forceinline=True)
+def rk4_new_time(stage):
+    """Whether stage's time RK4_C[stage] differs from the stage before's."""
+    return stage == 1 or stage == 3
+
+
+@njit(forceinline=True)
+def rk4_time_index(stage):
+    """Which of RK4_TIMES stage reads."""
+    return 0 if stage == 0 else (2 if stage == 3 else 1)
+
+
+def _check_rk4_stages() -> None:
+    """The three stage functions agree with the tableau (RK4_B, RK4_C, RK4_TIMES)."""
+    py = [getattr(f, "py_func", f) for f in (rk4_weight, rk4_new_time, rk4_time_index)]
+    weight, new_time, time_index = py
+    assert all(weight(j) == RK4_B[j] for j in range(1, len(RK4_B)))
+    assert all(new_time(j) == (RK4_C[j] != RK4_C[j - 1]) for j in range(1, len(RK4_C)))
+    assert not new_time(0)
+    assert all(RK4_TIMES[time_index(j)] == RK4_C[j] for j in range(len(RK4_C)))
+
+
+_check_rk4_stages()
 
 
 # The sinusoids of time of a scenario row, in the order of time_sines: Delta A(t), n(t), the
@@ -527,14 +559,14 @@ def rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     stage_x = x0
     total = x0                                 # k1 + 2 k2 + 2 k3 + k4, summed stage by stage
     for stage in range(4):
-        at = RK4_STAGE_TIME[stage]
+        at = rk4_time_index(stage)
         sines = s0 if at == 0 else s_half if at == 1 else s_end
         k = plant_derivative(t + RK4_C[stage] * dt, stage_x, u, kind, row, waves, i, cache,
                              sines, xs, k1)
         if stage == 0:
             total = k
         else:
-            total = _add_scaled(total, RK4_B[stage], k)
+            total = _add_scaled(total, rk4_weight(stage), k)
         if stage < 3:
             stage_x = _add_scaled(x0, RK4_A[stage] * dt, k)
     for r in range(N_STATE):
