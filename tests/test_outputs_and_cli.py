@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -35,22 +36,45 @@ def test_simulate_outputs_replace_only_their_own_kind(tmp_path, capsys):
     # a previous output of the same command is replaced
     assert main(["simulate", "paper_case1_smc_uncertain", "--out", str(out)]) == EXIT_OK
     assert _strict_json(out / "metrics.json")["scenario"] == "paper_case1_smc_uncertain"
-    # ... but not by another command, nor an unrelated folder, unless --overwrite
-    assert main(["paper", "--out", str(out)]) == EXIT_USER
+    # ... but not by another command unless --overwrite
+    assert main(["export", "fis", "paper_case2_afsmc_uncertain", "--out", str(out)]) == EXIT_USER
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["export", "fis", "paper_case2_afsmc_uncertain", "--out", str(out),
+                 "--overwrite"]) == EXIT_OK
+    assert (out / "main.fis").exists() and not (out / "metrics.json").exists()
+    # ... and never a folder that afsmc did not write, whatever --overwrite says
     mine = tmp_path / "mine"
     mine.mkdir()
     (mine / "notes.txt").write_text("keep me")
-    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(mine)]) == EXIT_USER
-    assert (mine / "notes.txt").read_text() == "keep me"
-    err = capsys.readouterr().err
-    assert "--overwrite" in err and "did not write" in err
-    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(mine),
-                 "--overwrite"]) == EXIT_OK
-    assert not (mine / "notes.txt").exists() and (mine / "timeseries.csv").exists()
+    for extra in ([], ["--overwrite"]):
+        assert main(["simulate", "paper_case1_smc_nominal", "--out", str(mine),
+                     *extra]) == EXIT_USER
+        assert (mine / "notes.txt").read_text() == "keep me"
+        err = capsys.readouterr().err
+        assert "did not write" in err and "never replaced" in err
     a_file = tmp_path / "file.txt"
     a_file.write_text("x")
     assert main(["simulate", "paper_case1_smc_nominal", "--out", str(a_file)]) == EXIT_USER
     assert _no_partials(tmp_path)
+
+
+@pytest.mark.parametrize("where", ["home", "parent of home", "root"])
+def test_overwrite_never_replaces_the_home_folder_or_a_root(tmp_path, monkeypatch, capsys,
+                                                            where):
+    """``--out ~ --overwrite`` (hardening 2): refused before anything is touched, even when
+    the folder holds an afsmc marker."""
+    home = tmp_path / "users" / "me"
+    home.mkdir(parents=True)
+    (home / "thesis.tex").write_text("precious")
+    (home / outputs.MARKER).write_text('{"command": "simulate"}')
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.chdir(tmp_path)
+    target = {"home": home, "parent of home": home.parent, "root": Path("/")}[where]
+    assert main(["simulate", "paper_case1_smc_nominal", "--out", str(target),
+                 "--overwrite"]) == EXIT_USER
+    assert (home / "thesis.tex").read_text() == "precious"
+    err = capsys.readouterr().err
+    assert ("home folder" in err) if where != "root" else ("root" in err)
 
 
 def test_a_failure_while_writing_leaves_the_previous_output_intact(tmp_path, monkeypatch):

@@ -25,8 +25,9 @@ def add_out_options(parser, default: str) -> None:
                         help=f"output folder (default: {default}); written completely or not "
                              "at all")
     parser.add_argument("--overwrite", action="store_true",
-                        help="replace --out even if it holds something afsmc did not write "
-                             "(a previous output of the same command is always replaced)")
+                        help="replace --out when it holds the output of another afsmc command "
+                             "(a previous output of the same command is always replaced; a "
+                             "folder afsmc did not write, the home folder or a root never is)")
 
 
 def add_gains_option(parser) -> None:

@@ -5,9 +5,11 @@ on them) writes through :func:`output_folder`:
 
 1. Before any work, the target is checked: ``--out`` must be a new folder, an empty one, or a
    previous output of the *same* command (recognised by its ``.afsmc-output.json`` marker);
-   any other existing folder is refused unless ``overwrite`` is given (it is then replaced,
-   with everything in it). A file, an unwritable location, the current folder (or one of its
-   parents) and a disk with less free space than the output needs are refused too.
+   the output of another afsmc command is refused unless ``overwrite`` is given (it is then
+   replaced, with everything in it). A non-empty folder that afsmc did not write is never
+   replaced, whatever ``overwrite`` says (:func:`refuse_foreign`), nor is the home folder, a
+   root, the current folder or one of their parents. A file, an unwritable location and a
+   disk with less free space than the output needs are refused too.
 2. The files are written into a hidden temporary folder beside ``--out``.
 3. Only when everything is written is that folder renamed into place (the previous output, if
    any, is moved aside first, put back if the swap fails or is interrupted, and deleted once
@@ -147,13 +149,58 @@ def check_target(out: Path, command: str, overwrite: bool, need_bytes: int = 0) 
                          f"{exc.filename or out}: {exc.strerror or type(exc).__name__}") from None
 
 
+def _home() -> Path | None:
+    try:
+        return Path.home().resolve()
+    except (RuntimeError, KeyError, OSError):        # no home folder known
+        return None
+
+
+def refuse_foreign(target: Path, opt: str, ours: bool) -> None:
+    """Refuse, whatever ``--overwrite`` says, to replace a folder that must never be removed:
+    a filesystem root, the home folder or one of its parents, or a non-empty folder that is not
+    an afsmc output (``ours`` False: no marker).
+
+    Parameters
+    ----------
+    target : Path
+        The absolute ``--out`` folder.
+    opt : str
+        The option as the user gave it, for the message (``--out DIR``).
+    ours : bool
+        Whether the folder holds an afsmc output's marker.
+
+    Raises
+    ------
+    InputError
+        Naming the folder and why it is never replaced.
+    """
+    _refuse_root_or_home(target, opt)
+    if target.is_dir() and not ours and any(target.iterdir()):
+        raise InputError(opt, "", "a new or empty folder, or a previous afsmc output",
+                         "a non-empty folder that afsmc did not write (never replaced, even "
+                         "with --overwrite: empty it yourself or choose another --out)")
+
+
+def _refuse_root_or_home(target: Path, opt: str) -> None:
+    resolved = target.resolve()
+    home = _home()
+    if resolved == Path(resolved.anchor):
+        raise InputError(opt, "", "a folder other than a filesystem root", "a root folder")
+    if home is not None and (resolved == home or resolved in home.parents):
+        raise InputError(opt, "", "a folder other than the home folder and its parents (write "
+                         "into a new subfolder)", "the home folder" if resolved == home
+                         else "a parent of the home folder")
+
+
 def _check_target(out: Path, command: str, overwrite: bool, need_bytes: int) -> Path:
     key = ""
     opt = f"--out {out}"
     target = Path(os.path.abspath(out))
     resolved = target.resolve()              # through symlinks, for the checks that follow
+    _refuse_root_or_home(target, opt)
     cwd = Path.cwd().resolve()
-    if resolved == cwd or resolved in cwd.parents or resolved == Path(resolved.anchor):
+    if resolved == cwd or resolved in cwd.parents:
         raise InputError(opt, key, "a folder other than the current one or its parents",
                          "the current folder" if resolved == cwd else "a parent of it")
     if target.exists() and not target.is_dir():
@@ -163,14 +210,12 @@ def _check_target(out: Path, command: str, overwrite: bool, need_bytes: int) -> 
         raise InputError(opt, key, "a folder that can be replaced by renaming (write into a "
                          "subfolder of it)", "a mount point" if os.path.ismount(target)
                          else "a symbolic link")
-    if target.is_dir() and any(target.iterdir()):
-        previous = _marker_command(target)
-        if previous != command and not overwrite:
-            found = (f"the output of 'afsmc {previous}'" if previous
-                     else "a non-empty folder that afsmc did not write")
-            raise InputError(opt, key, f"a new or empty folder, or a previous output of "
-                             f"'afsmc {command}' (or pass --overwrite to replace it and all it "
-                             "holds)", found)
+    previous = _marker_command(target) if target.is_dir() else None
+    refuse_foreign(target, opt, previous is not None)
+    if target.is_dir() and any(target.iterdir()) and previous != command and not overwrite:
+        raise InputError(opt, key, f"a new or empty folder, or a previous output of "
+                         f"'afsmc {command}' (or pass --overwrite to replace it and all it "
+                         "holds)", f"the output of 'afsmc {previous}'")
     parent = target.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)

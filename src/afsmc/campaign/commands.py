@@ -165,7 +165,8 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--out", required=True, help="output folder (created, or resumed if it "
                                                 "holds this campaign)")
     r.add_argument("--overwrite", action="store_true",
-                   help="replace --out even if it holds another campaign or other files")
+                   help="replace --out even if it holds another campaign or another afsmc "
+                        "output (never a folder afsmc did not write)")
     r.add_argument("--chunk-size", type=int, default=None,
                    help="cases per chunk (default: the file's chunk_size, else 64)")
     r.add_argument("--workers", type=int, default=None,

@@ -81,6 +81,6 @@ def add_parser(sub, epilog: str) -> None:
     p.add_argument("--gains", default=None, metavar="FILE",
                    help="a gains overlay laid over the base scenario first (the given gains)")
     p.add_argument("--overwrite", action="store_true",
-                   help="start a study again when the file or space changed; write into a "
-                        "non-empty folder afsmc tune did not write")
+                   help="start a study again when the file or space changed; replace another "
+                        "afsmc command's output (never a folder afsmc did not write)")
     p.add_argument("--quiet", action="store_true", help="no progress")

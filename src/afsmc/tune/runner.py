@@ -18,6 +18,8 @@ from ..campaign.plan import CampaignPlan, make_plan
 from ..campaign.spec import load_campaign
 from ..campaign.store import lock_folder
 from ..errors import InputError
+from ..outputs import MARKER as OUTPUT_MARKER
+from ..outputs import refuse_foreign
 from ..scenario import Gains, Scenario
 from ..scenario.controller_specs import CONTROLLER_TYPES
 from .ensemble import Ensemble, controller_factors, prepare_ensemble
@@ -171,11 +173,14 @@ def check_folder(out: Path, overwrite: bool, create: bool = True) -> Path:
         if target.exists() and not target.is_dir():
             raise InputError(f"--out {out}", "", "a folder (new, or a previous afsmc tune "
                              "output)", "an existing file")
+        ours = target.is_dir() and any((target / m).exists()
+                                       for m in (*MARKER_FILES, OUTPUT_MARKER))
+        refuse_foreign(target, f"--out {out}", ours)
         if target.is_dir() and any(target.iterdir()) and not overwrite and \
                 not any((target / m).exists() for m in MARKER_FILES):
             raise InputError(f"--out {out}", "", "a new or empty folder, or a previous output "
-                             "of 'afsmc tune' (or pass --overwrite)", "a non-empty folder "
-                             "that afsmc tune did not write")
+                             "of 'afsmc tune' (or pass --overwrite)", "the output of another "
+                             "afsmc command")
         if create:
             target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
