@@ -222,3 +222,27 @@ def test_evaluate_batch_with_more_input2_terms_than_outputs():
 def test_checks_across_tables_name_the_key(tmp_path, edit, key):
     err = _refused(tmp_path, BASE.replace(*edit), key=key)
     assert err.key == key, str(err)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero", "folder"])
+def test_an_input_that_is_not_a_regular_file_is_refused_before_reading(tmp_path, kind):
+    """Hardening 2: a FIFO as a scenario, gains, campaign, profile or vehicle file hung for
+    ever, /dev/zero was read until memory ran out. Every input file is read through
+    errors.read_input_bytes, which refuses anything but a regular file before reading. The
+    FIFO has no writer: a read would block this test for ever (pytest's timeout is CI's)."""
+    import os
+    from afsmc.campaign.spec import load_campaign
+    from afsmc.errors import read_text_file
+    from afsmc.scenario import load_gains
+    path = {"fifo": tmp_path / "pipe.toml", "dev_zero": "/dev/zero",
+            "folder": tmp_path / "dir.toml"}[kind]
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "folder":
+        path.mkdir()
+    found = {"fifo": "named pipe", "dev_zero": "character device", "folder": "a folder"}[kind]
+    for reader in (read_text_file, Scenario.load, load_gains, load_campaign,
+                   load_vehicle_params):
+        with pytest.raises(InputError) as info:
+            reader(path)
+        assert str(path) in info.value.source and found in info.value.found, reader

@@ -43,22 +43,67 @@ def short_repr(value, limit: int = 120) -> str:
     return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
 
 
-def read_text_file(path) -> str:
-    """The text of a user's input file, or an :class:`InputError` that says why it cannot be
-    read: missing, a folder, unreadable, larger than 16 MiB, or not UTF-8 text."""
+def _kind_of(mode: int) -> str:
+    import stat
+    kinds = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+             (stat.S_ISDIR, "a folder"))
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def read_input_bytes(path) -> bytes:
+    """The bytes of a user's input file, or an :class:`InputError` that says why it cannot be
+    read: missing, not a regular file (a folder, a named pipe, a device such as
+    ``/dev/zero``, a socket: refused before anything is read, so nothing hangs or fills
+    memory), unreadable, or larger than ``MAX_INPUT_BYTES``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    bytes
+    """
+    import os
+    import stat
     from pathlib import Path
     path = Path(path)
     try:
-        if path.is_dir():
-            raise InputError(str(path), "<file>", "a file", "a folder")
-        size = path.stat().st_size
-        if size > MAX_INPUT_BYTES:
+        st = os.stat(path)                           # through links, as open() would go
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(str(path), "<file>", "a regular file", _kind_of(st.st_mode))
+        if st.st_size > MAX_INPUT_BYTES:
             raise InputError(str(path), "<file>", f"a text file of at most {MAX_INPUT_BYTES} "
-                             "bytes", f"{size} bytes")
-        data = path.read_bytes()
+                             "bytes", f"{st.st_size} bytes")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):     # swapped after the stat
+                raise InputError(str(path), "<file>", "a regular file", "not a regular file")
+            data = fh.read(MAX_INPUT_BYTES + 1)
     except OSError as exc:
         raise InputError(str(path), "<file>", "a readable file",
                          exc.strerror or type(exc).__name__) from None
+    if len(data) > MAX_INPUT_BYTES:                  # grew after the stat
+        raise InputError(str(path), "<file>", f"a text file of at most {MAX_INPUT_BYTES} "
+                         "bytes", f"more than {MAX_INPUT_BYTES} bytes")
+    return data
+
+
+def read_text_file(path) -> str:
+    """The text of a user's input file, or an :class:`InputError` that says why it cannot be
+    read: missing, not a regular file, unreadable, larger than 16 MiB
+    (:func:`read_input_bytes`), or not UTF-8 text.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    str
+    """
+    data = read_input_bytes(path)
     try:
         return data.decode("utf-8-sig")             # a byte-order mark, as spreadsheets write
     except UnicodeDecodeError as exc:

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
-from ..errors import InputError, parse_toml, read_text_file
+from ..errors import InputError, parse_toml, read_input_bytes, read_text_file
 from ..params import available_parameter_sets
 from ..scenario import Gains, Scenario, apply_gains
 from ..scenario.shipped import scenario_path, shipped_scenarios
@@ -303,8 +303,8 @@ class CampaignPlan:
         if isinstance(mission, dict) and isinstance(mission.get("profile_csv"), str):
             try:
                 payload["profile_csv"] = hashlib.sha256(
-                    Path(mission["profile_csv"]).read_bytes()).hexdigest()
-            except OSError:
+                    read_input_bytes(mission["profile_csv"])).hexdigest()
+            except InputError:
                 payload["profile_csv"] = None
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()

@@ -203,11 +203,11 @@ def _read(name_or_path: str | Path) -> tuple[str, str]:
         res = resources.files("afsmc.params") / "data" / f"{name}.toml"
         return res.read_text(encoding="utf-8"), f"{name}.toml (shipped)"
     path = Path(name)
-    if not path.is_file():
+    if not path.exists():
         raise InputError(name, "<file>", "a shipped parameter set "
                          f"({', '.join(available_parameter_sets())}) or an existing TOML file",
-                         "a folder" if path.is_dir() else "no such set or file")
-    return read_text_file(path), str(path)
+                         "no such set or file")
+    return read_text_file(path), str(path)       # a folder, pipe or device: refused there
 
 
 def _from_raw(raw: dict, source: str) -> VehicleParams:
