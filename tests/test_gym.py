@@ -287,3 +287,19 @@ def test_the_docs_examples_run(capsys, monkeypatch):
     out = capsys.readouterr().out
     assert "zero residual == Scenario.run(): True" in out
     assert "steps per CPU-second" in out
+
+
+def test_a_non_numeric_action_is_refused_not_flown_as_nan():
+    """Hardening 2: env.step(None) was taken as a NaN action (the run then ended as
+    non-finite); None, text and objects are refused, naming the action."""
+    import gymnasium
+    import afsmc.gym  # noqa: F401
+    from afsmc.errors import InputError
+    env = gymnasium.make("afsmc/Depth-v0")
+    env.reset(seed=0)
+    for bad in (None, "0.1", [None], object()):
+        with pytest.raises(InputError) as info:
+            env.step(bad)
+        assert info.value.key == "action"
+    obs, reward, terminated, truncated, info = env.step(np.array([0.01]))
+    assert np.all(np.isfinite(obs)) and not terminated

@@ -43,6 +43,28 @@ def short_repr(value, limit: int = 120) -> str:
     return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
 
 
+def is_finite_number(value) -> bool:
+    """Whether ``value`` is a real number (not a bool) that is finite as a float: an integer
+    beyond the float range (a TOML ``10**400``) is not.
+
+    Parameters
+    ----------
+    value : object
+
+    Returns
+    -------
+    bool
+    """
+    import math
+    import numbers
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 def _kind_of(mode: int) -> str:
     import stat
     kinds = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),

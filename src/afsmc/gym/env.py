@@ -115,8 +115,12 @@ def _action_value(action) -> float:
     if type(action) is np.ndarray and action.shape == (1,):
         return float(action[0])
     try:
-        arr = np.asarray(action, dtype=float).reshape(-1)
+        arr = np.asarray(action)
     except (TypeError, ValueError):
+        arr = None
+    if arr is not None and arr.dtype.kind in "iuf":   # not None, text or objects (None was
+        arr = arr.astype(float).reshape(-1)           # taken as a NaN action: hardening 2)
+    else:
         arr = None
     if arr is None or arr.size != 1:
         raise InputError("<argument>", "action", "one number (rad), e.g. an array of shape "

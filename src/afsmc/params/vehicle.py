@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import functools
 
-import math
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, parse_toml, read_text_file
+from ..errors import InputError, is_finite_number, parse_toml, read_text_file, short_repr
 
 SCHEMA_VERSION = 1
 
@@ -250,13 +249,13 @@ def _check(data: dict, source: str) -> None:
     keyed = {k: f"{t}.{k}" for t, ks in _SCHEMA.items() for k in ks}
     for key, constraint in ((k, c) for ks in _SCHEMA.values() for k, c in ks.items()):
         value = data[key]
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        ok = isinstance(value, (int, float)) and is_finite_number(value)
         if ok and constraint == "positive":
             ok = value > 0
         if ok and constraint == "nonpositive":
             ok = value <= 0
         if not ok:
-            raise InputError(source, keyed[key], _EXPECT[constraint], repr(value))
+            raise InputError(source, keyed[key], _EXPECT[constraint], short_repr(value))
         if abs(value) > MAX_MAGNITUDE:
             raise InputError(source, keyed[key], f"a magnitude <= {MAX_MAGNITUDE:g} (SI units)",
                              repr(value))
