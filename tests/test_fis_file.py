@@ -510,3 +510,32 @@ def test_docs_page_has_an_example():
 def test_docs_example_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, str(DOCS), "exec"), {})
+
+
+@pytest.mark.parametrize("count, key, found", [
+    ("999999999", "[Input1] MF8", "none"),   # 9 digits: the first MF line it lacks
+    ("1000000000", "[Input1] NumMFs", "1000000000"),   # 1 KB of file asked for 1.8 GB
+    ("1" * 5000, "[Input1] NumMFs", "1111"),           # int() of 5,000 digits raised
+])
+def test_a_huge_count_is_refused_before_anything_of_its_size_is_built(tmp_path, count, key,
+                                                                      found):
+    """Hardening 2: refused before anything of the count's size is built."""
+    text = SUGENO_FIXTURE.read_text().replace("NumMFs=7", f"NumMFs={count}", 1)
+    path = tmp_path / "huge.fis"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        read_fis(path)
+    assert info.value.key == key and found in info.value.found
+
+
+def test_a_huge_rule_index_is_refused_naming_the_rule(tmp_path):
+    text = SUGENO_FIXTURE.read_text()
+    rules = text.index("[Rules]")
+    first = text.index("\n", rules) + 1
+    line_end = text.index("\n", first)
+    bad = "9" * 5000 + text[first:line_end][text[first:line_end].index(" "):]
+    path = tmp_path / "huge_index.fis"
+    path.write_text(text[:first] + bad + text[line_end:])
+    with pytest.raises(InputError) as info:
+        read_fis(path)
+    assert "Rules" in info.value.key and "index" in info.value.expected

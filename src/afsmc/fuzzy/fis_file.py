@@ -82,6 +82,9 @@ _TYPES = {
 }
 _DEFUZZ = {Defuzzifier.WEIGHTED_CENTRE: "sugeno", Defuzzifier.CENTROID: "mamdani"}
 _OR_METHODS = ("max", "probor")
+#: Counts and indices of a .fis file have at most this many digits (a larger one is refused
+#: before Python's int() meets it).
+MAX_COUNT_DIGITS = 9
 _SYSTEM_KEYS = ("Name", "Type", "Version", "NumInputs", "NumOutputs", "NumRules", "AndMethod",
                 "OrMethod", "ImpMethod", "AggMethod", "DefuzzMethod")
 _PARAM_COUNT = {"trimf": 3, "trapmf": 4, "constant": 1}
@@ -543,6 +546,9 @@ class _Parser:
             self.fail(f"[{section}] {key}", f"a line {key}=<count>", "none")
         if not re.fullmatch(r"\d+", line.text):
             self.fail(f"[{section}] {key}", "a whole number", short_repr(line.text))
+        if len(line.text) > MAX_COUNT_DIGITS:              # int() of 5,000 digits raises
+            self.fail(f"[{section}] {key}", f"a whole number of at most {MAX_COUNT_DIGITS} "
+                      "digits", short_repr(line.text))
         return int(line.text)
 
     def numbers(self, key: str, text: str) -> tuple[float, ...]:
@@ -625,6 +631,10 @@ class _Parser:
         n = self.integer(section, "NumMFs", keys.get("NumMFs"))
         if n < 1:
             self.fail(f"[{section}] NumMFs", "at least 1 membership function", str(n))
+        present = sum(1 for key in keys if re.fullmatch(r"MF\d+", key))
+        if n > present:                  # before anything of size n is built (1e9: 1.8 GB):
+            missing = next(k for k in range(1, present + 2) if f"MF{k}" not in keys)
+            self.mf(section, f"MF{missing}", None, kinds)      # the first line it lacks
         allowed = {"Name", "Range", "NumMFs", *(f"MF{k}" for k in range(1, n + 1))}
         for key, line in keys.items():
             if key not in allowed:
@@ -705,7 +715,7 @@ class _Parser:
         return i, j, k
 
     def index(self, key: str, token: str, var: _Variable, what: str) -> int:
-        if not re.fullmatch(r"-?\d+", token):
+        if not re.fullmatch(r"-?\d{1,%d}" % MAX_COUNT_DIGITS, token):
             self.fail(key, f"a whole-number index for {what}", short_repr(token))
         n, count = int(token), len(var.mfs)
         if n < 0:
