@@ -9,10 +9,10 @@ and tracking limits), and returns their statuses, times and online metrics. The 
     python tests/golden.py --write        # after a change that is meant to move the numbers
 
 so that "the same numbers" is a test, not a claim in a commit message. The comparison is
-exact for statuses and, for floats, to 1e-12 relative (the kernel's numbers are
-deterministic on a machine; the tolerance only absorbs a different LLVM choosing another
-fused multiply-add on another processor). A change that moves them must regenerate the file
-and say why in its commit.
+exact, to the bit (JSON floats round-trip exactly): the kernel's numbers are deterministic
+for one numba, LLVM and processor, which CI runs on. A logged run of each shipped scenario
+is kept as a SHA-256 of its log's bytes (float64, little-endian) and column names. A change
+that moves anything must regenerate the file and say why in its commit.
 """
 from __future__ import annotations
 
@@ -26,10 +26,10 @@ from pathlib import Path
 import numpy as np
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "golden" / "results.json"
-#: Relative tolerance of a float against its golden value (see the module docstring).
-RTOL = 1e-12
-#: Absolute floor for values that are zero in the golden file.
-ATOL = 1e-300
+#: Relative tolerance of a float against its golden value: none (module docstring).
+RTOL = 0.0
+#: Absolute tolerance: none.
+ATOL = 0.0
 
 
 def _floats(values) -> list:
@@ -74,12 +74,18 @@ def compute() -> dict:
     from afsmc.scenario import Scenario, shipped_scenarios
     from afsmc.scenario.controller_specs import CONTROLLER_TYPES
     from afsmc.sim import simulate
-    out: dict = {"scenarios": {}, "compare": {}, "lockstep": {}}
+    import hashlib
+    out: dict = {"scenarios": {}, "compare": {}, "lockstep": {}, "logs": {}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for name in shipped_scenarios():
             sc = Scenario.load(name)
             out["scenarios"][name] = _result(sc.run(log=False, warn=False))
+            res = sc.run(log=True, warn=False)
+            rows = np.ascontiguousarray(res.log[0, :res.n_logged[0]], dtype="<f8")
+            digest = hashlib.sha256(rows.tobytes())
+            digest.update("|".join(res.log_names).encode())
+            out["logs"][name] = {"rows": int(res.n_logged[0]), "sha256": digest.hexdigest()}
         sc = Scenario.load("nonlinear_step_remedies")
         for ctrl in CONTROLLER_TYPES:
             c, _ = sc.controller_named(ctrl)

@@ -1,6 +1,7 @@
 """Golden results (do-mpc's way): the shipped scenarios, every controller on one of them and
-lockstep batches give the numbers in ``tests/data/golden/results.json`` (``tests/golden.py``
-says how they are made and when the file may be regenerated)."""
+lockstep batches give the numbers in ``tests/data/golden/results.json``, to the bit, and the
+logged runs of the shipped scenarios the same logs (``tests/golden.py`` says how they are made
+and when the file may be regenerated)."""
 import json
 import math
 
@@ -22,7 +23,12 @@ def _close(a, b) -> bool:
     return math.isclose(a, b, rel_tol=golden.RTOL, abs_tol=golden.ATOL)
 
 
-@pytest.mark.parametrize("group,name", [(g, n) for g in sorted(EXPECTED)
+@pytest.mark.parametrize("name", sorted(EXPECTED["logs"]))
+def test_golden_logs(actual, name):
+    assert actual["logs"][name] == EXPECTED["logs"][name]
+
+
+@pytest.mark.parametrize("group,name", [(g, n) for g in sorted(EXPECTED) if g != "logs"
                                         for n in sorted(EXPECTED[g])])
 def test_golden(actual, group, name):
     want, got = EXPECTED[group][name], actual[group][name]
@@ -40,8 +46,8 @@ def test_golden_covers_every_shipped_scenario():
 
 
 def test_a_moved_number_is_caught():
-    """The comparison itself: one ulp is within the tolerance, 1e-9 relative is not."""
+    """The comparison itself: exact, so one ulp is a change."""
     v = 0.1234
-    assert _close(v, math.nextafter(v, 1.0))
-    assert not _close(v * (1 + 1e-9), v)
+    assert _close(v, 0.1234) and _close("inf", "inf")
+    assert not _close(v, math.nextafter(v, 1.0))
     assert not _close("inf", 1e308)

@@ -58,23 +58,28 @@ def test_simulate_outputs_replace_only_their_own_kind(tmp_path, capsys):
     assert _no_partials(tmp_path)
 
 
-@pytest.mark.parametrize("where", ["home", "parent of home", "root"])
-def test_overwrite_never_replaces_the_home_folder_or_a_root(tmp_path, monkeypatch, capsys,
-                                                            where):
+@pytest.mark.parametrize("where", ["home", "parent of home"])
+def test_overwrite_never_replaces_the_home_folder(tmp_path, monkeypatch, capsys, where):
     """``--out ~ --overwrite`` (hardening 2): refused before anything is touched, even when
-    the folder holds an afsmc marker."""
+    the folder holds an afsmc marker (a home folder made for the test)."""
     home = tmp_path / "users" / "me"
     home.mkdir(parents=True)
     (home / "thesis.tex").write_text("precious")
     (home / outputs.MARKER).write_text('{"command": "simulate"}')
     monkeypatch.setenv("HOME", str(home))
     monkeypatch.chdir(tmp_path)
-    target = {"home": home, "parent of home": home.parent, "root": Path("/")}[where]
+    target = {"home": home, "parent of home": home.parent}[where]
     assert main(["simulate", "paper_case1_smc_nominal", "--out", str(target),
                  "--overwrite"]) == EXIT_USER
     assert (home / "thesis.tex").read_text() == "precious"
-    err = capsys.readouterr().err
-    assert ("home folder" in err) if where != "root" else ("root" in err)
+    assert "home folder" in capsys.readouterr().err
+
+
+def test_a_root_is_never_a_target():
+    """The check alone (it deletes nothing): a CLI run at / as root must never be tried."""
+    for overwrite in (False, True):
+        with pytest.raises(outputs.InputError, match="root"):
+            outputs.check_target(Path("/"), "simulate", overwrite=overwrite)
 
 
 def test_a_failure_while_writing_leaves_the_previous_output_intact(tmp_path, monkeypatch):

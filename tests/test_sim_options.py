@@ -29,6 +29,7 @@ def test_defaults_are_the_documented_ones_and_frozen():
         (50.0, 1e-3, True, 1, "float64", (0.0, None), 1e4)
     assert math.isinf(o.max_pitch_deg) and math.isinf(o.tracking_error)
     assert o.n_steps == 50_000 and o.window_bounds == (0.0, 50.0)
+    assert SimOptions(log=1).log is True and SimOptions(log=0).log is False
     with pytest.raises(dataclasses.FrozenInstanceError):
         o.t_end = 1.0
 

@@ -26,8 +26,8 @@ def _views_of(work, offset, length):
 
 @njit(_nrt=False)          # as the kernels that call run_views (a part: compiled without it)
 def _mark_views(work, n_state):
-    """Write each vector's place in VIEW_NAMES + 1 into it, through run_views; return their
-    lengths."""
+    """Write each vector's place in closed_loop.Views' fields + 1 into it, through
+    run_views; return their lengths."""
     x, meas, scratch, state, info, acc, rstate, sample = cl.run_views(work, n_state)
     x[:] = 1.0
     meas[:] = 2.0

@@ -134,7 +134,7 @@ def paired_interval(a: np.ndarray, b: np.ndarray, statistic, rng: np.random.Gene
     for r in range(resamples):
         idx = rng.integers(0, n, n)
         diffs[r] = statistic(a[idx]) - statistic(b[idx])
-    tail = (1.0 - confidence) / 2.0
+    tail = round((1.0 - confidence) / 2.0, 12)        # 0.025 exactly, not 0.025000000000000022
     lo, hi = np.quantile(diffs, [tail, 1.0 - tail])
     return float(statistic(a) - statistic(b)), float(lo), float(hi)
 

@@ -129,8 +129,10 @@ class SimOptions:
         if steps < 1 or abs(steps - round(steps)) > 1e-9 * steps:
             raise InputError("<argument>", "t_end", f"a whole number (>= 1) of steps dt = "
                              f"{self.dt} s", repr(self.t_end))
-        if not isinstance(self.log, (bool, np.bool_)):
-            raise InputError("<argument>", "log", "True or False", repr(self.log))
+        if not (isinstance(self.log, (bool, np.bool_)) or (_is_count(self.log)
+                                                            and self.log in (0, 1))):
+            raise InputError("<argument>", "log", "True or False (or 1, 0)", repr(self.log))
+        object.__setattr__(self, "log", bool(self.log))
         if not (_is_count(self.log_every) and self.log_every >= 1):
             raise InputError("<argument>", "log_every", "an integer >= 1",
                              repr(self.log_every))

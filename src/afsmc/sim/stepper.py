@@ -136,10 +136,9 @@ def stepper_kwargs(scenario) -> dict:
     the seed: its plant, initial state, uncertainty, disturbance, fins, sensors, mission,
     integration step and pitch limit."""
     s = scenario.spec
-    opts = scenario.run_options()
     return dict(model=scenario.plant(), x0=scenario.initial_state(), z_ref=0.0,
                 uncertainty=scenario.uncertainty(), disturbance=scenario.disturbance(),
-                fins=opts["fins"], sensors=scenario.sensors(), mission=opts["mission"],
+                fins=scenario.fins(), sensors=scenario.sensors(), mission=scenario.mission(),
                 dt=s.dt, max_pitch_deg=s.max_pitch_deg)
 
 
