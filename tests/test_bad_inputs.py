@@ -246,3 +246,21 @@ def test_an_input_that_is_not_a_regular_file_is_refused_before_reading(tmp_path,
         with pytest.raises(InputError) as info:
             reader(path)
         assert str(path) in info.value.source and found in info.value.found, reader
+
+
+def test_a_profile_that_is_not_one_is_refused_without_echoing_its_first_line(tmp_path):
+    """Hardening 2: a system file given as profile_csv had its first line printed in the
+    message; now only its column names (when they look like names) or its field count."""
+    from afsmc.sim import Mission
+    secret = tmp_path / "passwd"
+    secret.write_text("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin\n")
+    with pytest.raises(InputError) as info:
+        Mission.seabed_csv(secret, altitude=2.0)
+    assert info.value.key == "header" and "/bin/bash" not in str(info.value)
+    assert "root:x" not in str(info.value)
+    assert "1 field" in info.value.found
+    named = tmp_path / "named.csv"
+    named.write_text("distance,z\n0,1\n1,2\n")
+    with pytest.raises(InputError) as info:
+        Mission.seabed_csv(named, altitude=2.0)
+    assert info.value.found == "columns 'distance', 'z'"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple, Sequence
@@ -24,6 +25,21 @@ import numpy as np
 from ..jit import njit
 
 from ..errors import InputError, read_text_file, short_repr
+
+#: A header field shown in a message: a short name of letters, digits, _ and spaces.
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_ ]{0,31}")
+
+
+def _header_summary(fields) -> str:
+    """What a profile's first line holds, for a message: the column names when they look like
+    names, else only how many fields it has. The line itself is never echoed (hardening 2: a
+    system file given as a profile had its first line printed)."""
+    if not fields:
+        return "an empty file"
+    names = [f for f in fields if isinstance(f, str) and _NAME.fullmatch(f.strip())]
+    if len(names) == len(fields) and len(fields) <= 8:
+        return "columns " + ", ".join(repr(f.strip()) for f in fields)
+    return f"a first line of {len(fields)} field(s) that is not a header of column names"
 
 MISSION_TIME, MISSION_SEABED = 0, 1
 #: Largest number of profile points a mission may have (a yo-yo has 2 per cycle).
@@ -281,7 +297,7 @@ class Mission:
             reader = csv.DictReader(fh)
             if reader.fieldnames is None or not {"x", "depth"} <= set(reader.fieldnames):
                 raise InputError(str(path), "header", "columns 'x' and 'depth'",
-                                 repr(reader.fieldnames))
+                                 _header_summary(reader.fieldnames))
             for line, row in enumerate(reader, start=2):
                 try:
                     x, z = float(row["x"]), float(row["depth"])
