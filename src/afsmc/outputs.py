@@ -176,6 +176,10 @@ def refuse_foreign(target: Path, opt: str, ours: bool) -> None:
         Naming the folder and why it is never replaced.
     """
     _refuse_root_or_home(target, opt)
+    _refuse_unmarked(target, opt, ours)
+
+
+def _refuse_unmarked(target: Path, opt: str, ours: bool) -> None:
     if target.is_dir() and not ours and any(target.iterdir()):
         raise InputError(opt, "", "a new or empty folder, or a previous afsmc output",
                          "a non-empty folder that afsmc did not write (never replaced, even "
@@ -211,7 +215,7 @@ def _check_target(out: Path, command: str, overwrite: bool, need_bytes: int) -> 
                          "subfolder of it)", "a mount point" if os.path.ismount(target)
                          else "a symbolic link")
     previous = _marker_command(target) if target.is_dir() else None
-    refuse_foreign(target, opt, previous is not None)
+    _refuse_unmarked(target, opt, previous is not None)     # root and home: checked above
     if target.is_dir() and any(target.iterdir()) and previous != command and not overwrite:
         raise InputError(opt, key, f"a new or empty folder, or a previous output of "
                          f"'afsmc {command}' (or pass --overwrite to replace it and all it "

@@ -21,8 +21,8 @@ from ..sim.closed_loop import L_INFO, LOG_COLUMNS
 from ..sim.missions import MAX_MISSION_POINTS
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
-from .ranges import (Strict, MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
-                     MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Text, Time, bounded)
+from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
+                     MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Strict, Text, Time, bounded)
 
 
 def _refuse(key: str, message: str, value):

@@ -145,9 +145,9 @@ MAX_CLIMB_SLOPE = 0.9
 @njit(forceinline=True)
 def pitch_reference(v_ref, U):
     """The pitch that flies the reference's depth rate v_ref at speed U: -asin(v_ref / U),
-    |v_ref / U| clipped to MAX_CLIMB_SLOPE. A rate of +-0 (a step, a hold) gives -(v_ref U), the same
-    signed zero for any finite U != 0 (models refuse others), without the division and the
-    call to asin."""
+    |v_ref / U| clipped to MAX_CLIMB_SLOPE. A rate of +-0 (a step, a hold) gives -(v_ref U),
+    the same signed zero for any finite U != 0 (models refuse others), without the division
+    and the call to asin."""
     if v_ref == 0.0:
         return -(v_ref * U)
     return -math.asin(min(max(v_ref / U, -MAX_CLIMB_SLOPE), MAX_CLIMB_SLOPE))
