@@ -756,7 +756,10 @@ def run_case(case: dict, python: str, base_env: dict, workroot: Path, mem_bytes:
                 shlex.quote(a) for a in case["args"])
         elif case["kind"] == "shell":
             script = case["cmd"].replace("{py}", shlex.quote(python))
-            script += '; echo "@@PIPESTATUS ${PIPESTATUS[*]}" >&2'
+            # the statuses of the script's last pipeline, then its own exit status (the
+            # echo's would hide a failure)
+            script += ('\n__rc=$? __ps=("${PIPESTATUS[@]}"); '
+                       'echo "@@PIPESTATUS ${__ps[*]}" >&2; exit "$__rc"')
             res = run_process(script, tmp, env, case["timeout"], mem_bytes, shell=True)
             ps = re.search(r"@@PIPESTATUS (.*)", res["stderr"])
             res["pipestatus"] = f"PIPESTATUS {ps.group(1)}" if ps else ""
