@@ -17,7 +17,7 @@ seed = 11
 [plant]
 model = "nonlinear"
 parameters = "prestero2001"
-initial = { z = 1.0 }
+initial = { z = 6.0 }
 
 [controller]
 type = "afsmc"
@@ -44,7 +44,7 @@ theta = { noise_std = 0.003 }
 [mission]
 type = "steps"
 times = [0.0, 4.0]
-depths = [0.0, 0.5]
+depths = [5.0, 5.5]
 """
 
 

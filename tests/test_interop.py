@@ -212,7 +212,7 @@ def test_iosystem_in_deviations_closes_the_loop_about_a_trim():
         """Largest |python-control - afsmc| of z, theta, u_cmd, and python-control's final
         depth, after a depth offset from the trim."""
         x_abs = level.state + [0.0, 0.0, 0.0, offset]
-        res = simulate(nl, ctrl, x_abs, t_end=30.0, dt=1e-3)
+        res = simulate(nl, ctrl, x_abs, t_end=30.0, dt=1e-3, surface=False)   # deviations
         assert res.ok[0]
         ser = res.series(0)
         assert abs(ser["z"][-1]) < 1e-3 * offset             # afsmc flew the offset out

@@ -111,7 +111,7 @@ def test_a_state_is_within_the_blocks_thresholds_exactly_when_it_has_not_diverge
     within_thresholds: for every state, within them is divergence() == STATUS_OK (each
     component at, just inside and just beyond each limit, huge, infinite and NaN), and the
     kernel's test of a block of LANES states says so exactly when all of them are."""
-    limits = cl.RunLimits(bound, max_pitch, math.inf, 30.0)
+    limits = cl.RunLimits(bound, max_pitch, math.inf, 30.0, -math.inf, math.inf, 0.0, False)
     thresholds = cl.within_thresholds(limits)
     assert len(thresholds) == 5 and all(math.isfinite(v) for v in thresholds)
     values = [0.0, -0.2, 0.5, math.inf, -math.inf, math.nan, 1e300, -sys.float_info.max]

@@ -22,7 +22,8 @@ def test_small_perturbations_match_the_linear_model(design):
     p = load_vehicle_params("chen2019")
     p = p.replace(buoyancy=p.weight)
     lin = simulate(linear_model(p), SMC(design), X0 * 1e-3, t_end=20.0)
-    nl = simulate(NonlinearModel(p), SMC(design), X0 * 1e-3, t_end=20.0)
+    nl = simulate(NonlinearModel(p), SMC(design), X0 * 1e-3, t_end=20.0,
+                  surface=False)                           # perturbations about z = 0
     for key in ("z", "theta", "w", "q"):
         a, b = lin.series(0)[key], nl.series(0)[key]
         assert np.abs(a - b).max() <= 0.01 * np.abs(a).max(), key
@@ -124,10 +125,10 @@ def test_wave_spectrum_and_depth_decay(rng):
 
 def test_constant_heave_force_and_current_move_the_vehicle(design):
     model = NonlinearModel(load_vehicle_params("prestero2001").replace(buoyancy=299.0))
-    free = simulate(model, SMC(design), np.zeros(4), t_end=5.0)
-    pushed = simulate(model, SMC(design), np.zeros(4), t_end=5.0,
+    free = simulate(model, SMC(design), np.zeros(4), t_end=5.0, surface=False)
+    pushed = simulate(model, SMC(design), np.zeros(4), t_end=5.0, surface=False,
                       disturbance=Disturbance(heave_force=20.0))
-    drift = simulate(model, SMC(design), np.zeros(4), t_end=5.0,
+    drift = simulate(model, SMC(design), np.zeros(4), t_end=5.0, surface=False,
                      disturbance=Disturbance(vertical_current=0.2))
     z_free = free.series(0)["z"][-1]
     assert pushed.series(0)["z"][1000] > z_free + 1e-3      # pushed down at first

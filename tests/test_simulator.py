@@ -185,8 +185,11 @@ def test_online_metrics_equal_series_metrics(model, design):
                    window=(5.0, None))
     ser = res.series(0)
     again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 5.0,
-                              20.0, w=ser["w"], q=ser["q"], theta=ser["theta"])
+                              20.0, w=ser["w"], q=ser["q"], theta=ser["theta"], z=ser["z"])
     assert again == pytest.approx(res.scenario_metrics(0), rel=1e-12)
+    blind = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 5.0,
+                              20.0)                  # no depth given: its metrics not measured
+    assert all(math.isnan(blind[k]) for k in ("min_depth", "surface_time", "min_clearance"))
 
 
 def test_metrics_only_mode_keeps_memory_small(model, design):

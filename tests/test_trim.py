@@ -462,19 +462,19 @@ def test_the_kernel_loses_tracking_exactly_where_the_rule_says():
 
 
 def test_a_large_step_being_closed_is_not_lost():
-    """A raw 40 m step at 1.5 m/s takes PID about a minute to close, far beyond 30 s out of
+    """A raw 40 m step (1 m -> 41 m) at 1.5 m/s takes PID about a minute to close, far beyond 30 s out of
     the 1 m band, but the error keeps shrinking: the run ends "ok"."""
     sc = _variant("slow_hold_infeasible", duration=120.0, plant=Scenario.load(
         "slow_hold_infeasible").spec.plant.model_copy(update={"speed": 1.5, "initial":
-        Scenario.load("slow_hold_infeasible").spec.plant.initial.model_copy(update={"z": 0.0})}),
+        Scenario.load("slow_hold_infeasible").spec.plant.initial.model_copy(update={"z": 1.0})}),
         mission=Scenario.load("slow_hold_infeasible").spec.mission.model_copy(
-            update={"depth": 40.0}))
+            update={"depth": 41.0}))
     assert sc.feasibility_warnings() == []
     res = sc.run(controller=sc.controller_named("pid")[0])
     ser = res.series(0)
     e = np.abs(ser["z_ref"] - ser["z"])
     assert ser["t"][np.argmax(e <= 1.0)] > 40.0                # out of the band for > 30 s
-    assert res.status[0] is RunStatus.OK and abs(ser["z"][-1] - 40.0) < 0.1
+    assert res.status[0] is RunStatus.OK and abs(ser["z"][-1] - 41.0) < 0.1
 
 
 def test_divergence_after_a_loss_of_tracking_is_reported_as_divergence():

@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from ..sim import RunStatus, SimResult
-from ..sim.online_metrics import SETTLING_BAND, settling_band
+from ..sim.online_metrics import SETTLING_BAND, boundary_metrics, settling_band
 
 #: Fin-angle power above this frequency counts as chattering (Hz).
 CHATTER_HZ = 1.0
@@ -26,6 +26,7 @@ METRICS = (
     ("settling_time", "s"), ("overshoot_pct", "%"), ("rms_fin", "rad"), ("peak_fin", "rad"),
     ("rms_fin_rate", "rad/s"), ("fin_total_variation", "rad"), ("fin_limit_pct", "%"),
     ("chattering_index", "-"), ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"),
+    ("min_depth", "m"), ("surface_time", "s"), ("min_clearance", "m"),
 )
 METRIC_NAMES = tuple(name for name, _ in METRICS)
 
@@ -218,9 +219,9 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
         run's status (key "status") for a run that lost tracking but flew to the end.
     """
     notes: dict[str, str] = {}
-    if result.status[i] not in (RunStatus.OK, RunStatus.TRACKING_LOST):    # cut short
+    if not result.flew_to_end[i]:                                           # cut short
         return {k: None for k in METRIC_NAMES}, {"all": f"not compared: {result.message(i)}"}
-    if result.status[i] is RunStatus.TRACKING_LOST:         # flew to the end: all metrics
+    if result.status[i] is not RunStatus.OK:                # flew to the end: all metrics
         notes["status"] = result.message(i)
     ser = result.series(i)
     m = result.scenario_metrics(i)
@@ -261,4 +262,6 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
     else:
         out["E_s"] = None
         notes["E_s"] = "not applicable: the controller has no sliding variable"
+    out.update(boundary_metrics(m, notes))
     return {k: out[k] for k in METRIC_NAMES}, notes
+

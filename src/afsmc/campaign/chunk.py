@@ -24,6 +24,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..sim import RunStatus, simulate
+from ..sim.online_metrics import boundary_metrics
 from .columns import METRIC_NAMES, ONLINE_NAMES
 from .plan import CampaignPlan
 
@@ -31,7 +32,8 @@ from .plan import CampaignPlan
 STATUS_CODES = {RunStatus.OK: "ok", RunStatus.DIVERGED_NONFINITE: "diverged_nonfinite",
                 RunStatus.DIVERGED_BOUND: "diverged_bound",
                 RunStatus.DIVERGED_PITCH: "diverged_pitch",
-                RunStatus.TRACKING_LOST: "tracking_lost"}
+                RunStatus.TRACKING_LOST: "tracking_lost",
+                RunStatus.BROKE_SURFACE: "broke_surface", RunStatus.STRUCK_SEABED: "struck_seabed"}
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
 _PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
 #: Scenario keys the controller design never reads.
@@ -106,8 +108,7 @@ def is_depth_step(scenario) -> bool:
 def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
     """The metric columns of scenario k of a batch result (None: not applicable; every
     metric is None for a run cut short by divergence)."""
-    st = res.status[k]
-    if st not in (RunStatus.OK, RunStatus.TRACKING_LOST):
+    if not res.flew_to_end[k]:
         return {m: None for m in METRIC_NAMES}
     m = res.scenario_metrics(k)
     settled = step_mission and math.isfinite(m["settling_time"])
@@ -120,7 +121,7 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
            "E_z": m["E_z"], "E_u": m["E_u"],
            "E_s": m["E_s"] if res.sliding_variable else None,
            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
-           "ISU": m["ISU"]}
+           "ISU": m["ISU"], **boundary_metrics(m)}
     return {name: out[name] for name in METRIC_NAMES}         # the columns' order
 
 

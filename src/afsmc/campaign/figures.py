@@ -15,7 +15,8 @@ from .store import CampaignStore, atomic_write_bytes  # noqa: E402
 #: Colour of each status on the failure map.
 STATUS_COLOURS = {"ok": "tab:green", "tracking_lost": "tab:orange",
                   "diverged_bound": "tab:red", "diverged_pitch": "tab:purple",
-                  "diverged_nonfinite": "black"}
+                  "diverged_nonfinite": "black", "broke_surface": "tab:blue",
+                  "struck_seabed": "tab:brown"}
 
 
 def _save(fig, store: CampaignStore, name: str) -> Path:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -60,8 +60,13 @@ class LinearModel:
     params : VehicleParams
     operating_point : OperatingPoint
         The equilibrium the model is taken about (eq. (3): the origin).
+    DEPTH_BELOW_SURFACE : bool
+        False: a model about an operating point reads z as a deviation from an operating
+        depth (the paper's steps 2 m -> 0 m), with no sea surface unless a run asks for one
+        (``afsmc.sim.SimOptions.surface``).
     """
 
+    DEPTH_BELOW_SURFACE: ClassVar[bool] = False
     A: np.ndarray
     B: np.ndarray
     T: np.ndarray

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from ..jit import njit
@@ -97,8 +98,15 @@ class NonlinearModel:
     ------
     InputError
         On creation, for a speed that is not a finite number > 0.
+
+    Notes
+    -----
+    ``DEPTH_BELOW_SURFACE`` (True): the plant of the sea reads z as the depth below the sea
+    surface, so that a run has a surface unless it says otherwise
+    (``afsmc.sim.SimOptions.surface``).
     """
 
+    DEPTH_BELOW_SURFACE: ClassVar[bool] = True
     params: VehicleParams
     U: float = DEFAULT_SPEED
 

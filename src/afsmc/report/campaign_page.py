@@ -110,7 +110,7 @@ def _fly_again(plan, df, controller: str, what: str, case: int):
     res = scenario.run(controller=ctrl, warn=False)
     row = df[(df["controller"] == controller) & (df["case"] == case)].iloc[0]
     stored = float(row[RANK_METRIC]) if row[RANK_METRIC] is not None else math.nan
-    flew = res.status[0].name in ("OK", "TRACKING_LOST")
+    flew = bool(res.flew_to_end[0])
     again = res.scenario_metrics(0)[RANK_METRIC] if flew else math.nan
     same = str(row["status"]) == res.status[0].name.lower() and (
         stored == again or (math.isnan(stored) and math.isnan(again)))

@@ -714,7 +714,8 @@ class Scenario:
 
     def sim_options(self, **changes) -> SimOptions:
         """The file's settings of a run as a :class:`afsmc.sim.SimOptions`: ``duration``,
-        ``dt``, ``log_every``, ``window``, ``max_pitch_deg`` and ``[tracking]``.
+        ``dt``, ``log_every``, ``window``, ``max_pitch_deg``, ``[tracking]`` and
+        ``[boundaries]``.
 
         Parameters
         ----------
@@ -725,8 +726,10 @@ class Scenario:
         -------
         SimOptions
             ``t_end`` = ``duration`` (s), ``dt`` (s), ``log_every``, ``window`` (s; (0, None)
-            when the file gives none: the whole run), ``max_pitch_deg`` (deg) and
-            ``tracking_error`` (m), ``tracking_time`` (s), with ``changes`` applied.
+            when the file gives none: the whole run), ``max_pitch_deg`` (deg),
+            ``tracking_error`` (m), ``tracking_time`` (s) and the sea surface and seabed
+            (``surface``, ``hull_radius``, ``seabed_depth``, ``on_contact``), with
+            ``changes`` applied.
 
         Raises
         ------
@@ -737,7 +740,8 @@ class Scenario:
         return SimOptions(t_end=s.duration, dt=s.dt, log_every=s.log_every,
                           window=s.window if s.window is not None else (0.0, None),
                           max_pitch_deg=s.max_pitch_deg, tracking_error=s.tracking.error,
-                          tracking_time=s.tracking.time).replace(**changes)
+                          tracking_time=s.tracking.time,
+                          **s.boundaries.given()).replace(**changes)
 
     def run_options(self) -> dict:
         """The keyword arguments of :func:`afsmc.sim.simulate` that a batch of runs must share

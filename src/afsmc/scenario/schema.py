@@ -18,7 +18,10 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ..params.vehicle import COEFFICIENTS
 from ..sim.closed_loop import L_INFO, LOG_COLUMNS
+from ..errors import InputError
+from ..models import LinearModel, NonlinearModel
 from ..sim.missions import MAX_MISSION_POINTS
+from ..sim.options import ON_CONTACT, SimOptions
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
 from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
@@ -75,6 +78,32 @@ class TrackingSpec(Strict):
 
     error: bounded(0.0, MAX_DEPTH, lo_open=True, inf=True) = 1.0
     time: bounded(0.0, MAX_TIME, lo_open=True) = 30.0
+
+
+class BoundariesSpec(Strict):
+    """The sea surface and the seabed (``[boundaries]``): ``surface`` (z is the depth below
+    it; false: a deviation from an operating depth), ``hull_radius`` (m), ``seabed_depth``
+    (m, the water's depth; none: no seabed but a seabed mission's), ``on_contact`` ("stop"
+    or "fly_on"). A key left out takes :class:`afsmc.sim.SimOptions`' default, and the rules
+    across keys are SimOptions' own (checked here, at load)."""
+
+    surface: StrictBool | None = None
+    hull_radius: bounded(0.0, 10.0) | None = None
+    seabed_depth: bounded(0.0, MAX_DEPTH, lo_open=True, inf=True) | None = None
+    on_contact: Literal[ON_CONTACT] | None = None   # type: ignore[valid-type]
+
+    def given(self) -> dict:
+        """The keys the file gives, as fields of :class:`afsmc.sim.SimOptions`."""
+        return {k: v for k, v in self.model_dump().items() if v is not None}
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        try:
+            SimOptions(**self.given())
+        except InputError as exc:
+            raise ValueError(f"{exc.key}: expected {exc.expected}, found {exc.found}") \
+                from None
+        return self
 
 
 class UncertaintySpec(Strict):
@@ -219,6 +248,7 @@ class ScenarioSpec(Strict):
     log_columns: list[Literal[LOGGABLE]] | None = None  # type: ignore[valid-type]
     max_pitch_deg: bounded(0.0, 180.0, lo_open=True, inf=True) = math.inf
     tracking: TrackingSpec = TrackingSpec()
+    boundaries: BoundariesSpec = BoundariesSpec()
     plant: PlantSpec = PlantSpec()
     uncertainty: UncertaintySpec = UncertaintySpec()
     controller: ControllerSpec
@@ -296,6 +326,15 @@ class ScenarioSpec(Strict):
                 _refuse(f"sensors.{ch}.rate_hz", f"0 (every step) or between one sample per "
                         f"run (1/duration = {1 / self.duration:g} Hz) and the integration rate "
                         f"(1/dt = {1 / self.dt:g} Hz)", rate)
+        sea = SimOptions(**self.boundaries.given()).for_plant(
+            NonlinearModel if self.plant.model == "nonlinear" else LinearModel)
+        z0 = self.plant.initial.z
+        if sea.on_contact == "stop" and not sea.surface_z <= z0 <= sea.seabed_z:
+            where = ("below the surface by at least the hull's radius" if z0 < sea.surface_z
+                     else "above the seabed by at least the hull's radius")
+            _refuse("plant.initial.z", f"a depth {where} ({sea.surface_z} m <= z <= "
+                    f"{sea.seabed_z} m; [boundaries] surface = false for depths relative to "
+                    "an operating depth, on_contact = \"fly_on\" to count and fly on)", z0)
         m = self.mission
         first = {"steps": ("times", lambda: max(m.times)), "ramp": ("t0", lambda: m.t0),
                  "yoyo": ("t_start", lambda: m.t_start)}.get(m.type)

@@ -37,15 +37,16 @@ from ..jit import checked_options, njit, notice
 
 from ..control.contract import INFO_SIZE, law_step, module_of
 from .actuator import fin_update
-from .missions import MISSION_TIME, reference_update
-from .online_metrics import ACC_SIZE, metrics_finalize, metrics_init, metrics_update
+from .missions import MISSION_SEABED, MISSION_TIME, profile, reference_update
+from .online_metrics import (ACC_SIZE, T_SEABED, T_SURFACE, boundary_update, metrics_finalize,
+                             metrics_init, metrics_update)
 from ..models.nonlinear import C_U
 from .plant import N_STATE, R_COEF, reset_plant_cache, rk4_advance
 from .sensors import measure
 from .views import view
 
 (STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED,
- STATUS_TRACKING_LOST) = range(6)
+ STATUS_TRACKING_LOST, STATUS_SURFACE, STATUS_SEABED) = range(8)
 
 
 class RunLimits(NamedTuple):
@@ -56,12 +57,24 @@ class RunLimits(NamedTuple):
     and then ends as "tracking lost" at that moment (``track_error`` inf: never). The clock
     of an excursion beyond the band restarts whenever the error has shrunk by ``track_error``
     since the clock last started, so a large step that is being closed is not a loss; it stops
-    when the error is back inside the band."""
+    when the error is back inside the band.
+
+    The sea surface and the seabed: the hull is out of the water when the depth z of the
+    vehicle's centre is less than ``surface_z`` (its radius; -inf: no surface), in the seabed
+    when z is more than ``seabed_z`` (the water's depth less the radius; inf: none) or, on a
+    seabed-following mission, than the mission's seabed under the vehicle less
+    ``hull_radius``. With ``contact_stop`` the run ends at the first such sample (status
+    "broke the surface" or "struck the seabed"); without, it flies on to the end and then
+    ends with the status of its first contact, at that moment (before "tracking lost")."""
 
     bound: float
     max_pitch: float
     track_error: float
     track_time: float
+    surface_z: float
+    seabed_z: float
+    hull_radius: float
+    contact_stop: bool
 
 
 #: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
@@ -274,17 +287,45 @@ def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views):
 
 
 @njit(forceinline=True)
-def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z_ref, th_ref,
-                   run):
+def seabed_under(x_n, limits, mission):
+    """The depth beyond which the hull is in the seabed at position x_n (:class:`RunLimits`):
+    ``seabed_z``, or on a seabed-following mission the shallower of it and the mission's
+    seabed at x_n less the hull's radius."""
+    if mission.kind == MISSION_SEABED:
+        bed, _ = profile(mission.xs, mission.zs, x_n)
+        return min(limits.seabed_z, bed - limits.hull_radius)
+    return limits.seabed_z
+
+
+@njit(forceinline=True)
+def contact_status(z, bed_z, limits):
+    """STATUS_SURFACE (the hull is out of the water: z < ``surface_z``), STATUS_SEABED (it
+    is in the seabed: z > ``bed_z``, :func:`seabed_under`) or STATUS_OK."""
+    if z < limits.surface_z:
+        return STATUS_SURFACE
+    if z > bed_z:
+        return STATUS_SEABED
+    return STATUS_OK
+
+
+@njit(forceinline=True)
+def control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log, views, z_ref,
+                   th_ref, run):
     """The rest of step k, after the law and the fin (``run``'s ``delta``: the fin angle the
-    plant flies this step): the metrics, the tracking clocks (:class:`RunLimits`) and the log
-    take the sample (the plant state at step k, ``views``' x). Returns the run's new
-    :class:`Run`."""
+    plant flies this step): the metrics, the tracking clocks, the sea surface and seabed
+    (:class:`RunLimits`) and the log take the sample (the plant state at step k, ``views``'
+    x). Returns (STATUS_OK, or the contact that ends the run when ``limits.contact_stop``;
+    the run's new :class:`Run`)."""
     x, info, sample = views.x, views.info, views.sample
     t_out, e_out, t_lost, n_logged = run.t_out, run.e_out, run.t_lost, run.n_logged
     t = k * dt
     metrics_update(views.acc, t, dt, z_ref - x[3], info[0], run.delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
+    bed_z = seabed_under(x[4], limits, mission)
+    status = STATUS_OK
+    if boundary_update(views.acc, t, dt, x[3], limits.surface_z, bed_z) and \
+            limits.contact_stop:
+        status = contact_status(x[3], bed_z, limits)
     e_abs = abs(z_ref - x[3])
     if e_abs > limits.track_error:
         if t_out < 0.0 or e_abs <= e_out - limits.track_error:
@@ -306,8 +347,8 @@ def control_record(k, fin, dt, log_every, columns, t0, t1, limits, log, views, z
             sample[L_INFO + r] = info[r]
         store_sample(log, n_logged, columns, sample)
         n_logged += 1
-    return Run(u_cmd=run.u_cmd, delta=run.delta, n_logged=n_logged, t_out=t_out, e_out=e_out,
-               t_lost=t_lost, k_law=run.k_law)
+    return status, Run(u_cmd=run.u_cmd, delta=run.delta, n_logged=n_logged, t_out=t_out,
+                       e_out=e_out, t_lost=t_lost, k_law=run.k_law)
 
 
 @njit(forceinline=True)
@@ -316,9 +357,9 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     """Step k of scenario i up to the plant's: the sensors sample, the reference advances
     (:func:`control_inputs`), the law's whole step runs (every ``ratio`` steps), the fin
     follows the command (:func:`afsmc.sim.actuator.fin_update`), the metrics, the tracking
-    clocks and the log take the sample (:func:`control_record`). ``run``: the run's loop
-    variables (:class:`Run`, from :func:`run_start`); returns (STATUS_OK or
-    STATUS_NONFINITE, the new ones). Called for k = 0, 1, 2, ... in turn, each time with the
+    clocks, the surface and seabed and the log take the sample (:func:`control_record`).
+    ``run``: the run's loop variables (:class:`Run`, from :func:`run_start`); returns
+    (STATUS_OK, STATUS_NONFINITE or a contact that ends the run, the new ones). Called for k = 0, 1, 2, ... in turn, each time with the
     Run the last call returned (the law is due when k reaches ``k_law``)."""
     z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views)
     u_cmd, k_law = run.u_cmd, run.k_law
@@ -331,19 +372,26 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
                                          n_logged=run.n_logged, t_out=run.t_out,
                                          e_out=run.e_out, t_lost=run.t_lost, k_law=k_law)
     delta = fin_update(run.delta, u_cmd, dt, fin)
-    return STATUS_OK, control_record(k, fin, dt, log_every, columns, t0, t1, limits, log,
-                                     views, z_ref, th_ref,
-                                     Run(u_cmd=u_cmd, delta=delta, n_logged=run.n_logged,
-                                         t_out=run.t_out, e_out=run.e_out,
-                                         t_lost=run.t_lost, k_law=k_law))
+    return control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log, views,
+                          z_ref, th_ref, Run(u_cmd=u_cmd, delta=delta, n_logged=run.n_logged,
+                                             t_out=run.t_out, e_out=run.e_out,
+                                             t_lost=run.t_lost, k_law=k_law))
 
 
 @njit(forceinline=True)
 def run_end(status, t_div, run, k, dt, views, metrics):
-    """(status, time) of a run that ended at step k (tracking lost counts now: the run flew
-    to its end), and its metrics written into ``metrics``."""
-    if status == STATUS_OK and run.t_lost >= 0.0:
-        status, t_div = STATUS_TRACKING_LOST, run.t_lost
+    """(status, time) of a run that ended at step k, and its metrics written into
+    ``metrics``. A run that flew to its end after touching the surface or the seabed
+    (``contact_stop`` false) ends with its first contact, at that moment; else one that lost
+    tracking, "tracking lost" at that moment."""
+    if status == STATUS_OK:
+        t_surface, t_seabed = views.acc[T_SURFACE], views.acc[T_SEABED]
+        if t_surface >= 0.0 and (t_seabed < 0.0 or t_surface <= t_seabed):
+            status, t_div = STATUS_SURFACE, t_surface
+        elif t_seabed >= 0.0:
+            status, t_div = STATUS_SEABED, t_seabed
+        elif run.t_lost >= 0.0:
+            status, t_div = STATUS_TRACKING_LOST, run.t_lost
     metrics_finalize(views.acc, dt, k * dt, metrics)
     return status, t_div
 

@@ -188,11 +188,13 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             if ln[lane]["active"] == 0:
                 continue
             views = run_views(works[lane], n_state)
-            run = control_record(k, fin, dt, log_every, columns, t0, t1, limits,
-                                 logs[np.uint64(first + lane)], views, ln[lane]["z_ref"],
-                                 ln[lane]["th_ref"], _load_run(ln, lane))
+            st, run = control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission,
+                                     logs[np.uint64(first + lane)], views, ln[lane]["z_ref"],
+                                     ln[lane]["th_ref"], _load_run(ln, lane))
             _save_run(ln, lane, run)
-            if k == n_steps:
+            if st != STATUS_OK:
+                _end_lane(ln, lane, st, t, k)
+            elif k == n_steps:
                 _end_lane(ln, lane, STATUS_OK, -1.0, k)
             else:
                 flying += 1

@@ -12,7 +12,10 @@ its rate (u_k - u_k-1) / dt, the share of samples with |u| at the fin limit u_ma
 ISE_w = int w^2 dt, ISE_q, ISE_theta likewise and ISU = int u^2 dt (the plant's state and
 fin angle as they are, not relative to a trim), so that about the origin a weighted sum of
 ISE_w, ISE_q, ISE_theta, ISE and ISU is the quadratic cost int x'Q x + R u^2 dt of a
-diagonal Q (the cost of eq. LQ-1, afsmc.design.lqr).
+diagonal Q (the cost of eq. LQ-1, afsmc.design.lqr). The sea surface and the seabed
+(:func:`boundary_update`): min_depth, the least depth z of the vehicle's centre (m);
+surface_time, the time its hull was out of the water (z above the hull's radius, s); and
+min_clearance, the least distance from the hull to the seabed (m; inf: no seabed).
 The step is z_ref(end) - z(0) (for a raw step it equals e(0)); for a mission without a net
 depth change (step 0) the band is 0.02 m and the overshoot is reported as 0.
 """
@@ -25,15 +28,16 @@ from ..jit import njit
 
 (N_WIN, SUM_EZ2, SUM_S2, U_MEAN, U_M2, IAE, ISE, MAX_U, TV_U, U_PREV, LAST_OUT, OVERSHOOT,
  SUM_E, E0, COUNT, SUM_U2, SUM_DU2, N_LIMIT, REV_N, REV_DIR, REV_EXT, ISE_W, ISE_Q, ISE_TH, ISU,
- BAND, E0_SIGN, ACC_SIZE) = range(28)
+ BAND, E0_SIGN, MIN_Z, MIN_CLEAR, N_ABOVE, T_SURFACE, T_SEABED, ACC_SIZE) = range(33)
 
 METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_pct",
                 "steady_state_error", "max_abs_u", "total_variation_u", "window_samples",
                 "rms_u", "rms_u_rate", "limit_pct", "reversals_per_s", "ISE_w", "ISE_q",
-                "ISE_theta", "ISU")
+                "ISE_theta", "ISU", "min_depth", "surface_time", "min_clearance")
 (M_EZ, M_EU, M_ES, M_IAE, M_ISE, M_SETTLING, M_OVERSHOOT, M_SSE, M_MAX_U, M_TV_U, M_WINDOW,
- M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU) = range(19)
-assert len(METRIC_NAMES) == M_ISU + 1
+ M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU, M_MIN_DEPTH,
+ M_SURFACE_TIME, M_MIN_CLEARANCE) = range(22)
+assert len(METRIC_NAMES) == M_MIN_CLEARANCE + 1
 #: The settling band: a fraction of the step's size (2 %); the one declaration of it, read
 #: online here and offline by :func:`afsmc.analysis.metrics.step_response`.
 SETTLING_BAND = 0.02
@@ -59,6 +63,10 @@ def metrics_init(acc, step):
     acc[E0] = step
     acc[BAND] = settling_band(step)
     acc[E0_SIGN] = math.copysign(1.0, step)
+    acc[MIN_Z] = math.inf
+    acc[MIN_CLEAR] = math.inf
+    acc[T_SURFACE] = -1.0
+    acc[T_SEABED] = -1.0
 
 
 @njit(forceinline=True)
@@ -117,6 +125,28 @@ def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
         acc[U_M2] += delta * (u - acc[U_MEAN])
 
 
+@njit(forceinline=True)
+def boundary_update(acc, t, dt, z, surface_z, bed_z):
+    """Add the sample (t, depth z of the vehicle's centre) to the sea-surface and seabed
+    metrics: the least depth, the time above ``surface_z`` (the depth above which the hull
+    breaks the surface: its radius; -inf: no surface), the least clearance ``bed_z - z``
+    (``bed_z``: the seabed's depth under the vehicle less the hull's radius; inf: no seabed),
+    and the first time of each contact. Returns whether the hull is out of the water or in
+    the seabed at this sample."""
+    acc[MIN_Z] = min(acc[MIN_Z], z)
+    clear = bed_z - z
+    acc[MIN_CLEAR] = min(acc[MIN_CLEAR], clear)
+    above = z < surface_z
+    if above:
+        acc[N_ABOVE] += 1.0
+        if acc[T_SURFACE] < 0.0:
+            acc[T_SURFACE] = t
+    below = clear < 0.0
+    if below and acc[T_SEABED] < 0.0:
+        acc[T_SEABED] = t
+    return above or below
+
+
 @njit
 def metrics_finalize(acc, dt, t_last, out):
     """Write the metrics (order of METRIC_NAMES) into out. Empty window: E_* are inf; still
@@ -152,22 +182,59 @@ def metrics_finalize(acc, dt, t_last, out):
     out[M_ISE_Q] = acc[ISE_Q]
     out[M_ISE_TH] = acc[ISE_TH]
     out[M_ISU] = acc[ISU]
+    out[M_MIN_DEPTH] = acc[MIN_Z]
+    out[M_SURFACE_TIME] = acc[N_ABOVE] * dt                 # samples above, each dt long
+    out[M_MIN_CLEARANCE] = acc[MIN_CLEAR]
 
 
 def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=None,
-                      u_max=math.inf) -> dict[str, float]:
+                      u_max=math.inf, z=None, surface_z=-math.inf,
+                      bed_z=math.inf) -> dict[str, float]:
     """The same metrics over logged arrays (uniform spacing), for data from anywhere.
     ``step`` defaults to e[0] (a raw step reference); the states w, q, theta (for ISE_w,
-    ISE_q, ISE_theta) default to zeros, the fin limit ``u_max`` to none."""
+    ISE_q, ISE_theta) default to zeros, the fin limit ``u_max`` to none. The depth ``z`` (for
+    min_depth, surface_time, min_clearance; with ``surface_z`` and ``bed_z`` as in
+    :func:`boundary_update`): when it is not given those three metrics are nan (not
+    measured), never a made-up depth."""
     t, e, s, u = (np.asarray(a, dtype=float) for a in (t, e, s, u))
     w, q, theta = (np.zeros_like(t) if a is None else np.asarray(a, dtype=float)
                    for a in (w, q, theta))
+    depth = None if z is None else np.asarray(z, dtype=float)
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     acc = np.empty(ACC_SIZE)
     metrics_init(acc, float(e[0]) if step is None else float(step))
     for k in range(len(t)):
         metrics_update(acc, t[k], dt, e[k], s[k], u[k], w[k], q[k], theta[k], float(u_max),
                        t0, t1)
+        if depth is not None:
+            boundary_update(acc, t[k], dt, depth[k], float(surface_z), float(bed_z))
     out = np.empty(len(METRIC_NAMES))
     metrics_finalize(acc, dt, t[-1] if len(t) else 0.0, out)
+    if depth is None:
+        out[[M_MIN_DEPTH, M_SURFACE_TIME, M_MIN_CLEARANCE]] = math.nan
     return dict(zip(METRIC_NAMES, out.tolist()))
+
+
+def boundary_metrics(online: dict, notes: dict | None = None) -> dict:
+    """The sea-surface and seabed metrics of a run from its online metrics
+    (:mod:`afsmc.sim.online_metrics`): ``min_depth`` (m), ``surface_time`` (s) and
+    ``min_clearance`` (m; None when there is no seabed, with the reason in ``notes``).
+
+    Parameters
+    ----------
+    online : dict
+        The run's online metrics (:meth:`afsmc.sim.SimResult.scenario_metrics`).
+    notes : dict, optional
+        Filled with the reason of a None.
+
+    Returns
+    -------
+    dict
+        The three metrics.
+    """
+    clear = online["min_clearance"]
+    if math.isinf(clear) and notes is not None:
+        notes["min_clearance"] = "not applicable: no seabed (seabed_depth inf, not a seabed " \
+            "mission)"
+    return {"min_depth": online["min_depth"], "surface_time": online["surface_time"],
+            "min_clearance": None if math.isinf(clear) else clear}

@@ -24,6 +24,14 @@ MAX_STEPS = 1e13
 #: The number types a log may be kept in (``SimOptions.log_dtype``, the scenario file's
 #: ``log_dtype``): float32 halves the memory and keeps about 7 significant digits.
 LOG_DTYPES = {"float64": np.float64, "float32": np.float32}
+#: The radius of the REMUS 100's hull (m): half its 19 cm diameter (Fossen, MSS
+#: ``remus100.m`` and PythonVehicleSimulator ``remus100.py``, header: "the cylinder diameter
+#: is 19 cm"). The default of ``SimOptions.hull_radius``: the depth above which the hull
+#: breaks the surface.
+REMUS100_HULL_RADIUS = 0.095
+#: What a run does when its hull leaves the water or strikes the seabed
+#: (``SimOptions.on_contact``): end there, or fly on to the end and count it.
+ON_CONTACT = ("stop", "fly_on")
 
 
 def check_positive(values: dict, may_be_inf: tuple[str, ...] = (),
@@ -85,6 +93,25 @@ class SimOptions:
         A run whose |z_ref - z| stays beyond ``tracking_error`` (m) for longer than
         ``tracking_time`` (s) without coming ``tracking_error`` nearer flies on but ends as
         "tracking lost" (``afsmc.sim.closed_loop.RunLimits``); tracking_error inf: never.
+    surface : bool or None
+        Whether z is the depth below the sea surface (True), so that a hull above the water is
+        a contact, or a deviation from an operating depth with no surface in reach (False: the
+        paper's cases, whose depths 2 m -> 0 m are relative). None: the plant's own reading
+        (its ``DEPTH_BELOW_SURFACE``: True for the nonlinear plant of the sea, False for the
+        linear model of eq. (5), taken about an operating point; :meth:`for_plant`). The
+        wave model reads z as a depth below the surface either way.
+    hull_radius : float
+        The hull's radius (m, >= 0): its top breaks the surface when the depth of its centre
+        is less than this, its bottom strikes the seabed when the centre is nearer than this.
+        Default: the REMUS 100's (``REMUS100_HULL_RADIUS``, 0.095 m).
+    seabed_depth : float
+        The water's depth (m, > hull_radius), the seabed flat beneath; inf: no seabed but the
+        mission's (a seabed-following mission's profile is a seabed too).
+    on_contact : str
+        "stop": a run whose hull leaves the water or strikes the seabed ends at that sample
+        with status "broke the surface" / "struck the seabed"; "fly_on": it flies on to the
+        end and then ends with that status at its first contact. Either way the metrics
+        min_depth, surface_time and min_clearance count it.
     workers : int or None
         Threads (cores) for the batch, >= 1; None: all cores. The numbers do not depend on it.
 
@@ -114,6 +141,10 @@ class SimOptions:
     max_pitch_deg: float = math.inf
     tracking_error: float = math.inf
     tracking_time: float = 30.0
+    surface: bool | None = None
+    hull_radius: float = REMUS100_HULL_RADIUS
+    seabed_depth: float = math.inf
+    on_contact: str = "stop"
     workers: int | None = None
 
     def __post_init__(self):
@@ -133,6 +164,22 @@ class SimOptions:
                                                             and self.log in (0, 1))):
             raise InputError("<argument>", "log", "True or False (or 1, 0)", repr(self.log))
         object.__setattr__(self, "log", bool(self.log))
+        if not (self.surface is None or isinstance(self.surface, (bool, np.bool_))):
+            raise InputError("<argument>", "surface", "True, False or None (the plant's own)",
+                             repr(self.surface))
+        if self.surface is not None:
+            object.__setattr__(self, "surface", bool(self.surface))
+        r = self.hull_radius
+        if not (isinstance(r, numbers.Real) and not isinstance(r, bool) and math.isfinite(r)
+                and r >= 0):
+            raise InputError("<argument>", "hull_radius", "a finite number >= 0 (m)", repr(r))
+        check_positive({"seabed_depth": self.seabed_depth}, may_be_inf=("seabed_depth",))
+        if not self.seabed_depth > 2.0 * r:
+            raise InputError("<argument>", "seabed_depth", f"more than the hull's diameter "
+                             f"{2.0 * r} m (hull_radius {r} m)", repr(self.seabed_depth))
+        if not (isinstance(self.on_contact, str) and self.on_contact in ON_CONTACT):
+            raise InputError("<argument>", "on_contact", " or ".join(map(repr, ON_CONTACT)),
+                             repr(self.on_contact))
         if not (_is_count(self.log_every) and self.log_every >= 1):
             raise InputError("<argument>", "log_every", "an integer >= 1",
                              repr(self.log_every))
@@ -201,6 +248,36 @@ class SimOptions:
         """The window (t0, t1) of E_z, E_u, E_s as two floats (t1 None: t_end)."""
         t1 = self.t_end if self.window[1] is None else self.window[1]
         return float(self.window[0]), float(t1)
+
+    def for_plant(self, model) -> "SimOptions":
+        """These options with ``surface`` None replaced by the plant's own reading.
+
+        Parameters
+        ----------
+        model : LinearModel or NonlinearModel (or its class)
+            Read for its ``DEPTH_BELOW_SURFACE``.
+
+        Returns
+        -------
+        SimOptions
+            ``self`` when ``surface`` is set, else a copy with ``surface`` set.
+        """
+        if self.surface is not None:
+            return self
+        return self.replace(surface=bool(getattr(model, "DEPTH_BELOW_SURFACE")))
+
+    @property
+    def surface_z(self) -> float:
+        """The depth above which the hull is out of the water (m): ``hull_radius``, or -inf
+        without a surface (``surface`` None: see :meth:`for_plant`, which a run applies
+        first; read alone it counts as no surface)."""
+        return float(self.hull_radius) if self.surface else -math.inf
+
+    @property
+    def seabed_z(self) -> float:
+        """The depth beyond which the hull is in the flat seabed (m): ``seabed_depth`` less
+        ``hull_radius`` (inf: no seabed)."""
+        return float(self.seabed_depth) - float(self.hull_radius)
 
     @property
     def dtype(self):

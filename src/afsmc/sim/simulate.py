@@ -19,7 +19,7 @@ from ..params import VehicleParams
 from . import closed_loop as cl
 from . import lockstep
 from .actuator import Fins
-from .missions import Mission
+from .missions import MISSION_SEABED, Mission, profile
 from .online_metrics import METRIC_NAMES
 from .lanes import LANES, lanes_apply
 from .plant import N_STATE, PlantKind, plant_batch, plant_cache
@@ -36,12 +36,15 @@ class RunStatus(str, enum.Enum):
     DIVERGED_PITCH = "diverged (pitch beyond the attitude limit: control lost)"
     INTERRUPTED = "interrupted"
     TRACKING_LOST = "tracking lost (depth error beyond the tolerance for too long)"
+    BROKE_SURFACE = "broke the surface (hull out of the water)"
+    STRUCK_SEABED = "struck the seabed"
 
 
 _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_NONFINITE,
            cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH,
            cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED,
-           cl.STATUS_TRACKING_LOST: RunStatus.TRACKING_LOST}
+           cl.STATUS_TRACKING_LOST: RunStatus.TRACKING_LOST,
+           cl.STATUS_SURFACE: RunStatus.BROKE_SURFACE, cl.STATUS_SEABED: RunStatus.STRUCK_SEABED}
 
 
 def status_of(code: int) -> RunStatus:
@@ -76,6 +79,9 @@ class SimResult:
     kernel_cpu_s : float   CPU seconds the compiled kernel's threads spent (thread CPU time,
                            summed over the threads; a compilation in this call included): what
                            the batch cost, whatever else shares the cores
+    on_contact : str       what a contact with the surface or the seabed did
+                           (``SimOptions.on_contact``): "stop" ended the run there, "fly_on"
+                           flew on to the end (:attr:`flew_to_end`)
     """
 
     status: tuple[RunStatus, ...]
@@ -89,11 +95,22 @@ class SimResult:
     sliding_variable: bool = True
     kernel_cpu_s: float = math.nan
     log_names: tuple[str, ...] = ()
+    on_contact: str = "stop"
 
     @property
     def ok(self) -> np.ndarray:
         """Per scenario, whether it ended OK (:attr:`RunStatus.OK`): a bool array (n,)."""
         return np.array([s is RunStatus.OK for s in self.status])
+
+    @property
+    def flew_to_end(self) -> np.ndarray:
+        """Per scenario, whether it flew the whole duration, so that its metrics cover the
+        whole run: it ended OK, lost tracking (which flies on), or touched the surface or
+        the seabed with ``on_contact`` "fly_on". A bool array (n,)."""
+        flies_on = ((RunStatus.OK, RunStatus.TRACKING_LOST) + (
+            (RunStatus.BROKE_SURFACE, RunStatus.STRUCK_SEABED) if self.on_contact == "fly_on"
+            else ()))
+        return np.array([s in flies_on for s in self.status])
 
     def message(self, i: int = 0) -> str:
         """How scenario ``i`` ended, in words.
@@ -460,7 +477,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     if options is not None and not isinstance(options, SimOptions):
         raise InputError("<argument>", "options", "an afsmc.sim.SimOptions",
                          type(options).__name__)
-    opts = (options or SimOptions()).replace(**settings)
+    opts = (options or SimOptions()).replace(**settings).for_plant(model)
     x0b, zr, dists, prm, uncs, sens_list = scenario_inputs(
         model, x0, z_ref, uncertainty, disturbance, params, sensors)
     n = x0b.shape[0]
@@ -473,6 +490,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         check_log_memory(n, n_steps, opts.log_every, columns=len(stored),
                          itemsize=np.dtype(opts.dtype).itemsize)
     plant, sens, seed_arr = pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, opts.dt)
+    check_start_in_water(x0b, opts, mission)
     t0, t1 = opts.window_bounds
     n_rows = n_steps // opts.log_every + 1 if opts.log else 0
     logs = np.full((n, n_rows, len(stored)), np.nan, dtype=opts.dtype)
@@ -501,7 +519,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if opts.log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
-                     bool(controller.sliding_variable), kernel_cpu, names)
+                     bool(controller.sliding_variable), kernel_cpu, names, opts.on_contact)
 
 
 def run_limits(opts: SimOptions) -> cl.RunLimits:
@@ -514,7 +532,50 @@ def run_limits(opts: SimOptions) -> cl.RunLimits:
     Returns
     -------
     RunLimits
-        bound, max_pitch (rad), track_error, track_time as floats.
+        bound, max_pitch (rad), track_error, track_time, the surface's and the seabed's
+        depths of contact (:attr:`SimOptions.surface_z`, :attr:`SimOptions.seabed_z`), the
+        hull's radius as floats; whether a contact ends the run.
     """
     return cl.RunLimits(float(opts.bound), math.radians(opts.max_pitch_deg),
-                        float(opts.tracking_error), float(opts.tracking_time))
+                        float(opts.tracking_error), float(opts.tracking_time),
+                        opts.surface_z, opts.seabed_z, float(opts.hull_radius),
+                        opts.on_contact == "stop")
+
+
+def check_start_in_water(x0, opts: SimOptions, mission: Mission) -> None:
+    """Refuse initial depths at which a run that stops on contact would end at once: the hull
+    out of the water or in the seabed (:class:`SimOptions`; a seabed-following mission's
+    seabed included).
+
+    Parameters
+    ----------
+    x0 : ndarray
+        (n, 5) initial states [w, q, theta, z, x_n].
+    opts : SimOptions
+    mission : Mission
+
+    Raises
+    ------
+    InputError
+        Naming the scenario, its depth and the limit, and the way out.
+    """
+    if opts.on_contact != "stop":
+        return
+    z, x_n = x0[:, 3], x0[:, 4]
+    bed = np.full(len(z), opts.seabed_z)
+    if mission.kind == MISSION_SEABED:
+        xs, zs = (np.asarray(v, dtype=float) for v in (mission.xs, mission.zs))
+        ground = np.array([profile(xs, zs, float(v))[0] for v in x_n])
+        bed = np.minimum(bed, ground - opts.hull_radius)
+    for i in range(len(z)):
+        if z[i] < opts.surface_z:
+            raise InputError("<argument>", "x0" if len(z) == 1 else f"x0[{i}]",
+                             f"an initial depth of at least the hull's radius {opts.hull_radius}"
+                             " m (the hull out of the water ends the run at once; surface="
+                             "False: depths relative to an operating depth, on_contact="
+                             "'fly_on': count it and fly on)", f"z = {float(z[i])!r} m")
+        if z[i] > bed[i]:
+            raise InputError("<argument>", "x0" if len(z) == 1 else f"x0[{i}]",
+                             f"an initial depth at least the hull's radius {opts.hull_radius} m"
+                             f" above the seabed ({float(bed[i] + opts.hull_radius)!r} m there)",
+                             f"z = {float(z[i])!r} m")

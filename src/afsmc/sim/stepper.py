@@ -25,7 +25,8 @@ from ..jit import njit
 from ..models import LinearModel, NonlinearModel
 from ..models.nonlinear import C_U
 from .actuator import Fins, fin_update
-from .closed_loop import STATUS_NONFINITE, STATUS_OK, RunLimits, divergence, pitch_reference
+from .closed_loop import (STATUS_NONFINITE, STATUS_OK, RunLimits, contact_status, divergence,
+                          pitch_reference, seabed_under)
 from .missions import Mission, reference_update
 from .plant import N_STATE, R_COEF, plant_cache, reset_plant_cache, rk4_advance
 from .sensors import measure
@@ -127,6 +128,12 @@ def loop_advance(ls, work, pcache, a, u_cmd):
             ls[LS_STATUS] = status
             ls[LS_T_END] = t + a.dt
             return status
+        if a.limits.contact_stop:             # at the sample k, as the kernel's record of it
+            status = contact_status(x[3], seabed_under(x[4], a.limits, a.mission), a.limits)
+            if status != STATUS_OK:
+                ls[LS_STATUS] = status
+                ls[LS_T_END] = k * a.dt
+                return status
     _sample(ls, a)
     return STATUS_OK
 
@@ -134,12 +141,12 @@ def loop_advance(ls, work, pcache, a, u_cmd):
 def stepper_kwargs(scenario) -> dict:
     """The keyword arguments of :class:`PlantStepper` for ``scenario`` but the period and
     the seed: its plant, initial state, uncertainty, disturbance, fins, sensors, mission,
-    integration step and pitch limit."""
+    integration step, and its limits (pitch, sea surface, seabed: ``options``)."""
     s = scenario.spec
     return dict(model=scenario.plant(), x0=scenario.initial_state(), z_ref=0.0,
                 uncertainty=scenario.uncertainty(), disturbance=scenario.disturbance(),
                 fins=scenario.fins(), sensors=scenario.sensors(), mission=scenario.mission(),
-                dt=s.dt, max_pitch_deg=s.max_pitch_deg)
+                dt=s.dt, options=scenario.sim_options())
 
 
 class PlantStepper:
@@ -151,8 +158,12 @@ class PlantStepper:
     model : LinearModel (eq. (5)) or NonlinearModel
     x0 : (4,) or (5,)  initial [w, q, theta, z(, x_n)]
     period : the controller's sample period (s), a whole number of integration steps ``dt``
-    z_ref, uncertainty, disturbance, params, fins, sensors, mission, seed, dt, bound,
-    max_pitch_deg : as for :func:`afsmc.sim.simulate` (one scenario; ``seed`` an integer)
+    z_ref, uncertainty, disturbance, params, fins, sensors, mission, seed, dt : as for
+    :func:`afsmc.sim.simulate` (one scenario; ``seed`` an integer)
+    options : the :class:`afsmc.sim.SimOptions` whose limits end the loop (``bound``,
+    ``max_pitch_deg``, the sea surface and seabed with ``on_contact`` "stop"; its duration,
+    log and tracking tolerance are not read); default ``SimOptions()``
+    bound, max_pitch_deg : set on top of ``options`` when given
 
     After :meth:`reset` (done on construction), :attr:`measured`, :attr:`z_ref` and
     :attr:`theta_ref` are what the controller sees at sample ``n`` = :attr:`samples`;
@@ -162,14 +173,21 @@ class PlantStepper:
     def __init__(self, model, x0, period: float, z_ref: float = 0.0, uncertainty=None, *,
                  disturbance=None, params=None, fins: Fins | None = None, sensors=None,
                  mission: Mission | None = None, seed: int = 0, dt: float = 1e-3,
-                 bound: float = 1e4, max_pitch_deg: float = math.inf):
-        from .options import check_positive
-        from .simulate import pack_plant, scenario_inputs, steps_per_period
+                 options=None, bound: float | None = None,
+                 max_pitch_deg: float | None = None):
+        from .options import SimOptions, check_positive
+        from .simulate import (check_start_in_water, pack_plant, run_limits, scenario_inputs,
+                               steps_per_period)
         if not isinstance(model, (LinearModel, NonlinearModel)):
             raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
                              type(model).__name__)
-        check_positive({"dt": dt, "period": period, "bound": bound,
-                        "max_pitch_deg": max_pitch_deg}, may_be_inf=("max_pitch_deg",))
+        if options is not None and not isinstance(options, SimOptions):
+            raise InputError("<argument>", "options", "an afsmc.sim.SimOptions",
+                             type(options).__name__)
+        given = {k: v for k, v in (("bound", bound), ("max_pitch_deg", max_pitch_deg))
+                 if v is not None}
+        opts = (options or SimOptions()).replace(**given).for_plant(model)
+        check_positive({"dt": dt, "period": period})
         ratio = steps_per_period(period, dt)
         if not (isinstance(seed, numbers.Integral) and not isinstance(seed, bool)
                 and 0 <= seed < 2**64):
@@ -184,11 +202,15 @@ class PlantStepper:
         self.dt = float(dt)
         self.period = float(period)
         self._x0 = x0b[0]
+        mission = mission or Mission.constant(0.0)
+        self._options = opts
+        self._mission = mission
+        check_start_in_water(x0b, opts, mission)
         self._arrays = LoopArrays(plant, (fins or Fins()).arrays, sens_arrays, seeds[0],
-                                  (mission or Mission.constant(0.0)).arrays(), float(zr[0]),
-                                  float(dt), int(ratio), float(period),
-                                  RunLimits(float(bound), math.radians(max_pitch_deg),
-                                            math.inf, math.inf))
+                                  mission.arrays(), float(zr[0]), float(dt), int(ratio),
+                                  float(period),
+                                  run_limits(opts)._replace(track_error=math.inf,
+                                                            track_time=math.inf))
         self._ls = np.zeros(LS_SIZE)
         self._work = np.zeros((N_WORK, N_STATE))
         self._cache = plant_cache(plant)
@@ -221,6 +243,8 @@ class PlantStepper:
         if x.shape != (N_STATE,) or not np.all(np.isfinite(x)):
             raise InputError("<argument>", "x0", "finite [w, q, theta, z(, x_n)]",
                              repr(np.asarray(x0).tolist()))
+        from .simulate import check_start_in_water
+        check_start_in_water(x[None, :], self._options, self._mission)
         loop_reset(self._ls, self._work, self._cache, self._arrays, np.ascontiguousarray(x))
 
     def advance(self, u_cmd: float) -> int:

@@ -25,8 +25,12 @@ from .names import SAMPLERS
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: Metrics an objective or a constraint may use: every campaign metric but E_s, which only
-#: sliding-mode laws have (a comparison across laws could not use it).
-OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES if m != "E_s")
+#: sliding-mode laws have (a comparison across laws could not use it), and min_depth and
+#: min_clearance, where more is better (an objective minimises, a constraint bounds from
+#: above; a hull out of the water or in the seabed already fails the case, and surface_time
+#: may be weighted or bounded).
+OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES
+                          if m not in ("E_s", "min_depth", "min_clearance"))
 RISKS = ("mean", "quantile", "cvar")
 #: A tuning without an objective table minimises the mean IAE.
 DEFAULT_WEIGHTS = {"IAE": 1.0}
