@@ -2,14 +2,16 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 from ..errors import InputError
 from ..options import add_gains_option
 
-EXIT_OK, EXIT_INTERRUPTED = 0, 130
+EXIT_OK, EXIT_IO, EXIT_INTERRUPTED = 0, 2, 130
 
 
 def _plan(args):
@@ -49,6 +51,7 @@ def cmd_run(args) -> int:
         print(f"{plan.spec.name}: {plan.n_cases:,} cases x {len(plan.spec.controllers)} "
               f"controllers in {plan.n_chunks} chunks of {plan.chunk_size}; "
               f"{executor.describe()}", file=sys.stderr)
+    began = time.time() - 1.0                    # the summary files' mtime granularity
     try:
         outcome = run_campaign(plan, args.out, executor=executor, overwrite=args.overwrite,
                                progress=not args.quiet)
@@ -59,6 +62,12 @@ def cmd_run(args) -> int:
             line = "nothing was written"
         print(f"afsmc: interrupted: {line}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:
+        where = f" {exc.filename}:" if exc.filename else ""
+        print(f"afsmc: error:{where} {exc.strerror or exc}; "
+              f"{_on_disk(Path(args.out), began, _full(exc))}",
+              file=sys.stderr)
+        return EXIT_IO
     if outcome.resumed:
         print(f"resumed: {outcome.resumed} chunk(s) were done, {outcome.computed} computed now")
     print(_failure_table(outcome.folder))
@@ -68,6 +77,61 @@ def cmd_run(args) -> int:
     for p in outcome.summary_files:
         print(f"  {out / p.name}")
     return EXIT_OK
+
+
+def _ranges(numbers) -> str:
+    """0, 1, 2, 5, 7, 8 -> "0-2, 5, 7-8"."""
+    out, run = [], []
+    for n in sorted(numbers):
+        if run and n != run[-1] + 1:
+            out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+            run = []
+        run.append(n)
+    if run:
+        out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+    return ", ".join(out)
+
+
+#: The files of a campaign's summary (written at the end, each atomically).
+SUMMARY_FILES = ("summary.csv", "summary.md", "ecdf.png", "failure_map.png")
+
+
+def _on_disk(folder: Path, since: float | None = None, full: bool = False) -> str:
+    """What a campaign folder holds after an I/O error, truthfully: its chunks on disk (or
+    nothing), the summary files written since ``since`` (a time.time()), and how to go on
+    (``full``: the disk is full)."""
+    from .store import open_existing
+    try:
+        store = open_existing(folder)
+    except InputError:
+        return "nothing was written" if not folder.exists() else \
+            f"{folder} holds no campaign manifest: nothing of this run was kept"
+    total = store.manifest["n_chunks"]
+    done = store.survey().done
+    if not done:
+        text = f"none of the {total} chunks is on disk"
+    elif len(done) == total:
+        text = f"all {total} chunks are on disk"
+    else:
+        text = f"chunk{'s' if len(done) > 1 else ''} {_ranges(done)} of {total} " \
+               f"{'are' if len(done) > 1 else 'is'} on disk"
+    if since is not None:
+        fresh = [n for n in SUMMARY_FILES if (folder / n).is_file()
+                 and (folder / n).stat().st_mtime >= since]
+        stale = [n for n in SUMMARY_FILES if n not in fresh]
+        text += (f"; the summary was written in part ({', '.join(fresh)}; not "
+                 f"{', '.join(stale)})" if fresh and stale else
+                 "; the summary was written" if not stale else "; the summary was not written")
+    elif len(done) == total:
+        text += "; the summary was not (all) written"
+    then = "; free some space, then" if full else "; then"
+    return text + (f"{then} the same command resumes" if len(done) < total else
+                   f"{then} the same command (or 'afsmc campaign summary {folder}') writes "
+                   "the summary")
+
+
+def _full(exc: OSError) -> bool:
+    return exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
 
 
 def _failure_table(folder: Path) -> str:
@@ -99,7 +163,15 @@ def cmd_status(args) -> int:
 def cmd_summary(args) -> int:
     from .store import open_existing
     from .summary import write_summary
-    paths = write_summary(open_existing(Path(args.folder)))
+    store = open_existing(Path(args.folder))
+    began = time.time() - 1.0                    # mtime granularity
+    try:
+        paths = write_summary(store)
+    except OSError as exc:
+        where = f" {exc.filename}:" if exc.filename else ""
+        print(f"afsmc: error:{where} {exc.strerror or exc}; "
+              f"{_on_disk(Path(args.folder), began, _full(exc))}", file=sys.stderr)
+        return EXIT_IO
     print(_failure_table(Path(args.folder)))
     print("wrote:")
     for p in paths:

@@ -6,8 +6,11 @@ as chunks finish, in any order.
 """
 from __future__ import annotations
 
+import logging
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import Iterator, Sequence
 
 import numpy as np
@@ -138,7 +141,32 @@ class DaskExecutor:
         return (f"Dask scheduler {self.address}" if self.address
                 else f"local Dask cluster of {self.local_workers} worker process(es)")
 
-    def _client(self):
+    def start(self) -> None:
+        """Reach the scheduler (or start the local cluster) now, before the campaign folder
+        is created or changed: an unreachable ``--scheduler`` is refused and nothing is
+        written. :meth:`run` starts it itself when this was not called.
+
+        Raises
+        ------
+        InputError
+            For a scheduler that cannot be reached.
+        """
+        if getattr(self, "_client_cluster", None) is None:
+            with _quiet_dask():
+                self._client_cluster = self._connect()
+
+    def close(self) -> None:
+        """Close the client (and a local cluster), if started."""
+        pair = getattr(self, "_client_cluster", None)
+        self._client_cluster = None
+        if pair is not None:
+            client, cluster = pair
+            with _quiet_dask():
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+
+    def _connect(self):
         d = self.distributed
         if self.address is not None:
             try:
@@ -147,13 +175,20 @@ class DaskExecutor:
                 raise InputError("--scheduler", "", "the address of a running Dask scheduler",
                                  f"{self.address!r}: {exc}") from None
         cluster = d.LocalCluster(n_workers=self.local_workers, threads_per_worker=1,
-                                 processes=True, dashboard_address=None)
-        return d.Client(cluster), cluster
+                                 processes=True, dashboard_address=None,
+                                 silence_logs=QUIET_LEVEL)
+        try:
+            return d.Client(cluster), cluster
+        except BaseException:
+            cluster.close()
+            raise
 
     def run(self, plan: CampaignPlan, chunks: Sequence[int]) -> Iterator[tuple[int, object]]:
         """Submit ``chunks`` of ``plan`` to the cluster (one task per chunk, one thread
-        each) and yield them as they finish; the client (and a local cluster) is closed at
-        the end, and unfinished tasks cancelled.
+        each) and yield them as they finish; unfinished tasks are cancelled at the end, and
+        the client (and a local cluster) closed, unless :meth:`start` opened it (then
+        :meth:`close` does). Dask's own log lines and warnings below errors are not shown
+        (a task's error reaches this driver as the task's exception).
 
         Parameters
         ----------
@@ -175,21 +210,48 @@ class DaskExecutor:
             For a scheduler that cannot be reached, or a worker running another afsmc
             version.
         """
-        client, cluster = self._client()
+        started_here = getattr(self, "_client_cluster", None) is None
+        self.start()
+        client, _ = self._client_cluster
         futures = []
         try:
-            remote = client.scatter(plan, broadcast=True)
-            futures = [client.submit(_dask_chunk, remote, c, pure=False) for c in chunks]
-            for fut in self.distributed.as_completed(futures):
-                version, c, table = fut.result()
-                if version != __version__:
-                    raise InputError("--scheduler", "", f"workers running afsmc {__version__}",
-                                     f"a worker running afsmc {version}")
-                yield c, table
-                fut.release()
+            with _quiet_dask():
+                remote = client.scatter(plan, broadcast=True)
+                futures = [client.submit(_dask_chunk, remote, c, pure=False) for c in chunks]
+                for fut in self.distributed.as_completed(futures):
+                    version, c, table = fut.result()
+                    if version != __version__:
+                        raise InputError("--scheduler", "", f"workers running afsmc "
+                                         f"{__version__}", f"a worker running afsmc {version}")
+                    yield c, table
+                    fut.release()
         finally:
             for fut in futures:
                 fut.cancel()
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if started_here:
+                self.close()
+
+
+#: The level below which Dask's loggers (scheduler, nannies, the workers of a local
+#: cluster, the client) are silent during a run: their warnings ("Event loop was
+#: unresponsive", "Port 8787 is already in use", ...) are not the user's concern; errors
+#: still show, and a failed task's exception reaches the driver.
+QUIET_LEVEL = logging.ERROR
+
+
+@contextmanager
+def _quiet_dask():
+    """Dask's loggers at QUIET_LEVEL and its Python warnings ignored, in this process, for
+    the block (restored after)."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "dask", "tornado")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(max(QUIET_LEVEL, lg.getEffectiveLevel()))
+    try:
+        with warnings.catch_warnings():
+            for module in (r"distributed(\..*)?$", r"dask(\..*)?$", r"tornado(\..*)?$"):
+                warnings.filterwarnings("ignore", module=module)
+            yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)

@@ -78,12 +78,21 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
 
     from .summary import write_summary
     executor = executor or LocalExecutor()
-    store, _ = open_store(Path(out), plan, overwrite)
+    start = getattr(executor, "start", None)
+    if start is not None:
+        start()                   # a Dask scheduler is reached before the folder is touched
+    try:
+        store, _ = open_store(Path(out), plan, overwrite)
+    except BaseException:
+        _stop(executor)
+        raise
+    for line in store.notices:
+        print(f"afsmc: {line}", file=sys.stderr)
     written = False
     try:
-        done_before = store.done()
+        done_before = store.survey().done
         todo = [c for c in range(plan.n_chunks) if c not in done_before]
-        bar = tqdm(total=plan.n_cases, initial=store.cases_done(), unit="case",
+        bar = tqdm(total=plan.n_cases, initial=store.cases_done(done_before), unit="case",
                    file=sys.stderr, disable=not progress, desc=plan.spec.name,
                    dynamic_ncols=True)
         computed = 0
@@ -107,15 +116,29 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
         raise
     finally:
         store.release()
+        _stop(executor)
     return CampaignOutcome(computed, len(done_before), plan.n_chunks, store.folder,
                            tuple(files))
 
 
+def _stop(executor) -> None:
+    stop = getattr(executor, "close", None)
+    if stop is not None:
+        stop()
+
+
 def status_line(store: CampaignStore) -> str:
+    """One line: cases and chunks done, the campaign's controllers and seed, finished or
+    not; every chunk file is read, and a damaged one or another campaign's is named."""
     m = store.manifest
-    done = store.done()
-    return (f"{m['campaign']}: {store.cases_done():,} of {m['n_cases']:,} cases done "
+    survey = store.survey()
+    done = survey.done
+    line = (f"{m['campaign']}: {store.cases_done(done):,} of {m['n_cases']:,} cases done "
             f"({len(done)} of {m['n_chunks']} chunks of {m['chunk_size']}); controllers "
-            f"{', '.join(m['controllers'])}; seed {m['seed']}; "
-            + ("finished" if len(done) == m["n_chunks"] else "unfinished: run the same "
-               "'afsmc campaign run' again to resume"))
+            f"{', '.join(m['controllers'])}; seed {m['seed']}; ")
+    if survey.bad:
+        return line + (f"unfinished: {len(survey.bad)} chunk file(s) not counted: "
+                       + "; ".join(survey.bad_lines(store.folder))
+                       + "; run the same 'afsmc campaign run' again to compute them again")
+    return line + ("finished" if len(done) == m["n_chunks"] else "unfinished: run the same "
+                   "'afsmc campaign run' again to resume")
