@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 
+from ..errors import InputError
 from ..campaign.columns import METRICS
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
 from .document import Figure, Para, Section, num, png_figure, png_uri, table, text
-from .folder import Folder
+from .folder import Folder, check_fields
 from .requirements import FAILURE, judge_statistic, parse_requirements
 
 UNITS = dict(METRICS)
@@ -19,14 +20,38 @@ UNITS = dict(METRICS)
 RANK_METRIC = "IAE"
 
 
+#: The columns of a campaign's summary.csv and how each is read.
+SUMMARY_COLUMNS = {"controller": "text", "statistic": "text", "metric": "text",
+                   "value": "number", "ci_low": "number", "ci_high": "number", "n": "int"}
+#: The keys of a campaign's manifest.json the page reads, and their kinds.
+MANIFEST_FIELDS = {"campaign": "text", "controllers": "list", "n_cases": "int",
+                   "design": "text", "seed": "int", "source": "text",
+                   "base_scenario": "text", "scenario": "table", "fingerprint": "text",
+                   "spec": "table", "spec.scenario": "text", "spec.factors": "table"}
+
+
+class _Summary(dict):
+    """summary.csv by (controller, statistic, metric); a missing row is an InputError
+    naming the file and the row."""
+
+    def __init__(self, rows, source: str):
+        super().__init__(rows)
+        self.source = source
+
+    def __missing__(self, key):
+        c, stat, metric = key
+        raise InputError(self.source, "", f"a row for controller {c}, statistic {stat}"
+                         + (f", metric {metric}" if metric else "") + " (as afsmc campaign "
+                         "summary writes it)", "no such row")
+
+
 def _summary(folder: Folder) -> dict[tuple[str, str, str], dict]:
     """summary.csv by (controller, statistic, metric), values as floats (None: empty)."""
     out = {}
-    for r in folder.csv_rows("summary.csv"):
-        vals = {k: (float(r[k]) if r[k] != "" else None) for k in ("value", "ci_low",
-                                                                   "ci_high")}
-        out[(r["controller"], r["statistic"], r["metric"])] = {**vals, "n": int(r["n"])}
-    return out
+    for r in folder.csv_rows("summary.csv", SUMMARY_COLUMNS):
+        out[(r["controller"], r["statistic"], r["metric"])] = {
+            **{k: r[k] for k in ("value", "ci_low", "ci_high")}, "n": r["n"]}
+    return _Summary(out, str(folder.path / "summary.csv"))
 
 
 def _sref(c: str, stat: str, metric: str, field: str) -> str:
@@ -162,8 +187,12 @@ def _plot(runs, title) -> Figure:
 def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
     from ..campaign.store import load
     manifest = folder.json("manifest.json")
+    check_fields(manifest, str(folder.path / "manifest.json"), MANIFEST_FIELDS)
+    for i, c in enumerate(manifest["controllers"]):
+        if not isinstance(c, str):
+            raise InputError(str(folder.path / "manifest.json"), f"controllers.{i}",
+                             "a controller name (a string)", repr(c))
     if not folder.has("summary.csv"):
-        from ..errors import InputError
         raise InputError(str(folder.path / "summary.csv"), "", "a finished campaign (its "
                          "summary is written at the end of afsmc campaign run)",
                          "no summary.csv: run the same command again to finish it")

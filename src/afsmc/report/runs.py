@@ -1,13 +1,16 @@
 """The pages of ``simulate``, ``compare`` and ``paper`` folders."""
 from __future__ import annotations
 
+import math
+
 from ..analysis.metrics import METRICS as RUN_METRICS, worst_step
 from ..analysis.paper_setup import READINGS
 from ..campaign.columns import ONLINE_NAMES
+from ..errors import InputError, short_repr
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
 from .document import Items, Para, Section, num, png_figure, table, text
-from .folder import Folder
+from .folder import Folder, check_fields
 from .requirements import NOT_MEASURED, judge_run, parse_requirements
 
 RUN_UNITS = dict(RUN_METRICS)
@@ -51,8 +54,30 @@ def _requirements(manifest, judge, override, data: str) -> Section:
     return requirements_section([v for r in reqs for v in judge(r)], False, source, data)
 
 
-def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]:
+#: The keys of a simulate folder's metrics.json the page reads, and their kinds.
+METRICS_FIELDS = {"scenario": "text", "status": "text", "message": "text", "window": "list",
+                  "window.0": "number", "window.1": "number", "metrics": "table"}
+
+
+def _checked_metrics(folder: Folder) -> dict:
+    """metrics.json, refused (naming the file and the key) where a hand edit broke it."""
     info = folder.json("metrics.json")
+    source = str(folder.path / "metrics.json")
+    check_fields(info, source, METRICS_FIELDS)
+    for k, v in info["metrics"].items():
+        values = v if isinstance(v, list) else [v]
+        for x in values:
+            if x is not None and not (isinstance(x, (int, float)) and not isinstance(x, bool)
+                                      and math.isfinite(x)):
+                raise InputError(source, f"metrics.{k}", "a finite number or null (as afsmc "
+                                 "simulate writes it)", short_repr(v))
+    if not isinstance(info.get("warnings", []), list):
+        raise InputError(source, "warnings", "a list of strings", short_repr(info["warnings"]))
+    return info
+
+
+def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]:
+    info = _checked_metrics(folder)
     manifest = _manifest(folder)
     m = info["metrics"]
 

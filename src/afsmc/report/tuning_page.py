@@ -8,8 +8,11 @@ from .document import Para, Pre, Section, num, png_figure, table, text, verdict
 from .folder import Folder
 
 
-def _number(v: str):
-    return None if v in ("", None) else float(v)
+#: The columns of a tuning's summary.csv the page reads, and how each is read.
+SUMMARY_COLUMNS = {"controller": "text", "gains": "text", "ensemble": "text",
+                   "objective": "number", "value": "number", "feasible": "text",
+                   "n_cases": "number", "n_failed": "number", "failure_pct": "number",
+                   "failure_pct_ci_high": "number"}
 
 
 def tune_page(folder: Folder, requirements=None):
@@ -17,7 +20,10 @@ def tune_page(folder: Folder, requirements=None):
         raise InputError("--requirements", "", "a folder of simulate, compare or campaign (a "
                          "tuning is judged by its own constraints)", "a tuning folder")
     rec = folder.json("tuning.json")
-    rows = folder.csv_rows("summary.csv")
+    head_row = folder.csv_rows("summary.csv")[:1]
+    extra = {k: "number" for k in (head_row[0] if head_row else {})
+             if k.startswith("constraint:")}
+    rows = folder.csv_rows("summary.csv", {**SUMMARY_COLUMNS, **extra})
     t = rec["tuning"]
     head = Section("Tuning", "tuning").add(
         Para(f"Campaign {rec['campaign']} ({rec['source']}). Objective: {rec['objective']}. "
@@ -40,14 +46,14 @@ def tune_page(folder: Folder, requirements=None):
     body = []
     for i, r in enumerate(rows):
         key = (r["controller"], r["gains"], r["ensemble"])
-        body.append((*key, num(_number(r["objective"]), ref("summary.csv", *key, "objective")),
-                     num(_number(r["value"]), ref("summary.csv", *key, "value")),
+        body.append((*key, num(r["objective"], ref("summary.csv", *key, "objective")),
+                     num(r["value"], ref("summary.csv", *key, "value")),
                      verdict(r["feasible"].lower() == "true"),
-                     num(_number(r["n_cases"])), num(_number(r["n_failed"])),
-                     num(_number(r["failure_pct"]), ref("summary.csv", *key, "failure_pct")),
-                     num(_number(r["failure_pct_ci_high"]),
+                     num(r["n_cases"]), num(r["n_failed"]),
+                     num(r["failure_pct"], ref("summary.csv", *key, "failure_pct")),
+                     num(r["failure_pct_ci_high"],
                          ref("summary.csv", *key, "failure_pct_ci_high")),
-                     *[num(_number(r[c]), ref("summary.csv", *key, c)) for c in cons]))
+                     *[num(r[c], ref("summary.csv", *key, c)) for c in cons]))
     res = Section("Tuned against given gains", "results").add(
         Para("Every controller's tuned gains (the best feasible trial) and its given gains "
              "(the scenario's, trial 0), on the tuning cases and on the held-out cases that "
