@@ -141,8 +141,17 @@ def _empty(p):
 
 
 def _flip(p):
+    """One byte of the IAE column's data flipped: the last byte of its column chunk, which
+    lies inside its (last) data page, so that the page's checksum catches it (a byte of a
+    statistics or padding region would not be; a fixed offset of the file moves with its
+    layout)."""
+    import pyarrow.parquet as pq
+    meta = pq.ParquetFile(p).metadata.row_group(0)
+    col = next(meta.column(j) for j in range(meta.num_columns)
+               if meta.column(j).path_in_schema == "IAE")
     data = bytearray(p.read_bytes())
-    data[len(data) // 3] ^= 0xFF          # inside a data page: its checksum catches it
+    start = col.dictionary_page_offset if col.has_dictionary_page else col.data_page_offset
+    data[start + col.total_compressed_size - 1] ^= 0xFF
     p.write_bytes(bytes(data))
 
 
