@@ -38,8 +38,8 @@ from ..jit import checked_options, njit, notice
 from ..control.contract import INFO_SIZE, law_step, module_of
 from .actuator import fin_update
 from .missions import MISSION_SEABED, MISSION_TIME, profile, reference_update
-from .online_metrics import (ACC_SIZE, T_SEABED, T_SURFACE, boundary_update, metrics_finalize,
-                             metrics_init, metrics_update)
+from .online_metrics import (ACC_SIZE, CONTACT_SURFACE, NO_CONTACT, T_SEABED, T_SURFACE,
+                             boundary_update, metrics_finalize, metrics_init, metrics_update)
 from ..models.nonlinear import C_U
 from .plant import N_STATE, R_COEF, reset_plant_cache, rk4_advance
 from .sensors import measure
@@ -321,11 +321,11 @@ def control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log,
     t = k * dt
     metrics_update(views.acc, t, dt, z_ref - x[3], info[0], run.delta, x[0], x[1], x[2],
                    fin.max_angle, t0, t1)
-    bed_z = seabed_under(x[4], limits, mission)
+    contact = boundary_update(views.acc, t, x[3], limits.surface_z,
+                              seabed_under(x[4], limits, mission))
     status = STATUS_OK
-    if boundary_update(views.acc, t, dt, x[3], limits.surface_z, bed_z) and \
-            limits.contact_stop:
-        status = contact_status(x[3], bed_z, limits)
+    if contact != NO_CONTACT and limits.contact_stop:
+        status = STATUS_SURFACE if contact == CONTACT_SURFACE else STATUS_SEABED
     e_abs = abs(z_ref - x[3])
     if e_abs > limits.track_error:
         if t_out < 0.0 or e_abs <= e_out - limits.track_error:

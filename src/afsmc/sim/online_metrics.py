@@ -125,26 +125,42 @@ def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
         acc[U_M2] += delta * (u - acc[U_MEAN])
 
 
+#: What :func:`boundary_update` finds at a sample: nothing, the hull out of the water, the
+#: hull in the seabed.
+NO_CONTACT, CONTACT_SURFACE, CONTACT_SEABED = 0, 1, 2
+
+
 @njit(forceinline=True)
-def boundary_update(acc, t, dt, z, surface_z, bed_z):
+def boundary_update(acc, t, z, surface_z, bed_z):
     """Add the sample (t, depth z of the vehicle's centre) to the sea-surface and seabed
-    metrics: the least depth, the time above ``surface_z`` (the depth above which the hull
-    breaks the surface: its radius; -inf: no surface), the least clearance ``bed_z - z``
-    (``bed_z``: the seabed's depth under the vehicle less the hull's radius; inf: no seabed),
-    and the first time of each contact. Returns whether the hull is out of the water or in
-    the seabed at this sample."""
-    acc[MIN_Z] = min(acc[MIN_Z], z)
+    metrics: the least depth, the least clearance ``bed_z - z`` (``bed_z``: the seabed's
+    depth under the vehicle less the hull's radius; inf: no seabed), and, when the hull is
+    out of the water (z < ``surface_z``, the hull's radius; -inf: no surface) or in the
+    seabed, the sample's count and the first time of each (:func:`_contact`). Returns
+    NO_CONTACT, CONTACT_SURFACE or CONTACT_SEABED. Per sample two minima and two comparisons:
+    the counting is off the common path (BENCHMARKS.md, "Eleventh pass")."""
+    least = acc[MIN_Z]
+    acc[MIN_Z] = z if z < least else least
     clear = bed_z - z
-    acc[MIN_CLEAR] = min(acc[MIN_CLEAR], clear)
-    above = z < surface_z
+    closest = acc[MIN_CLEAR]
+    acc[MIN_CLEAR] = clear if clear < closest else closest
+    if z < surface_z or clear < 0.0:
+        return _contact(acc, t, z < surface_z)
+    return NO_CONTACT
+
+
+@njit(forceinline=True)
+def _contact(acc, t, above):
+    """A sample with the hull out of the water (``above``) or else in the seabed: counted,
+    and its time kept when it is the first; returns which."""
     if above:
         acc[N_ABOVE] += 1.0
         if acc[T_SURFACE] < 0.0:
             acc[T_SURFACE] = t
-    below = clear < 0.0
-    if below and acc[T_SEABED] < 0.0:
+        return CONTACT_SURFACE
+    if acc[T_SEABED] < 0.0:
         acc[T_SEABED] = t
-    return above or below
+    return CONTACT_SEABED
 
 
 @njit
@@ -207,7 +223,7 @@ def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=No
         metrics_update(acc, t[k], dt, e[k], s[k], u[k], w[k], q[k], theta[k], float(u_max),
                        t0, t1)
         if depth is not None:
-            boundary_update(acc, t[k], dt, depth[k], float(surface_z), float(bed_z))
+            boundary_update(acc, t[k], depth[k], float(surface_z), float(bed_z))
     out = np.empty(len(METRIC_NAMES))
     metrics_finalize(acc, dt, t[-1] if len(t) else 0.0, out)
     if depth is None:
