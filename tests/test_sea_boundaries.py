@@ -236,7 +236,7 @@ def test_a_scenario_files_bad_boundaries_are_refused_naming_file_and_key(tmp_pat
     path.write_text(text.replace("\n[plant]", "\n" + table + "\n[plant]", 1))
     with pytest.raises(InputError) as err:
         Scenario.load(path)
-    assert str(path) in str(err.value) and key in str(err.value)
+    assert err.value.source == str(path) and err.value.key == key
 
 
 def test_a_start_out_of_the_water_is_refused_unless_counted_or_relative():
@@ -262,3 +262,107 @@ def test_the_plants_own_reading_of_depth_is_the_default():
     assert SimOptions().for_plant(lin).surface is False
     assert SimOptions(surface=True).for_plant(lin).surface is True
     assert SimOptions().surface_z == -math.inf and SimOptions(surface=True).surface_z == R
+
+
+# -- review follow-ups: more is better, other paths, precedence ------------------------------
+def test_a_summary_takes_the_least_depth_as_the_worst_and_its_low_tail():
+    """min_depth and min_clearance: more is better, so the worst is the least value and
+    "p95" the 5th percentile; for IAE the worst is still the largest."""
+    import pandas as pd
+    from afsmc.campaign.columns import METRIC_NAMES
+    from afsmc.campaign.summary import summarize
+    x = np.linspace(0.0, 9.9, 100)
+    df = pd.DataFrame({m: np.full(100, np.nan) for m in METRIC_NAMES})
+    df["min_depth"], df["IAE"] = x, x
+    df["controller"], df["failed"] = "pid", False
+    rows = {(r["statistic"], r["metric"]): r["value"] for r in summarize(df, ["pid"], 1)}
+    assert rows[("worst", "min_depth")] == 0.0 and rows[("worst", "IAE")] == 9.9
+    assert rows[("p95", "min_depth")] == pytest.approx(np.quantile(x, 0.05), abs=1e-12)
+    assert rows[("p95", "IAE")] == pytest.approx(np.quantile(x, 0.95), abs=1e-12)
+
+
+@pytest.mark.parametrize("metric", ["min_depth", "min_clearance"])
+def test_a_requirement_refuses_a_metric_where_more_is_better(metric):
+    from afsmc.report.requirements import parse_requirements
+    with pytest.raises(InputError, match="more .* is better") as err:
+        parse_requirements({metric: 2.0}, "req.toml")
+    assert err.value.source == "req.toml" and metric in err.value.key
+    assert parse_requirements({"surface_time": 1.0}, "req.toml")[0].metric == "surface_time"
+
+
+def test_a_start_in_a_seabed_missions_seabed_is_refused_naming_the_file_and_key():
+    sc = Scenario.load("seabed_following")
+    raw = sc.spec.model_dump(exclude_none=True)
+    raw["plant"]["initial"] = {"z": 19.95}           # the profile starts at 20 m
+    bad = Scenario.from_dict(raw, files("afsmc") / "scenarios", "deep.toml")
+    with pytest.raises(InputError) as err:
+        bad.run()
+    assert err.value.source == "deep.toml" and err.value.key == "plant.initial.z"
+    raw["boundaries"] = {"on_contact": "fly_on"}
+    counted = Scenario.from_dict(raw, files("afsmc") / "scenarios", "deep.toml")
+    assert counted.mission().kind == 1                # flies, counting the contact
+
+
+def test_flying_too_low_over_a_seabed_mission_strikes_it_at_the_logs_first_contact():
+    sc = Scenario.load("seabed_following")
+    raw = sc.spec.model_dump(exclude_none=True)
+    raw["mission"]["altitude"] = 0.05
+    raw["duration"] = 60.0
+    stop = Scenario.from_dict(raw, files("afsmc") / "scenarios", "low").run()
+    raw["boundaries"] = {"on_contact": "fly_on"}
+    fly = Scenario.from_dict(raw, files("afsmc") / "scenarios", "low").run()
+    ser = fly.series(0)
+    xs, zs = (np.asarray(v, dtype=float) for v in (sc.mission().xs, sc.mission().zs))
+    bed = np.array([profile(xs, zs, x)[0] for x in ser["x"]]) - R
+    k = _first(ser["z"] > bed)
+    assert stop.status[0] is fly.status[0] is RunStatus.STRUCK_SEABED
+    assert stop.t_diverged[0] == fly.t_diverged[0] == ser["t"][k]
+    assert fly.scenario_metrics(0)["min_clearance"] == np.min(bed - ser["z"]) < 0.0
+
+
+def test_the_plant_stepper_stops_at_a_flat_seabed_when_the_kernel_does():
+    raw = tomllib.loads((files("afsmc") / "scenarios/sea_state_hold.toml").read_text())
+    raw.pop("disturbance")
+    raw["boundaries"] = {"seabed_depth": 10.05}
+    sc = Scenario.from_dict(raw, ".", "hit")
+    res = sc.run()
+    ctrl, stepper = sc.controller(), PlantStepper.from_scenario(sc)
+    state, status = ctrl.init(), cl.STATUS_OK
+    while status == cl.STATUS_OK and stepper.t < sc.spec.duration:
+        u, state, _ = ctrl.step(stepper.measured, stepper.z_ref, state, stepper.theta_ref)
+        status = stepper.advance(u)
+    assert res.status[0] is RunStatus.STRUCK_SEABED and status == cl.STATUS_SEABED
+    assert stepper.t_end == res.t_diverged[0]
+
+
+def test_both_kernels_agree_over_a_seabed_missions_profile(monkeypatch):
+    """The lockstep comparison over a seabed mission (the profile read under each lane's
+    own x_n): the linear plant at 1.5 m/s over a ridge, held 0.5 m above it, the lanes
+    starting at different depths and positions."""
+    sc = Scenario.load("paper_case2_afsmc_uncertain")
+    x0 = np.tile(np.append(sc.initial_state(), 0.0), (9, 1))
+    x0[:, 3] = np.linspace(1.0, 2.6, 9)
+    x0[:, 4] = np.linspace(0.0, 8.0, 9)
+    mission = Mission.seabed([0.0, 10.0, 20.0, 40.0], [3.0, 3.0, 1.6, 3.0], altitude=0.5)
+    opts = SimOptions(t_end=25.0, log_every=5, surface=True, on_contact="fly_on", workers=2)
+    model = linear_model(load_vehicle_params("chen2019"))
+    args = (model, sc.controller(), x0, 0.0, paper_uncertainty())
+    lock = simulate(*args, mission=mission, options=opts)
+    monkeypatch.setattr(simulate_module, "MIN_LOCKSTEP", 10**9)
+    scalar = simulate(*args, mission=mission, options=opts)
+    assert lock.status == scalar.status
+    assert np.array_equal(lock.t_diverged, scalar.t_diverged)
+    for key in lock.metrics:
+        assert np.array_equal(lock.metrics[key], scalar.metrics[key], equal_nan=True), key
+    clear = lock.metrics["min_clearance"]
+    assert np.isfinite(clear).all() and len(set(clear.tolist())) >= 5   # each lane's own
+
+
+def test_offline_boundary_metrics_equal_the_kernels(near_surface):
+    from afsmc.sim.online_metrics import metrics_of_series
+    fly = near_surface["fly_on"]
+    ser = fly.series(0)
+    again = metrics_of_series(ser["t"], ser["z_ref"] - ser["z"], ser["s"], ser["u_fin"], 0.0,
+                              60.0, z=ser["z"], surface_z=R)
+    for key in ("min_depth", "surface_time", "min_clearance"):
+        assert again[key] == fly.scenario_metrics(0)[key], key

@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
+from ..sim.online_metrics import HIGHER_IS_BETTER
 from .evidence import checks_document, scenario_checks
 from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics
 from .provenance import run_manifest
@@ -232,7 +233,9 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
     md_path.write_text("\n".join(lines) + "\n")
     figs = [plot_overlay([(r.name, r.result) for r in rows], out / "overlay.png",
                          f"{spec.name}: depth, pitch and fin angle"),
-            plot_metric_bars([(r.name, r.metrics) for r in rows], out / "metrics.png",
+            plot_metric_bars([(r.name, {k: v for k, v in r.metrics.items()
+                                        if k not in HIGHER_IS_BETTER}) for r in rows],
+                             out / "metrics.png",
                              f"{spec.name}: each metric / the largest value (lower is better)")]
     return [csv_path, json_path, checks, manifest, md_path, *figs]
 

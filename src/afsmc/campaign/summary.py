@@ -1,14 +1,16 @@
 """``afsmc campaign summary``: failure rates and metric distributions per controller.
 
-* Failure rate: runs whose status is not ``ok`` (diverged, or tracking lost) over all runs of
-  the controller, with the 95 % Wilson score interval
+* Failure rate: runs whose status is not ``ok`` (diverged, tracking lost, broke the surface,
+  struck the seabed) over all runs of the controller, with the 95 % Wilson score interval
   (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n), z = Phi^-1(0.975).
-* Each metric over the runs that flew to the end (status ok or tracking lost; a diverged
-  run has no metrics): median and 95th percentile with 95 % bootstrap intervals
-  (``scipy.stats.bootstrap``, BCa up to 5,000 runs and percentile beyond, 2000 resamples,
-  seeded from the campaign's seed), and the
-  worst (largest) value, which gets no interval: the bootstrap is not consistent for a
-  sample maximum. ``steady_state_error`` is summarised by its magnitude.
+* Each metric over the runs that flew to the end (status ok, tracking lost, or a contact
+  flown on; a run cut short has no metrics): median and 95th percentile with 95 % bootstrap
+  intervals (``scipy.stats.bootstrap``, BCa up to 5,000 runs and percentile beyond, 2000
+  resamples, seeded from the campaign's seed), and the worst value, which gets no
+  interval: the bootstrap is not consistent for a sample maximum. The worst is the largest,
+  but for ``min_depth`` and ``min_clearance``, where more is better: there the worst is the
+  least and "p95" is the 5th percentile (the level 95 % of runs stay above).
+  ``steady_state_error`` is summarised by its magnitude.
 
 Files: ``summary.csv`` (one row per controller, statistic and metric: value, ci_low,
 ci_high, n), ``summary.md`` (the same as tables), ``ecdf.png`` (empirical distribution of
@@ -27,6 +29,7 @@ import numpy as np
 from scipy import stats
 
 from ..outputs import format_number, short_number
+from ..sim.online_metrics import HIGHER_IS_BETTER
 from .columns import METRIC_NAMES, METRICS
 from .store import CampaignStore, load
 
@@ -156,14 +159,16 @@ def summarize(df, controllers, seed: int) -> list[dict]:
             if metric == "steady_state_error":
                 x = np.abs(x)
             label = "|steady_state_error|" if metric == "steady_state_error" else metric
+            more = metric in HIGHER_IS_BETTER     # its bad tail is the low one
             for stat, q in QUANTILES:
+                q = 1.0 - q if more else q
                 v = float(np.quantile(x, q)) if len(x) else math.nan
                 lo, hi = quantile_interval(x, q, rng) if len(x) else (math.nan, math.nan)
                 rows.append(dict(controller=name, statistic=stat, metric=label, value=v,
                                  ci_low=lo, ci_high=hi, n=len(x)))
+            worst = (x.min() if more else x.max()) if len(x) else math.nan
             rows.append(dict(controller=name, statistic="worst", metric=label,
-                             value=float(x.max()) if len(x) else math.nan, ci_low=math.nan,
-                             ci_high=math.nan, n=len(x)))
+                             value=float(worst), ci_low=math.nan, ci_high=math.nan, n=len(x)))
             if metric == "settling_time":          # the quantiles cover settled runs only
                 stepped = sub["overshoot_pct"].notna() & sub["settling_time"].isna()
                 rows.append(dict(controller=name, statistic="not_settled", metric=label,
@@ -216,7 +221,8 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
         lines.append("None: the cases differ by their seed only (noise, waves).")
     independent = m["design"] == "monte_carlo"
     lines += ["", "## Failures", "",
-              "A failure is any status but `ok` (diverged, or tracking lost). Interval: 95 % "
+              "A failure is any status but `ok` (diverged, tracking lost, broke the surface, "
+              "struck the seabed). Interval: 95 % "
               "Wilson score" + ("." if independent else
                                 f", which assumes independent random cases: under design "
                                 f"`{m['design']}` read it as an approximation" +
@@ -233,11 +239,13 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
             lines.append(f"| {r['controller']} | {r['n']} | {failed} | {r['value']:.2%} | "
                          f"[{r['ci_low']:.2%}, {r['ci_high']:.2%}] | {counts} |")
     lines += ["", "## Metrics", "",
-              "Over the runs that flew to the end (ok or tracking lost). Median and 95th "
+              "Over the runs that flew to the end (ok, tracking lost, or a contact flown on). "
+              "Median and 95th "
               f"percentile with 95 % bootstrap intervals ({BOOTSTRAP_RESAMPLES} resamples; BCa "
               f"up to {BCA_MAX:,} runs, percentile beyond); the worst value has no interval "
-              "(the bootstrap is not consistent for a sample maximum). Definitions: "
-              "docs/campaigns.md.", ""]
+              "(the bootstrap is not consistent for a sample maximum). For min_depth and "
+              "min_clearance, where more is better, the worst is the least value and p95 the "
+              "5th percentile. Definitions: docs/campaigns.md.", ""]
     metrics = [r["metric"] for r in rows if r["statistic"] == "median"]
     for metric in dict.fromkeys(metrics):
         unit = units.get(metric.strip("|"), "")

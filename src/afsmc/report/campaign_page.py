@@ -66,7 +66,8 @@ def _failures_table(summary, controllers):
                      num(s["ci_low"], _sref(c, "failure_rate", "", "ci_low")),
                      num(s["ci_high"], _sref(c, "failure_rate", "", "ci_high"))))
     return table(("controller", "runs", "failure rate (share)", "95 % Wilson low", "high"),
-                 rows, "Failures: any status but ok (diverged, or tracking lost)",
+                 rows, "Failures: any status but ok (diverged, tracking lost, broke the surface, "
+                 "struck the seabed)",
                  "summary.csv")
 
 

@@ -1,6 +1,7 @@
 """The ``[requirements]`` table of a scenario or campaign file, and its pass/fail verdicts.
 
-A requirement bounds a metric from above (every metric is "lower is better")::
+A requirement bounds a metric from above (a metric where less is better: every one but
+min_depth and min_clearance, which a requirement refuses)::
 
     [requirements]
     failure_pct = 1.0                               # runs that did not finish ok, %
@@ -25,11 +26,13 @@ from dataclasses import dataclass
 from ..analysis.metrics import METRIC_NAMES as RUN_METRICS
 from ..campaign.columns import METRIC_NAMES as CAMPAIGN_METRICS
 from ..errors import InputError
+from ..sim.online_metrics import HIGHER_IS_BETTER
 
 FAILURE = "failure_pct"
 STATISTICS = ("median", "p95", "worst")
 DEFAULT_STATISTIC = "p95"
-METRICS = tuple(dict.fromkeys((*RUN_METRICS, *CAMPAIGN_METRICS)))
+METRICS = tuple(m for m in dict.fromkeys((*RUN_METRICS, *CAMPAIGN_METRICS))
+                if m not in HIGHER_IS_BETTER)
 DOCS = "docs/report.md"
 #: The value of a metric the folder's command does not compute (e.g. fin_limit_pct of a run
 #: without a fin limit): the requirement gets no verdict.
@@ -81,6 +84,11 @@ def parse_requirements(raw, source: str) -> tuple[Requirement, ...]:
 
 def _requirement(name: str, value, source: str) -> Requirement:
     key = f"requirements.{name}"
+    if name in HIGHER_IS_BETTER:
+        raise InputError(source, key, f"{FAILURE} or a metric where less is better: a "
+                         f"requirement is an upper bound, and more {name} is better (a run "
+                         "whose hull leaves the water or strikes the seabed already fails: "
+                         f"bound {FAILURE})", name)
     if name != FAILURE and name not in METRICS:
         raise InputError(source, key, f"{FAILURE} or a metric ({', '.join(METRICS)})",
                          "an unknown key")

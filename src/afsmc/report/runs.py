@@ -134,7 +134,8 @@ def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]
                                                  "pass" if c["status"] == "ok" else "fail"))
                for c in ctrls], "Controllers", "comparison.json"),
         table(("metric", *[c["name"] for c in ctrls]), rows,
-              "Metrics per controller (docs/metrics.md; lower is better)", "comparison.json"),
+              "Metrics per controller (docs/metrics.md; lower is better, but for min_depth "
+              "and min_clearance)", "comparison.json"),
         png_figure(folder.path / "overlay.png", "Depth, pitch and fin angle of every "
                                                 "controller"),
         png_figure(folder.path / "metrics.png", "Each metric over the largest value"))

@@ -21,7 +21,8 @@ from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulat
 from ..control.contract import INFO_SIZE
 from ..sim.closed_loop import LOG_COLUMNS
 from ..sim.options import LOG_DTYPES
-from ..sim.simulate import check_log_memory
+from ..sim.missions import MISSION_SEABED
+from ..sim.simulate import check_log_memory, check_start_in_water
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                BuildContext, ControllerSpec, SlidingSpec)
 from .gains import Gains, apply_gains
@@ -526,11 +527,20 @@ class Scenario:
         ------
         InputError
             Naming ``mission.KEY`` and this scenario: a profile the constructor refuses, or
-            a ``profile_csv`` that cannot be read.
+            a ``profile_csv`` that cannot be read; naming ``plant.initial.z`` for a start in a
+            seabed mission's seabed (with ``on_contact`` "stop": the run would end at once).
         """
         try:
-            return self._mission()
+            mission = self._mission()
+            if mission.kind == MISSION_SEABED:
+                x0 = np.append(self.initial_state(), 0.0)[None, :]
+                check_start_in_water(x0, self.sim_options().for_plant(self.plant()), mission)
+            return mission
         except InputError as exc:
+            if exc.key == "x0":
+                raise InputError(self.source, "plant.initial.z", exc.expected + " (the seabed "
+                                 "of mission.profile_csv; [boundaries] on_contact = \"fly_on\""
+                                 " to count and fly on)", exc.found) from None
             if exc.key == "<file>":                        # the profile CSV cannot be read
                 raise InputError(self.source, "mission.profile_csv", exc.expected,
                                  f"{exc.found} ({exc.source})") from None

@@ -21,7 +21,7 @@ from ..sim.closed_loop import L_INFO, LOG_COLUMNS
 from ..errors import InputError
 from ..models import LinearModel, NonlinearModel
 from ..sim.missions import MAX_MISSION_POINTS
-from ..sim.options import ON_CONTACT, SimOptions
+from ..sim.options import MAX_HULL_RADIUS, ON_CONTACT, SimOptions
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
 from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
@@ -88,7 +88,7 @@ class BoundariesSpec(Strict):
     across keys are SimOptions' own (checked here, at load)."""
 
     surface: StrictBool | None = None
-    hull_radius: bounded(0.0, 10.0) | None = None
+    hull_radius: bounded(0.0, MAX_HULL_RADIUS) | None = None
     seabed_depth: bounded(0.0, MAX_DEPTH, lo_open=True, inf=True) | None = None
     on_contact: Literal[ON_CONTACT] | None = None   # type: ignore[valid-type]
 

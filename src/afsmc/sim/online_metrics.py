@@ -38,6 +38,9 @@ METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_p
  M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU, M_MIN_DEPTH,
  M_SURFACE_TIME, M_MIN_CLEARANCE) = range(22)
 assert len(METRIC_NAMES) == M_MIN_CLEARANCE + 1
+#: The metrics where more is better (every other one: less is better): a summary's worst
+#: value of these is the least, its tail the low one; an upper bound on them means nothing.
+HIGHER_IS_BETTER = frozenset({"min_depth", "min_clearance"})
 #: The settling band: a fraction of the step's size (2 %); the one declaration of it, read
 #: online here and offline by :func:`afsmc.analysis.metrics.step_response`.
 SETTLING_BAND = 0.02
@@ -145,21 +148,23 @@ def boundary_update(acc, t, z, surface_z, bed_z):
     closest = acc[MIN_CLEAR]
     acc[MIN_CLEAR] = clear if clear < closest else closest
     if z < surface_z or clear < 0.0:
-        return _contact(acc, t, z < surface_z)
+        return _contact(acc, t, z < surface_z, clear < 0.0)
     return NO_CONTACT
 
 
 @njit(forceinline=True)
-def _contact(acc, t, above):
-    """A sample with the hull out of the water (``above``) or else in the seabed: counted,
-    and its time kept when it is the first; returns which."""
+def _contact(acc, t, above, below):
+    """A sample with the hull out of the water (``above``) or in the seabed (``below``; both
+    where a seabed lies within a hull's diameter of the surface): counted, and each one's
+    time kept when it is the first; returns CONTACT_SURFACE when above, else
+    CONTACT_SEABED."""
+    if below and acc[T_SEABED] < 0.0:
+        acc[T_SEABED] = t
     if above:
         acc[N_ABOVE] += 1.0
         if acc[T_SURFACE] < 0.0:
             acc[T_SURFACE] = t
         return CONTACT_SURFACE
-    if acc[T_SEABED] < 0.0:
-        acc[T_SEABED] = t
     return CONTACT_SEABED
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, is_finite_number, short_repr
 
 #: Most integration steps one call may take (about a month of CPU time per scenario).
 MAX_STEPS = 1e13
@@ -32,6 +32,8 @@ REMUS100_HULL_RADIUS = 0.095
 #: What a run does when its hull leaves the water or strikes the seabed
 #: (``SimOptions.on_contact``): end there, or fly on to the end and count it.
 ON_CONTACT = ("stop", "fly_on")
+#: The largest hull radius a run accepts (m): a mistake beyond it, not a vehicle.
+MAX_HULL_RADIUS = 10.0
 
 
 def check_positive(values: dict, may_be_inf: tuple[str, ...] = (),
@@ -55,8 +57,9 @@ def check_positive(values: dict, may_be_inf: tuple[str, ...] = (),
     """
     for key, val in values.items():
         if not (isinstance(val, numbers.Real) and not isinstance(val, bool) and val > 0
-                and (math.isfinite(val) or key in may_be_inf)):
-            raise InputError(source, key, "a finite number > 0", repr(val))
+                and (is_finite_number(val) or (key in may_be_inf and val == math.inf))):
+            raise InputError(source, key, "a number > 0" + (" (inf allowed)" if key in may_be_inf
+                                                           else ", finite"), short_repr(val))
 
 
 def _is_count(value) -> bool:
@@ -170,9 +173,9 @@ class SimOptions:
         if self.surface is not None:
             object.__setattr__(self, "surface", bool(self.surface))
         r = self.hull_radius
-        if not (isinstance(r, numbers.Real) and not isinstance(r, bool) and math.isfinite(r)
-                and r >= 0):
-            raise InputError("<argument>", "hull_radius", "a finite number >= 0 (m)", repr(r))
+        if not (is_finite_number(r) and 0 <= r <= MAX_HULL_RADIUS):
+            raise InputError("<argument>", "hull_radius", f"a number in [0, {MAX_HULL_RADIUS}]"
+                             " (m)", repr(r))
         check_positive({"seabed_depth": self.seabed_depth}, may_be_inf=("seabed_depth",))
         if not self.seabed_depth > 2.0 * r:
             raise InputError("<argument>", "seabed_depth", f"more than the hull's diameter "

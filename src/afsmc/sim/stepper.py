@@ -103,7 +103,10 @@ def loop_reset(ls, work, pcache, a, x0):
 def loop_advance(ls, work, pcache, a, u_cmd):
     """One controller period (``a.ratio`` integration steps) with the command ``u_cmd`` held,
     then the next sample. Returns the status (``STATUS_*`` of :mod:`.closed_loop`); a
-    diverged loop keeps its status and the time in ``ls[LS_T_END]`` and does not move."""
+    diverged loop keeps its status and the time in ``ls[LS_T_END]`` and does not move. A
+    contact with the surface or the seabed ends the loop at the sample it happens, as in the
+    batch kernel; there the law's command at that sample runs first, so a non-finite command
+    at a contact's sample is "non-finite" in the kernel and the contact here."""
     if ls[LS_STATUS] != STATUS_OK:
         return int(ls[LS_STATUS])
     ls[LS_U_CMD] = u_cmd
@@ -222,7 +225,9 @@ class PlantStepper:
         """The plant side of a :class:`afsmc.scenario.Scenario` (its plant, fins, sensors,
         disturbance, mission, initial state, seed, limits; :func:`stepper_kwargs`) for a
         controller of ``period`` (default: its ``[controller]``'s). The scenario's tracking
-        tolerance is not judged here: only divergence ends the loop."""
+        tolerance is not judged here: only divergence and, with ``on_contact`` "stop", the
+        surface and the seabed end the loop (with "fly_on" a contact is not reported: the
+        stepper keeps no metrics)."""
         period = scenario.controller().dt if period is None else period
         return cls(period=period, seed=scenario.spec.seed if seed is None else seed,
                    **stepper_kwargs(scenario))

@@ -8,7 +8,7 @@ where c_m(i) is the campaign metric m of case i (docs/campaigns.md), with these 
 that every flown case has a number: a settling time not reached is the run's duration; the
 settling time and overshoot of a case without a depth step and the time at the fin limit
 with unlimited fins are 0; the steady-state error is taken in magnitude. A failed case
-(diverged, or tracking lost), or one whose cost is not a finite number, costs
+(diverged, tracking lost, hull out of the water or in the seabed), or one whose cost is not a finite number, costs
 ``failure_cost`` instead. Over the ensemble of n cases, with J sorted ascending:
 
     mean:      rho(J) = (1/n) sum_i J_i                                           (T-2)

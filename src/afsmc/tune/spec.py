@@ -14,6 +14,7 @@ from pydantic import (Field, StrictBool, ValidationError,
                       field_validator, model_validator)
 
 from ..campaign.columns import METRIC_NAMES
+from ..sim.online_metrics import HIGHER_IS_BETTER
 from ..campaign.spec import CampaignSpec, MAX_CASES
 from ..errors import InputError
 from ..scenario.controller_specs import CONTROLLER_TYPES
@@ -25,12 +26,12 @@ from .names import SAMPLERS
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
 #: Metrics an objective or a constraint may use: every campaign metric but E_s, which only
-#: sliding-mode laws have (a comparison across laws could not use it), and min_depth and
+#: sliding-mode laws have (a comparison across laws could not use it), min_depth and
 #: min_clearance, where more is better (an objective minimises, a constraint bounds from
-#: above; a hull out of the water or in the seabed already fails the case, and surface_time
-#: may be weighted or bounded).
+#: above), and surface_time, 0 in every case that did not fail (a hull out of the water
+#: fails the case: bound max_failure_pct).
 OBJECTIVE_METRICS = tuple(m for m in METRIC_NAMES
-                          if m not in ("E_s", "min_depth", "min_clearance"))
+                          if m not in ("E_s", "surface_time", *sorted(HIGHER_IS_BETTER)))
 RISKS = ("mean", "quantile", "cvar")
 #: A tuning without an objective table minimises the mean IAE.
 DEFAULT_WEIGHTS = {"IAE": 1.0}
@@ -103,7 +104,8 @@ class TuningSpec(Strict):
     startup_trials : int
         TPE: random trials before the model is used.
     failure_cost : float
-        The cost J of a failed case (diverged or tracking lost).
+        The cost J of a failed case (diverged, tracking lost, broke the surface, struck
+        the seabed).
     skip_infeasible : bool
         Score only the cases whose trim is feasible (the campaign's ``feasible`` column).
     penalty : float
