@@ -454,3 +454,29 @@ def test_every_controller_type_ships_a_search_space():
     from afsmc.scenario.controller_specs import CONTROLLER_TYPES
     from afsmc.tune import DEFAULT_SPACES
     assert set(DEFAULT_SPACES) == set(CONTROLLER_TYPES)
+
+
+def test_a_full_disk_after_the_trials_says_they_are_kept_and_the_command_continues(
+        tmp_path, capsys, monkeypatch):
+    """Hardening 2: an I/O error of an incremental writer says what is on disk. The trials
+    are in study.db; the same command, with room again, continues from them."""
+    import errno
+    from afsmc.cli import main
+    from afsmc.tune import report
+    camp = _files(tmp_path)
+    real = report.write_outputs
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "t" / "x"))
+
+    monkeypatch.setattr(report, "write_outputs", full)
+    args = ["tune", str(camp), "--controller", "lqr", "--trials", "2", "--out",
+            str(tmp_path / "t"), "--quiet", "--workers", "1"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "nothing was written" not in err
+    assert "trials are kept in" in err and "same command continues" in err
+    monkeypatch.setattr(report, "write_outputs", real)
+    assert main(args) == 0                 # the two trials are not searched again
+    rows = list(csv.DictReader(open(tmp_path / "t" / "trials.csv")))
+    assert len(rows) == 2 and (tmp_path / "t" / "best.toml").is_file()

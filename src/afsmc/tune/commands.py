@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-EXIT_OK, EXIT_INTERRUPTED = 0, 130
+EXIT_OK, EXIT_USER, EXIT_INTERRUPTED = 0, 2, 130
 DESCRIPTION = (
     "Tune controller gains on a campaign's cases: an Optuna study per controller (TPE, or "
     "CMA-ES with --sampler cmaes), each trial flying the candidate on every case of the "
@@ -50,6 +50,14 @@ def cmd_tune(args) -> int:
               f"{Path(args.out) / 'study.db'}: run the same command again to continue",
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:           # a full disk, a folder made read-only: say what is kept
+        study = Path(args.out) / "study.db"
+        where = f"{exc.filename}: " if exc.filename else ""
+        kept = (f"the finished trials are kept in {study}: free some space (or fix the "
+                "folder), then the same command continues" if study.is_file() else
+                "nothing was written")
+        print(f"afsmc: error: {where}{exc.strerror or exc} ({kept})", file=sys.stderr)
+        return EXIT_USER
     print((Path(outcome.folder) / "summary.md").read_text().split("\n## ")[0].rstrip())
     print("wrote:")
     for p in outcome.files:
