@@ -78,6 +78,8 @@ def test_flying_on_counts_the_time_out_of_the_water_and_the_least_depth(near_sur
     ser = fly.series(0)
     dt = float(ser["t"][1] - ser["t"][0])
     assert fly.status[0] is RunStatus.BROKE_SURFACE and fly.flew_to_end[0]
+    assert fly.message(0).endswith("flown on to the end (on_contact = fly_on)")
+    assert "flown on" not in near_surface["stop"].message(0)
     assert fly.t_diverged[0] == ser["t"][_first(ser["z"] < R)]
     assert fly.n_logged[0] == len(ser["t"]) == round(60.0 / dt) + 1
     m = fly.scenario_metrics(0)

@@ -124,10 +124,16 @@ class SimResult:
         -------
         str
             The status's text ("ok"), or for a run that did not end OK the text and when,
-            e.g. "diverged (non-finite state or control) at t = 12.3450 s".
+            e.g. "diverged (non-finite state or control) at t = 12.3450 s"; a contact flown
+            on (``on_contact`` "fly_on") says so.
         """
         st = self.status[i]
-        return st.value if st is RunStatus.OK else f"{st.value} at t = {self.t_diverged[i]:.4f} s"
+        if st is RunStatus.OK:
+            return st.value
+        text = f"{st.value} at t = {self.t_diverged[i]:.4f} s"
+        if st in (RunStatus.BROKE_SURFACE, RunStatus.STRUCK_SEABED) and self.flew_to_end[i]:
+            text += ", flown on to the end (on_contact = fly_on)"
+        return text
 
     def series(self, i: int = 0) -> dict[str, np.ndarray]:
         """Logged columns of scenario i, up to divergence if it diverged: the plant's and the
