@@ -120,10 +120,12 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
             "window": list(result.window), "metrics": metrics,
             "warnings": scenario.feasibility_warnings() if warnings is None else warnings,
             "undefined": sorted(k for k, v in metrics.items() if not math.isfinite(v)),
-            "units": "E_z m^2, E_u rad^2, E_s (units of s)^2, times s, overshoot %, u rad",
-            "notes": "null: not defined for this run (t_diverged: the run did not diverge or "
-                     "lose tracking; "
-                     "settling_time: never inside the 2 % band; E_*: empty window)"}
+            "units": "E_z m^2, E_u rad^2, E_s (units of s)^2, times s, overshoot %, u rad, "
+                     "min_depth and min_clearance m",
+            "notes": "null: not defined for this run (t_diverged: the run did not diverge, "
+                     "lose tracking or touch the surface or the seabed; "
+                     "settling_time: never inside the 2 % band; E_*: empty window; "
+                     "min_clearance: no seabed)"}
     mj = write_json(out / "metrics.json", info)
     checks = write_json(out / "checks.json", checks_document([scenario_checks(
         scenario, [(scenario.spec.name, scenario.controller(), result)])]))
