@@ -86,3 +86,66 @@ def test_pruning_touches_only_stale_cache_folders(tmp_path, monkeypatch):
         os.utime(folder, (old, old))
     jit._prune(root, keep=root / "current")
     assert mine.exists() and fresh.exists() and not stale.exists()
+
+
+def _fuzzy_files(cache_root):
+    """The data file (``.1.nbc``) and index of the fuzzy engine's evaluation (its Python
+    entry) and of ``table_layout``: two functions that SNIPPET loads from the cache."""
+    folder = next(cache_root.glob("*/fuzzy"))
+    evaluate = next(folder.glob("engine.evaluate-*-py.py*.1.nbc"))
+    layout = next(folder.glob("engine.table_layout-*.py*.1.nbc"))
+    return folder, evaluate, layout
+
+
+def _recovers(env, tmp_path, y, err):
+    """A run on the damaged cache gave the right value and said what it discarded; the next
+    one is a clean cache hit."""
+    assert "discarded a compiled-kernel cache entry that is not the one its index names" in err
+    y3, _, err3 = _run(env, tmp_path)
+    assert y3 == y and "afsmc:" not in err3, err3
+
+
+def test_data_files_swapped_between_two_functions_are_recompiled(tmp_path):
+    # issue 41, item 1: numba loaded the other function's machine code and the process died
+    # of a segmentation fault, in every later run
+    env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
+    y, _, _ = _run(env, tmp_path)
+    _, evaluate, layout = _fuzzy_files(tmp_path / "cache")
+    a, b = evaluate.read_bytes(), layout.read_bytes()
+    evaluate.write_bytes(b)
+    layout.write_bytes(a)
+    y2, _, err2 = _run(env, tmp_path)
+    assert y2 == y
+    assert f"the entry of {layout.name.split('.1.nbc')[0]}" in err2
+    _recovers(env, tmp_path, y, err2)
+
+
+def test_an_index_entry_naming_another_functions_file_is_recompiled(tmp_path):
+    import pickle
+    env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
+    y, _, _ = _run(env, tmp_path)
+    folder, evaluate, layout = _fuzzy_files(tmp_path / "cache")
+    index = evaluate.with_name(evaluate.name.replace(".1.nbc", ".nbi"))
+    with open(index, "rb") as f:
+        version = pickle.load(f)
+        stamp, overloads = pickle.loads(f.read())
+    assert overloads and set(overloads.values()) == {evaluate.name}
+    index.write_bytes(pickle.dumps(version) + pickle.dumps(
+        (stamp, {key: layout.name for key in overloads})))
+    y2, _, err2 = _run(env, tmp_path)
+    assert y2 == y
+    _recovers(env, tmp_path, y, err2)
+
+
+def test_a_data_file_altered_in_its_machine_code_is_recompiled(tmp_path):
+    # still a valid pickle (the change is inside the compiled payload's bytes), so only the
+    # entry's digest tells
+    env = {"AFSMC_CACHE_DIR": str(tmp_path / "cache")}
+    y, _, _ = _run(env, tmp_path)
+    _, evaluate, _ = _fuzzy_files(tmp_path / "cache")
+    data = bytearray(evaluate.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    evaluate.write_bytes(bytes(data))
+    y2, _, err2 = _run(env, tmp_path)
+    assert y2 == y and "do not match their digest" in err2
+    _recovers(env, tmp_path, y, err2)

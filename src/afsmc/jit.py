@@ -11,7 +11,10 @@ on-disk cache gets wrong for a package like this one:
   bounds-checked run gets a fresh folder and a full recompile, never stale machine code.
 * **Corruption.** A cache entry that cannot be read (truncated, garbage, from an incompatible
   build) is discarded and the function recompiled, with a one-line notice, instead of failing
-  every command until someone deletes the file by hand.
+  every command until someone deletes the file by hand. So is one that reads but is not the
+  entry its index names (swapped with another function's or signature's, copied from
+  another build, altered): each data file records its owner, its key and a digest of its
+  compiled code (:class:`_CheckedCacheFile`); numba alone would run it, and crash.
 * **Read-only installs.** The cache lives under ``AFSMC_CACHE_DIR`` if set, else
   ``$NUMBA_CACHE_DIR/afsmc``, else ``$XDG_CACHE_HOME/afsmc`` (``~/.cache/afsmc``), else a
   per-user folder in the system's temporary directory; the first of these that can be written
@@ -204,13 +207,14 @@ if CACHE_DIR is not None and numba.config.CACHE_LOCATOR_CLASSES:
 
 
 try:
-    _LocatorBase, _ImplBase, _CacheBase = (caching._CacheLocator,
-                                           caching.CompileResultCacheImpl, caching.FunctionCache)
+    _LocatorBase, _ImplBase, _CacheBase, _FileBase = (
+        caching._CacheLocator, caching.CompileResultCacheImpl, caching.FunctionCache,
+        caching.IndexDataCacheFile)
 except AttributeError:                  # a numba whose caching internals moved
     degrade("disk cache", f"numba {numba.__version__}'s cache internals are not the ones "
             "afsmc knows; compiling without the disk cache")
     CACHE_DIR = None
-    _LocatorBase = _ImplBase = _CacheBase = object
+    _LocatorBase = _ImplBase = _CacheBase = _FileBase = object
 
 
 class _SourceHashLocator(_LocatorBase):
@@ -250,18 +254,82 @@ class _Impl(_ImplBase):
     _locator_classes = [_SourceHashLocator]
 
 
+#: The first field of every data file (``.nbc``) this module writes.
+_ENTRY_MAGIC = "afsmc-cache-entry-1"
+
+
+class _ForeignEntry(Exception):
+    """A cache data file that is readable but not the entry its index promised: another
+    function's, another signature's, another build's, or altered after it was written."""
+
+
+class _CheckedCacheFile(_FileBase):
+    """numba's index and data files, with every data file made to say what it is.
+
+    numba's index (``.nbi``) maps a key (signature, target, bytecode hash) to a data file
+    name, and loads that file's compiled code as is: a data file swapped with another
+    function's or signature's, an index entry pointing at the wrong file, or a part build's
+    file under its Python entry's name (:class:`KernelPart`), is run as the function asked
+    for, and crashed the interpreter (hardening issue 41, item 1). Here a data file holds
+    ``(magic, owner, key, digest, payload)``: ``owner`` is the folder below the cache folder,
+    the file-name base (module, function, line, build) and the source stamp; ``key`` is the
+    index key it was saved under; ``digest`` a BLAKE2b of ``payload``, the pickled compile
+    result. :meth:`load` unpickles the payload only when all of them match what was asked
+    for (else it raises :class:`_ForeignEntry`, which :class:`RecoveringCache` turns into a
+    miss). Cost: one hash of the file's bytes per load (about 1 ms per megabyte)."""
+
+    def __init__(self, cache_path, filename_base, source_stamp, where: str):
+        super().__init__(cache_path=cache_path, filename_base=filename_base,
+                         source_stamp=source_stamp)
+        self._owner = (where, filename_base, source_stamp)
+
+    def save(self, key, data):
+        payload = self._dump(data)
+        super().save(key, (_ENTRY_MAGIC, self._owner, key,
+                           hashlib.blake2b(payload).hexdigest(), payload))
+
+    def load(self, key):
+        entry = super().load(key)
+        if entry is None:
+            return None
+        if not (isinstance(entry, tuple) and len(entry) == 5 and entry[0] == _ENTRY_MAGIC):
+            raise _ForeignEntry("a data file afsmc did not write")
+        _, owner, saved_key, digest, payload = entry
+        if owner != self._owner:
+            raise _ForeignEntry(f"the entry of {owner[1]}" if isinstance(owner, tuple)
+                                and len(owner) == 3 else "an entry of unknown origin")
+        if saved_key != key:
+            raise _ForeignEntry("the entry of another signature")
+        if not isinstance(payload, bytes) or hashlib.blake2b(payload).hexdigest() != digest:
+            raise _ForeignEntry("its contents do not match their digest")
+        import pickle
+        return pickle.loads(payload)
+
+
 class RecoveringCache(_CacheBase):
     """numba's function cache, located by :class:`_SourceHashLocator`, that treats an
-    unreadable entry as a miss (and removes it) and a failed write as "not cached"."""
+    unreadable entry, or one that is not the function's (:class:`_CheckedCacheFile`), as a
+    miss (and removes its index) and a failed write as "not cached"."""
 
     _impl_class = _Impl
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        where = Path(self._cache_path).relative_to(CACHE_DIR).as_posix()  # type: ignore[arg-type]
+        self._cache_file = _CheckedCacheFile(self._cache_path, self._impl.filename_base,
+                                             self._impl.locator.get_source_stamp(), where)
 
     def load_overload(self, sig, target_context):
         try:
             return super().load_overload(sig, target_context)
         except Exception as exc:        # noqa: BLE001 - any unreadable entry is a cache miss
-            notice(f"discarded an unreadable compiled-kernel cache entry ({type(exc).__name__} "
-                   f"in {self.cache_path}); recompiling")
+            if isinstance(exc, _ForeignEntry):
+                notice(f"discarded a compiled-kernel cache entry that is not the one its "
+                       f"index names ({exc}; {self._impl.filename_base}.nbi in "
+                       f"{self.cache_path}); recompiling")
+            else:
+                notice(f"discarded an unreadable compiled-kernel cache entry "
+                       f"({type(exc).__name__} in {self.cache_path}); recompiling")
             try:
                 os.unlink(self._cache_file._index_path)
             except OSError:
@@ -546,7 +614,9 @@ INTERNALS = {
     "caching": ("numba.core.caching._CacheLocator.ensure_cache_path",
                 "numba.core.caching.CompileResultCacheImpl._locator_classes",
                 "numba.core.caching.FunctionCache._impl_class",
-                "numba.core.caching.IndexDataCacheFile"),
+                "numba.core.caching.IndexDataCacheFile.load",
+                "numba.core.caching.IndexDataCacheFile.save",
+                "numba.core.caching.IndexDataCacheFile._dump"),
     "nrt option": ("numba.core.cpu.CPUTargetOptions._nrt",),
     "SLP switch": ("numba.core.config.SLP_VECTORIZE",
                    "numba.core.codegen.CPUCodegen._pass_builder"),
