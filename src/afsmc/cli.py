@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
+from ._lazy import exit_on_interrupt, exits_on_interrupt
 from .errors import DesignError, InputError
 from .options import TIMESERIES_FORMATS, add_command, add_gains_option, add_out_options
 
 EXIT_OK, EXIT_DIVERGED, EXIT_USER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: What Ctrl-C during a command prints (stderr) before it exits 130.
+INTERRUPTED_MESSAGE = ("afsmc: interrupted (an output folder is left as it was, or complete: "
+                       "never half-written)")
 #: What ``afsmc compare`` flies when --controllers is not given.
 DEFAULT_COMPARED = ("afsmc", "smc", "pid", "lqi", "bl_smc", "stsmc", "adrc")
 #: A run longer than this many integration steps gets a notice of its duration first.
@@ -378,20 +383,65 @@ def console_main() -> int:
     and the exit 0.5 s; now 0.08 s and 0.1 s (BENCHMARKS.md, "Speed 2")."""
     import gc
     gc.set_threshold(YOUNG_GENERATION, *gc.get_threshold()[1:])
-    status = main()
+    try:
+        status = main()
+    except KeyboardInterrupt:           # a second Ctrl-C while main was handling an error
+        print("afsmc: interrupted", file=sys.stderr)
+        status = EXIT_INTERRUPTED
+    # A KeyboardInterrupt that ended a string exec() (dataclasses, namedtuple and pydantic
+    # build classes that way) leaves CPython's "unhandled KeyboardInterrupt" flag set even
+    # though main caught it, and under ``python -m`` the interpreter then ends with SIGINT
+    # instead of this status; every string exec() clears the flag as it starts.
+    exec("")  # noqa: S102 - a constant
     gc.freeze()
     return status
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .outputs import set_command_line
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
-    set_command_line(argv)
+    """Run the ``afsmc`` command line ``argv`` (default ``sys.argv[1:]``) and return its exit
+    status (module docstring). In the ``afsmc`` program, whose Ctrl-C outside a command ends
+    it at once (:mod:`afsmc._lazy`), Ctrl-C raises ``KeyboardInterrupt`` while the command
+    runs, so that what it started is cleaned up, and ends the program again afterwards.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments, without the program's name.
+
+    Returns
+    -------
+    int
+        The exit status: 0, 1, 2, 3 or 130.
+    """
+    program = exits_on_interrupt()
+    interrupted = False
+    unraisable_hook = sys.unraisablehook
+
+    def interrupt(signum, frame):
+        nonlocal interrupted
+        interrupted = True
+        raise KeyboardInterrupt
+
+    def unraisable(info):
+        # a KeyboardInterrupt raised in a weakref callback or __del__ is printed with its
+        # traceback and dropped; the command then ends as interrupted (below)
+        if not (interrupted and issubclass(info.exc_type, KeyboardInterrupt)):
+            unraisable_hook(info)
+
     try:
+        if program:
+            signal.signal(signal.SIGINT, interrupt)
+            sys.unraisablehook = unraisable
+        from .outputs import set_command_line
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser().parse_args(argv)
+        set_command_line(argv)
         _check_tables(args)
         status = args.func(args)
         sys.stdout.flush()              # a closed pipe shows here, not at interpreter exit
+        if interrupted:                 # Ctrl-C, dropped where it was raised (see above)
+            print(INTERRUPTED_MESSAGE, file=sys.stderr)
+            return EXIT_INTERRUPTED
         return status
     except (InputError, DesignError) as exc:
         print(f"afsmc: error: {exc}", file=sys.stderr)
@@ -400,8 +450,7 @@ def main(argv: list[str] | None = None) -> int:
         _silence_stdout()
         return EXIT_OK
     except KeyboardInterrupt:
-        print("afsmc: interrupted (an output folder is left as it was, or complete: never "
-              "half-written)", file=sys.stderr)
+        print(INTERRUPTED_MESSAGE, file=sys.stderr)
         return EXIT_INTERRUPTED
     except MemoryError:
         print("afsmc: error: out of memory (shorten the run, or log fewer samples with "
@@ -413,13 +462,20 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_USER
     except Exception as exc:                       # noqa: BLE001 - the last line of defence
+        if interrupted:                 # Ctrl-C, which an import turned into another error
+            print(INTERRUPTED_MESSAGE, file=sys.stderr)
+            return EXIT_INTERRUPTED
         if os.environ.get("AFSMC_TRACEBACK"):
             raise
         print(f"afsmc: internal error: {type(exc).__name__}: {exc}\n"
               "This is a bug in afsmc, or an input it does not check yet: please report it "
               "with the command line. AFSMC_TRACEBACK=1 shows the traceback.", file=sys.stderr)
         return EXIT_INTERNAL
+    finally:
+        if program:
+            exit_on_interrupt()
+            sys.unraisablehook = unraisable_hook
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console_main())
