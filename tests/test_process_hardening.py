@@ -133,3 +133,174 @@ def test_the_program_is_told_from_a_library_user(monkeypatch, argv0, orig_argv, 
     monkeypatch.setattr(sys, "argv", [argv0])
     monkeypatch.setattr(sys, "orig_argv", orig_argv)
     assert _lazy.is_program() is program
+
+
+# ---------------------------------------------------------------- item 4: progress, notices
+
+def _shown_lines(raw: str) -> list[str]:
+    """The lines a reader sees: split at newlines, each as the text after its last carriage
+    return (what a terminal leaves of a line a bar rewrote)."""
+    return [line.rsplit("\r", 1)[-1] for line in raw.split("\n")]
+
+
+def test_a_notice_while_a_progress_bar_is_open_is_a_line_of_its_own(tmp_path, monkeypatch):
+    # issue 41, item 4: "...| 0/20 [00:00<?, ?case/s]afsmc: compiling the simulation code"
+    import types
+
+    from tqdm import tqdm
+
+    from afsmc import jit
+    monkeypatch.setattr(jit.CompileNotice, "_describe",
+                        staticmethod(lambda dispatcher: "afsmc.some.kernel"))
+    event = types.SimpleNamespace(data={"dispatcher": None})
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as out:                               # a log file: not a terminal
+        bar = tqdm(total=20, desc="campaign", file=out)
+        bar.update(3)
+        jit.write_line("afsmc: a notice", out)
+        compiling = jit.CompileNotice(stream=out)
+        compiling.on_start(event)                             # a compilation starts
+        compiling.on_end(event)
+        bar.update(3)
+        bar.close()
+    raw = log.read_text()
+    for text in ("afsmc: a notice", jit.CompileNotice.LINE):
+        assert f"\n{text}\n" in raw, raw                     # a line of its own
+    with open(log, "w") as out:                               # no bar: a plain line
+        jit.write_line("afsmc: alone", out)
+    assert log.read_text() == "afsmc: alone\n"
+
+
+def test_a_notice_on_a_terminal_moves_the_bar_below_it(monkeypatch):
+    import io
+
+    from tqdm import tqdm
+
+    from afsmc import jit
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    out = Terminal()
+    bar = tqdm(total=10, desc="campaign", file=out)
+    bar.update(2)
+    jit.write_line("afsmc: a notice", out)
+    bar.close()
+    lines = _shown_lines(out.getvalue())
+    assert "afsmc: a notice" in lines, out.getvalue()
+    assert lines.index("afsmc: a notice") < max(i for i, line in enumerate(lines)
+                                                if line.startswith("campaign"))
+
+
+def test_bench_names_each_stage_on_stderr(monkeypatch, capsys):
+    # issue 41, item 4: afsmc bench was silent for minutes
+    import numpy as np
+
+    from afsmc.bench import run
+    calls = []
+
+    def fake(result):
+        def measure(*args, **kwargs):
+            calls.append(args)
+            return result
+        return measure
+    z = np.zeros(3)
+    for name, result in (("single", (1.0, z)), ("reference", (2.0, z)), ("skfuzzy", None),
+                         ("batch", (3.0, 7)), ("per_controller", {}), ("campaign", {}),
+                         ("tune_trial", {}), ("batch_cpu", {}), ("gym_env", None),
+                         ("first_run", {"first_run_cpu_s": 1.0})):
+        monkeypatch.setattr(run, name, fake(result))
+    r = run.run_all(scenarios=12)
+    err = capsys.readouterr().err
+    for what in ("(a) one compiled run", "(b) the NumPy reference loop", "(c) scikit-fuzzy",
+                 "(d) a batch of 12 on 1 core", "(e) every controller", "(f) the campaign",
+                 "(g) one tuning trial", "(i) batch CPU", "(j) the gym environment",
+                 "(h) afsmc paper"):
+        assert f"afsmc bench: {what}" in err, err
+    assert "11/11 stages" in err
+    assert r["batch_scenario_steps_per_s"] == 3.0 and r["first_run_cpu_s"] == 1.0
+    assert r["speedup_vs_reference"] == 0.5 and r["batch_scenarios_ok"] == 7
+    run.run_all(scenarios=12, progress=False)
+    assert capsys.readouterr().err == ""
+
+
+def _short_scenario(tmp_path, name: str) -> Path:
+    from afsmc.scenario.shipped import scenario_path
+    text = scenario_path("paper_case2_afsmc_uncertain").read_text()
+    for old, new in (('name = "paper_case2_afsmc_uncertain"', f'name = "{name}"'),
+                     ("duration = 50.0", "duration = 2.0"), ("window = [15.0, 50.0]",
+                                                             "window = [0.0, 2.0]")):
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / f"{name.strip('_') or 'scenario'}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_figures_warn_about_nothing_and_keep_every_label(tmp_path, monkeypatch):
+    # issue 41, item 4: a run labelled "_probe" (a scenario's name) was dropped from the
+    # legend and matplotlib warned "No artists with labels found to put in legend"
+    import warnings
+
+    from afsmc.analysis import plots
+    from afsmc.fuzzy.paper_units import main_unit
+    from afsmc.scenario import Scenario
+    res = Scenario.load(_short_scenario(tmp_path, "_probe")).run(warn=False)
+    legends = []
+    save = plots._save
+
+    def keep_legends(fig, path, margins=None):
+        legends.append([[t.get_text() for t in ax.get_legend().get_texts()]
+                        for ax in fig.axes if ax.get_legend() is not None])
+        return save(fig, path, margins)
+    monkeypatch.setattr(plots, "_save", keep_legends)
+    metrics = {"IAE": 1.0, "rms_fin": None}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plots.plot_responses([("_probe", res)], tmp_path / "r.png", "t")
+        plots.plot_overlay([("_a", res), ("b", res)], tmp_path / "o.png", "t")
+        plots.plot_overlay([], tmp_path / "empty.png", "t")
+        plots.plot_metric_bars([("_a", metrics), ("b", {"IAE": None, "rms_fin": None})],
+                               tmp_path / "m.png", "t")
+        plots.plot_membership(main_unit(), tmp_path / "mf.png", "t", ("s", "s_dot", "u"))
+    assert [str(w.message) for w in caught] == []
+    assert legends[0] == [["_probe", "reference"], ["_probe"]]
+    assert legends[1] == [["_a", "b", "reference"]]
+    assert legends[2] == []                                   # no runs: no legend at all
+    assert legends[3] == [["_a", "b"]]
+    assert all(legend for legend in legends[4])
+
+
+def test_commands_that_plot_write_no_warning_on_stderr(tmp_path):
+    env = dict(os.environ, PYTHONPATH=SRC, MPLBACKEND="Agg")
+    env.pop("AFSMC_TRACEBACK", None)
+    scenario = _short_scenario(tmp_path, "_probe")
+    campaign = tmp_path / "tiny.toml"
+    campaign.write_text(f'''schema_version = 1
+name = "tiny"
+scenario = "{scenario}"
+controllers = ["smc", "afsmc"]
+cases = 2
+seed = 1
+design = "latin_hypercube"
+chunk_size = 2
+
+[factors.uncertainty.coefficient_pct]
+Z_wdot = {{ distribution = "uniform", low = -20.0, high = 20.0 }}
+''')
+    runs = {"simulate": ["simulate", str(scenario), "--out", "run"],
+            "compare": ["compare", str(scenario), "--controllers", "afsmc,smc", "--out", "cmp"],
+            "campaign run": ["campaign", "run", str(campaign), "--out", "camp"],
+            "report": ["report", "camp"]}
+    errs = {}
+    for what, args in runs.items():
+        proc = subprocess.run([sys.executable, "-m", "afsmc", *args], env=env, cwd=tmp_path,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, (what, proc.stderr)
+        errs[what] = proc.stderr
+        assert "Warning" not in proc.stderr and "warning" not in proc.stderr.replace(
+            "afsmc: warning", ""), (what, proc.stderr)
+    # issue 41, item 4: afsmc report said nothing while it flew the cases again
+    shown = _shown_lines(errs["report"])
+    assert any(line.startswith("afsmc report: flying the worst and median cases again")
+               and "2/2" in line for line in shown), errs["report"]

@@ -59,6 +59,43 @@ _KEY_NAME = re.compile(r"[0-9a-f]{20}")
 _noticed: set[str] = set()
 
 
+def _progress_bars() -> bool:
+    """Whether a tqdm progress bar is open in this process (tqdm not imported: none)."""
+    std = sys.modules.get("tqdm.std")
+    try:
+        return std is not None and any(not getattr(bar, "disable", False)
+                                       for bar in list(std.tqdm._instances))
+    except (AttributeError, TypeError):
+        return False
+
+
+def write_line(text: str, stream=None) -> None:
+    """Write ``text`` as a line of its own on ``stream`` (default stderr), also while a
+    tqdm progress bar is open, whose line does not end until the bar closes: on a terminal
+    through ``tqdm.write`` (the bar is cleared and drawn again below the line), elsewhere (a
+    log file, a pipe) after ending the bar's line. Before, a notice was glued to the end of
+    the bar (hardening issue 41, item 4).
+
+    Parameters
+    ----------
+    text : str
+        The line, without its newline.
+    stream : file, optional
+        Where to write it; default ``sys.stderr`` (looked up at the call).
+    """
+    out = sys.stderr if stream is None else stream
+    if not _progress_bars():
+        print(text, file=out, flush=True)
+        return
+    tqdm = sys.modules["tqdm.std"].tqdm
+    if getattr(out, "isatty", lambda: False)():
+        tqdm.write(text, file=out)
+        out.flush()
+        return
+    with tqdm.get_lock():
+        print(f"\n{text}", file=out, flush=True)
+
+
 def notice(message: str) -> None:
     """Print a one-line notice on stderr, once per process and message.
 
@@ -69,7 +106,7 @@ def notice(message: str) -> None:
     """
     if message not in _noticed:
         _noticed.add(message)
-        print(f"afsmc: {message}", file=sys.stderr)
+        write_line(f"afsmc: {message}")
 
 
 #: What this process runs without: the feature (a key of :data:`DEGRADED_FEATURES`) -> why.
@@ -686,13 +723,17 @@ class CompileNotice(event.Listener):
         if what is None:
             return
         out = self._out()
-        if getattr(out, "isatty", lambda: False)():
+        if _progress_bars():            # a bar owns the terminal's last line: one line, once
+            if not self._said:
+                self._said = True
+                write_line(self.LINE, out)
+        elif getattr(out, "isatty", lambda: False)():
             self._done = threading.Event()
             threading.Thread(target=self._tick, args=(out, what, time.perf_counter(),
                                                       self._done), daemon=True).start()
         elif not self._said:
             self._said = True
-            print(self.LINE, file=out, flush=True)
+            write_line(self.LINE, out)
 
     def _tick(self, out, what, t0, done) -> None:
         shown = False

@@ -37,6 +37,17 @@ def _save(fig, path: Path, margins: dict | None = None) -> Path:
     return path
 
 
+def _legend(ax, entries: Sequence[tuple], **kwargs) -> None:
+    """A legend of exactly ``entries`` ((artist, label) pairs), or none when there are none.
+
+    Given explicitly, because ``ax.legend()`` leaves out every artist whose label starts
+    with an underscore (matplotlib's mark of an unlabelled artist): a scenario named
+    ``_probe`` lost its curve from the legend and matplotlib warned "No artists with labels
+    found to put in legend" on stderr (hardening issue 41, item 4)."""
+    if entries:
+        ax.legend([a for a, _ in entries], [str(label) for _, label in entries], **kwargs)
+
+
 class FigurePool:
     """Figures drawn in worker processes while the caller goes on: ``draw(plot_x, *args)``
     queues one (a module-level plotting function of this module and picklable arguments),
@@ -143,20 +154,23 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     fin_peak = 0.0
     sliding = all(res.sliding_variable and res.info_names[:1] == ("s",) for _, res in runs)
+    depth_entries, fin_entries = [], []
     for label, res in runs:
         ser = res.series(0)
         if res.status[0].value != "ok":
             label = f"{label} ({res.message(0)})"
-        axes[0].plot(ser["t"], ser["z"], label=label)
-        axes[1].plot(ser["t"], ser["s"] if sliding else np.degrees(ser["theta"]), label=label)
-        line, = axes[2].plot(ser["t"], ser["u_fin"], label=label)
+        depth_entries.append((axes[0].plot(ser["t"], ser["z"])[0], label))
+        axes[1].plot(ser["t"], ser["s"] if sliding else np.degrees(ser["theta"]))
+        line, = axes[2].plot(ser["t"], ser["u_fin"])
+        fin_entries.append((line, label))
         fin_peak = max(fin_peak, float(np.abs(ser["u_fin"]).max(initial=0.0)))
         if np.any(ser["u_cmd"] != ser["u_fin"]):
             peak = float(np.abs(ser["u_cmd"]).max())
-            axes[2].plot(ser["t"], ser["u_cmd"], ":", color=line.get_color(), lw=0.8,
-                         label=f"commanded (max |u_cmd| = {peak:.3g} rad)")
+            fin_entries.append((axes[2].plot(ser["t"], ser["u_cmd"], ":", color=line.get_color(),
+                                             lw=0.8)[0],
+                                f"commanded (max |u_cmd| = {peak:.3g} rad)"))
     ser = runs[0][1].series(0)
-    axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
+    depth_entries.append((axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8)[0], "reference"))
     axes[0].set_ylabel("depth z (m)")
     axes[1].set_ylabel("sliding surface s" if sliding else "pitch theta (deg)")
     axes[2].set_ylabel("fin angle delta_s (rad)")
@@ -166,8 +180,8 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
         ax.set_title(f"({tag})", loc="left", fontsize=9)
     if fin_peak > 0:
         axes[2].set_ylim(-2.0 * fin_peak, 2.0 * fin_peak)   # commanded may be off scale
-    axes[0].legend(fontsize=8)
-    axes[2].legend(fontsize=7)
+    _legend(axes[0], depth_entries, fontsize=8)
+    _legend(axes[2], fin_entries, fontsize=7)
     fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
     return _save(fig, path, STACKED_MARGINS)
 
@@ -176,13 +190,12 @@ def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
     lo, hi = terms.universe
     x = np.linspace(lo, hi, 2001)
     mu = np.array([terms.degrees(v) for v in x])
-    for j, name in enumerate(terms.names):
-        ax.plot(x, mu[:, j], label=name)
+    entries = [(ax.plot(x, mu[:, j])[0], name) for j, name in enumerate(terms.names)]
     ax.set_xlabel(xlabel)
     ax.set_ylabel("membership")
     ax.set_ylim(-0.02, 1.08)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=len(terms.names))
+    _legend(ax, entries, fontsize=7, ncol=len(terms.names))
 
 
 def plot_membership(fis: FuzzySystem, path: Path, title: str, labels: Sequence[str]) -> Path:
@@ -269,16 +282,17 @@ def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) 
         ``path``.
     """
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    entries = []
     for label, res in runs:
         ser = res.series(0)
         if res.status[0].value != "ok":
             label = f"{label} ({res.message(0)})"
-        axes[0].plot(ser["t"], ser["z"], lw=1.0, label=label)
-        axes[1].plot(ser["t"], np.degrees(ser["theta"]), lw=1.0, label=label)
-        axes[2].plot(ser["t"], np.degrees(ser["u_fin"]), lw=0.8, label=label)
+        entries.append((axes[0].plot(ser["t"], ser["z"], lw=1.0)[0], label))
+        axes[1].plot(ser["t"], np.degrees(ser["theta"]), lw=1.0)
+        axes[2].plot(ser["t"], np.degrees(ser["u_fin"]), lw=0.8)
     if runs:
         ser = runs[0][1].series(0)
-        axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8, label="reference")
+        entries.append((axes[0].plot(ser["t"], ser["z_ref"], "k--", lw=0.8)[0], "reference"))
     axes[0].invert_yaxis()
     axes[0].set_ylabel("depth z (m, down)")
     axes[1].set_ylabel("pitch theta (deg)")
@@ -287,7 +301,7 @@ def plot_overlay(runs: Sequence[tuple[str, SimResult]], path: Path, title: str) 
     for ax, tag in zip(axes, "abc"):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"({tag})", loc="left", fontsize=9)
-    axes[0].legend(fontsize=7, ncol=2)
+    _legend(axes[0], entries, fontsize=7, ncol=2)
     fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
     return _save(fig, path, STACKED_MARGINS)
 
@@ -322,6 +336,7 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
     names = list(rows[0][1]) if rows else []
     fig, ax = plt.subplots(figsize=(12, 5.5))
     width = 0.8 / max(1, len(rows))
+    entries = []
     for j, (label, metrics) in enumerate(rows):
         xs, hs = [], []
         for k, name in enumerate(names):
@@ -337,13 +352,13 @@ def plot_metric_bars(rows: Sequence[tuple[str, dict]], path: Path, title: str) -
                 continue
             xs.append(x)
             hs.append(v / max(known))
-        ax.bar(xs, hs, width=width, label=label)
+        entries.append((ax.bar(xs, hs, width=width), label))
     ax.set_xticks(range(len(names)))
     ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("value / largest value")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
+    _legend(ax, entries, fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
     ax.set_title(title, fontsize=10)
     return _save(fig, path)
 

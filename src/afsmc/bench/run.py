@@ -236,13 +236,33 @@ def gym_env(steps: int = 200_000) -> dict | None:
     return measure_env_speed(steps=steps)
 
 
-def run_all(scenarios: int = 10_000) -> dict:
-    a, z_a = single()
-    b, z_b = reference()
-    c = skfuzzy()
+def run_all(scenarios: int = 10_000, progress: bool = True) -> dict:
+    """Every measurement of ``afsmc bench``, one stage after the other (minutes in all),
+    with a progress bar on stderr naming the stage that runs (``progress``)."""
+    from tqdm import tqdm
     cores = os.cpu_count() or 1
-    d1, ok1 = batch(scenarios, 1)
-    dn, okn = batch(scenarios, cores)
+    stages = (("single", "(a) one compiled run", single),
+              ("reference", "(b) the NumPy reference loop", reference),
+              ("skfuzzy", "(c) scikit-fuzzy", skfuzzy),
+              ("batch_1", f"(d) a batch of {scenarios:,} on 1 core", lambda: batch(scenarios, 1)),
+              ("batch_n", f"(d) a batch of {scenarios:,} on {cores} cores",
+               lambda: batch(scenarios, cores)),
+              ("controllers", "(e) every controller", per_controller),
+              ("campaign", "(f) the campaign path", campaign),
+              ("tune_trial", "(g) one tuning trial", tune_trial),
+              ("batch_cpu", "(i) batch CPU per step", batch_cpu),
+              ("gym_env", "(j) the gym environment", gym_env),
+              ("first_run", "(h) afsmc paper on an empty cache, then warm", first_run))
+    got = {}
+    with tqdm(total=len(stages), unit="stage", file=sys.stderr, disable=not progress,
+              dynamic_ncols=True, bar_format="{desc} [{n_fmt}/{total_fmt} stages, "
+              "{elapsed}]") as bar:
+        for key, what, measure in stages:
+            bar.set_description_str(f"afsmc bench: {what}")
+            got[key] = measure()
+            bar.update()
+    (a, z_a), (b, z_b), c = got["single"], got["reference"], got["skfuzzy"]
+    (d1, _), (dn, okn) = got["batch_1"], got["batch_n"]
     return {
         "single_steps_per_s": a,
         "reference_steps_per_s": b,
@@ -255,12 +275,12 @@ def run_all(scenarios: int = 10_000) -> dict:
         "speedup_vs_reference": a / b,
         "speedup_vs_skfuzzy": (a / c) if c else None,
         "cores": cores,
-        "controllers": per_controller(),
-        "campaign": campaign(),
-        "tune_trial": tune_trial(),
-        "batch_steps_per_cpu_s": batch_cpu(),
-        "gym_env": gym_env(),
-        **first_run(),
+        "controllers": got["controllers"],
+        "campaign": got["campaign"],
+        "tune_trial": got["tune_trial"],
+        "batch_steps_per_cpu_s": got["batch_cpu"],
+        "gym_env": got["gym_env"],
+        **got["first_run"],
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
     }

@@ -132,7 +132,11 @@ def _resimulated(manifest, df, controllers) -> tuple[Section, dict | None]:
                      "changed since it ran: the cases below are flown with today's files and "
                      "may not reproduce the table.", "bad"))
     rows, runs, figures = [], [], []
-    for c in controllers:
+    import sys
+
+    from tqdm import tqdm                 # progress: the first flight of a type compiles
+    for c in tqdm(controllers, desc="afsmc report: flying the worst and median cases again",
+                  unit="controller", file=sys.stderr, dynamic_ncols=True):
         flown = [_fly_again(plan, df, c, what, case) for what, case in _pick_cases(df, c)]
         rows += [cells for cells, _ in flown]
         runs += [run for _, run in flown]
