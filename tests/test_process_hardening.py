@@ -304,3 +304,53 @@ Z_wdot = {{ distribution = "uniform", low = -20.0, high = 20.0 }}
     shown = _shown_lines(errs["report"])
     assert any(line.startswith("afsmc report: flying the worst and median cases again")
                and "2/2" in line for line in shown), errs["report"]
+
+
+# ---------------------------------------------------------------- item 3: ulimit -v
+
+def _long_scenario(tmp_path, duration: float) -> Path:
+    from afsmc.scenario.shipped import scenario_path
+    text = scenario_path("paper_case2_afsmc_uncertain").read_text()
+    text = text.replace("duration = 50.0", f"duration = {duration}").replace(
+        "window = [15.0, 50.0]", f"window = [15.0, {duration}]")
+    path = tmp_path / "long.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_memory_check_counts_what_an_address_space_limit_leaves(monkeypatch):
+    from afsmc.errors import InputError
+    import importlib
+    sim = importlib.import_module("afsmc.sim.simulate")   # the module, not the function
+    monkeypatch.setattr(sim, "_address_space_limit", lambda: 3 * 2**30)
+    monkeypatch.setattr(sim, "_address_space_used", lambda: int(0.55 * 2**30))
+    avail = sim.available_memory()
+    assert 0 < avail < 0.8 * (3 - 0.55 - 0.25) * 2**30      # reserves and share applied
+    with pytest.raises(InputError) as refused:              # the 1.2 GiB log that crashed
+        sim.check_log_memory(1, 10_700_000, 1, "long.toml", "duration / log_every")
+    text = str(refused.value)
+    assert "long.toml" in text and "address-space limit (ulimit -v) of 3.00 GiB" in text
+    monkeypatch.setattr(sim, "_address_space_used", lambda: 3 * 2**30)
+    assert sim.available_memory() == 0                      # nothing left: 0, not negative
+    monkeypatch.setattr(sim, "_address_space_limit", lambda: None)
+    assert sim.available_memory() > 0 and sim.memory_limit_note() == ""
+
+
+def test_a_run_too_long_for_ulimit_v_is_refused_before_it_starts(tmp_path):
+    # issue 41, item 3: under a 6 GB limit a run flew 643 s before "out of memory"; here,
+    # under 3 GiB, a 1.2 GiB log passed the check, flew 4 min 50 s, then failed
+    import resource
+    limit = 3 * 2**30
+    scenario = _long_scenario(tmp_path, 10700.0)             # 10.7 M samples: 1.2 GiB of log
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    env = dict(os.environ, PYTHONPATH=SRC, MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, "-m", "afsmc", "simulate", str(scenario), "--out",
+                           str(tmp_path / "run")], env=env, cwd=tmp_path, preexec_fn=cap,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "long.toml" in proc.stderr and "1.20 GiB" in proc.stderr
+    assert "address-space limit (ulimit -v) of 3.00 GiB" in proc.stderr
+    assert not (tmp_path / "run").exists()

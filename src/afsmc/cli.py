@@ -453,8 +453,9 @@ def main(argv: list[str] | None = None) -> int:
         print(INTERRUPTED_MESSAGE, file=sys.stderr)
         return EXIT_INTERRUPTED
     except MemoryError:
-        print("afsmc: error: out of memory (shorten the run, or log fewer samples with "
-              "log_every in the scenario file)", file=sys.stderr)
+        from .sim.simulate import memory_limit_note
+        print(f"afsmc: error: out of memory{memory_limit_note()} (shorten the run, or log "
+              "fewer samples with log_every in the scenario file)", file=sys.stderr)
         return EXIT_USER
     except OSError as exc:
         where = f" {exc.filename}:" if exc.filename else ""

@@ -224,9 +224,79 @@ def _run_threaded(n: int, workers: int | None, kernel, scratch, args: tuple,
     return float(sum(cpu))
 
 
+#: Under an address-space limit: what the process still maps after the check besides its
+#: data (compiled code, matplotlib and pyarrow loaded later), and per core (a thread's glibc
+#: malloc arena, 64 MiB of address space, and its 8 MiB stack).
+_AS_RESERVE, _AS_RESERVE_PER_CORE = 256 * 2**20, 72 * 2**20
+#: The share of the address-space headroom left to data: a logged run's address space grew
+#: 2.3 times its log (its resident memory 2.05 times; measured on paper Case 2, 1,000 and
+#: 3,000 s logged, CSV), more than the 2x a log may count on (LOG_MEMORY_SHARE).
+_AS_DATA_SHARE = 0.8
+
+
+def _address_space_limit() -> int | None:
+    """The soft RLIMIT_AS (``ulimit -v``, ``prlimit --as``) in bytes; None: unlimited."""
+    try:
+        import resource
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, OSError, ValueError, AttributeError):
+        return None
+    return None if soft == resource.RLIM_INFINITY or soft < 0 else int(soft)
+
+
+def _address_space_used() -> int | None:
+    """This process's address space now (VmSize), in bytes; None where unknown."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
+def _address_space_headroom(soft: int) -> int:
+    """Bytes of data that fit under the address-space limit ``soft`` (see _AS_RESERVE)."""
+    used = _address_space_used()
+    if used is None:
+        used = 2**30                             # a Python with numpy and numba loaded
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    free = soft - used - _AS_RESERVE - _AS_RESERVE_PER_CORE * cores
+    return max(0, int(_AS_DATA_SHARE * free))
+
+
+def memory_limit_note() -> str:
+    """The address-space limit, as a refusal names it ("" when there is none).
+
+    Returns
+    -------
+    str
+        E.g. ``" under the address-space limit (ulimit -v) of 6.00 GiB"``.
+    """
+    soft = _address_space_limit()
+    return "" if soft is None else \
+        f" under the address-space limit (ulimit -v) of {soft / 2**30:.2f} GiB"
+
+
 def available_memory() -> int:
     """Bytes of memory available to a new allocation: MemAvailable on Linux (else the free
-    physical pages), and no more than the process's address-space limit leaves."""
+    physical pages), and no more than the process's address-space limit (RLIMIT_AS,
+    ``ulimit -v``) leaves for data.
+
+    Under that limit what counts is address space, not resident memory: the headroom is the
+    limit less the process's address space now (VmSize), less what it still maps besides
+    its data (:data:`_AS_RESERVE`, and per core a malloc arena and a stack), of which
+    :data:`_AS_DATA_SHARE`. Before (hardening issue 41, item 3), the whole headroom counted:
+    under ``prlimit --as=3GiB`` a run whose 1.2 GiB log passed the check flew for 4 min 50 s
+    and then ran out of memory writing its files (its address space peaked at about
+    0.65 GiB + 2.3 times the log).
+
+    Returns
+    -------
+    int
+        Bytes (0 when the limit leaves nothing).
+    """
     avail = None
     try:
         with open("/proc/meminfo") as fh:
@@ -240,15 +310,9 @@ def available_memory() -> int:
             avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (ValueError, OSError, AttributeError):
             avail = 4 * 2**30
-    try:
-        import resource
-        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
-        if soft != resource.RLIM_INFINITY:
-            with open("/proc/self/statm") as fh:
-                used = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-            avail = min(avail, max(0, soft - used))
-    except (ImportError, OSError, ValueError):
-        pass
+    soft = _address_space_limit()
+    if soft is not None:
+        avail = min(avail, _address_space_headroom(soft))
     return avail
 
 
@@ -294,7 +358,7 @@ def check_log_memory(n: int, n_steps: int, log_every: int, source: str = "<argum
         rows = n_steps // log_every + 1
         raise InputError(source, key, f"a log that fits in memory (at most "
                          f"{LOG_MEMORY_SHARE * avail / 2**30:.2f} GiB of the "
-                         f"{avail / 2**30:.2f} GiB available)",
+                         f"{avail / 2**30:.2f} GiB available{memory_limit_note()})",
                          f"{n} scenario(s) x {rows:,} samples x {columns} columns of "
                          f"{itemsize} bytes = {need / 2**30:,.2f} GiB; {remedy}")
 
