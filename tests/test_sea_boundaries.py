@@ -368,3 +368,21 @@ def test_offline_boundary_metrics_equal_the_kernels(near_surface):
                               60.0, z=ser["z"], surface_z=R)
     for key in ("min_depth", "surface_time", "min_clearance"):
         assert again[key] == fly.scenario_metrics(0)[key], key
+
+
+def test_campaign_figures_of_runs_without_metrics_warn_about_nothing(tmp_path):
+    """Every run of a controller cut short (no IAE, no RMS error): the ECDF has no curve and
+    the failure map its one status; neither may warn ("No artists with labels ...")."""
+    import warnings
+
+    import pandas as pd
+    from afsmc.campaign.figures import plot_ecdf, plot_failure_map
+    from afsmc.campaign.store import CampaignStore
+    df = pd.DataFrame({"case": [0, 1], "controller": ["pid", "pid"],
+                       "status": ["broke_surface"] * 2, "failed": [True, True],
+                       "IAE": [np.nan, np.nan], "rms_depth_error": [np.nan, np.nan]})
+    store = CampaignStore(tmp_path, {})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert plot_ecdf(df, ["pid"], store, "t").is_file()
+        assert plot_failure_map(df, ["pid", "afsmc"], [], store, "t").is_file()

@@ -1,7 +1,7 @@
 """The ``afsmc`` command.
 
-Exit status: 0 done; 1 ``simulate`` finished but the vehicle diverged or lost tracking (its
-files are written), or ``export c --check`` found the generated code wrong or the loop diverged
+Exit status: 0 done; 1 ``simulate`` finished but the vehicle diverged, lost tracking, broke
+the surface or struck the seabed (its files are written), or ``export c --check`` found the generated code wrong or the loop diverged
 (its files are written);
 2 a user mistake (bad file, key, value or --out), with a one-paragraph message naming the
 file, the key, what was expected and what was found; 3 an internal error (a short message,
@@ -34,8 +34,8 @@ Chen et al. (2019): reproduce the paper, run scenario files, compare controllers
 designs, measure speed."""
 
 EPILOG = """\
-exit status: 0 done; 1 simulate: the vehicle diverged or lost tracking, export c --check: the
-check failed (outputs written); 2 bad input;
+exit status: 0 done; 1 simulate: the vehicle diverged, lost tracking or touched the surface
+or seabed, export c --check: the check failed (outputs written); 2 bad input;
 3 internal error (AFSMC_TRACEBACK=1 shows the traceback); 130 interrupted.
 docs: README.md, docs/scenarios.md (scenario files), docs/controllers.md, docs/metrics.md,
 docs/paper-reading.md."""
@@ -268,8 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_gains_option(d)
     r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
              "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
-             "and response.png. Exit status 1 when the vehicle diverged or lost tracking (files "
-             "still written).",
+             "and response.png. Exit status 1 when the vehicle diverged, lost tracking, broke "
+             "the surface or struck the seabed (files still written).",
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")
     add_gains_option(r)

@@ -53,7 +53,8 @@ def plot_ecdf(df, controllers, store: CampaignStore, title: str) -> Path:
         ax.set_ylabel("fraction of runs <= x")
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:     # no run has the metric: no curve to name
+            ax.legend(fontsize=8)
     fig.suptitle(f"{title}: distribution over the cases (diverged runs never reach the curve)")
     fig.tight_layout()
     return _save(fig, store, "ecdf.png")
@@ -88,7 +89,8 @@ def plot_failure_map(df, controllers, factors, store: CampaignStore, title: str)
         ax.set_xlabel(xk, fontsize=8)
         ax.set_ylabel(yk, fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.legend(fontsize=6, loc="best")
+        if ax.get_legend_handles_labels()[0]:     # a controller without cases: nothing to name
+            ax.legend(fontsize=6, loc="best")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.suptitle(f"{title}: status of each case over the factors that matter most")

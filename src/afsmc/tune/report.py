@@ -403,7 +403,8 @@ def _plot_convergence(tmp: Path, setup, studies) -> Path:
     from matplotlib.ticker import MaxNLocator
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(f"Tuning convergence, campaign {setup.plan.spec.name}", fontsize=10)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:         # no study has a finished trial: no line
+        ax.legend(fontsize=8)
     path = tmp / "convergence.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
