@@ -363,7 +363,7 @@ def test_envelope_command_writes_the_sweeps_and_the_minimum_speed(tmp_path, caps
     printed = capsys.readouterr().out
     record = json.loads((out / "envelope.json").read_text())
     v = record["min_speed_level_flight"]
-    assert f"minimum speed to hold depth: {v:.3f} m/s" in printed
+    assert f"every speed from {v:.3f} m/s to 3 m/s holds depth" in printed
     # the minimum speed is where level flight needs exactly the fin limit
     assert 1.0 < v < 1.2
     assert abs(math.degrees(trim(load_vehicle_params("prestero2001"), v).fin)) == \

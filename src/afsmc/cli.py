@@ -10,6 +10,7 @@ the traceback with AFSMC_TRACEBACK=1); 130 interrupted (Ctrl-C; nothing half-wri
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -105,7 +106,17 @@ def _cmd_simulate(args) -> int:
         paths = write_run(scenario, result, tmp, warnings, args.timeseries)
     m = result.scenario_metrics(0)
     print(f"{spec.name}: {result.message(0)}")
-    print("  " + "  ".join(f"{k} = {m[k]:.4g}" for k in ("E_z", "IAE", "settling_time",
+    mission = scenario.mission()       # the online step: the profile's end against the start
+    stepped = mission.kind == 0 and mission.zs[-1] != spec.plant.initial.z
+
+    def shown(key):                 # null as n/a: never inf, nor 0 for "no step"
+        if key in ("settling_time", "overshoot_pct") and not stepped:
+            return "n/a (no step)"
+        if key == "settling_time" and math.isinf(m[key]):
+            return "not settled"
+        return f"{m[key]:.4g}" if math.isfinite(m[key]) else "n/a"
+
+    print("  " + "  ".join(f"{k} = {shown(k)}" for k in ("E_z", "IAE", "settling_time",
                                                           "overshoot_pct", "max_abs_u")))
     _print_written(out, [p.name for p in paths])
     return EXIT_OK if result.ok[0] else EXIT_DIVERGED
@@ -267,8 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: paper_case2_afsmc_uncertain)")
     add_gains_option(d)
     r = _add(sub, "simulate", "run a scenario file: timeseries.csv, metrics.json, figure",
-             "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json "
-             "and response.png. Exit status 1 when the vehicle diverged, lost tracking, broke "
+             "Run one scenario file (docs/scenarios.md) and write timeseries.csv, metrics.json, "
+             "checks.json, manifest.json and response.png. Exit status 1 when the vehicle diverged, lost tracking, broke "
              "the surface or struck the seabed (files still written).",
              _cmd_simulate)
     r.add_argument("scenario", help="scenario TOML file or shipped scenario name")

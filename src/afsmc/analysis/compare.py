@@ -141,12 +141,28 @@ def _cell(value) -> str:
     return str(value)
 
 
-def _short(value) -> str:
+def _short(value, flat: Sequence[bool] = ()) -> str:
+    """A Markdown cell: n/a when not applicable; per-step values joined, a step of zero size
+    (``flat``: per step, whether it is one) "no step", an unsettled one "not settled"."""
     if value is None:
         return "n/a"
     if isinstance(value, list):
-        return ", ".join("not settled" if v is None else f"{v:.3g}" for v in value)
+        return ", ".join(("no step" if k < len(flat) and flat[k] else "not settled")
+                         if v is None else f"{v:.3g}" for k, v in enumerate(value))
     return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+#: The comparison's metrics taken over the scenario's window, not the whole run.
+WINDOWED = ("rms_depth_error", "steady_state_error", "E_z", "E_u", "E_s")
+
+
+def _window_note(rows: list[ComparisonRow]) -> str:
+    """Which metrics are over the window, and the window (s)."""
+    if not rows:
+        return ""
+    t0, t1 = rows[0].result.window
+    return (f"Over the window [{t0:g}, {t1:g}] s: {', '.join(WINDOWED)}; every other metric "
+            "over the whole run.")
 
 
 def _notes_lines(rows: list[ComparisonRow]) -> list[str]:
@@ -224,11 +240,14 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
     lines = [f"# {spec.name}: controller comparison", "",
              f"Scenario `{scenario.source}`, seed {spec.seed} for every controller (same noise "
              f"and waves). Metrics: docs/metrics.md; units: " +
-             ", ".join(f"{k} {u}" for k, u in METRICS) + ".", "",
+             ", ".join(f"{k} {u}" for k, u in METRICS) + ". " + _window_note(rows), "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    steps = mission_steps(spec.mission, spec.plant.initial.z, spec.duration) or []
+    flat = [s.z_to == s.z_from for s in steps]
     for r in rows:
         lines.append("| " + " | ".join([r.name, r.gains_from, r.result.message(0),
-                                        *(_short(r.metrics[k]) for k in METRIC_NAMES)]) + " |")
+                                        *(_short(r.metrics[k], flat) for k in METRIC_NAMES)])
+                     + " |")
     lines += _notes_lines(rows)
     md_path.write_text("\n".join(lines) + "\n")
     figs = [plot_overlay([(r.name, r.result) for r in rows], out / "overlay.png",

@@ -262,8 +262,8 @@ def summary(env: Envelope) -> list[str]:
     if env.min_speed is None:
         lines.append(f"  depth cannot be held at {hi:g} m/s (the top of the range)")
     else:
-        lines.append(f"  minimum speed to hold depth: {env.min_speed:.3f} m/s (every speed from "
-                     f"there to {hi:g} m/s is feasible)")
+        lines.append(f"  every speed from {env.min_speed:.3f} m/s to {hi:g} m/s holds depth "
+                     "(the lowest speed of the top feasible band)")
     if env.feasible_speeds:
         lines.append("  feasible level-flight speeds: " + ", ".join(
             f"{a:.3f}-{b:.3f} m/s" for a, b in env.feasible_speeds))

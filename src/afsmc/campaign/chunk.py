@@ -24,7 +24,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..sim import RunStatus, simulate
-from ..sim.online_metrics import boundary_metrics
+from ..sim.online_metrics import boundary_metrics, pitch_rms
 from .columns import METRIC_NAMES, ONLINE_NAMES
 from .plan import CampaignPlan
 
@@ -105,7 +105,7 @@ def is_depth_step(scenario) -> bool:
     return m.type == "constant" and m.depth != scenario.spec.plant.initial.z
 
 
-def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
+def _metrics(res, k: int, step_mission: bool, fin_limited: bool, duration: float) -> dict:
     """The metric columns of scenario k of a batch result (None: not applicable; every
     metric is None for a run cut short by divergence)."""
     if not res.flew_to_end[k]:
@@ -121,7 +121,8 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool) -> dict:
            "E_z": m["E_z"], "E_u": m["E_u"],
            "E_s": m["E_s"] if res.sliding_variable else None,
            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
-           "ISU": m["ISU"], **boundary_metrics(m)}
+           "ISU": m["ISU"], **boundary_metrics(m), "peak_depth_error": m["peak_depth_error"],
+           "pitch_rms": pitch_rms(m, duration)}
     return {name: out[name] for name in METRIC_NAMES}         # the columns' order
 
 
@@ -285,6 +286,7 @@ def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> p
             cols["feasible"].append(feasible[k])
             cols["warnings"].append(notes[k])
             limited = math.isfinite(scenarios[k].spec.fins.max_deg)
-            for m, v in _metrics(res, j, step_mission, limited).items():
+            for m, v in _metrics(res, j, step_mission, limited,
+                                 scenarios[k].spec.duration).items():
                 cols[m].append(v)
     return pa.table(cols, schema=schema(plan))

@@ -3,7 +3,7 @@
 E_z, E_u, E_s follow eq. (32) over a window [t0, t1] (docs/paper-reading.md, R13):
 E_z = mean (z_ref - z)^2, E_s = mean s^2 (s_d = 0), E_u = mean (u - mean u)^2 (u_d is the
 window mean of u, reading R13). Over the whole run: IAE = int |e| dt, ISE = int e^2 dt,
-max |u|, total variation sum |u_k - u_k-1| (chattering), 2 % settling time (last time |e|
+max |u|, total variation sum |u_k - u_k-1| (chattering), the peak depth error max |e|, 2 % settling time (last time |e|
 exceeds 2 % of the step), overshoot in % of the step, steady-state error (window mean of e).
 Fin use over the whole run, u the fin angle sampled every integration step: RMS of u, RMS of
 its rate (u_k - u_k-1) / dt, the share of samples with |u| at the fin limit u_max (within
@@ -13,7 +13,8 @@ ISE_w = int w^2 dt, ISE_q, ISE_theta likewise and ISU = int u^2 dt (the plant's 
 fin angle as they are, not relative to a trim), so that about the origin a weighted sum of
 ISE_w, ISE_q, ISE_theta, ISE and ISU is the quadratic cost int x'Q x + R u^2 dt of a
 diagonal Q (the cost of eq. LQ-1, afsmc.design.lqr). The sea surface and the seabed
-(:func:`boundary_update`): min_depth, the least depth z of the vehicle's centre (m);
+(:func:`boundary_update`): min_depth and max_depth, the least and the greatest depth z of
+the vehicle's centre (m);
 surface_time, the time its hull was out of the water (z above the hull's radius, s); and
 min_clearance, the least distance from the hull to the seabed (m; inf: no seabed).
 The step is z_ref(end) - z(0) (for a raw step it equals e(0)); for a mission without a net
@@ -28,16 +29,18 @@ from ..jit import njit
 
 (N_WIN, SUM_EZ2, SUM_S2, U_MEAN, U_M2, IAE, ISE, MAX_U, TV_U, U_PREV, LAST_OUT, OVERSHOOT,
  SUM_E, E0, COUNT, SUM_U2, SUM_DU2, N_LIMIT, REV_N, REV_DIR, REV_EXT, ISE_W, ISE_Q, ISE_TH, ISU,
- BAND, E0_SIGN, MIN_Z, MIN_CLEAR, N_ABOVE, T_SURFACE, T_SEABED, ACC_SIZE) = range(33)
+ BAND, E0_SIGN, MIN_Z, MIN_CLEAR, N_ABOVE, T_SURFACE, T_SEABED, MAX_Z, PEAK_E,
+ ACC_SIZE) = range(35)
 
 METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_pct",
                 "steady_state_error", "max_abs_u", "total_variation_u", "window_samples",
                 "rms_u", "rms_u_rate", "limit_pct", "reversals_per_s", "ISE_w", "ISE_q",
-                "ISE_theta", "ISU", "min_depth", "surface_time", "min_clearance")
+                "ISE_theta", "ISU", "min_depth", "surface_time", "min_clearance", "max_depth",
+                "peak_depth_error")
 (M_EZ, M_EU, M_ES, M_IAE, M_ISE, M_SETTLING, M_OVERSHOOT, M_SSE, M_MAX_U, M_TV_U, M_WINDOW,
  M_RMS_U, M_RMS_RATE, M_LIMIT, M_REVERSALS, M_ISE_W, M_ISE_Q, M_ISE_TH, M_ISU, M_MIN_DEPTH,
- M_SURFACE_TIME, M_MIN_CLEARANCE) = range(22)
-assert len(METRIC_NAMES) == M_MIN_CLEARANCE + 1
+ M_SURFACE_TIME, M_MIN_CLEARANCE, M_MAX_DEPTH, M_PEAK_E) = range(24)
+assert len(METRIC_NAMES) == M_PEAK_E + 1
 #: The metrics where more is better (every other one: less is better): a summary's worst
 #: value of these is the least, its tail the low one; an upper bound on them means nothing.
 HIGHER_IS_BETTER = frozenset({"min_depth", "min_clearance"})
@@ -68,6 +71,7 @@ def metrics_init(acc, step):
     acc[E0_SIGN] = math.copysign(1.0, step)
     acc[MIN_Z] = math.inf
     acc[MIN_CLEAR] = math.inf
+    acc[MAX_Z] = -math.inf
     acc[T_SURFACE] = -1.0
     acc[T_SEABED] = -1.0
 
@@ -112,6 +116,8 @@ def metrics_update(acc, t, dt, e, s, u, w, q, theta, u_max, t0, t1):
         acc[N_LIMIT] += 1.0
     if abs(u) > acc[MAX_U]:
         acc[MAX_U] = abs(u)
+    peak = acc[PEAK_E]
+    acc[PEAK_E] = abs(e) if abs(e) > peak else peak
     if abs(e) > acc[BAND]:                       # the band and the sign: metrics_init
         acc[LAST_OUT] = t
     if acc[E0] != 0.0:
@@ -142,8 +148,9 @@ def boundary_update(acc, t, z, surface_z, bed_z):
     seabed, the sample's count and the first time of each (:func:`_contact`). Returns
     NO_CONTACT, CONTACT_SURFACE or CONTACT_SEABED. Per sample two minima and two comparisons:
     the counting is off the common path (BENCHMARKS.md, "Eleventh pass")."""
-    least = acc[MIN_Z]
+    least, most = acc[MIN_Z], acc[MAX_Z]
     acc[MIN_Z] = z if z < least else least
+    acc[MAX_Z] = z if z > most else most
     clear = bed_z - z
     closest = acc[MIN_CLEAR]
     acc[MIN_CLEAR] = clear if clear < closest else closest
@@ -206,6 +213,8 @@ def metrics_finalize(acc, dt, t_last, out):
     out[M_MIN_DEPTH] = acc[MIN_Z]
     out[M_SURFACE_TIME] = acc[N_ABOVE] * dt                 # samples above, each dt long
     out[M_MIN_CLEARANCE] = acc[MIN_CLEAR]
+    out[M_MAX_DEPTH] = acc[MAX_Z]
+    out[M_PEAK_E] = acc[PEAK_E]
 
 
 def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=None,
@@ -232,14 +241,14 @@ def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=No
     out = np.empty(len(METRIC_NAMES))
     metrics_finalize(acc, dt, t[-1] if len(t) else 0.0, out)
     if depth is None:
-        out[[M_MIN_DEPTH, M_SURFACE_TIME, M_MIN_CLEARANCE]] = math.nan
+        out[[M_MIN_DEPTH, M_SURFACE_TIME, M_MIN_CLEARANCE, M_MAX_DEPTH]] = math.nan
     return dict(zip(METRIC_NAMES, out.tolist()))
 
 
 def boundary_metrics(online: dict, notes: dict | None = None) -> dict:
     """The sea-surface and seabed metrics of a run from its online metrics
-    (:mod:`afsmc.sim.online_metrics`): ``min_depth`` (m), ``surface_time`` (s) and
-    ``min_clearance`` (m; None when there is no seabed, with the reason in ``notes``).
+    (:mod:`afsmc.sim.online_metrics`): ``min_depth``, ``max_depth`` (m), ``surface_time`` (s)
+    and ``min_clearance`` (m; None when there is no seabed, with the reason in ``notes``).
 
     Parameters
     ----------
@@ -257,5 +266,24 @@ def boundary_metrics(online: dict, notes: dict | None = None) -> dict:
     if math.isinf(clear) and notes is not None:
         notes["min_clearance"] = "not applicable: no seabed (seabed_depth inf, not a seabed " \
             "mission)"
-    return {"min_depth": online["min_depth"], "surface_time": online["surface_time"],
+    return {"min_depth": online["min_depth"], "max_depth": online["max_depth"],
+            "surface_time": online["surface_time"],
             "min_clearance": None if math.isinf(clear) else clear}
+
+
+def pitch_rms(online: dict, duration: float) -> float:
+    """The RMS pitch angle of a run over its duration: sqrt(ISE_theta / duration) (rad), from
+    the online ISE_theta = sum theta_k^2 dt (one definition for ``compare`` and campaigns).
+
+    Parameters
+    ----------
+    online : dict
+        The run's online metrics (:meth:`afsmc.sim.SimResult.scenario_metrics`).
+    duration : float
+        The run's duration (s), > 0.
+
+    Returns
+    -------
+    float
+    """
+    return math.sqrt(online["ISE_theta"] / duration)
