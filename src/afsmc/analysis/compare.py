@@ -9,19 +9,22 @@ the largest value among the controllers).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 from ..control import Controller
 from ..errors import InputError
-from ..outputs import format_number, write_json
+from ..outputs import format_number, short_number, write_json
 from ..scenario import Scenario
-from ..sim import SimResult
+from ..sim import RunStatus, SimResult
 from ..sim.online_metrics import HIGHER_IS_BETTER
 from .evidence import checks_document, scenario_checks
-from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics
+from .metrics import METRIC_NAMES, METRICS, mission_steps, run_metrics, worst_step
 from .provenance import run_manifest
 
 @dataclass(frozen=True)
@@ -258,3 +261,221 @@ def write_comparison(scenario: Scenario, rows: list[ComparisonRow], out: Path) -
                              f"{spec.name}: each metric / the largest value (lower is better)")]
     return [csv_path, json_path, checks, manifest, md_path, *figs]
 
+
+# -- many seeds -----------------------------------------------------------------------------
+#: Most seeds ``compare --seeds`` flies.
+MAX_SEEDS = 1000
+#: The metrics pooled over the seeds (and compared pairwise across them).
+POOLED = ("IAE", "rms_depth_error", "peak_depth_error", "rms_fin", "rms_fin_rate",
+          "pitch_rms", "min_depth")
+
+
+def comparison_seeds(scenario: Scenario, n: int) -> list[int]:
+    """The seeds of a comparison over ``n`` seeds: the scenario's seed and the n - 1 after it
+    (seed, seed + 1, ...), so that seed k is re-run alone by setting the file's ``seed``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    n : int
+        Seeds, 1 .. MAX_SEEDS.
+
+    Returns
+    -------
+    list of int
+
+    Raises
+    ------
+    InputError
+        For n out of range, or seeds beyond the largest seed a file may hold.
+    """
+    from ..scenario.ranges import MAX_SEED
+    if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_SEEDS):
+        raise InputError("--seeds", "", f"an integer in [1, {MAX_SEEDS}]", repr(n))
+    first = scenario.spec.seed
+    if first + n - 1 > MAX_SEED:
+        raise InputError("--seeds", "", f"seeds up to {MAX_SEED} (the scenario's seed "
+                         f"{first} + {n} - 1)", str(first + n - 1))
+    return [first + k for k in range(n)]
+
+
+def with_seed(scenario: Scenario, seed: int) -> Scenario:
+    """The scenario with its ``seed`` replaced (every random draw comes from it).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seed : int
+
+    Returns
+    -------
+    Scenario
+    """
+    return dataclasses.replace(scenario, spec=scenario.spec.model_copy(update={"seed": seed}))
+
+
+def run_seeds(scenario: Scenario, built, seeds: Sequence[int]) -> list[list[ComparisonRow]]:
+    """Every controller of ``built`` on ``scenario`` under each seed: common random numbers,
+    each seed's noise and waves the same for every controller.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    built : sequence of tuple
+        :func:`build_controllers`.
+    seeds : sequence of int
+        :func:`comparison_seeds`.
+
+    Returns
+    -------
+    list of list of ComparisonRow
+        Per seed, the rows of :func:`run_comparison`.
+    """
+    return [run_comparison(with_seed(scenario, s), built) for s in seeds]
+
+
+def seeds_table(per_seed: list[list[ComparisonRow]], seeds: Sequence[int]):
+    """The runs of a many-seed comparison as a campaign-like table: one row per (seed,
+    controller) with ``case`` (the seed's index), ``seed``, ``controller``, ``failed`` (not
+    ok), ``status`` and each metric (a per-step metric by its worst step; null when not
+    applicable or cut short), for :func:`afsmc.campaign.paired_rows`.
+
+    Parameters
+    ----------
+    per_seed : list of list of ComparisonRow
+    seeds : sequence of int
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    import pandas as pd
+    recs = []
+    for k, (seed, rows) in enumerate(zip(seeds, per_seed)):
+        for r in rows:
+            rec = {"case": k, "seed": seed, "controller": r.name,
+                   "status": r.result.status[0].name.lower(),
+                   "failed": r.result.status[0] is not RunStatus.OK}
+            for m in METRIC_NAMES:
+                v = worst_step(r.metrics[m])
+                rec[m] = math.nan if v is None else float(v)
+            recs.append(rec)
+    return pd.DataFrame(recs)
+
+
+def pooled_rows(table, names: Sequence[str], seed: int, metrics=POOLED) -> list[dict]:
+    """Per controller: runs, failures with their Wilson interval, and per metric the median
+    over the seeds it flew with a bootstrap interval (:func:`afsmc.campaign.summary.
+    quantile_interval`), seeded from ``seed``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`seeds_table`.
+    names : sequence of str
+        The controllers, in order.
+    seed : int
+        Seeds the bootstrap.
+    metrics : sequence of str
+
+    Returns
+    -------
+    list of dict
+        ``controller``, ``metric`` ("failures" or a metric), ``value``, ``ci_low``,
+        ``ci_high``, ``n``.
+    """
+    from ..campaign.summary import quantile_interval, wilson_interval
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5EED5]))
+    out = []
+    for name in names:
+        sub = table[table["controller"] == name]
+        k, n = int(sub["failed"].sum()), len(sub)
+        lo, hi = wilson_interval(k, n)
+        out.append(dict(controller=name, metric="failures", value=k / n if n else math.nan,
+                        ci_low=lo, ci_high=hi, n=n))
+        for m in metrics:
+            x = sub[m].to_numpy(dtype=float)
+            x = x[np.isfinite(x)]
+            v = float(np.median(x)) if len(x) else math.nan
+            lo, hi = quantile_interval(x, 0.5, rng) if len(x) else (math.nan, math.nan)
+            out.append(dict(controller=name, metric=m, value=v, ci_low=lo, ci_high=hi,
+                            n=len(x)))
+    return out
+
+
+def write_seeds(scenario: Scenario, per_seed: list[list[ComparisonRow]], seeds: Sequence[int],
+                out: Path) -> list[Path]:
+    """The files of a comparison over several seeds: comparison.csv (one row per seed and
+    controller), pooled.csv (median over the seeds with intervals, failures with Wilson
+    intervals), paired.csv (each pair over the seeds, :func:`afsmc.campaign.paired_rows`),
+    comparison.json, comparison.md, and the first seed's checks, manifest and figures.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    per_seed : list of list of ComparisonRow
+        :func:`run_seeds`.
+    seeds : sequence of int
+    out : Path
+
+    Returns
+    -------
+    list of Path
+    """
+    from ..campaign.paired import best_by_metric, paired_markdown, paired_rows, write_paired_csv
+    out.mkdir(parents=True, exist_ok=True)
+    first = write_comparison(with_seed(scenario, seeds[0]), per_seed[0], out)
+    names = [r.name for r in per_seed[0]]
+    table = seeds_table(per_seed, seeds)
+    csv_path = out / "comparison.csv"
+    cols = ["seed", "controller", "status", *METRIC_NAMES]
+    with csv_path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for rec in table.to_dict("records"):
+            w.writerow([rec["seed"], rec["controller"], rec["status"],
+                        *(format_number(rec[m]) for m in METRIC_NAMES)])
+    pooled = pooled_rows(table, names, seeds[0])
+    pooled_path = out / "pooled.csv"
+    with pooled_path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["controller", "metric", "value", "ci_low", "ci_high", "n"])
+        for r in pooled:
+            w.writerow([r["controller"], r["metric"], *(format_number(r[k]) for k in
+                                                      ("value", "ci_low", "ci_high")), r["n"]])
+    paired = paired_rows(table, names, metrics=list(POOLED), seed=seeds[0]) \
+        if len(names) > 1 else []
+    paired_path = write_paired_csv(paired, out / "paired.csv")
+    best = best_by_metric(paired, names) if paired else {}
+    spec = scenario.spec
+    md = [f"# {spec.name}: controller comparison over {len(seeds)} seeds", "",
+          f"Scenario `{scenario.source}`, seeds {seeds[0]}..{seeds[-1]}: under each seed every "
+          "controller flies the same noise and waves (common random numbers). Median over "
+          "the seeds with 95 % bootstrap intervals; failures with 95 % Wilson intervals. "
+          + _window_note(per_seed[0]), "",
+          "| controller | failures | " + " | ".join(POOLED) + " |",
+          "|---|---|" + "---|" * len(POOLED)]
+    by = {(r["controller"], r["metric"]): r for r in pooled}
+    for name in names:
+        f = by[(name, "failures")]
+        cells = [f"{round(f['value'] * f['n'])}/{f['n']} [{f['ci_low']:.0%}, "
+                 f"{f['ci_high']:.0%}]"]
+        for m in POOLED:
+            r = by[(name, m)]
+            cells.append("n/a" if not r["n"] else f"{short_number(r['value'])} "
+                         f"[{short_number(r['ci_low'])}, {short_number(r['ci_high'])}]")
+        md.append(f"| {name} | " + " | ".join(cells) + " |")
+    if paired:
+        md += ["", paired_markdown(paired, best, scope=f"the {len(seeds)} seeds")]
+    md += ["", f"Per seed: comparison.csv. The first seed's tables and figures: as a "
+           "one-seed comparison (overlay.png, metrics.png)."]
+    md_path = out / "comparison.md"
+    md_path.write_text("\n".join(md) + "\n")
+    record = {"scenario": spec.name, "source": scenario.source, "seeds": list(seeds),
+              "common_random_numbers": "under each seed every controller ran with the same "
+                                       "sensor noise and wave realisation",
+              "pooled": pooled, "paired": paired, "best": best, "definitions": "docs/metrics.md"}
+    json_path = write_json(out / "comparison.json", record)
+    figures = [p for p in first if p.suffix == ".png"]
+    others = [p for p in first if p.name in ("checks.json", "manifest.json")]
+    return [csv_path, pooled_path, paired_path, json_path, md_path, *others, *figures]

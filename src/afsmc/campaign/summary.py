@@ -103,6 +103,10 @@ def quantile_interval(x: np.ndarray, q: float, rng: np.random.Generator,
     return lo, hi
 
 
+#: Statistics the paired bootstrap evaluates a block of resamples at a time (by ``axis``).
+_AXIS_STATISTICS = {np.median: np.median, np.mean: np.mean}
+
+
 def paired_interval(a: np.ndarray, b: np.ndarray, statistic, rng: np.random.Generator,
                     confidence: float = CONFIDENCE,
                     resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float, float]:
@@ -134,9 +138,19 @@ def paired_interval(a: np.ndarray, b: np.ndarray, statistic, rng: np.random.Gene
                          f"{a.shape} and {b.shape}")
     n = len(a)
     diffs = np.empty(resamples)
-    for r in range(resamples):
-        idx = rng.integers(0, n, n)
-        diffs[r] = statistic(a[idx]) - statistic(b[idx])
+    by_axis = _AXIS_STATISTICS.get(statistic)
+    if by_axis is not None and n > 0:
+        # the same draws as one call per resample (rows of one draw, in order), a block of
+        # resamples at a time: the same numbers, without a Python loop per resample
+        block = max(1, BOOTSTRAP_BATCH_VALUES // n)
+        for r0 in range(0, resamples, block):
+            r1 = min(resamples, r0 + block)
+            idx = rng.integers(0, n, (r1 - r0, n))
+            diffs[r0:r1] = by_axis(a[idx], axis=1) - by_axis(b[idx], axis=1)
+    else:
+        for r in range(resamples):
+            idx = rng.integers(0, n, n)
+            diffs[r] = statistic(a[idx]) - statistic(b[idx])
     tail = round((1.0 - confidence) / 2.0, 12)        # 0.025 exactly, not 0.025000000000000022
     lo, hi = np.quantile(diffs, [tail, 1.0 - tail])
     return float(statistic(a) - statistic(b)), float(lo), float(hi)
