@@ -3,14 +3,16 @@
 The planner (:mod:`.plan`: cases, seeds, factor values), the sampler (:mod:`.chunk`: one chunk
 through the compiled batch kernel), the data handler (:mod:`.store`: manifest, one Parquet
 file per chunk, resume, :func:`load`), executors (:mod:`.executors`: local threads or Dask),
-and the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
-the metrics, figures).
+the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
+the metrics, figures), and the paired comparisons of controllers on the same cases
+(:mod:`.paired`: Wilcoxon and McNemar tests with Holm's correction).
 """
 from .._lazy import lazy_exports
 
 __all__ = ["CampaignOutcome", "CampaignPlan", "CampaignSpec", "DaskExecutor", "LocalExecutor",
-           "case_seed", "load", "load_campaign", "load_plan", "make_plan", "open_existing",
-           "parse_campaign", "run_campaign", "wilson_interval"]
+           "best_by_metric", "case_seed", "holm", "load", "load_campaign", "load_plan",
+           "make_plan", "mcnemar_exact", "open_existing", "paired_markdown", "paired_rows",
+           "parse_campaign", "run_campaign", "wilson_interval", "write_paired_csv"]
 __getattr__, __dir__ = lazy_exports(__name__, {
     "DaskExecutor": "executors",
     "LocalExecutor": "executors",
@@ -26,4 +28,10 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "load": "store",
     "open_existing": "store",
     "wilson_interval": "summary",
+    "best_by_metric": "paired",
+    "holm": "paired",
+    "mcnemar_exact": "paired",
+    "paired_markdown": "paired",
+    "paired_rows": "paired",
+    "write_paired_csv": "paired",
 })
