@@ -97,8 +97,9 @@ def test_tuned_lqr_weights_reach_the_known_optimum(lq_tuned):
 def test_tuning_folder_has_every_output(lq_tuned):
     setup, folder = lq_tuned
     out = folder / "out"
-    for name in ("best.toml", "trials.csv", "summary.csv", "summary.md", "convergence.png",
-                 "importance.png", "tuning.json", "evaluation.parquet", "study.db"):
+    for name in ("best.toml", "trials.csv", "summary.csv", "summary.md", "paired.csv",
+                 "convergence.png", "importance.png", "tuning.json", "evaluation.parquet",
+                 "study.db"):
         assert (out / name).is_file(), name
     rows = list(csv.DictReader(open(out / "trials.csv")))
     assert len(rows) == 60 and {r["state"] for r in rows} == {"complete"}
@@ -286,7 +287,15 @@ def test_equal_budget_for_every_controller(tmp_path):
     assert sum(r["controller"] == "pid" for r in rows) == 3
     gains = load_gains(tmp_path / "out" / "best.toml")
     assert gains.names == ["lqr", "pid"]
-    assert "(equal)" in (tmp_path / "out" / "summary.md").read_text()
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "(equal)" in md
+    # the paired comparison of the two on the 3 held-out cases: every metric and failures,
+    # too few cases to test (no p-value, no best)
+    assert "## Paired comparisons" in md and "On the held-out cases, tuned gains" in md
+    paired = list(csv.DictReader(open(tmp_path / "out" / "paired.csv")))
+    assert {(r["a"], r["b"]) for r in paired} == {("lqr", "pid")}
+    assert paired[-1]["metric"] == "failed" and {r["n"] for r in paired} <= {"0", "3"}
+    assert all(r["p"] == "" for r in paired) and "| IAE | none" in md
     # one controller again into the same folder: the other study is named, not dropped silently
     run_tuning(load_setup(str(camp), ["lqr"]), tmp_path / "out", 3, workers=1, progress=False)
     assert "not in this run" in (tmp_path / "out" / "summary.md").read_text()

@@ -16,8 +16,8 @@ DESCRIPTION = (
     "constraints of the campaign file's [tuning] table (docs/tuning.md). Every controller "
     "gets the same number of trials. The best gains are then flown on a held-out ensemble of "
     "fresh cases. Writes best.toml (a gains overlay for --gains), trials.csv, summary.md/.csv, "
-    "evaluation.parquet, convergence.png, importance.png, tuning.json; the studies live in "
-    "DIR/study.db, and running the same command again continues them up to --trials. "
+    "paired.csv, evaluation.parquet, convergence.png, importance.png, tuning.json; the "
+    "studies live in DIR/study.db, and running the same command again continues them up to --trials. "
     "Controllers: afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, adrc.")
 
 

@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 from .. import __version__
 from ..campaign.summary import (BOOTSTRAP_RESAMPLES, CONFIDENCE, paired_interval,
                                 wilson_interval)
+from ..campaign.paired import best_by_metric, paired_csv, paired_markdown, paired_rows
 from ..campaign.toml_out import toml_text
 from ..outputs import command_line, dumps_json, library_versions, short_number
 from .ensemble import InvalidCandidate, evaluate, prepare_ensemble
@@ -71,7 +72,8 @@ def write_outputs(setup, studies, target: Path, workers: int, ensemble,
         files = [_write_best(tmp, setup, best),
                  _write_trials(tmp, setup, studies),
                  _write_parquet(tmp, tables),
-                 *_write_summary(tmp, setup, studies, best, scores, refused, others),
+                 *_write_summary(tmp, setup, studies, best, scores, refused, others,
+                                 tables),
                  _plot_convergence(tmp, setup, studies),
                  _plot_importance(tmp, setup, studies),
                  _write_manifest(tmp, setup, studies, best, held, scores)]
@@ -201,16 +203,37 @@ def summary_rows(setup, studies, best, scores) -> list[dict]:
     return rows
 
 
+def held_out_paired(setup, tables) -> tuple[list[dict], dict]:
+    """The paired comparisons (:func:`afsmc.campaign.paired.paired_rows`) of the tuned
+    controllers on the held-out cases, and the best of each metric where one is separated
+    (:func:`afsmc.campaign.paired.best_by_metric`); ([], {}) with fewer than two tuned
+    controllers flown on them."""
+    if not tables:
+        return [], {}
+    df = pa.concat_tables(tables).to_pandas()
+    df = df[(df["ensemble"] == "held-out") & (df["gains"] == "tuned")]
+    names = [n for n in setup.candidates if n in set(df["controller"])]
+    if len(names) < 2:
+        return [], {}
+    rows = paired_rows(df, names, seed=setup.holdout_seed)
+    return rows, best_by_metric(rows, names)
+
+
 def _write_summary(tmp: Path, setup, studies, best, scores, refused,
-                   others) -> list[Path]:
+                   others, tables=()) -> list[Path]:
     rows = summary_rows(setup, studies, best, scores)
     cols = []
     for r in rows:
         cols += [k for k in r if k not in cols]
     csv_path = _write_csv(tmp / "summary.csv", rows, cols)
+    paired, separated = held_out_paired(setup, list(tables))
+    paired_path = tmp / "paired.csv"
+    paired_path.write_text(paired_csv(paired))
     md_path = tmp / "summary.md"
-    md_path.write_text(_markdown(setup, studies, best, scores, refused, others))
-    return [csv_path, md_path]
+    md_path.write_text(_markdown(setup, studies, best, scores, refused, others) + "\n"
+                       + paired_markdown(paired, separated,
+                                         scope="the held-out cases, tuned gains"))
+    return [csv_path, paired_path, md_path]
 
 
 def _markdown(setup, studies, best, scores, refused, others=()) -> str:

@@ -5,6 +5,7 @@ The folder (docs/tuning.md): ``study.db`` (the Optuna studies, one per controlle
 resumable state), and, rewritten whole at the end of every run, ``best.toml`` (the gains
 overlay), ``trials.csv``, ``evaluation.parquet`` (every case of the tuning and held-out
 ensembles under the tuned and the given gains), ``summary.csv``, ``summary.md``,
+``paired.csv`` (the paired comparisons of the tuned controllers on the held-out cases),
 ``convergence.png``, ``importance.png`` and ``tuning.json``.
 """
 from __future__ import annotations
