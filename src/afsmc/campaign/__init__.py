@@ -4,13 +4,15 @@ The planner (:mod:`.plan`: cases, seeds, factor values), the sampler (:mod:`.chu
 through the compiled batch kernel), the data handler (:mod:`.store`: manifest, one Parquet
 file per chunk, resume, :func:`load`), executors (:mod:`.executors`: local threads or Dask),
 and the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
-the metrics, figures).
+the metrics, figures) and :mod:`.conditional` (where each controller wins: the metrics per
+bin of the factors, paired winners).
 """
 from .._lazy import lazy_exports
 
 __all__ = ["CampaignOutcome", "CampaignPlan", "CampaignSpec", "DaskExecutor", "LocalExecutor",
-           "case_seed", "load", "load_campaign", "load_plan", "make_plan", "open_existing",
-           "parse_campaign", "run_campaign", "wilson_interval"]
+           "case_seed", "conditional_2d", "conditional_table", "load", "load_campaign",
+           "load_plan", "make_plan", "open_existing", "parse_campaign", "run_campaign",
+           "wilson_interval", "write_conditional"]
 __getattr__, __dir__ = lazy_exports(__name__, {
     "DaskExecutor": "executors",
     "LocalExecutor": "executors",
@@ -26,4 +28,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "load": "store",
     "open_existing": "store",
     "wilson_interval": "summary",
+    "conditional_table": "conditional",
+    "conditional_2d": "conditional",
+    "write_conditional": "conditional",
 })
