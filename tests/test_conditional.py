@@ -243,6 +243,8 @@ def test_figures_without_any_winner_or_run(tmp_path):
     section, files = write_conditional(df, ["A", "B"], ["x", "y"], tmp_path, seed=0,
                                        pairs=[("x", "y")])
     assert len(files) == 3 and "none separated" in section
+    assert "too few to compare" in section and "fewer than 10 paired cases" in section
+    assert "**" not in section                         # no winner anywhere
 
 
 def test_unknown_names_are_refused():

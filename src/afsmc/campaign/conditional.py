@@ -441,7 +441,9 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
             ys = cells.drop_duplicates("bin_y").sort_values("bin_y")
             xl, yl = int(xs["bin"].max()), int(ys["bin_y"].max())
             lines += [f"### `{fx}` x `{fy}`", "",
-                      f"Winner per cell (rows `{fy}`, columns `{fx}`; cases in brackets).", "",
+                      f"Winner per cell (rows `{fy}`, columns `{fx}`; cases in brackets; a "
+                      f"cell with fewer than {MIN_PAIRED} cases where two controllers both "
+                      "flew is not compared).", "",
                       "| `" + fy + "` \\ `" + fx + "` | " + " | ".join(
                           _range(r["low"], r["high"], r["discrete"], r["bin"] == xl)
                           for _, r in xs.iterrows()) + " |",
@@ -452,8 +454,12 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
                 out = []
                 for _, rx in xs.iterrows():
                     r = by.get((int(rx["bin"]), k))
-                    out.append("(no case)" if r is None else
-                               f"{_verdict(r)[0]} ({r['n_cases']})")
+                    if r is None:
+                        out.append("(no case)")
+                    elif r["n_paired"] < MIN_PAIRED and len(set(sub["controller"])) > 1:
+                        out.append(f"too few to compare ({r['n_cases']})")
+                    else:
+                        out.append(f"{_verdict(r)[0]} ({r['n_cases']})")
                 lines.append(f"| {_range(ry['low_y'], ry['high_y'], ry['discrete_y'], k == yl)}"
                              f" | " + " | ".join(out) + " |")
             lines.append("")
