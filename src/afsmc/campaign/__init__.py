@@ -4,15 +4,18 @@ The planner (:mod:`.plan`: cases, seeds, factor values), the sampler (:mod:`.chu
 through the compiled batch kernel), the data handler (:mod:`.store`: manifest, one Parquet
 file per chunk, resume, :func:`load`), executors (:mod:`.executors`: local threads or Dask),
 the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
-the metrics, figures), and the paired comparisons of controllers on the same cases
-(:mod:`.paired`: Wilcoxon and McNemar tests with Holm's correction).
+the metrics, figures), the paired comparisons of controllers on the same cases
+(:mod:`.paired`: Wilcoxon and McNemar tests with Holm's correction) and
+:mod:`.conditional` (where each controller wins: the metrics per bin of the factors,
+paired winners).
 """
 from .._lazy import lazy_exports
 
 __all__ = ["CampaignOutcome", "CampaignPlan", "CampaignSpec", "DaskExecutor", "LocalExecutor",
-           "best_by_metric", "case_seed", "holm", "load", "load_campaign", "load_plan",
-           "make_plan", "mcnemar_exact", "open_existing", "paired_markdown", "paired_rows",
-           "parse_campaign", "run_campaign", "wilson_interval", "write_paired_csv"]
+           "best_by_metric", "case_seed", "conditional_2d", "conditional_table", "holm",
+           "load", "load_campaign", "load_plan", "make_plan", "mcnemar_exact",
+           "open_existing", "paired_markdown", "paired_rows", "parse_campaign",
+           "run_campaign", "wilson_interval", "write_conditional", "write_paired_csv"]
 __getattr__, __dir__ = lazy_exports(__name__, {
     "DaskExecutor": "executors",
     "LocalExecutor": "executors",
@@ -34,4 +37,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "paired_markdown": "paired",
     "paired_rows": "paired",
     "write_paired_csv": "paired",
+    "conditional_table": "conditional",
+    "conditional_2d": "conditional",
+    "write_conditional": "conditional",
 })
