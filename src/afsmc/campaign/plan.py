@@ -5,9 +5,16 @@ Seeds. Case i's seed sequence is ``SeedSequence(seed).spawn(n)[i]``, that is
 seed of the case (sensor noise, wave phases: :func:`afsmc.sim.plant.wave_generator`) is the
 first 63 bits of its state, and under ``design = "monte_carlo"`` the factor values are drawn
 from its child ``spawn_key=(i, 0)``: every random draw of a case depends on its seed alone.
-Latin hypercube and Sobol designs are point sets, not independent draws: they are made from
-the root ``SeedSequence(seed)`` for all n cases at once, and case i takes row i. Either way
-the values are a function of the campaign file alone, never of chunks, workers or executor.
+Latin hypercube, Sobol and Saltelli designs are point sets, not independent draws: they are
+made from the root ``SeedSequence(seed)`` for all n cases at once, and case i takes row i.
+Either way the values are a function of the campaign file alone, never of chunks, workers or
+executor.
+
+Saltelli. ``design = "saltelli"`` takes the points of ``SALib.sample.sobol.sample`` (Saltelli's
+scheme on a scrambled Sobol' sequence of dimension 2d, ``calc_second_order=False``) on
+[0, 1)^d: n = N (d + 2) rows in blocks of d + 2 (A, the d matrices AB_j, B), the layout
+``SALib.analyze.sobol.analyze`` reads (:mod:`afsmc.campaign.sensitivity`). SALib is given a
+generator of the root ``SeedSequence(seed)`` as its ``seed``.
 
 Values. Each design gives points u in [0, 1)^d; factor j maps u_j through its inverse
 distribution function (uniform, log-uniform, normal, truncated normal: ``scipy.stats``;
@@ -78,11 +85,25 @@ def unit_points(spec: CampaignSpec) -> np.ndarray:
         return np.array([np.random.default_rng(np.random.SeedSequence(
             spec.seed, spawn_key=(i, FACTOR_STREAM))).random(d) for i in range(n)])
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed))
+    if spec.design == "saltelli":
+        return saltelli_points(d, n, rng)
     if spec.design == "latin_hypercube":
         return qmc.LatinHypercube(d, rng=rng).random(n)
     with warnings.catch_warnings():          # balance needs n = 2^m; any n is still a design
         warnings.simplefilter("ignore", UserWarning)
         return qmc.Sobol(d, scramble=True, rng=rng).random(n)
+
+
+def saltelli_points(d: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """The (n, d) points in [0, 1) of SALib's Saltelli sampling, n = N (d + 2) (module
+    docstring)."""
+    from SALib.sample import sobol as salib_sobol     # lazy: only this design needs it
+    problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
+    u = salib_sobol.sample(problem, n // (d + 2), calc_second_order=False, scramble=True,
+                           seed=rng)
+    if u.shape != (n, d):                      # spec.py refuses any other number of cases
+        raise AssertionError(f"Saltelli design of {u.shape} points for {n} cases")
+    return np.minimum(u, np.nextafter(1.0, 0.0))
 
 
 def factor_values(spec: CampaignSpec, u: np.ndarray) -> np.ndarray:

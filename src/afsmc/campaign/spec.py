@@ -30,7 +30,7 @@ MAX_CASES = 10_000_000
 MAX_CHUNK = 100_000
 #: Cases per chunk when the file does not say.
 DEFAULT_CHUNK_SIZE = 64
-DESIGNS = ("monte_carlo", "latin_hypercube", "sobol", "grid")
+DESIGNS = ("monte_carlo", "latin_hypercube", "sobol", "saltelli", "grid")
 #: Scenario keys a factor may not vary: the case seed replaces ``seed``.
 RESERVED_KEYS = ("seed", "schema_version", "name", "description")
 
@@ -121,7 +121,10 @@ class CampaignSpec(Strict):
     seed : int
         The master seed every case's seed and factor values come from.
     design : str
-        ``"monte_carlo"``, ``"latin_hypercube"``, ``"sobol"`` or ``"grid"``.
+        ``"monte_carlo"``, ``"latin_hypercube"``, ``"sobol"``, ``"saltelli"`` or ``"grid"``.
+        ``"saltelli"`` (SALib's Saltelli/Sobol' sampling for first-order and total Sobol'
+        indices, :mod:`afsmc.campaign.sensitivity`) takes ``cases = N (d + 2)`` for d
+        factors, N a power of two.
     chunk_size : int
         Cases per chunk (one Parquet file each).
     feasibility : bool
@@ -184,6 +187,8 @@ class CampaignSpec(Strict):
                 raise _located(f"factors.{grid[0]}.distribution", "a distribution (uniform, "
                                "log_uniform, normal, truncated_normal, choice); \"grid\" "
                                "needs design = \"grid\"", "grid")
+            if self.design == "saltelli":
+                _check_saltelli(len(self.factors), self.cases)
         return self
 
     @property
@@ -203,6 +208,44 @@ class _Located(ValueError):
     def __init__(self, key: str, expected: str, found):
         self.key, self.expected, self.found = key, expected, found
         super().__init__(expected)
+
+
+def saltelli_base_size(d: int, cases: int) -> int | None:
+    """N of a Saltelli design of ``cases = N (d + 2)`` cases over d factors (N a power of
+    two), or None when ``cases`` is not of that form.
+
+    Parameters
+    ----------
+    d : int
+        The number of factors (at least 1).
+    cases : int
+        The number of cases.
+
+    Returns
+    -------
+    int or None
+        N, or None.
+    """
+    if d < 1 or cases % (d + 2):
+        return None
+    n = cases // (d + 2)
+    return n if n >= 1 and n & (n - 1) == 0 else None
+
+
+def _check_saltelli(d: int, cases: int) -> None:
+    if d == 0:
+        raise _located("factors", "at least one factor for design = \"saltelli\"", {})
+    if saltelli_base_size(d, cases) is None:
+        # the valid sizes about the one found: the largest below it and the next ones
+        sizes = [(d + 2) * 2**k for k in range(64) if (d + 2) * 2**k <= MAX_CASES]
+        above = [s for s in sizes if s > cases]
+        below = [s for s in sizes if s < cases][-1:]
+        shown = below + above[:3 - len(below)]
+        head = "" if shown and shown[0] == sizes[0] else "..., "
+        raise _located("cases", f"a multiple N (d + 2) of the {d} factor"
+                       f"{'s' if d != 1 else ''} + 2 with N a power of two (design = "
+                       f"\"saltelli\"): {head}" + ", ".join(f"{s:,}" for s in shown) + ", ...",
+                       cases)
 
 
 def _located(key: str, expected: str, found) -> _Located:
