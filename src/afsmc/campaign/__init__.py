@@ -5,17 +5,19 @@ through the compiled batch kernel), the data handler (:mod:`.store`: manifest, o
 file per chunk, resume, :func:`load`), executors (:mod:`.executors`: local threads or Dask),
 the summary (:mod:`.summary`: failure rates with Wilson intervals, bootstrap intervals of
 the metrics, figures), the paired comparisons of controllers on the same cases
-(:mod:`.paired`: Wilcoxon and McNemar tests with Holm's correction) and
+(:mod:`.paired`: Wilcoxon and McNemar tests with Holm's correction),
 :mod:`.conditional` (where each controller wins: the metrics per bin of the factors,
-paired winners).
+paired winners) and what matters (:mod:`.sensitivity`: Sobol' indices of the metrics).
 """
 from .._lazy import lazy_exports
 
 __all__ = ["CampaignOutcome", "CampaignPlan", "CampaignSpec", "DaskExecutor", "LocalExecutor",
-           "best_by_metric", "case_seed", "conditional_2d", "conditional_table", "holm",
-           "load", "load_campaign", "load_plan", "make_plan", "mcnemar_exact",
-           "open_existing", "paired_markdown", "paired_rows", "parse_campaign",
-           "run_campaign", "wilson_interval", "write_conditional", "write_paired_csv"]
+           "best_by_metric", "case_seed", "conditional_2d", "conditional_table",
+           "failure_ranking_note", "holm", "load", "load_campaign", "load_plan", "make_plan",
+           "mcnemar_exact", "open_existing", "paired_markdown", "paired_rows",
+           "parse_campaign", "run_campaign", "sensitivity_markdown", "sensitivity_rows",
+           "wilson_interval", "write_conditional", "write_paired_csv",
+           "write_sensitivity_csv"]
 __getattr__, __dir__ = lazy_exports(__name__, {
     "DaskExecutor": "executors",
     "LocalExecutor": "executors",
@@ -25,6 +27,10 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "make_plan": "plan",
     "CampaignOutcome": "runner",
     "run_campaign": "runner",
+    "failure_ranking_note": "sensitivity",
+    "sensitivity_markdown": "sensitivity",
+    "sensitivity_rows": "sensitivity",
+    "write_sensitivity_csv": "sensitivity",
     "CampaignSpec": "spec",
     "load_campaign": "spec",
     "parse_campaign": "spec",
