@@ -465,6 +465,29 @@ def test_summary_files(reference):
         assert (out / fig).read_bytes()[:4] == b"\x89PNG"
 
 
+def test_the_summary_gives_the_answer_and_gives_it_again(reference, tmp_path):
+    """summary.md holds the paired comparisons, where each controller wins and what matters,
+    with their data files; `campaign summary` again writes the same bytes (seeded)."""
+    import shutil
+    from afsmc.campaign.store import open_existing
+    from afsmc.campaign.summary import write_summary
+    path, df = reference
+    out = path.parent / "out"
+    text = (out / "summary.md").read_text()
+    for head in ("## Paired comparisons", "## Where each controller wins", "## What matters"):
+        assert head in text
+    paired = pd.read_csv(out / "paired.csv")
+    assert set(paired["metric"]) >= {"IAE", "failed"} and len(paired) >= 2
+    table = pd.read_parquet(out / "conditional.parquet")
+    assert set(table["controller"]) == {"pid", "afsmc"}
+    assert (out / "sensitivity.csv").is_file() and (out / "winner_map.png").is_file()
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    write_summary(open_existing(again))
+    for name in ("summary.md", "paired.csv", "sensitivity.csv"):
+        assert (again / name).read_bytes() == (out / name).read_bytes(), name
+
+
 def test_shipped_campaigns_plan_and_scenarios_round_trip_through_toml():
     for name in ("paper_robustness", "sea_state"):
         plan = load_plan(name)

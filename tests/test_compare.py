@@ -100,3 +100,41 @@ def test_bad_controller_lists_are_refused_before_anything_is_written(scenario_fi
     assert main(["compare", str(scenario_file), "--controllers", arg, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_compare_over_seeds_pools_with_intervals_and_pairs(scenario_file, tmp_path, capsys):
+    """--seeds N: per-seed rows (seed k re-runs alone with the file's seed set to it), the
+    median over the seeds with an interval, paired comparisons over the seeds."""
+    import csv as _csv
+    out = tmp_path / "seeds"
+    assert main(["compare", str(scenario_file), "--controllers", "afsmc,pid", "--seeds", "11",
+                 "--out", str(out)]) == 0
+    assert "seeds 11..21" in capsys.readouterr().out
+    rows = list(_csv.DictReader(open(out / "comparison.csv")))
+    assert [int(r["seed"]) for r in rows] == [s for s in range(11, 22) for _ in range(2)]
+    sc = Scenario.load(scenario_file)
+    raw = sc.spec.model_dump(exclude_none=True)
+    raw["seed"] = 17
+    alone = Scenario.from_dict(raw, scenario_file.parent, "s17")
+    ctrl = alone.controller_named("pid")[0]
+    iae = alone.run(controller=ctrl, warn=False).scenario_metrics(0)["IAE"]
+    row = next(r for r in rows if r["seed"] == "17" and r["controller"] == "pid")
+    from afsmc.outputs import format_number
+    assert row["IAE"] == format_number(iae)          # the same number, as the CSV writes it
+    pooled = {(r["controller"], r["metric"]): r for r in _csv.DictReader(open(out /
+                                                                             "pooled.csv"))}
+    iaes = sorted(float(r["IAE"]) for r in rows if r["controller"] == "pid")
+    med = pooled[("pid", "IAE")]
+    assert float(med["value"]) == pytest.approx(float(np.median(iaes)), rel=1e-12)
+    assert float(med["ci_low"]) <= float(med["value"]) <= float(med["ci_high"])
+    paired = list(_csv.DictReader(open(out / "paired.csv")))
+    assert {r["metric"] for r in paired} >= {"IAE", "rms_depth_error", "failed"}
+    md = (out / "comparison.md").read_text()
+    assert "over 11 seeds" in md and "## Paired comparisons" in md
+
+
+def test_compare_refuses_a_bad_number_of_seeds(scenario_file, tmp_path, capsys):
+    for bad in ("0", "1001"):
+        assert main(["compare", str(scenario_file), "--seeds", bad, "--out",
+                     str(tmp_path / bad)]) == 2
+        assert "--seeds" in capsys.readouterr().err and not (tmp_path / bad).exists()

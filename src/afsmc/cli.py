@@ -123,8 +123,8 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .analysis.compare import (build_controllers, parse_controllers, run_comparison,
-                                   write_comparison)
+    from .analysis.compare import (build_controllers, comparison_seeds, parse_controllers,
+                                   run_comparison, write_comparison)
     from .analysis.metrics import worst_step
     from .outputs import output_folder
     from .scenario import Scenario
@@ -132,12 +132,15 @@ def _cmd_compare(args) -> int:
     names = parse_controllers(args.controllers)
     scenario = Scenario.load(args.scenario, _gains(args))
     scenario.check()
+    seeds = comparison_seeds(scenario, args.seeds)
     built = build_controllers(scenario, names)          # every design before any run
     scenario.check_log(len(built))
     _warn_feasibility(scenario)
     spec = scenario.spec
     need = log_bytes(1, scenario.n_steps, spec.log_every) // 4 + 4 * 2**20
     out = Path(args.out)
+    if len(seeds) > 1:
+        return _compare_seeds(scenario, built, seeds, out, args.overwrite, need)
     with output_folder(out, "compare", args.overwrite, need_bytes=need) as tmp:
         rows = run_comparison(scenario, built)
         paths = write_comparison(scenario, rows, tmp)
@@ -153,6 +156,36 @@ def _cmd_compare(args) -> int:
         cells = ["n/a" if v is None else f"{v:.4g}" for v in values]
         status = "" if r.result.ok[0] else f"  ({r.result.message(0)})"
         print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells) + status)
+    _print_written(out, [p.name for p in paths])
+    return EXIT_OK
+
+
+def _compare_seeds(scenario, built, seeds, out: Path, overwrite: bool, need: int) -> int:
+    """``compare --seeds N``: every controller under each seed, then the pooled table."""
+    from .analysis.compare import POOLED, run_seeds, write_seeds
+    from .outputs import output_folder, short_number
+    spec = scenario.spec
+    print(f"afsmc: {len(built)} controllers x {len(seeds)} seeds", file=sys.stderr)
+    with output_folder(out, "compare", overwrite, need_bytes=need) as tmp:
+        per_seed = run_seeds(scenario, built, seeds)
+        paths = write_seeds(scenario, per_seed, seeds, tmp)
+    from .analysis.compare import pooled_rows, seeds_table
+    pooled = {(r["controller"], r["metric"]): r for r in pooled_rows(
+        seeds_table(per_seed, seeds), [b[0] for b in built], seeds[0])}
+    shown = POOLED[:4]
+    print(f"{spec.name}: {len(built)} controllers, seeds {seeds[0]}..{seeds[-1]} (the same "
+          "noise and waves for all under each seed); median over the seeds [95 %]")
+    print(f"  {'controller':<11}{'failed':>8}" + "".join(f"{k:>30}" for k in shown))
+    for name, _, _ in built:
+        f = pooled[(name, "failures")]
+        cells = []
+        for k in shown:
+            r = pooled[(name, k)]
+            cells.append("n/a" if not r["n"] else f"{short_number(r['value'])} "
+                         f"[{short_number(r['ci_low'])}, {short_number(r['ci_high'])}]")
+        print(f"  {name:<11}{round(f['value'] * f['n']):>5}/{f['n']:<2}"
+              + "".join(f"{c:>30}" for c in cells))
+    print("  paired comparisons (best only where separated): comparison.md, paired.csv")
     _print_written(out, [p.name for p in paths])
     return EXIT_OK
 
@@ -303,6 +336,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--controllers", default=",".join(DEFAULT_COMPARED),
                    help="comma-separated names from afsmc, smc, bl_smc, stsmc, pid, lqr, lqi, "
                         f"adrc (default: {','.join(DEFAULT_COMPARED)})")
+    c.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="fly every controller under N seeds (the scenario's seed and the N - 1 "
+                        "after it; under each seed every controller sees the same noise and "
+                        "waves): per-seed rows, medians over the seeds with intervals, paired "
+                        "comparisons (default 1)")
     add_gains_option(c)
     _out_options(c, "comparison")
     b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",

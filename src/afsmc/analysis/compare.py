@@ -467,7 +467,7 @@ def write_seeds(scenario: Scenario, per_seed: list[list[ComparisonRow]], seeds: 
         md.append(f"| {name} | " + " | ".join(cells) + " |")
     if paired:
         md += ["", paired_markdown(paired, best, scope=f"the {len(seeds)} seeds")]
-    md += ["", f"Per seed: comparison.csv. The first seed's tables and figures: as a "
+    md += ["", "Per seed: comparison.csv. The first seed's tables and figures: as a "
            "one-seed comparison (overlay.png, metrics.png)."]
     md_path = out / "comparison.md"
     md_path.write_text("\n".join(md) + "\n")

@@ -291,18 +291,72 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
     return "\n".join(lines)
 
 
+#: The metrics the summary compares pairwise (every controller against every other).
+PAIRED_METRICS = ("IAE", "rms_depth_error", "peak_depth_error", "rms_fin_rate",
+                  "fin_reversal_rate", "min_depth")
+
+
+def answer_sections(df, m: dict, store) -> tuple[list[str], list[Path]]:
+    """The sections of summary.md that give the answer, and their data files: the paired
+    comparisons (:mod:`.paired`; ``paired.csv``), where each controller wins
+    (:mod:`.conditional`; ``conditional.parquet`` and its figures) and what matters
+    (:mod:`.sensitivity`; ``sensitivity.csv``), each seeded from the campaign's seed.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The campaign table (:func:`afsmc.campaign.load`).
+    m : dict
+        The campaign's manifest.
+    store : CampaignStore
+        The folder the files go to (atomically).
+
+    Returns
+    -------
+    (list of str, list of Path)
+        The Markdown sections and the files written.
+    """
+    from .conditional import write_conditional
+    from .paired import best_by_metric, paired_csv, paired_markdown, paired_rows
+    from .sensitivity import (failure_ranking_note, sensitivity_markdown, sensitivity_rows,
+                              write_sensitivity_csv)
+    controllers, factors = list(m["controllers"]), list(m["factors"])
+    sections, paths = [], []
+    if len(controllers) > 1:
+        rows = paired_rows(df, controllers, metrics=list(PAIRED_METRICS), seed=m["seed"])
+        sections.append(paired_markdown(rows, best_by_metric(rows, controllers),
+                                        scope=f"the campaign's {df['case'].nunique()} cases"))
+        paths.append(store.write_text("paired.csv", paired_csv(rows)))
+        if factors:
+            text, files = write_conditional(df, controllers, factors, store, m["seed"],
+                                            title=m["campaign"])
+            sections.append(text)
+            paths += files
+    if factors:
+        rows = sensitivity_rows(df, m, controllers, seed=m["seed"])
+        sections.append(sensitivity_markdown(rows, failure_ranking_note(df)))
+        paths.append(write_sensitivity_csv(rows, store.folder / "sensitivity.csv"))
+    return sections, paths
+
+
 def write_summary(store: CampaignStore) -> list[Path]:
-    """Write summary.csv, summary.md, ecdf.png and failure_map.png into the (finished)
-    campaign folder; returns their paths. Each file is written atomically."""
+    """Write summary.csv, summary.md (with the answer's sections, :func:`answer_sections`),
+    ecdf.png and failure_map.png into the (finished) campaign folder; returns their paths.
+    Each file is written atomically."""
     from .figures import plot_ecdf, plot_failure_map
+    from .sensitivity import failure_ranking_note
     m = store.manifest
     df = load(store.folder)
     rows = summarize(df, m["controllers"], m["seed"])
     ranking = ranked_factors(df, m["factors"])
     counts = {c: df[df["controller"] == c]["status"].value_counts().sort_index().to_dict()
               for c in m["controllers"]}
+    sections, extra = answer_sections(df, m, store)
+    note = failure_ranking_note(df)
+    shown = [] if note and ranking and ranking[0][2] == "failure" else ranking
+    text = _markdown(m, rows, shown, counts) + "\n" + "\n\n".join(sections)
     paths = [store.write_text("summary.csv", _csv(rows)),
-             store.write_text("summary.md", _markdown(m, rows, ranking, counts) + "\n")]
+             store.write_text("summary.md", text.rstrip("\n") + "\n"), *extra]
     paths.append(plot_ecdf(df, m["controllers"], store, m["campaign"]))
     paths.append(plot_failure_map(df, m["controllers"], [f for f, _, _ in ranking[:2]],
                                   store, m["campaign"]))
