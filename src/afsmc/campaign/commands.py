@@ -166,7 +166,7 @@ def cmd_summary(args) -> int:
     store = open_existing(Path(args.folder))
     began = time.time() - 1.0                    # mtime granularity
     try:
-        paths = write_summary(store)
+        paths = write_summary(store, progress=True)
     except OSError as exc:
         where = f" {exc.filename}:" if exc.filename else ""
         print(f"afsmc: error:{where} {exc.strerror or exc}; "

@@ -109,7 +109,7 @@ def run_campaign(plan: CampaignPlan, out, *, executor=None, overwrite: bool = Fa
         finally:
             bar.close()
         store.discard_previous()
-        files = write_summary(store) if summary else []
+        files = write_summary(store, progress=progress) if summary else []
     except BaseException:
         if not written:
             store.restore_previous()             # nothing new: --out as it was

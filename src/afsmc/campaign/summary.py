@@ -339,13 +339,18 @@ def answer_sections(df, m: dict, store) -> tuple[list[str], list[Path]]:
     return sections, paths
 
 
-def write_summary(store: CampaignStore) -> list[Path]:
+def write_summary(store: CampaignStore, progress: bool = False) -> list[Path]:
     """Write summary.csv, summary.md (with the answer's sections, :func:`answer_sections`),
     ecdf.png and failure_map.png into the (finished) campaign folder; returns their paths.
-    Each file is written atomically."""
+    Each file is written atomically. With ``progress``, a line on stderr first (the
+    bootstraps of a large campaign take tens of seconds)."""
+    from ..jit import write_line
     from .figures import plot_ecdf, plot_failure_map
     from .sensitivity import failure_ranking_note
     m = store.manifest
+    if progress:
+        write_line(f"afsmc: summarising {m['campaign']}: failure rates, paired comparisons, "
+                   "where each controller wins, what matters (bootstrap intervals)...")
     df = load(store.folder)
     rows = summarize(df, m["controllers"], m["seed"])
     ranking = ranked_factors(df, m["factors"])
