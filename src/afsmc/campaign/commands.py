@@ -229,7 +229,9 @@ def add_parser(sub, epilog: str) -> None:
     r = add(cs, "run", "run (or resume) a campaign file into --out",
             "Run every case x controller of a campaign file (or a shipped campaign) into "
             "--out: one Parquet file per chunk, manifest.json, and at the end summary.csv, "
-            "summary.md, ecdf.png and failure_map.png. Killed (Ctrl-C, SIGKILL), the same "
+            "summary.md (with paired comparisons, where each controller wins, what matters), "
+            "paired.csv, conditional.parquet, sensitivity.csv, ecdf.png, failure_map.png, "
+            "conditional.png and winner_map.png. Killed (Ctrl-C, SIGKILL), the same "
             "command resumes: only the missing chunks are computed, and the table equals an "
             "uninterrupted run's. Local by default (all cores); --scheduler or "
             "--local-cluster runs the chunks on Dask (pip install 'afsmc[dask]').", cmd_run)
@@ -255,7 +257,8 @@ def add_parser(sub, epilog: str) -> None:
     m = add(cs, "summary", "(re)write summary.csv/.md and the figures of a finished campaign",
             "Failure rate with its 95 % Wilson interval and the median, 95th percentile "
             "(95 % bootstrap intervals) and worst of each metric per controller: summary.csv, "
-            "summary.md, ecdf.png, failure_map.png.", cmd_summary)
+            "summary.md, paired.csv, conditional.parquet, sensitivity.csv and the figures.",
+            cmd_summary)
     m.add_argument("folder", help="a finished campaign output folder")
     k = add(cs, "case", "one case's seed and factor values; --write its scenario file",
             "Print the seed and factor values of one case; --write FILE writes the case as a "
