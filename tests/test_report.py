@@ -99,6 +99,12 @@ def _file_value(folder: Path, ref: str):
             row = next(r for r in rows if (r["controller"], r["gains"], r["ensemble"]) ==
                        (c, gains, ens))
         return float(row[field]) if row[field] != "" else None
+    if source == "paired.csv":
+        import csv
+        a, b, metric, field = keys
+        row = next(r for r in csv.DictReader((folder / source).open())
+                   if (r["a"], r["b"], r["metric"]) == (a, b, metric))
+        return float(row[field]) if row[field] != "" else None
     if source == "chunks":
         c, case, metric = keys
         df = load(folder)
@@ -280,6 +286,9 @@ def test_campaign_report_flies_the_worst_and_median_cases_again(campaign):
     html = path.read_text()
     reproduced = re.findall(r'<td class="(pass|fail)">(yes, exactly|NO)</td>', html)
     assert len(reproduced) == 4 and all(v == "yes, exactly" for _, v in reproduced)
+    # the answer: best per metric and the pairs on IAE, their p-values read from paired.csv
+    assert "The answer" in html and "Best on each metric" in html
+    assert "paired.csv:afsmc/pid/IAE/p_holm" in html or "paired.csv:pid/afsmc/IAE/p_holm" in html
     rows = _rows(path, "requirement")
     assert len(rows) == 6                       # 3 requirements x 2 controllers
     # the failure rate's verdict is the summary's rate against 0 %

@@ -189,6 +189,79 @@ def _plot(runs, title) -> Figure:
         return Figure(png_uri(path.read_bytes()), title)
 
 
+#: The columns of paired.csv the page reads (afsmc.campaign.paired.COLUMNS).
+PAIRED_COLUMNS = {"metric": "text", "a": "text", "b": "text", "better": "text", "n": "int",
+                  "difference": "number", "ci_low": "number", "ci_high": "number",
+                  "wins": "int", "ties": "int", "losses": "int", "p_holm": "number"}
+#: The columns of sensitivity.csv the page reads (afsmc.campaign.sensitivity).
+SENSITIVITY_COLUMNS = {"controller": "text", "metric": "text", "factor": "text",
+                       "method": "text", "n": "int", "S1": "number", "S1_ci_low": "number",
+                       "S1_ci_high": "number", "ST": "number"}
+#: The metric the page's pair table and "what matters" show.
+ANSWER_METRIC = "IAE"
+
+
+def _nan(v):
+    return math.nan if v is None else float(v)
+
+
+def _answer(folder: Folder, controllers) -> Section | None:
+    """The answer of the campaign's summary (paired comparisons, where each controller wins,
+    what matters) from paired.csv, conditional.png, winner_map.png and sensitivity.csv;
+    None for a folder written before them."""
+    from ..campaign.paired import best_by_metric, verdict
+    if not folder.has("paired.csv"):
+        return None
+    rows = [{**r, **{k: _nan(r[k]) for k in ("difference", "ci_low", "ci_high", "p_holm")}}
+            for r in folder.csv_rows("paired.csv", PAIRED_COLUMNS)]
+    sec = Section("The answer", "answer").add(Para(
+        "Every controller flew the same cases: each pair is compared case by case (median "
+        "paired difference with its 95 % bootstrap interval, Wilcoxon signed-rank p-value "
+        "Holm-adjusted over the pairs of a metric; failures: McNemar). A controller is best "
+        "only where it is separated from every other one (summary.md, docs/campaigns.md)."))
+    if rows and len(controllers) > 1:
+        best = best_by_metric(rows, controllers)
+        sec.add(table(("metric", "best (separated from every other controller)"),
+                      [(m, b or "none separated") for m, b in best.items()],
+                      "Best on each metric", "paired.csv"))
+        pairs = [r for r in rows if r["metric"] == ANSWER_METRIC]
+        sec.add(table(("pair (a - b)", "n", "median a - b [95 %]", "a better / tied / worse",
+                       "p (Holm)", "separated"),
+                      [(f"{r['a']} - {r['b']}", num(r["n"]),
+                        f"{_shown_number(r['difference'])} [{_shown_number(r['ci_low'])}, "
+                        f"{_shown_number(r['ci_high'])}]",
+                        f"{r['wins']} / {r['ties']} / {r['losses']}",
+                        num(r["p_holm"], ref("paired.csv", r["a"], r["b"], ANSWER_METRIC, "p_holm")),
+                        verdict(r) or "no") for r in pairs],
+                      f"{ANSWER_METRIC}, every pair", "paired.csv"))
+    for name, caption in (("conditional.png", f"Where each controller wins: {ANSWER_METRIC} "
+                           "per bin of each factor (background: the bin's winner, grey where "
+                           "none is separated)"),
+                          ("winner_map.png", "The winner over two factors")):
+        fig = png_figure(folder.path / name, caption)
+        if fig is not None:
+            sec.add(fig)
+    if folder.has("sensitivity.csv"):
+        srows = [r for r in folder.csv_rows("sensitivity.csv", SENSITIVITY_COLUMNS)
+                 if r["metric"] == ANSWER_METRIC and r["S1"] is not None]
+        top = {}
+        for r in srows:
+            if r["controller"] not in top or r["S1"] > top[r["controller"]]["S1"]:
+                top[r["controller"]] = r
+        if top:
+            sec.add(table(("controller", "factor with the largest S1", "S1 [95 %]", "method"),
+                          [(c, r["factor"], f"{_shown_number(r['S1'])} ["
+                            f"{_shown_number(r['S1_ci_low'])}, {_shown_number(r['S1_ci_high'])}]",
+                            r["method"].split(":")[0]) for c, r in top.items()],
+                          f"What matters to {ANSWER_METRIC}", "sensitivity.csv"))
+    return sec
+
+
+def _shown_number(v) -> str:
+    """A number for a cell: 4 significant digits, n/a when not a number."""
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.4g}"
+
+
 def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
     from ..campaign.store import load
     manifest = folder.json("manifest.json")
@@ -220,6 +293,9 @@ def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
         png_figure(folder.path / "failure_map.png", "The cases over the two factors most "
                                                     "associated with failure (or IAE)"))
     sections = [_requirements(manifest, summary, controllers, requirements), head, res]
+    answer = _answer(folder, controllers)
+    if answer is not None:
+        sections.append(answer)
     if resimulate:
         cases, checks = _resimulated(manifest, load(folder.path), controllers)
         sections.append(cases)
