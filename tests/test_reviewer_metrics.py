@@ -60,3 +60,14 @@ def test_simulate_prints_null_as_n_a(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "settling_time = n/a (no step)" in out and "overshoot_pct = n/a (no step)" in out
     assert "inf" not in out.split("wrote:")[0]
+
+
+def test_surface_clearance_is_the_least_depth_less_the_hull_radius_or_not_applicable(hold):
+    from afsmc.analysis.metrics import run_metrics
+    from afsmc.sim.options import REMUS100_HULL_RADIUS
+    sc, res = hold
+    m, notes = run_metrics(res, 0)
+    assert m["surface_clearance"] == m["min_depth"] - REMUS100_HULL_RADIUS > 7.0
+    paper = Scenario.load("paper_case2_afsmc_uncertain")          # surface = false
+    m2, notes2 = run_metrics(paper.run(), 0)
+    assert m2["surface_clearance"] is None and "no surface" in notes2["surface_clearance"]

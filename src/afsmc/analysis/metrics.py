@@ -26,7 +26,8 @@ METRICS = (
     ("settling_time", "s"), ("overshoot_pct", "%"), ("rms_fin", "rad"), ("peak_fin", "rad"),
     ("rms_fin_rate", "rad/s"), ("fin_total_variation", "rad"), ("fin_limit_pct", "%"),
     ("chattering_index", "-"), ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"),
-    ("min_depth", "m"), ("max_depth", "m"), ("surface_time", "s"), ("min_clearance", "m"),
+    ("min_depth", "m"), ("max_depth", "m"), ("surface_time", "s"),
+    ("surface_clearance", "m"), ("min_clearance", "m"),
     ("peak_depth_error", "m"), ("pitch_rms", "rad"),
 )
 METRIC_NAMES = tuple(name for name, _ in METRICS)
@@ -263,7 +264,7 @@ def run_metrics(result: SimResult, i: int = 0, *, fin_max: float = math.inf,
     else:
         out["E_s"] = None
         notes["E_s"] = "not applicable: the controller has no sliding variable"
-    out.update(boundary_metrics(m, notes))
+    out.update(boundary_metrics(m, notes, result.surface_z))
     out["peak_depth_error"] = m["peak_depth_error"]
     out["pitch_rms"] = pitch_rms(m, float(t[-1])) if len(t) > 1 and t[-1] > 0 else None
     return {k: out[k] for k in METRIC_NAMES}, notes

@@ -121,7 +121,7 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool, duration: float
            "E_z": m["E_z"], "E_u": m["E_u"],
            "E_s": m["E_s"] if res.sliding_variable else None,
            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
-           "ISU": m["ISU"], **boundary_metrics(m), "peak_depth_error": m["peak_depth_error"],
+           "ISU": m["ISU"], **boundary_metrics(m, None, res.surface_z), "peak_depth_error": m["peak_depth_error"],
            "pitch_rms": pitch_rms(m, duration)}
     return {name: out[name] for name in METRIC_NAMES}         # the columns' order
 

@@ -11,7 +11,7 @@ METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
            ("E_z", "m^2"), ("E_u", "rad^2"), ("E_s", "(s)^2"), ("ISE_w", "m^2/s"),
            ("ISE_q", "rad^2/s"), ("ISE_theta", "rad^2 s"), ("ISU", "rad^2 s"),
            ("min_depth", "m"), ("max_depth", "m"), ("surface_time", "s"),
-           ("min_clearance", "m"), ("peak_depth_error", "m"), ("pitch_rms", "rad"))
+           ("surface_clearance", "m"), ("min_clearance", "m"), ("peak_depth_error", "m"), ("pitch_rms", "rad"))
 METRIC_NAMES = tuple(m for m, _ in METRICS)
 #: Campaign columns that are an online metric of the kernel (afsmc.sim.online_metrics) under
 #: another name (as in ``metrics.json`` of ``afsmc simulate``).

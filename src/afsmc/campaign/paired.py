@@ -435,8 +435,8 @@ def paired_markdown(rows, best, alpha: float = 0.05, scope: str = "") -> str:
               "(`steady_state_error` by magnitude). Shown: the median of d with a "
               f"{level} percentile-bootstrap interval over the cases, the mean of d, the "
               "cases where a is better / tied / worse (better: lower, but higher for "
-              f"min_depth and min_clearance; tied: |d| <= {TIE_RTOL:g} x the larger "
-              "magnitude), and the two-sided Wilcoxon signed-rank p-value on the untied "
+              "min_depth, min_clearance and surface_clearance; tied: |d| <= "
+              f"{TIE_RTOL:g} x the larger magnitude), and the two-sided Wilcoxon signed-rank p-value on the untied "
               f"cases (not tested below {MIN_PAIRS} of them). Failures: the cases where only "
               "one of the two failed, McNemar's exact test on them, and the difference of "
               "the failure rates with its bootstrap interval.", "",

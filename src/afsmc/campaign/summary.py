@@ -8,8 +8,9 @@
   intervals (``scipy.stats.bootstrap``, BCa up to 5,000 runs and percentile beyond, 2000
   resamples, seeded from the campaign's seed), and the worst value, which gets no
   interval: the bootstrap is not consistent for a sample maximum. The worst is the largest,
-  but for ``min_depth`` and ``min_clearance``, where more is better: there the worst is the
-  least and "p95" is the 5th percentile (the level 95 % of runs stay above).
+  but for ``min_depth``, ``min_clearance`` and ``surface_clearance``, where more is better:
+  there the worst is the least and "p95" is the 5th percentile (the level 95 % of runs stay
+  above).
   ``steady_state_error`` is summarised by its magnitude.
 
 Files: ``summary.csv`` (one row per controller, statistic and metric: value, ci_low,
@@ -219,6 +220,15 @@ def _csv(rows) -> str:
     return buf.getvalue()
 
 
+def _window_text(m: dict) -> str:
+    """The base scenario's window of the windowed metrics, from the manifest."""
+    doc = m.get("scenario") or {}
+    w = doc.get("window")
+    if isinstance(w, list) and len(w) == 2:
+        return f"[{w[0]:g}, {w[1]:g}] s"
+    return f"the whole run (0 to {doc.get('duration', '?')} s)"
+
+
 def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
     m = manifest
     units = dict(METRICS)
@@ -257,9 +267,11 @@ def _markdown(manifest: dict, rows, ranking, status_counts) -> str:
               "Median and 95th "
               f"percentile with 95 % bootstrap intervals ({BOOTSTRAP_RESAMPLES} resamples; BCa "
               f"up to {BCA_MAX:,} runs, percentile beyond); the worst value has no interval "
-              "(the bootstrap is not consistent for a sample maximum). For min_depth and "
-              "min_clearance, where more is better, the worst is the least value and p95 the "
-              "5th percentile. Definitions: docs/campaigns.md.", ""]
+              "(the bootstrap is not consistent for a sample maximum). For min_depth, "
+              "min_clearance and surface_clearance, where more is better, the worst is the "
+              "least value and p95 the 5th percentile. The window of rms_depth_error, "
+              f"steady_state_error and E_*: {_window_text(m)}. Definitions: "
+              "docs/campaigns.md.", ""]
     metrics = [r["metric"] for r in rows if r["statistic"] == "median"]
     for metric in dict.fromkeys(metrics):
         unit = units.get(metric.strip("|"), "")

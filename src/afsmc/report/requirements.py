@@ -1,7 +1,7 @@
 """The ``[requirements]`` table of a scenario or campaign file, and its pass/fail verdicts.
 
 A requirement bounds a metric from above (a metric where less is better: every one but
-min_depth and min_clearance, which a requirement refuses)::
+min_depth, min_clearance and surface_clearance, which a requirement refuses)::
 
     [requirements]
     failure_pct = 1.0                               # runs that did not finish ok, %

@@ -43,7 +43,7 @@ METRIC_NAMES = ("E_z", "E_u", "E_s", "IAE", "ISE", "settling_time", "overshoot_p
 assert len(METRIC_NAMES) == M_PEAK_E + 1
 #: The metrics where more is better (every other one: less is better): a summary's worst
 #: value of these is the least, its tail the low one; an upper bound on them means nothing.
-HIGHER_IS_BETTER = frozenset({"min_depth", "min_clearance"})
+HIGHER_IS_BETTER = frozenset({"min_depth", "min_clearance", "surface_clearance"})
 #: The settling band: a fraction of the step's size (2 %); the one declaration of it, read
 #: online here and offline by :func:`afsmc.analysis.metrics.step_response`.
 SETTLING_BAND = 0.02
@@ -245,10 +245,13 @@ def metrics_of_series(t, e, s, u, t0, t1, step=None, *, w=None, q=None, theta=No
     return dict(zip(METRIC_NAMES, out.tolist()))
 
 
-def boundary_metrics(online: dict, notes: dict | None = None) -> dict:
+def boundary_metrics(online: dict, notes: dict | None = None,
+                     surface_z: float = -math.inf) -> dict:
     """The sea-surface and seabed metrics of a run from its online metrics
-    (:mod:`afsmc.sim.online_metrics`): ``min_depth``, ``max_depth`` (m), ``surface_time`` (s)
-    and ``min_clearance`` (m; None when there is no seabed, with the reason in ``notes``).
+    (:mod:`afsmc.sim.online_metrics`): ``min_depth``, ``max_depth`` (m), ``surface_time`` (s),
+    ``surface_clearance`` (m: the least distance from the hull's top to the surface,
+    min_depth - ``surface_z``; None without a surface) and ``min_clearance`` (m: to the
+    seabed; None without one), the reasons of a None in ``notes``.
 
     Parameters
     ----------
@@ -256,18 +259,27 @@ def boundary_metrics(online: dict, notes: dict | None = None) -> dict:
         The run's online metrics (:meth:`afsmc.sim.SimResult.scenario_metrics`).
     notes : dict, optional
         Filled with the reason of a None.
+    surface_z : float
+        The depth above which the hull is out of the water (:attr:`afsmc.sim.SimResult.
+        surface_z`); -inf: no surface.
 
     Returns
     -------
     dict
-        The three metrics.
+        The five metrics.
     """
     clear = online["min_clearance"]
-    if math.isinf(clear) and notes is not None:
-        notes["min_clearance"] = "not applicable: no seabed (seabed_depth inf, not a seabed " \
-            "mission)"
+    if notes is not None:
+        if math.isinf(clear):
+            notes["min_clearance"] = "not applicable: no seabed (seabed_depth inf, not a " \
+                "seabed mission)"
+        if math.isinf(surface_z):
+            notes["surface_clearance"] = "not applicable: no surface (surface = false: " \
+                "depths relative to an operating depth)"
     return {"min_depth": online["min_depth"], "max_depth": online["max_depth"],
             "surface_time": online["surface_time"],
+            "surface_clearance": None if math.isinf(surface_z) else
+            online["min_depth"] - surface_z,
             "min_clearance": None if math.isinf(clear) else clear}
 
 

@@ -79,6 +79,8 @@ class SimResult:
     kernel_cpu_s : float   CPU seconds the compiled kernel's threads spent (thread CPU time,
                            summed over the threads; a compilation in this call included): what
                            the batch cost, whatever else shares the cores
+    surface_z : float      the depth above which the hull was out of the water
+                           (``SimOptions.surface_z``; -inf: no surface)
     on_contact : str       what a contact with the surface or the seabed did
                            (``SimOptions.on_contact``): "stop" ended the run there, "fly_on"
                            flew on to the end (:attr:`flew_to_end`)
@@ -96,6 +98,7 @@ class SimResult:
     kernel_cpu_s: float = math.nan
     log_names: tuple[str, ...] = ()
     on_contact: str = "stop"
+    surface_z: float = -math.inf
 
     @property
     def ok(self) -> np.ndarray:
@@ -589,7 +592,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if opts.log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
-                     bool(controller.sliding_variable), kernel_cpu, names, opts.on_contact)
+                     bool(controller.sliding_variable), kernel_cpu, names, opts.on_contact,
+                     opts.surface_z)
 
 
 def run_limits(opts: SimOptions) -> cl.RunLimits:
