@@ -138,3 +138,13 @@ def test_compare_refuses_a_bad_number_of_seeds(scenario_file, tmp_path, capsys):
         assert main(["compare", str(scenario_file), "--seeds", bad, "--out",
                      str(tmp_path / bad)]) == 2
         assert "--seeds" in capsys.readouterr().err and not (tmp_path / bad).exists()
+
+
+def test_compare_refuses_seeds_on_a_scenario_the_seed_does_not_change(tmp_path, capsys):
+    """Without sensor noise or waves every seed flies the same run: N copies would pass for
+    N independent replicates (tests 'significant' on identical data)."""
+    assert main(["compare", "nonlinear_step_remedies", "--seeds", "5", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--seeds" in err and "every seed flies the same run" in err
+    assert not (tmp_path / "o").exists()

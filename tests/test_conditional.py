@@ -101,6 +101,24 @@ def test_pairing_separates_what_marginal_intervals_cannot():
         assert r["margin_low"] == pytest.approx(0.05)
 
 
+def test_the_winner_is_judged_on_the_paired_differences_not_on_the_medians():
+    """B is better than A on most cases by a little and far worse on a few: the median of
+    B's values is above A's, but B wins case by case (median of B - A < 0): the winner must
+    be B, the margin the median paired difference (a marginal test of the medians would
+    name A, or no one)."""
+    rng = np.random.default_rng(8)
+    a = rng.uniform(1.0, 10.0, N)
+    b = a - 0.1                                 # better on 70 % of the cases ...
+    worse = rng.uniform(size=N) < 0.3
+    b[worse] = a[worse] + 5.0                   # ... far worse on the others
+    assert np.median(b) > np.median(a)          # the medians favour A
+    df = _table({"A": a, "B": b}, {"x": rng.uniform(size=N)})
+    t = conditional_table(df, ["A", "B"], ["x"], bins=2, seed=0)
+    for _, r in _bins(t, "x").iterrows():
+        assert r["winner"] == "B"
+        assert r["margin"] == pytest.approx(0.1, abs=1e-9)  # median of A - B, B's advantage
+
+
 def test_identical_controllers_no_winner_anywhere():
     # by construction: both controllers give the same value on every case (only the case
     # differs), so every paired difference is 0 in every resample

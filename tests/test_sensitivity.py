@@ -258,7 +258,7 @@ def test_null_metrics_on_saltelli_not_computed_and_elsewhere_dropped():
     rows = sensitivity_rows(df, _manifest(spec), ["pid", "lqr"], metrics=("IAE",))
     pid = [r for r in rows if r["controller"] == "pid"]
     lqr = [r for r in rows if r["controller"] == "lqr"]
-    assert all(r["method"].startswith("not computed: 3 runs have no value") for r in pid)
+    assert all(r["method"].startswith("not computed: 3 runs failed or have no value") for r in pid)
     assert all(r["S1"] is None and r["ST"] is None for r in pid)
     assert all(r["method"].startswith("sobol") and r["ST"] is not None for r in lqr)
     # a case that did not run at all
@@ -270,7 +270,7 @@ def test_null_metrics_on_saltelli_not_computed_and_elsewhere_dropped():
     df = _table(lhs, ishigami)
     df.loc[[0, 5, 9, 100], "IAE"] = np.nan
     rows = sensitivity_rows(df, _manifest(lhs), ["pid"], metrics=("IAE",))
-    assert all(r["n"] == 396 and "4 runs without a value dropped" in r["method"]
+    assert all(r["n"] == 396 and "4 runs that failed or have no value left out" in r["method"]
                for r in rows)
     assert all(r["S1"] is not None for r in rows)
     few = _table(_spec("monte_carlo", RBD_MIN_RUNS - 1, _uniform(names, -PI, PI)), ishigami)
@@ -343,9 +343,30 @@ def test_markdown_states_method_and_warning():
     text = sensitivity_markdown(rows, "Only 4 of 1,200 runs failed.")
     assert text.startswith("## What matters")
     assert "**Warning.** Only 4 of 1,200 runs failed." in text
-    assert "### IAE, pid" in text and "not computed: 1 runs have no value" in text
+    assert "### IAE, pid" in text and "not computed: 1 runs failed or have no value" in text
     lqr = text.split("### IAE, lqr")[1]
     assert "Method: sobol" in lqr
     order = [line.split("`")[1] for line in lqr.splitlines() if line.startswith("| `")]
     assert order[0] == "x.a"                              # largest ST first (0.558)
     assert "No factors" in sensitivity_markdown([], None)
+
+
+def test_failed_runs_with_a_value_are_left_out_of_the_indices():
+    """A lost track flies on and has a value; a few such outliers must not drive the indices:
+    Y = x1 on the runs that flew, 12 failed runs with a huge Y where x2 is large. Left out,
+    x1 carries the variance and x2 none."""
+    import pandas as pd
+    from afsmc.campaign.sensitivity import sensitivity_rows
+    rng = np.random.default_rng(3)
+    n = 1200
+    x = rng.uniform(size=(n, 2))
+    y = x[:, 0].copy()
+    failed = np.zeros(n, dtype=bool)
+    failed[np.argsort(x[:, 1])[-12:]] = True         # the 12 runs with the largest x2
+    y[failed] = 500.0
+    df = pd.DataFrame({"case": np.arange(n), "controller": "pid", "failed": failed,
+                       "IAE": y, "f1": x[:, 0], "f2": x[:, 1]})
+    manifest = {"design": "monte_carlo", "factors": {"f1": {}, "f2": {}}, "n_cases": n}
+    rows = {r["factor"]: r for r in sensitivity_rows(df, manifest, ["pid"], ["IAE"], seed=1)}
+    assert rows["f1"]["S1"] > 0.8 and abs(rows["f2"]["S1"]) < 0.1
+    assert rows["f1"]["n"] == n - 12 and "left out" in rows["f1"]["method"]

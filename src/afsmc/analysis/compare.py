@@ -287,11 +287,19 @@ def comparison_seeds(scenario: Scenario, n: int) -> list[int]:
     Raises
     ------
     InputError
-        For n out of range, or seeds beyond the largest seed a file may hold.
+        For n out of range, seeds beyond the largest seed a file may hold, or n > 1 on a
+        scenario without sensor noise or waves (the seed changes nothing there: N copies of
+        one run would pass for N independent replicates).
     """
     from ..scenario.ranges import MAX_SEED
     if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_SEEDS):
         raise InputError("--seeds", "", f"an integer in [1, {MAX_SEEDS}]", repr(n))
+    sens = scenario.sensors()
+    noisy = any(getattr(sens, ch).noise_std > 0 for ch in ("w", "q", "theta", "z"))
+    if n > 1 and not (noisy or scenario.disturbance().waves.Hs > 0):
+        raise InputError("--seeds", "", "a scenario with sensor noise or waves (the seed "
+                         "draws only those)", f"{scenario.spec.name}: neither, so every seed "
+                         "flies the same run")
     first = scenario.spec.seed
     if first + n - 1 > MAX_SEED:
         raise InputError("--seeds", "", f"seeds up to {MAX_SEED} (the scenario's seed "

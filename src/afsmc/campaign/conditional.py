@@ -12,15 +12,18 @@ so two controllers are compared *paired*, case by case, never by their marginal 
   the metric is finite), the median of the metric over those with its 95 % bootstrap interval
   (:func:`afsmc.campaign.summary.quantile_interval`), and the failure rate over all its runs
   with its 95 % Wilson interval (:func:`afsmc.campaign.summary.wilson_interval`).
-* **Winner.** The *leader* is the controller with the best median (the least, or the largest
-  for the metrics in :data:`afsmc.sim.online_metrics.HIGHER_IS_BETTER`). For each other
-  controller, the difference of the two medians on the bin's cases where both flew is
-  bootstrapped with the cases resampled in pairs (:func:`afsmc.campaign.summary.paired_interval`,
-  2000 resamples, 95 %). The leader is the bin's *winner* when every one of these intervals
-  excludes 0 in its favour (and at least ``MIN_PAIRED`` cases are paired); otherwise the bin
-  is "none separated". The *margin* is how much better the leader is than its closest rival
-  (the controller whose interval comes nearest to 0: the weakest of the claims), in the
-  metric's unit, positive when the leader is better, with that interval.
+* **Winner.** A controller is *separated* in a bin when, against every other controller,
+  the median of the paired differences d_i = x_c,i - x_o,i over the bin's cases where both
+  flew (case by case: common random numbers) has a bootstrap interval excluding 0 in its
+  favour (:func:`afsmc.campaign.summary.paired_interval` of the d_i, 2000 resamples, 95 %;
+  better: less, or more for the metrics in :data:`afsmc.sim.online_metrics.HIGHER_IS_BETTER`;
+  at least ``MIN_PAIRED`` paired cases). The controllers are tried in the order of their
+  medians; the first separated one is the bin's *winner* (and *leader*); with none, the
+  *leader* is the best median and the bin is "none separated". The *margin* is how much
+  better the leader is than its closest rival (the weakest of its claims: the median paired
+  difference), in the metric's unit, positive when the leader is better, with that interval.
+  The median of the paired differences, not the difference of the medians: only the first
+  compares the controllers on the same cases (they can differ in sign).
 
 Requiring every pairwise interval to exclude 0 is an intersection-union test: the claim "the
 leader is best" is made at 95 % in each bin without a correction for the number of rivals.
@@ -188,12 +191,13 @@ def _group(loss, value, failed, has_row, mask, controllers, rng):
     leader = rival = None
     margin = margin_lo = margin_hi = math.nan
     n_paired = 0
-    separated = False
-    if np.isfinite(medians).any():
-        b = int(np.argmin(medians))          # ties: the first in the controllers' order
-        leader = controllers[b]
-        separated = len(controllers) > 1
-        weakest = None
+    winner = NONE_SEPARATED
+
+    def claims(b):
+        """Whether controller b is separated from every other one on the bin's cases (the
+        median of the paired differences d = loss_b - loss_j, case by case, with its
+        bootstrap interval excluding 0 on b's side), and its weakest claim."""
+        separated, weakest = len(controllers) > 1, None
         for j, c in enumerate(controllers):
             if j == b:
                 continue
@@ -202,16 +206,32 @@ def _group(loss, value, failed, has_row, mask, controllers, rng):
             if m < MIN_PAIRED:              # too few to compare: the weakest claim of all
                 cand = (-math.inf, c, math.nan, math.nan, math.nan, m)
             else:
-                d, lo, hi = paired_interval(L[both, b], L[both, j], np.median, rng)
-                # margin: how much better the leader is (its loss is less): -d, [-hi, -lo]
-                cand = (-hi, c, -d, -hi, -lo, m)
+                d = L[both, b] - L[both, j]
+                med, lo, hi = paired_interval(d, np.zeros_like(d), np.median, rng)
+                # margin: how much better b is (its loss is less): -med, [-hi, -lo]
+                cand = (-hi, c, -med, -hi, -lo, m)
             if not cand[0] > 0.0:
                 separated = False
             if weakest is None or cand[0] < weakest[0]:
                 weakest = cand
-        if weakest is not None:
-            _, rival, margin, margin_lo, margin_hi, n_paired = weakest
-    winner = leader if separated else NONE_SEPARATED
+        return separated, weakest
+
+    if np.isfinite(medians).any():
+        # candidates by median (ties: the controllers' order); the first separated from
+        # every other one wins; else the best median leads, "none separated"
+        order = [int(j) for j in np.argsort(medians, kind="stable")
+                 if math.isfinite(medians[j])]
+        leader = controllers[order[0]]
+        first = None
+        for b in order:
+            separated, weakest = claims(b)
+            if first is None:
+                first = weakest
+            if separated:
+                leader, winner, first = controllers[b], controllers[b], weakest
+                break
+        if first is not None:
+            _, rival, margin, margin_lo, margin_hi, n_paired = first
     for r in rows:
         r.update(leader=leader, winner=winner, rival=rival, margin=margin,
                  margin_low=margin_lo, margin_high=margin_hi, n_paired=n_paired)
@@ -413,10 +433,11 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
              f"{label} ({unit}; {better} is better) conditioned on each factor: the cases are "
              "binned at the factor's quantiles (a factor with few values by its values), the "
              "same bins for every controller. The *leader* has the best median over the runs "
-             "that flew; it is the *winner* when its paired difference of medians against "
-             "every other controller, on the bin's cases where both flew (common random "
-             "numbers, cases resampled in pairs, 2000 resamples), has a 95 % bootstrap "
-             "interval excluding 0 in its favour; otherwise the bin is \"none separated\". "
+             "that flew. A controller is the *winner* when the median of its paired "
+             "differences against every other controller, case by case on the bin's cases "
+             "where both flew (common random numbers, cases resampled, 2000 resamples), has "
+             "a 95 % bootstrap interval excluding 0 in its favour (tried in the order of the "
+             "medians); otherwise the bin is \"none separated\". "
              "Margin: the leader's advantage over its closest rival (positive: better), with "
              "that interval. Each bin's claim is at 95 %: over k bins with no real "
              "difference about 0.05 k false winners are expected. Medians and failure rates "

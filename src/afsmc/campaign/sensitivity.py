@@ -12,15 +12,18 @@ error, fin activity, ...), never on a handful of failures.
   very large N to bound memory: :func:`sobol_resamples`). The estimator needs the value of
   every one of the n cases in its place: when any run of a controller has no value of the
   metric (a run cut short: diverged, broke the surface, struck the seabed; or a case that
-  did not run) the indices are not computed for it, and the row says so, rather than
-  computed on a mangled sample.
+  did not run), or any run failed (a lost track flies on and has a value, but it is another
+  regime: a dozen such outliers were seen to drive the indices), the indices are not
+  computed for it, and the row says so, rather than computed on a mangled sample.
 * Any other design (monte_carlo, latin_hypercube, sobol, grid): an arbitrary sample of the
   factors, for which the Saltelli estimators do not apply. First-order indices by RBD-FAST
   as a given-data estimator (``SALib.analyze.rbd_fast``: Tarantola et al. 2006, the EASI
   reordering of Plischke 2010, the bias correction of Tissot and Prieur 2012), with a 95 %
   bootstrap interval (S1 -+ z sd over :data:`RBD_RESAMPLES` resamples of half the runs,
   SALib's). It needs only the runs' factor values and metric, in any order, from independent
-  factors: runs with no value are dropped and ``n`` says how many were used. The sample is
+  factors: runs that failed or have no value are left out (the indices then describe the
+  runs that did not fail, a sample conditioned on not failing) and ``n`` says how many were
+  used. The sample is
   shuffled (seeded) first, so that runs tied on a factor's value (a choice, a grid) are in
   random order rather than in the design's, whose pattern would alias into the spectrum.
   No total indices ("total indices need design = saltelli"). Why not the moment-independent
@@ -177,6 +180,9 @@ def sensitivity_rows(df, plan_or_manifest, controllers, metrics=DEFAULT_METRICS,
         sub = df[df["controller"] == c].sort_values("case")
         for mi, metric in enumerate(metrics):
             y = sub[metric].to_numpy(dtype=float, na_value=np.nan)
+            if "failed" in sub.columns:   # a failed run (tracking lost flies on: it has a
+                # value) is another regime, whose outliers would drive the indices
+                y = np.where(sub["failed"].to_numpy(dtype=bool), np.nan, y)
             s = _salib_seed(seed, ci, mi)
             if design == "saltelli":
                 rows += _sobol_rows(c, metric, factors, problem, sub, y, n_cases, s)
@@ -196,8 +202,8 @@ def _sobol_rows(c, metric, factors, problem, sub, y, n_cases, seed) -> list[dict
     if missing:
         why = f"not computed: {missing:,} of {n_cases:,} cases have no run"
     elif empty:
-        why = (f"not computed: {empty:,} runs have no value (the Saltelli estimator needs "
-               "every case)")
+        why = (f"not computed: {empty:,} runs failed or have no value (the Saltelli "
+               "estimator needs every case)")
     elif np.ptp(y) == 0:
         why = "not computed: the metric is the same in every run"
     if why:
@@ -217,7 +223,8 @@ def _rbd_rows(c, metric, factors, problem, x, y, seed) -> list[dict]:
     ok = np.isfinite(y) & np.isfinite(x).all(axis=1)
     n = int(ok.sum())
     dropped = len(y) - n
-    without = f"; {dropped:,} runs without a value dropped" if dropped else ""
+    without = (f"; {dropped:,} runs that failed or have no value left out (the indices "
+               "describe the runs that did not fail)") if dropped else ""
     why = None
     if n < RBD_MIN_RUNS:
         why = (f"not computed: {n:,} runs with a value, fewer than {RBD_MIN_RUNS} "
