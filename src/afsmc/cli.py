@@ -168,10 +168,8 @@ def _compare_seeds(scenario, built, seeds, out: Path, overwrite: bool, need: int
     print(f"afsmc: {len(built)} controllers x {len(seeds)} seeds", file=sys.stderr)
     with output_folder(out, "compare", overwrite, need_bytes=need) as tmp:
         per_seed = run_seeds(scenario, built, seeds)
-        paths = write_seeds(scenario, per_seed, seeds, tmp)
-    from .analysis.compare import pooled_rows, seeds_table
-    pooled = {(r["controller"], r["metric"]): r for r in pooled_rows(
-        seeds_table(per_seed, seeds), [b[0] for b in built], seeds[0])}
+        paths, rows = write_seeds(scenario, per_seed, seeds, tmp)
+    pooled = {(r["controller"], r["metric"]): r for r in rows}
     shown = POOLED[:4]
     print(f"{spec.name}: {len(built)} controllers, seeds {seeds[0]}..{seeds[-1]} (the same "
           "noise and waves for all under each seed); median over the seeds [95 %]")

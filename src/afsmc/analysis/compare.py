@@ -412,7 +412,7 @@ def pooled_rows(table, names: Sequence[str], seed: int, metrics=POOLED) -> list[
 
 
 def write_seeds(scenario: Scenario, per_seed: list[list[ComparisonRow]], seeds: Sequence[int],
-                out: Path) -> list[Path]:
+                out: Path) -> tuple[list[Path], list[dict]]:
     """The files of a comparison over several seeds: comparison.csv (one row per seed and
     controller), pooled.csv (median over the seeds with intervals, failures with Wilson
     intervals), paired.csv (each pair over the seeds, :func:`afsmc.campaign.paired_rows`),
@@ -428,7 +428,8 @@ def write_seeds(scenario: Scenario, per_seed: list[list[ComparisonRow]], seeds: 
 
     Returns
     -------
-    list of Path
+    (list of Path, list of dict)
+        The files written and the pooled rows (:func:`pooled_rows`).
     """
     from ..campaign.paired import best_by_metric, paired_markdown, paired_rows, write_paired_csv
     out.mkdir(parents=True, exist_ok=True)
@@ -486,4 +487,4 @@ def write_seeds(scenario: Scenario, per_seed: list[list[ComparisonRow]], seeds: 
     json_path = write_json(out / "comparison.json", record)
     figures = [p for p in first if p.suffix == ".png"]
     others = [p for p in first if p.name in ("checks.json", "manifest.json")]
-    return [csv_path, pooled_path, paired_path, json_path, md_path, *others, *figures]
+    return [csv_path, pooled_path, paired_path, json_path, md_path, *others, *figures], pooled

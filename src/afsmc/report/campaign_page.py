@@ -11,7 +11,7 @@ from ..errors import InputError
 from ..campaign.columns import METRICS
 from .common import (design_section, provenance_section, ref, requirements_section,
                      scenario_rows)
-from .document import Figure, Para, Section, num, png_figure, png_uri, table, text
+from .document import Figure, Para, Section, num, png_figure, png_uri, shown, table, text
 from .folder import Folder, check_fields
 from .requirements import FAILURE, judge_statistic, parse_requirements
 
@@ -228,8 +228,8 @@ def _answer(folder: Folder, controllers) -> Section | None:
         sec.add(table(("pair (a - b)", "n", "median a - b [95 %]", "a better / tied / worse",
                        "p (Holm)", "separated"),
                       [(f"{r['a']} - {r['b']}", num(r["n"]),
-                        f"{_shown_number(r['difference'])} [{_shown_number(r['ci_low'])}, "
-                        f"{_shown_number(r['ci_high'])}]",
+                        f"{shown(r['difference'])} [{shown(r['ci_low'])}, "
+                        f"{shown(r['ci_high'])}]",
                         f"{r['wins']} / {r['ties']} / {r['losses']}",
                         num(r["p_holm"], ref("paired.csv", r["a"], r["b"], ANSWER_METRIC, "p_holm")),
                         verdict(r) or "no") for r in pairs],
@@ -250,16 +250,11 @@ def _answer(folder: Folder, controllers) -> Section | None:
                 top[r["controller"]] = r
         if top:
             sec.add(table(("controller", "factor with the largest S1", "S1 [95 %]", "method"),
-                          [(c, r["factor"], f"{_shown_number(r['S1'])} ["
-                            f"{_shown_number(r['S1_ci_low'])}, {_shown_number(r['S1_ci_high'])}]",
+                          [(c, r["factor"], f"{shown(r['S1'])} ["
+                            f"{shown(r['S1_ci_low'])}, {shown(r['S1_ci_high'])}]",
                             r["method"].split(":")[0]) for c, r in top.items()],
                           f"What matters to {ANSWER_METRIC}", "sensitivity.csv"))
     return sec
-
-
-def _shown_number(v) -> str:
-    """A number for a cell: 4 significant digits, n/a when not a number."""
-    return "n/a" if v is None or not math.isfinite(v) else f"{v:.4g}"
 
 
 def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):

@@ -40,6 +40,9 @@ class RunStatus(str, enum.Enum):
     STRUCK_SEABED = "struck the seabed"
 
 
+#: The statuses of a contact with the sea surface or the seabed.
+CONTACT_STATUSES = (RunStatus.BROKE_SURFACE, RunStatus.STRUCK_SEABED)
+
 _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_NONFINITE,
            cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH,
            cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED,
@@ -110,9 +113,8 @@ class SimResult:
         """Per scenario, whether it flew the whole duration, so that its metrics cover the
         whole run: it ended OK, lost tracking (which flies on), or touched the surface or
         the seabed with ``on_contact`` "fly_on". A bool array (n,)."""
-        flies_on = ((RunStatus.OK, RunStatus.TRACKING_LOST) + (
-            (RunStatus.BROKE_SURFACE, RunStatus.STRUCK_SEABED) if self.on_contact == "fly_on"
-            else ()))
+        flies_on = ((RunStatus.OK, RunStatus.TRACKING_LOST)
+                    + (CONTACT_STATUSES if self.on_contact == "fly_on" else ()))
         return np.array([s in flies_on for s in self.status])
 
     def message(self, i: int = 0) -> str:
@@ -134,7 +136,7 @@ class SimResult:
         if st is RunStatus.OK:
             return st.value
         text = f"{st.value} at t = {self.t_diverged[i]:.4f} s"
-        if st in (RunStatus.BROKE_SURFACE, RunStatus.STRUCK_SEABED) and self.flew_to_end[i]:
+        if st in CONTACT_STATUSES and self.flew_to_end[i]:
             text += ", flown on to the end (on_contact = fly_on)"
         return text
 
