@@ -8,7 +8,7 @@ import pytest
 from afsmc.control import PID
 from afsmc.design import pid_design
 from afsmc.design.pid import PID_PRESETS
-from afsmc.errors import DesignError
+from afsmc.errors import DesignError, InputError
 from afsmc.models import linear_model
 from afsmc.params import load_vehicle_params
 
@@ -17,14 +17,76 @@ control = pytest.importorskip("control")
 #: Fossen, Handbook of Marine Craft Hydrodynamics and Motion Control (2021), ch. 16, and MSS
 #: SIMremus100, as collected for this project ("Successive-loop PID depth autopilot (REMUS
 #: 100)"), transcribed literally: a typo in the preset fails here.
-FOSSEN_PUBLISHED = {"Kp_z": 0.1, "T_z": 100.0, "w_theta": 0.8, "zeta": 0.8, "ki_ratio": 0.1,
-                    "theta_max_deg": 30.0, "w_ref": 0.05}
+FOSSEN_RULE = {"Kp_z": 0.1, "T_z": 100.0, "w_theta": 0.8, "zeta": 0.8, "ki_ratio": 0.1,
+               "theta_max_deg": 30.0, "w_ref": 0.05}
+#: PythonVehicleSimulator's remus100.depthHeadingAutopilot (tests/data/parity/
+#: remus100_fossen_parameters.md, s. 9), transcribed literally.
+FOSSEN_PVS = {"Kp_z": 0.1, "T_z": 100.0, "Kp_theta": 5.0, "Kd_theta": 2.0, "Ki_theta": 0.3,
+              "K_w": 5.0, "w_ref": 0.02}
 
 
-def test_fossen_preset_is_the_published_remus100_set():
-    p = PID_PRESETS["fossen_remus100"]
-    assert {k: p[k] for k in FOSSEN_PUBLISHED} == FOSSEN_PUBLISHED
+def test_fossen_presets_are_the_published_remus100_sets():
+    p = PID_PRESETS["fossen_rule"]
+    assert {k: p[k] for k in FOSSEN_RULE} == FOSSEN_RULE
     assert p["method"] == "pitch_channel"             # his rule, coupling neglected
+    p = PID_PRESETS["fossen_remus100"]
+    assert {k: p[k] for k in FOSSEN_PVS} == FOSSEN_PVS
+    assert p["method"] == "given"
+
+
+def test_given_gains_carry_the_sign_of_the_fin_and_report_the_pitch_channel():
+    """Fossen's convention (a positive fin dives): delta = Kp e + Kd q + Ki int e + K_w w; on
+    a fin of negative pitch authority the law's gains are their negatives, and the pitch
+    channel's w_n, zeta follow from b Kp = w_n^2 + a_theta, b Kd = 2 zeta w_n + a_q."""
+    model = linear_model(load_vehicle_params("prestero2001"), 1.5)
+    d = pid_design(model, Kp_z=0.1, T_z=100.0, theta_max=0.5, method="given",
+                   gains=(5.0, 2.0, 0.3), K_w=5.0)
+    b, a_q, a_th = model.B[1], model.A[1, 1], model.A[1, 2]
+    assert b < 0 and (d.Kp_theta, d.Kd_theta, d.Ki_theta, d.K_w) == (-5.0, -2.0, -0.3, -5.0)
+    assert d.w_theta == pytest.approx(math.sqrt(b * -5.0 - a_th), rel=1e-12)
+    assert 2 * d.zeta * d.w_theta == pytest.approx(b * -2.0 - a_q, rel=1e-12)
+    ctrl = PID(d, 0.02)
+    u, _, _ = ctrl.step([0.1, 0, 0, 5.0], 5.0, ctrl.init())        # sinking at 0.1 m/s only
+    assert u == pytest.approx(0.5)                                   # K_w w, as he writes it
+    # the poles are those of the heave-pitch loop with the K_w feedback closed
+    A = model.A[:3, :3] - np.outer(model.B[:3], [d.K_w, d.Kd_theta, d.Kp_theta])
+    A4 = np.zeros((4, 4))
+    A4[:3, :3], A4[:3, 3], A4[3, 2] = A, -model.B[:3] * d.Ki_theta, 1.0
+    assert np.allclose(np.sort_complex(np.linalg.eigvals(A4)), d.inner_poles, atol=1e-10)
+
+
+def test_design_refuses_a_gain_that_does_not_oppose_its_error_at_trim():
+    """About prestero2001's level trim the z_G stiffness (-a_theta 0.71 1/s^2) exceeds
+    w_n^2 = 0.64 of Fossen's rule: the rule's Kp and Ki change sign; the run with them
+    diverged (issue 33). The design refuses, naming the gain and the remedy."""
+    from afsmc.design import linearize, trim
+    p = load_vehicle_params("prestero2001")
+    at_trim = linearize(p, trim(p, 1.5))
+    assert -at_trim.A[1, 2] > 0.8 ** 2
+    with pytest.raises(DesignError, match=r"Kp_theta = .* does not oppose.*w_theta > 0\.84"):
+        pid_design(at_trim, Kp_z=0.1, T_z=100.0, theta_max=0.5, w_theta=0.8, zeta=0.8,
+                   method="pitch_channel")
+    d = pid_design(at_trim, Kp_z=0.1, T_z=100.0, theta_max=0.5, w_theta=0.9, zeta=0.8,
+                   method="pitch_channel")                       # above sqrt(0.71): designs
+    assert d.b * d.Kp_theta > 0 and d.b * d.Ki_theta > 0
+    d = pid_design(at_trim, Kp_z=0.1, T_z=100.0, theta_max=0.5, w_theta=0.8, zeta=0.8,
+                   method="heave_pitch")
+    assert d.b * d.Kp_theta > 0 and d.b * d.Ki_theta > 0 and d.inner_stable
+
+
+def test_given_method_takes_gains_and_only_gains():
+    model = linear_model(load_vehicle_params("chen2019"), 1.5)
+    with pytest.raises(DesignError, match="gains"):
+        pid_design(model, Kp_z=0.1, T_z=100.0, theta_max=0.5, method="given")
+    with pytest.raises(DesignError, match="w_theta"):
+        pid_design(model, Kp_z=0.1, T_z=100.0, theta_max=0.5, method="given",
+                   gains=(1, 1, 0), w_theta=1.0)
+    with pytest.raises(DesignError, match="Kd"):
+        pid_design(model, Kp_z=0.1, T_z=100.0, theta_max=0.5, method="given",
+                   gains=(1, -1, 0))
+    with pytest.raises(DesignError, match="only with method 'given'"):
+        pid_design(model, Kp_z=0.1, T_z=100.0, theta_max=0.5, w_theta=1.0, zeta=0.8,
+                   gains=(1, 1, 0))
 
 
 def _inner_loop_poles_by_python_control(model, d):
@@ -123,3 +185,34 @@ def test_pitch_integral_is_held_while_the_fin_is_at_its_limit():
         u, state, _ = ctrl.step([0, 0, 0.5, 5.0], 5.01, state)    # nose up 0.5 rad, 1 cm high
         assert abs(u) > math.radians(15)
         assert (state[1] == 0.0) == held and (state[0] == 0.0) == held
+
+
+def _pid_scenario(tmp_path, **controller):
+    """A short PID scenario with the controller table ``controller``."""
+    from afsmc.scenario import Scenario
+    doc = {"schema_version": 1, "name": "pid", "duration": 2.0, "dt": 0.01,
+           "plant": {"model": "nonlinear", "parameters": "prestero2001", "speed": 1.5,
+                     "initial": {"z": 5.0}},
+           "boundaries": {"surface": False},
+           "controller": {"type": "pid", "period": 0.02, **controller},
+           "fins": {"max_deg": 15.0, "rate_deg_s": 30.0, "tau": 0.05},
+           "mission": {"type": "constant", "depth": 5.0}}
+    return Scenario.from_dict(doc, tmp_path, "pid.toml")
+
+
+def test_scenario_keys_of_the_given_and_the_designed_methods(tmp_path):
+    ctrl = _pid_scenario(tmp_path, preset="fossen_remus100").controller()
+    assert ctrl.design.method == "given" and ctrl.design.K_w == -5.0
+    ctrl = _pid_scenario(tmp_path, preset="fossen_remus100", Kp_theta=4.0).controller()
+    assert ctrl.design.Kp_theta == -4.0
+    # switching the method drops the preset's keys of the other kind
+    ctrl = _pid_scenario(tmp_path, preset="fossen_remus100", method="heave_pitch",
+                         w_theta=2.0, zeta=0.8, ki_ratio=0.1).controller()
+    assert ctrl.design.method == "heave_pitch" and ctrl.design.K_w == -5.0
+    with pytest.raises(InputError, match="w_theta") as err:
+        _pid_scenario(tmp_path, preset="fossen_remus100", method="heave_pitch").controller()
+    assert "missing" in str(err.value)
+    with pytest.raises(InputError, match="controller.w_theta"):
+        _pid_scenario(tmp_path, preset="fossen_remus100", w_theta=1.0).controller()
+    with pytest.raises(InputError, match="controller.Kp_theta"):
+        _pid_scenario(tmp_path, preset="tuned", Kp_theta=1.0).controller()

@@ -1,6 +1,9 @@
 """The successive-loop PID depth autopilot of Fossen's handbook (equations (PID-1)-(PID-3) and
 the gains: :mod:`afsmc.design.pid`).
 
+With heave-velocity feedback (``K_w``, Fossen's REMUS 100 autopilot), (PID-2) gains
+-K_w (w - w_0).
+
 Discrete form at the controller period h: the integrals by forward Euler, the pitch-rate filter
 q_f <- q_f + h / (T_f + h) (q - q_f) (backward Euler; T_f = 0: q_f = q), the reference filter
 z_d <- z_ref + (z_d - z_ref) exp(-w_ref h) (exact for a held z_ref; w_ref = 0: z_d = z_ref),
@@ -39,6 +42,8 @@ class PidParams(NamedTuple):
     u_limit: float
     theta0: float         # pitch and fin of the operating point (rad)
     fin0: float
+    K_w: float            # heave-velocity feedback, fin rad per m/s (sign of the fin; 0: none)
+    w0: float             # heave velocity of the operating point (m/s)
 
 
 @register_law(PidParams)
@@ -62,7 +67,8 @@ def pid_step(p, y, z_ref, theta_ref, dt, state, info, scratch):
     raw = p.Kp_z * (e_z + p.inv_T_z * state[INT_Z])
     theta_d = min(max(raw, -p.theta_max), p.theta_max)
     e_th = y[2] - p.theta0 - theta_d
-    u = p.fin0 - p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
+    u = (p.fin0 - p.Kp_theta * e_th - p.Kd_theta * state[Q_F] - p.Ki_theta * state[INT_TH]
+         - p.K_w * (y[0] - p.w0))
     fin_at_limit = abs(u) >= p.u_limit
     if not ((abs(raw) >= p.theta_max and e_z * raw > 0.0) or fin_at_limit):
         state[INT_Z] += dt * e_z
@@ -110,7 +116,7 @@ class PID(DesignedController):
         d = design
         self._set(_params=check_params(PidParams(
             d.Kp_z, 0.0 if math.isinf(d.T_z) else 1.0 / d.T_z, d.theta_max, d.Kp_theta,
-            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit, op.theta, op.fin)))
+            d.Kd_theta, d.Ki_theta, d.T_f, d.w_ref, u_limit, op.theta, op.fin, d.K_w, op.w)))
 
     def design_warnings(self) -> list[str]:
         """What the design found wrong but flies anyway.
@@ -140,7 +146,7 @@ class PID(DesignedController):
         d = self.design
         return {"Kp_z": d.Kp_z, "T_z": d.T_z, "theta_max_deg": math.degrees(d.theta_max),
                 "Kp_theta": d.Kp_theta, "Kd_theta": d.Kd_theta, "Ki_theta": d.Ki_theta,
-                "w_theta": d.w_theta, "zeta": d.zeta, "T_f": d.T_f, "w_ref": d.w_ref,
+                "K_w": d.K_w, "w_theta": d.w_theta, "zeta": d.zeta, "T_f": d.T_f, "w_ref": d.w_ref,
                 "method": d.method, "inner_stable": d.inner_stable,
                 "inner_poles": [str(complex(p)) for p in d.inner_poles],
                 "u_limit": self.u_limit}

@@ -222,7 +222,7 @@ def _law_context(ctrl) -> dict:
         names = {"Kp_z": "KP_Z", "inv_T_z": "INV_T_Z", "theta_max": "THETA_MAX",
                  "Kp_theta": "KP_THETA", "Kd_theta": "KD_THETA", "Ki_theta": "KI_THETA",
                  "T_f": "T_F", "w_ref": "W_REF", "u_limit": "U_LIMIT", "theta0": "THETA0",
-                 "fin0": "FIN0"}
+                 "fin0": "FIN0", "K_w": "K_W", "w0": "W0"}
         return {"consts": [_const(c, getattr(p, f)) for f, c in names.items()]}
     if isinstance(ctrl, (LQR, LQI)):
         return {"integral": p.K.shape[0] == 5,

@@ -22,7 +22,7 @@ from ..design import (SMCDesign, adrc_design, augment_with_integral, lqr_design,
                       regular_form, sliding_surface, smc_design, super_twisting_gains)
 from ..design.adrc import ADRC_DEFAULTS
 from ..design.lqr import bryson_weights
-from ..design.pid import PID_METHODS, PID_PRESETS
+from ..design.pid import DESIGNED_KEYS, GIVEN_GAINS, PID_METHODS, PID_PRESETS
 from ..errors import DesignError, InputError
 from ..models import LinearModel
 from .ranges import (MAX_GAIN, MAX_TIME, MIN_DT, Gain, NegativeGain, NonNegGain, Strict,
@@ -238,7 +238,11 @@ PidPreset = Literal[tuple(PID_PRESETS)]  # type: ignore[valid-type]
 
 class PidControllerSpec(_ControllerBase):
     """Fossen's successive-loop PID. ``preset`` gives every gain; a key given here overrides
-    it. ``T_z = inf``: no depth integral; ``ki_ratio = 0``: no pitch integral."""
+    it. ``T_z = inf``: no depth integral; ``ki_ratio = 0``: no pitch integral. Method
+    ``"given"`` takes the pitch gains ``Kp_theta``, ``Kd_theta``, ``Ki_theta`` as stated (in
+    Fossen's convention, magnitudes), the designed methods take ``w_theta``, ``zeta``,
+    ``ki_ratio``; a key of the other kind given here is refused. ``K_w``: heave-velocity
+    feedback (rad per m/s), with either."""
 
     type: Literal["pid"]
     preset: PidPreset = "tuned"
@@ -248,6 +252,10 @@ class PidControllerSpec(_ControllerBase):
     w_theta: Gain | None = None
     zeta: Gain | None = None
     ki_ratio: NonNegGain | None = None
+    Kp_theta: NonNegGain | None = None
+    Kd_theta: NonNegGain | None = None
+    Ki_theta: NonNegGain | None = None
+    K_w: NonNegGain | None = None
     T_f: bounded(0.0, 1e3) | None = None
     w_ref: bounded(0.0, 1e3) | None = None
     method: Literal[PID_METHODS] | None = None  # type: ignore[valid-type]
@@ -256,20 +264,42 @@ class PidControllerSpec(_ControllerBase):
     def preset_name(self) -> str:
         return self.preset
 
+    def _given_here(self) -> dict[str, float]:
+        return {k: v for k, v in self.model_dump(exclude={"type", "preset", "period",
+                                                          "anti_windup"}).items()
+                if v is not None}
+
     def gains(self) -> dict[str, float]:
-        """The preset with the keys given here applied."""
-        given = {k: v for k, v in self.model_dump(exclude={"type", "preset", "period",
-                                                           "anti_windup"}).items()
-                 if v is not None}
-        return {**PID_PRESETS[self.preset], **given}
+        """The preset with the keys given here applied, keeping only the keys of the
+        resulting method (a preset's designed keys are dropped under ``"given"`` and the
+        other way round)."""
+        merged = {**PID_PRESETS[self.preset], **self._given_here()}
+        drop = DESIGNED_KEYS if merged["method"] == "given" else GIVEN_GAINS
+        return {k: v for k, v in merged.items() if k not in drop}
 
     def build(self, ctx, key):
         g = self.gains()
+        method = g["method"]
+        wrong = DESIGNED_KEYS if method == "given" else GIVEN_GAINS
+        needed = GIVEN_GAINS if method == "given" else DESIGNED_KEYS
+        for k in wrong:
+            if k in self._given_here():
+                raise InputError(ctx.source, f"{key}.{k}", "no such key with method "
+                                 f"\"{method}\" (the pitch gains are "
+                                 f"{'stated' if method == 'given' else 'designed'}: "
+                                 f"{', '.join(needed)})", repr(self._given_here()[k]))
+        for k in needed:
+            if k not in g:
+                raise InputError(ctx.source, f"{key}.{k}", f"a value (method \"{method}\" "
+                                 f"needs {', '.join(needed)})", "nothing (missing)")
+        if method == "given":
+            shape = {"gains": tuple(g[k] for k in GIVEN_GAINS)}
+        else:
+            shape = {"w_theta": g["w_theta"], "zeta": g["zeta"], "ki_ratio": g["ki_ratio"]}
         try:
             d = pid_design(ctx.design_model(), Kp_z=g["Kp_z"], T_z=g["T_z"],
-                           theta_max=math.radians(g["theta_max_deg"]), w_theta=g["w_theta"],
-                           zeta=g["zeta"], ki_ratio=g["ki_ratio"], T_f=g["T_f"],
-                           w_ref=g["w_ref"], method=g["method"])
+                           theta_max=math.radians(g["theta_max_deg"]), T_f=g["T_f"],
+                           w_ref=g["w_ref"], method=method, K_w=g.get("K_w", 0.0), **shape)
         except DesignError as exc:
             raise _design_error(ctx.source, key, "a PID design (docs/controllers.md)",
                                 exc) from None
