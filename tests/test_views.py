@@ -62,7 +62,7 @@ def test_the_workspace_holds_every_vector_where_the_layout_says(name):
     offsets = dict(zip([n for n, _ in cl.WORK_VECTORS], (cl.O_X, cl.O_MEAS, cl.O_INFO,
                                                         cl.O_ACC, cl.O_REF, cl.O_SAMPLE,
                                                         cl.O_K1, cl.O_K2, cl.O_K3, cl.O_K4,
-                                                        cl.O_XS)))
+                                                        cl.O_XS, cl.O_PX)))
     starts = np.cumsum([0] + [n for _, n in cl.WORK_VECTORS])
     assert list(offsets.values()) == starts[:-1].tolist() and cl.O_STATE == starts[-1]
     assert work.shape == (cl.O_STATE + n_state + ctrl.scratch_size,)

@@ -40,13 +40,15 @@ from .actuator import fin_update
 from .missions import MISSION_SEABED, MISSION_TIME, profile, reference_update
 from .online_metrics import (ACC_SIZE, CONTACT_SURFACE, NO_CONTACT, T_SEABED, T_SURFACE,
                              boundary_update, metrics_finalize, metrics_init, metrics_update)
-from ..models.nonlinear import C_U
-from .plant import N_STATE, R_COEF, reset_plant_cache, rk4_advance
+from .plant import N_STATE, reset_plant_cache
+from .plant_contract import (MAX_PLANT_STATE, plant_advance, plant_diverged, plant_project,
+                             plant_speed, plant_start, plant_state_length)
 from .sensors import measure
 from .views import view
 
-(STATUS_OK, STATUS_NONFINITE, STATUS_BOUND, STATUS_PITCH, STATUS_INTERRUPTED,
- STATUS_TRACKING_LOST, STATUS_SURFACE, STATUS_SEABED) = range(8)
+from .status import (STATUS_BOUND, STATUS_INTERRUPTED, STATUS_NONFINITE, STATUS_OK,  # noqa: F401
+                     STATUS_PITCH, STATUS_SEABED, STATUS_SURFACE, STATUS_TRACKING_LOST,
+                     divergence)
 
 
 class RunLimits(NamedTuple):
@@ -91,8 +93,9 @@ N_LOG = len(LOG_COLUMNS)
 #: and its scratch vector (the rest). Fixed offsets let compiled code reach every vector from
 #: the workspace's start (:func:`afsmc.sim.views.view`; BENCHMARKS.md, "Eighth pass").
 WORK_VECTORS = (("x", N_STATE), ("meas", 4), ("info", INFO_SIZE), ("acc", ACC_SIZE),
-                ("rstate", 2), ("sample", N_LOG), ("k1", N_STATE), ("k2", N_STATE),
-                ("k3", N_STATE), ("k4", N_STATE), ("xs", N_STATE))
+                ("rstate", 2), ("sample", N_LOG), ("k1", MAX_PLANT_STATE),
+                ("k2", MAX_PLANT_STATE), ("k3", MAX_PLANT_STATE), ("k4", MAX_PLANT_STATE),
+                ("xs", MAX_PLANT_STATE), ("px", MAX_PLANT_STATE))
 
 
 def layout(vectors) -> dict[str, int]:
@@ -122,6 +125,7 @@ WORK_OFFSETS = layout(WORK_VECTORS)
 O_X, O_MEAS, O_INFO, O_ACC = (WORK_OFFSETS[n] for n in ("x", "meas", "info", "acc"))
 O_REF, O_SAMPLE, O_XS = WORK_OFFSETS["rstate"], WORK_OFFSETS["sample"], WORK_OFFSETS["xs"]
 O_K1, O_K2, O_K3, O_K4 = (WORK_OFFSETS[n] for n in ("k1", "k2", "k3", "k4"))
+O_PX = WORK_OFFSETS["px"]
 O_STATE = WORK_OFFSETS["end"]
 
 
@@ -164,22 +168,6 @@ def pitch_reference(v_ref, U):
     if v_ref == 0.0:
         return -(v_ref * U)
     return -math.asin(min(max(v_ref / U, -MAX_CLIMB_SLOPE), MAX_CLIMB_SLOPE))
-
-
-@njit(forceinline=True)
-def divergence(x, limits):
-    """STATUS_OK, or how the plant state x has diverged (:class:`RunLimits`): a non-finite
-    component, a component of [w, q, theta, z] beyond ``bound``, |theta| beyond
-    ``max_pitch``."""
-    status = STATUS_OK
-    for r in range(x.shape[0]):
-        if not math.isfinite(x[r]):
-            status = STATUS_NONFINITE
-        elif r < 4 and abs(x[r]) > limits.bound:
-            status = STATUS_BOUND
-    if status == STATUS_OK and abs(x[2]) > limits.max_pitch:
-        status = STATUS_PITCH
-    return status
 
 
 #: The largest finite float64.
@@ -258,20 +246,36 @@ def run_views(work, n_state):
 
 
 @njit(forceinline=True)
-def run_init(work, x0, state0, mission, z_offset):
-    """Zero a run's workspace ``work`` and set its initial plant state x0, its controller
-    state, its reference generator and its metric accumulators (the step a time mission asks
-    for); returns the run's :class:`Views` of ``work`` (:func:`run_views`)."""
+def plant_views(work, plant):
+    """(px, k1, k2, k3, k4, xs) in the workspace ``work``: the plant's own state (the
+    depth-plane view x itself for a plant whose state it is,
+    :func:`afsmc.sim.plant_contract.plant_state_length` 0, else the workspace's ``px``) and
+    its step's scratch vectors, each of the plant state's length. (A tuple: compiled without
+    reference counting, a function may not return a bare array it made.)"""
+    n = plant_state_length(plant)
+    if n == 0:
+        return (view(work, O_X, N_STATE), view(work, O_K1, N_STATE), view(work, O_K2, N_STATE),
+                view(work, O_K3, N_STATE), view(work, O_K4, N_STATE),
+                view(work, O_XS, N_STATE))
+    return (view(work, O_PX, n), view(work, O_K1, n), view(work, O_K2, n),
+            view(work, O_K3, n), view(work, O_K4, n), view(work, O_XS, n))
+
+
+@njit(forceinline=True)
+def run_init(work, x0, state0, mission, z_offset, plant, i):
+    """Zero a run's workspace ``work`` and set the initial state x0 of scenario i of
+    ``plant`` (:func:`afsmc.sim.plant_contract.plant_start`), its controller state, its
+    reference generator and its metric accumulators (the step a time mission asks for);
+    returns the run's :class:`Views` of ``work`` (:func:`run_views`)."""
     work[:] = 0.0
     views = run_views(work, state0.shape[0])
     for r in range(state0.shape[0]):
         views.state[r] = state0[r]
-    for r in range(N_STATE):
-        views.x[r] = x0[r]
-    views.rstate[0] = x0[3]
+    plant_start(plant, i, x0, plant_views(work, plant)[0], views.x)
+    views.rstate[0] = views.x[3]
     step = 0.0
     if mission.kind == MISSION_TIME:
-        step = mission.zs[-1] + z_offset - x0[3]
+        step = mission.zs[-1] + z_offset - views.x[3]
     metrics_init(views.acc, step)
     return views
 
@@ -410,14 +414,14 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     (:func:`afsmc.sim.plant.plant_cache`), emptied here. The law is called every ``ratio``
     steps with the controller's own ``period`` (not ``ratio * dt``, which may differ from it
     in the last bit), as its ``step`` and its generated C are. Each step: :func:`control_sample`,
-    then RK4 (:func:`afsmc.sim.plant.rk4_advance`) and the divergence test."""
+    then the plant's step and divergence test, resolved from the type of ``plant``
+    (:mod:`afsmc.sim.plant_contract`; RK4 for the vertical-plane plants,
+    :func:`afsmc.sim.plant.rk4_advance`)."""
     reset_plant_cache(pcache)
-    views = run_init(work, x0, state0, mission, z_offset)
+    views = run_init(work, x0, state0, mission, z_offset, plant, i)
     x = views.x
-    k1, k2, k3, k4 = (view(work, O_K1, N_STATE), view(work, O_K2, N_STATE),
-                      view(work, O_K3, N_STATE), view(work, O_K4, N_STATE))
-    xs = view(work, O_XS, N_STATE)
-    U = plant.rows[i, R_COEF + C_U]
+    px, k1, k2, k3, k4, xs = plant_views(work, plant)
+    U = plant_speed(plant, i)
     run = run_start()
     status = STATUS_OK
     t_div = -1.0
@@ -435,8 +439,9 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             break
         if k == n_steps:
             break
-        rk4_advance(t, x, run.delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
-        status = divergence(x, limits)
+        plant_advance(t, px, run.delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
+        plant_project(plant, px, x)
+        status = plant_diverged(plant, px, x, limits)
         if status != STATUS_OK:
             t_div = t + dt
             break

@@ -135,7 +135,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
     X = works[:, O_X:O_X + N_STATE]           # the lanes' plant states, each its run's x
     for lane in range(LANES):
         i = min(first + lane, last)
-        run_init(works[lane], x0[i], state0, mission, z_offset[i])
+        run_init(works[lane], x0[i], state0, mission, z_offset[i], plant, i)
         _save_run(ln, lane, run_start())
         ln[lane]["active"] = 1 if first + lane <= last else 0
         ln[lane]["status"], ln[lane]["t_div"], ln[lane]["k_end"] = STATUS_OK, -1.0, 0

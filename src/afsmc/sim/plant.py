@@ -27,6 +27,8 @@ from ..models.series import RESYNC
 from ..models.nonlinear import (C_IYY, C_M, C_MQD, C_MWD, C_U, C_ZQD, C_ZWD, N_COEF,
                                 coefficient_vector, nonlinear_rhs)
 from ..params import VehicleParams
+from .plant_contract import PlantFunctions, register_plant
+from .status import divergence
 
 PLANT_LINEAR, PLANT_NONLINEAR = 0, 1
 N_STATE = 5
@@ -571,3 +573,33 @@ def rk4_advance(t, x, u, dt, p, i, k1, k2, k3, k4, xs, cache):
             stage_x = _add_scaled(x0, RK4_A[stage] * dt, k)
     for r in range(N_STATE):
         x[r] += dt / RK4_B_SUM * total[r]
+
+
+# -- the vertical-plane plants under the plant contract (afsmc.sim.plant_contract) -----------
+@njit(forceinline=True)
+def _start(p, i, x0, px, x):
+    """The state is the depth-plane view: x0 [w, q, theta, z, x_n] into x (px is x)."""
+    for r in range(N_STATE):
+        x[r] = x0[r]
+
+
+@njit(forceinline=True)
+def _project(px, x):
+    """Nothing to do: px is x."""
+    return None
+
+
+@njit(forceinline=True)
+def _diverged(px, x, limits):
+    """:func:`afsmc.sim.status.divergence` of the state."""
+    return divergence(x, limits)
+
+
+@njit(forceinline=True)
+def _speed(p, i):
+    """The scenario's U, from its coefficient vector."""
+    return p.rows[i, R_COEF + C_U]
+
+
+register_plant(PlantBatch, PlantFunctions(n_state=0, start=_start, advance=rk4_advance,
+                                          project=_project, diverged=_diverged, speed=_speed))
