@@ -15,11 +15,16 @@ PID                successive-loop depth autopilot (Fossen 2021)              pi
 LQR, LQI           Riccati state feedback, LQI with the depth integral        lqr, lqi
 ADRC               linear ADRC cascade, depth -> pitch (Gao 2003)             adrc
 =================  =========================================================  ==========
+
+A separate axis, outside that contract: :class:`HeadingAutopilot` (Fossen 2021, Eq. (16.479),
+integral sliding mode on a Nomoto model with a third-order reference model;
+:mod:`afsmc.control.heading`), for the 6-DOF plant :mod:`afsmc.models.sixdof`.
 """
 from .adrc import ADRC
 from .afsmc import AFSMC
 from .bl_smc import BoundaryLayerSMC
 from .contract import Controller, StepInfo, law_step, register_law, register_split
+from .heading import HeadingAutopilot, HeadingParams
 from .laws import AfsmcGains
 from .lqr import LQI, LQR
 from .pid import PID
@@ -28,4 +33,4 @@ from .stsmc import SuperTwistingSMC
 
 __all__ = ["ADRC", "AFSMC", "BoundaryLayerSMC", "Controller", "LQI", "LQR", "PID", "SMC",
            "StepInfo", "SuperTwistingSMC", "AfsmcGains", "law_step", "register_law",
-           "register_split"]
+           "register_split", "HeadingAutopilot", "HeadingParams"]
