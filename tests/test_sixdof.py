@@ -115,6 +115,8 @@ def test_trim_matches_cases_json():
         trim = sixdof_trim(PARAMS, U)
         assert trim.n_rpm == pytest.approx(ref["n_rpm"], rel=1e-13)
         assert trim.phi == pytest.approx(ref["phi_rad"], rel=1e-11)
+    # remus100_fossen_parameters.md s.10: 1492.9676 rpm at 2.5 m/s
+    assert abs(sixdof_trim(PARAMS, 2.5).n_rpm - 1492.9676) < 5e-5
 
 
 def test_trim_refuses_a_speed_beyond_the_propeller():
