@@ -321,9 +321,29 @@ def test_compiled_rhs_equals_plain_python():
 
 
 def test_rhs_allocates_nothing():
-    for fn in (sixdof_rhs, sixdof_rk4_step):
-        ir = "".join(fn.inspect_llvm().values())
+    """Fresh builds (numba keeps no machine code of a build loaded from its disk cache): the
+    right-hand side and the RK4 step compile without reference counting, as the kernel will
+    build them, their machine code allocates nothing, and they compute what the package's
+    builds do."""
+    from afsmc.jit import nrt_option_supported
+    options = {"_nrt": False} if nrt_option_supported() else {}
+    x = sixdof_trim(PARAMS, 1.5).state.copy()
+    x[[6, 7, 11, DELTA_R]] += (0.1, 0.05, 0.02, 0.03)
+    for fn, args in ((sixdof_rhs, (x, 0.05, 0.02, 900.0, COEF, 0, 1.0, -1.0, 0.1,
+                                   np.zeros(N_STATE6))),
+                     (sixdof_rk4_step, (x.copy(), 0.05, 0.02, 900.0, H, COEF, 0,
+                                        *[np.zeros(N_STATE6) for _ in range(5)]))):
+        fresh = numba.njit(cache=False, **options)(fn.py_func)
+        fresh(*args)
+        ir = "".join(fresh.inspect_llvm().values())
         assert "NRT_MemInfo_alloc" not in ir and "NRT_Allocate" not in ir, fn
+        out = args[-1] if fn is sixdof_rhs else args[0]
+        ref_args = [a.copy() if isinstance(a, np.ndarray) and a is not COEF else a
+                    for a in args]
+        ref_args[-1 if fn is sixdof_rhs else 0] = (np.zeros(N_STATE6) if fn is sixdof_rhs
+                                                   else x.copy())
+        fn(*ref_args)
+        assert np.array_equal(out, ref_args[-1 if fn is sixdof_rhs else 0])
 
 
 def test_actuators_stop_at_their_limits():
