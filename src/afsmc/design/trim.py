@@ -4,7 +4,7 @@ The nonlinear model (:mod:`afsmc.models.nonlinear`; Fossen 2011 eqs. (7.8)-(7.9)
 vertical plane with Prestero's hydrodynamics) is in equilibrium at surge speed U when
 q = 0 and w' = q' = 0, with the depth changing at a constant rate z' = -climb_rate:
 
-  Z_uw U w + Z_w|w| w|w| + Z_uu_ds U^2 ds + (W - B) cos(theta) + Z_ext = 0
+  (Z_uw U + Z_w) w + Z_w|w| w|w| + Z_uu_ds U^2 ds + (W - B) cos(theta) + Z_ext = 0
   M_uw U w + M_w|w| w|w| + M_uu_ds U^2 ds - (z_G W - z_B B) sin(theta)
         - (x_G W - x_B B) cos(theta) + M_ext = 0
   -U sin(theta) + w cos(theta) + v_c = -climb_rate

@@ -82,12 +82,15 @@ def linear_model(params: VehicleParams, U: float = DEFAULT_SPEED) -> LinearModel
 
     T = blkdiag(R, I) with R = [[m - Z_wdot, -Z_qdot], [-M_wdot, I_yy - M_qdot]],
 
-    A' = [[Z_uw U, (Z_uq + m) U, 0, 0],
-          [M_uw U, M_uq U,       0, 0],
-          [0,      1,            0, 0],
-          [1,      0,           -U, 0]],     B' = [Z_uu_ds U^2, M_uu_ds U^2, 0, 0]^T.
+    A' = [[Z_uw U + Z_w, (Z_uq + m) U, 0, 0],
+          [M_uw U,       M_uq U + M_q,  0, 0],
+          [0,            1,             0, 0],
+          [1,            0,            -U, 0]],     B' = [Z_uu_ds U^2, M_uu_ds U^2, 0, 0]^T.
 
     The last row is the linearised kinematics z' = w cos(theta) - U sin(theta) of eq. (2).
+    Z_w and M_q, the speed-independent linear damping (0 in the paper's and Prestero's sets,
+    so that their A' is eq. (3)'s bit for bit), are added for models that have them
+    (Fossen's REMUS 100).
 
     Parameters
     ----------
@@ -107,8 +110,8 @@ def linear_model(params: VehicleParams, U: float = DEFAULT_SPEED) -> LinearModel
     T = np.eye(4)
     T[:2, :2] = p.R
     A_prime = np.array([
-        [p.Z_uw * U, (p.Z_uq + p.mass) * U, 0.0, 0.0],
-        [p.M_uw * U, p.M_uq * U, 0.0, 0.0],
+        [p.Z_uw * U + p.Z_w, (p.Z_uq + p.mass) * U, 0.0, 0.0],
+        [p.M_uw * U, p.M_uq * U + p.M_q, 0.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],
         [1.0, 0.0, -U, 0.0],
     ])

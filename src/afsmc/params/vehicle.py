@@ -4,12 +4,19 @@ Parameter files are TOML, grouped in tables (``rigid_body``, ``added_mass``,
 ``linear_damping``, ``quadratic_damping``, ``fins``), SI units, radians. A file is either
 fully valid or refused with an :class:`afsmc.errors.InputError` that names the file, the key,
 what was expected and what was found.
+
+An optional ``[sources]`` table states where each coefficient comes from: its keys are
+coefficient names (``Z_ww = "Prestero (2001), Table C.2"``), plus an optional ``notes`` string.
+A coefficient the table does not name has the source :data:`NOT_STATED`; a key that is not a
+coefficient is refused. Every shipped set states a source for every coefficient (tested).
+Two coefficients are optional (:data:`OPTIONAL_DEFAULTS`): the speed-independent linear
+damping ``Z_w`` and ``M_q`` of ``[linear_damping]``, 0 when a file leaves them out.
 """
 from __future__ import annotations
 
 import functools
-
-from dataclasses import dataclass, fields
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -25,11 +32,19 @@ _SCHEMA: dict[str, dict[str, str]] = {
                    "I_yy": "positive", "x_G": "any", "z_G": "any", "x_B": "any", "z_B": "any"},
     "added_mass": {"Z_wdot": "nonpositive", "Z_qdot": "any", "M_wdot": "any",
                    "M_qdot": "nonpositive"},
-    "linear_damping": {"Z_uw": "any", "Z_uq": "any", "M_uw": "any", "M_uq": "any"},
+    "linear_damping": {"Z_uw": "any", "Z_uq": "any", "M_uw": "any", "M_uq": "any",
+                       "Z_w": "nonpositive", "M_q": "nonpositive"},
     "quadratic_damping": {"Z_ww": "nonpositive", "Z_qq": "any", "M_ww": "any",
                           "M_qq": "nonpositive"},
     "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
 }
+#: The coefficients a file may leave out, and the value they then take (SI units): the
+#: speed-independent linear damping in heave (kg/s) and pitch (kg m^2/s) of Fossen's models.
+OPTIONAL_DEFAULTS: dict[str, float] = {"Z_w": 0.0, "M_q": 0.0}
+#: The source of a coefficient whose file has no ``[sources]`` entry for it.
+NOT_STATED = "not stated"
+#: The source of a coefficient :meth:`VehicleParams.replace` changed.
+CHANGED_BY_USER = "changed by the user"
 #: Largest magnitude of any coefficient (SI units): far beyond any vehicle, short of overflow.
 MAX_MAGNITUDE = 1e9
 #: Standard gravity, m/s^2; the weight must be m g within WEIGHT_TOLERANCE (g varies by 0.5 %).
@@ -37,6 +52,55 @@ G = 9.81
 WEIGHT_TOLERANCE = 0.01
 _EXPECT = {"positive": "a finite number > 0", "nonpositive": "a finite number <= 0 "
            "(hydrodynamic added mass / damping opposes motion)", "any": "a finite number"}
+
+
+class Sources(Mapping):
+    """Read-only mapping coefficient name -> where its value comes from (a citation).
+
+    Immutable and hashable (a :class:`VehicleParams` holding it stays hashable); it holds an
+    entry for every coefficient (:data:`NOT_STATED` where nothing was said).
+
+    Parameters
+    ----------
+    entries : mapping of str to str, optional
+        Sources by coefficient name; coefficients it leaves out get :data:`NOT_STATED`.
+    """
+
+    __slots__ = ("_items",)
+
+    def __init__(self, entries: Mapping | None = None):
+        given = dict(entries or {})
+        object.__setattr__(self, "_items", tuple(
+            (k, str(given.get(k, NOT_STATED))) for k in COEFFICIENTS))
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Sources is read-only")
+
+    def __getitem__(self, key: str) -> str:
+        for k, v in self._items:
+            if k == key:
+                return v
+        raise KeyError(key)
+
+    def __iter__(self):
+        return (k for k, _ in self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(self._items)
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, Sources):
+            return self._items == other._items
+        return isinstance(other, Mapping) and dict(self._items) == dict(other)
+
+    def __reduce__(self):
+        return (Sources, (dict(self._items),))
+
+    def __repr__(self) -> str:
+        return f"Sources({dict(self._items)!r})"
 
 
 @dataclass(frozen=True)
@@ -77,6 +141,10 @@ class VehicleParams:
         Linear heave damping (multiplied by the forward speed U), kg / m and kg / rad.
     M_uw, M_uq : float
         Linear pitch damping (multiplied by U), kg and kg m / rad.
+    Z_w : float
+        Speed-independent linear heave damping, kg / s (<= 0; optional in a file, default 0).
+    M_q : float
+        Speed-independent linear pitch damping, kg m^2 / (s rad) (<= 0; optional, default 0).
     Z_ww : float
         Z_w|w|, quadratic heave damping, kg / m (<= 0).
     Z_qq : float
@@ -88,6 +156,12 @@ class VehicleParams:
     Z_uu_ds, M_uu_ds : float
         Stern-plane heave force and pitch moment per U^2 delta_s, kg / (m rad) and kg / rad
         (not both zero).
+    sources : Sources
+        Where each coefficient comes from (read-only mapping, every coefficient a key;
+        :data:`NOT_STATED` where the file says nothing, :data:`CHANGED_BY_USER` after
+        :meth:`replace`). A plain mapping given to the constructor is converted.
+    notes : str
+        The ``[sources]`` table's ``notes`` (disagreements between sources, choices made).
     """
 
     name: str
@@ -114,12 +188,17 @@ class VehicleParams:
     M_qq: float
     Z_uu_ds: float
     M_uu_ds: float
+    Z_w: float = OPTIONAL_DEFAULTS["Z_w"]
+    M_q: float = OPTIONAL_DEFAULTS["M_q"]
+    sources: Sources = field(default_factory=Sources)
+    notes: str = ""
 
     def __post_init__(self):
         data = {f.name: getattr(self, f.name) for f in fields(self)}
         _check(data, "<argument>")
         for key in COEFFICIENTS:
             object.__setattr__(self, key, data[key])
+        object.__setattr__(self, "sources", data["sources"])
 
     @property
     def R(self) -> np.ndarray:
@@ -145,13 +224,20 @@ class VehicleParams:
         Returns
         -------
         VehicleParams
-            The changed, validated copy.
+            The changed, validated copy; the source of every coefficient whose value changed
+            is :data:`CHANGED_BY_USER`.
         """
         data = {f.name: getattr(self, f.name) for f in fields(self)}
         unknown = set(changes) - set(data)
         if unknown:
             raise InputError("<argument>", sorted(unknown)[0], "a VehicleParams field",
                              "an unknown name")
+        if "sources" not in changes:
+            new = dict(self.sources)
+            for key, value in changes.items():
+                if key in new and value != data[key]:
+                    new[key] = CHANGED_BY_USER
+            data["sources"] = Sources(new)
         data.update(changes)
         return _validated(data, "<argument>")
 
@@ -219,7 +305,7 @@ def _from_raw(raw: dict, source: str) -> VehicleParams:
         if not isinstance(value, str) or not value:
             raise InputError(source, meta, "a non-empty string", repr(value))
         data[meta] = value
-    allowed = set(_SCHEMA) | {"schema_version", "name", "source"}
+    allowed = set(_SCHEMA) | {"schema_version", "name", "source", "sources"}
     for key in raw:
         if key not in allowed:
             raise InputError(source, key, f"one of {sorted(allowed)}", "an unknown key")
@@ -233,9 +319,33 @@ def _from_raw(raw: dict, source: str) -> VehicleParams:
                                  "an unknown key")
         for key in keys:
             if key not in section:
+                if key in OPTIONAL_DEFAULTS:
+                    data[key] = OPTIONAL_DEFAULTS[key]
+                    continue
                 raise InputError(source, f"{table}.{key}", _EXPECT[keys[key]], "nothing (missing)")
             data[key] = section[key]
+    data["sources"], data["notes"] = _sources_table(raw.get("sources", {}), source)
     return _validated(data, source)
+
+
+def _sources_table(table, source: str) -> tuple["Sources", str]:
+    """The ``[sources]`` table of a file: (Sources, notes). Keys are coefficient names (and
+    ``notes``), values non-empty strings; anything else is refused."""
+    if not isinstance(table, dict):
+        raise InputError(source, "sources", "a table: coefficient name = \"where its value "
+                         "comes from\"", short_repr(table))
+    entries, notes = {}, ""
+    for key, value in table.items():
+        if key != "notes" and key not in COEFFICIENTS:
+            raise InputError(source, f"sources.{key}", "a coefficient name (one of "
+                             f"{', '.join(COEFFICIENTS)}) or notes", "an unknown key")
+        if not isinstance(value, str) or not value.strip():
+            raise InputError(source, f"sources.{key}", "a non-empty string", short_repr(value))
+        if key == "notes":
+            notes = value
+        else:
+            entries[key] = value
+    return Sources(entries), notes
 
 
 def _validated(data: dict, source: str) -> VehicleParams:
@@ -263,6 +373,23 @@ def _check(data: dict, source: str) -> None:
     for meta in ("name", "source"):
         if not isinstance(data.get(meta), str):
             raise InputError(source, meta, "a string", repr(data.get(meta)))
+    if not isinstance(data.get("notes", ""), str):
+        raise InputError(source, "sources.notes", "a string", short_repr(data.get("notes")))
+    given = data.get("sources")
+    if given is None:
+        given = Sources()
+    if not isinstance(given, Mapping):
+        raise InputError(source, "sources", "a mapping coefficient name -> source",
+                         short_repr(given))
+    if not isinstance(given, Sources):
+        for key, value in given.items():
+            if key not in COEFFICIENTS:
+                raise InputError(source, f"sources.{key}", "a coefficient name",
+                                 "an unknown key")
+            if not isinstance(value, str):
+                raise InputError(source, f"sources.{key}", "a string", short_repr(value))
+        given = Sources(given)
+    data["sources"] = given
     m, xg = data["mass"], data["x_G"]
     if abs(data["weight"] - m * G) > WEIGHT_TOLERANCE * data["weight"]:
         raise InputError(source, "rigid_body.weight", f"the weight of the mass, m g = {m * G:.6g}"
