@@ -279,6 +279,36 @@ def _cmd_bench(args) -> int:
     return EXIT_OK
 
 
+def _cmd_params(args) -> int:
+    import json
+
+    from .analysis.vehicles import coefficient_rows, library_rows
+    from .outputs import json_safe
+    from .params import load_vehicle_params
+    if args.params_command == "list":
+        rows = library_rows()
+        w1 = max(len(r[0]) for r in rows)
+        w2 = max(len(r[1]) for r in rows)
+        for name, vehicle, source in rows:
+            print(f"{name:<{w1}}  {vehicle:<{w2}}  {source}")
+        return EXIT_OK
+    p = load_vehicle_params(args.parameters)
+    rows = coefficient_rows(p)
+    if args.json:
+        print(json.dumps(json_safe({"name": p.name, "source": p.source, "notes": p.notes,
+                                    "coefficients": rows}), allow_nan=False))
+        return EXIT_OK
+    print(f"{p.name}: {p.source}")
+    w = max(len(r["key"]) for r in rows)
+    for r in rows:
+        print(f"  {r['key']:<{w}}  {r['value']!r:>14} {r['unit']:<15} {r['source']}")
+    if p.notes:
+        import textwrap
+        print("notes:")
+        print(textwrap.fill(p.notes, 92, initial_indent="  ", subsequent_indent="  "))
+    return EXIT_OK
+
+
 def _add(sub, name: str, help_: str, description: str, func):
     return add_command(sub, name, help_, description, func, EPILOG)
 
@@ -379,6 +409,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_report_parser(sub, EPILOG)
     from .export.commands import add_parser as add_export_parser
     add_export_parser(sub, EPILOG)
+    pa = _add(sub, "params", "vehicle parameter sets: list, show (value, unit, source)",
+              "The vehicle library (docs/vehicles.md): list the shipped parameter sets, or show "
+              "every coefficient of one (a shipped name or a parameter TOML file) with its "
+              "value, unit and source.", _cmd_params)
+    ps = pa.add_subparsers(dest="params_command", required=True, metavar="SUBCOMMAND")
+    add_command(ps, "list", "the shipped sets: name, vehicle, source (one line each)",
+                "List the shipped parameter sets: name, vehicle and source, one line each.",
+                _cmd_params, EPILOG)
+    sh = add_command(ps, "show", "every coefficient of a set with its value, unit, source",
+                     "Print every coefficient of a parameter set (a shipped name or a TOML "
+                     "file) with its value (SI units), unit and source, then the set's notes.",
+                     _cmd_params, EPILOG)
+    sh.add_argument("parameters", metavar="NAME_OR_PATH",
+                    help="a shipped parameter set (afsmc params list) or a parameter TOML file")
+    sh.add_argument("--json", action="store_true", help="print one JSON object")
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "
          "scenario file is expected).", _cmd_scenarios)

@@ -245,6 +245,16 @@ class VehicleParams:
 #: The numeric coefficients of a parameter set (the keys ``coefficient_pct`` may change).
 COEFFICIENTS: tuple[str, ...] = tuple(k for ks in _SCHEMA.values() for k in ks)
 
+#: The SI unit of each coefficient (its table's key in a file is ``TABLE.NAME``).
+COEFFICIENT_UNITS: dict[str, str] = {
+    "mass": "kg", "weight": "N", "buoyancy": "N", "I_yy": "kg m^2", "x_G": "m", "z_G": "m",
+    "x_B": "m", "z_B": "m", "Z_wdot": "kg", "Z_qdot": "kg m/rad", "M_wdot": "kg m",
+    "M_qdot": "kg m^2/rad", "Z_uw": "kg/m", "Z_uq": "kg/rad", "M_uw": "kg", "M_uq": "kg m/rad",
+    "Z_w": "kg/s", "M_q": "kg m^2/(s rad)", "Z_ww": "kg/m", "Z_qq": "kg m/rad^2", "M_ww": "kg",
+    "M_qq": "kg m^2/rad^2", "Z_uu_ds": "kg/(m rad)", "M_uu_ds": "kg/rad"}
+#: The file table of each coefficient.
+COEFFICIENT_TABLES: dict[str, str] = {k: t for t, ks in _SCHEMA.items() for k in ks}
+
 
 def available_parameter_sets() -> list[str]:
     """Names of the parameter sets shipped with the package.
