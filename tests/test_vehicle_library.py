@@ -207,3 +207,17 @@ def test_cli_params_bad_input_is_a_message(tmp_path, capsys):
     assert main(["params", "show", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "sources.massx" in err and "v.toml" in err
+
+
+@pytest.mark.parametrize("name", ["chen2019", "prestero2001"])
+def test_sets_without_the_new_damping_keep_their_matrices_bit_for_bit(name):
+    p = load_vehicle_params(name)
+    U = 1.5
+    old = np.array([[p.Z_uw * U, (p.Z_uq + p.mass) * U, 0.0, 0.0],
+                    [p.M_uw * U, p.M_uq * U, 0.0, 0.0],
+                    [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -U, 0.0]])     # eq. (3) as before
+    m = linear_model(p, U)
+    assert np.array_equal(m.A_prime, old)
+    T = np.eye(4)
+    T[:2, :2] = p.R
+    assert np.array_equal(m.A, np.linalg.solve(T, old))

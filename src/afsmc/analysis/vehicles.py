@@ -32,7 +32,17 @@ TRIM_BUOYANCY_EXCESS = 7.0
 
 
 class VehicleInfo(NamedTuple):
-    """What a shipped set is: the vehicle, its design speed (m/s) and where that speed is from."""
+    """What a shipped set is: the vehicle, its design speed and where that speed is from.
+
+    Parameters
+    ----------
+    vehicle : str
+        The vehicle's name.
+    speed : float
+        Design (cruise) speed, m/s: the speed of the open-loop summary.
+    speed_source : str
+        Where the speed comes from (a citation).
+    """
 
     vehicle: str
     speed: float
