@@ -532,8 +532,11 @@ GOOD = CAMPAIGN.format(chunk=7, design="monte_carlo", extra="")
      "deep"),
     (('scenario = "base.toml"', 'scenario = "nowhere.toml"'), "scenario", "no such file"),
     (("chunk_size = 7", "chunk_size = 0"), "chunk_size", "0"),
+    (("[factors.uncertainty.coefficient_pct.M_uw]", "[factors.uncertainty.coefficient_pct.M_qx]"),
+     "factors.uncertainty.coefficient_pct.M_qx", "M_uq"),
+    # M_q is a coefficient (speed-independent pitch damping) that prestero2001 has at 0
     (("[factors.uncertainty.coefficient_pct.M_uw]", "[factors.uncertainty.coefficient_pct.M_q]"),
-     "factors.uncertainty.coefficient_pct.M_q", "M_uq"),
+     "factors.uncertainty.coefficient_pct.M_q", "changes nothing"),
 ])
 def test_bad_campaign_files_are_refused_naming_file_and_key(tmp_path, capsys, edit, key, found):
     (tmp_path / "base.toml").write_text(BASE)
