@@ -143,8 +143,11 @@ class CaseInputs(NamedTuple):
 
 
 def case_inputs(scenario) -> CaseInputs:
+    """A case's kernel inputs (its vertical-plane parameter set only for the plants that fly
+    one: the 6-DOF plant flies its own set)."""
+    params = None if scenario.spec.plant.model == "6dof" else scenario.vehicle()
     return CaseInputs(scenario.initial_state(), scenario.uncertainty(), scenario.disturbance(),
-                      scenario.sensors(), scenario.vehicle(), scenario.spec.seed)
+                      scenario.sensors(), params, scenario.spec.seed)
 
 
 def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int | None = None,
@@ -154,7 +157,8 @@ def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int 
     return simulate(head.plant(), controller, np.array([c.x0 for c in inputs]), 0.0,
                     [c.uncertainty for c in inputs],
                     disturbance=[c.disturbance for c in inputs],
-                    sensors=[c.sensors for c in inputs], params=[c.params for c in inputs],
+                    sensors=[c.sensors for c in inputs],
+                    params=None if inputs[0].params is None else [c.params for c in inputs],
                     seeds=[c.seed for c in inputs], log=False, workers=workers, stop=stop,
                     **head.run_options())
 

@@ -56,6 +56,7 @@ import numpy as np
 from ..errors import InputError
 from ..jit import njit
 from ..params.sixdof import SixDofParams
+from .linear import DEFAULT_SPEED
 
 (X_N, Y_E, Z_D, PHI, THETA, PSI, U, V, W, P, Q, R, DELTA_R, DELTA_S, N_RPM) = range(15)
 #: Length of the 6-DOF state.
@@ -283,7 +284,19 @@ def sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx):
 
 
 @njit
-def _clip_actuators(x, c, o):
+def clip_actuators(x, c, o):
+    """Clip the actuator states of x (rudder and stern-plane angle, propeller speed) to their
+    limits, in place, as PVS's ``dynamics()`` does before each step (s.8).
+
+    Parameters
+    ----------
+    x : ndarray
+        The state (at least 15 entries), its actuator entries changed in place.
+    c : ndarray
+        Coefficients (:func:`sixdof_coefficients`) from offset ``o``.
+    o : int
+        Offset of the coefficients in ``c``.
+    """
     dmax, nmax = c[o + C_DMAX], c[o + C_NMAX]
     x[DELTA_R] = min(max(x[DELTA_R], -dmax), dmax)
     x[DELTA_S] = min(max(x[DELTA_S], -dmax), dmax)
@@ -311,7 +324,7 @@ def sixdof_rk4_step(x, cmd_r, cmd_s, cmd_n, h, c, o, k1, k2, k3, k4, xs):
     k1, k2, k3, k4, xs : ndarray
         Scratch, (15,) each.
     """
-    _clip_actuators(x, c, o)
+    clip_actuators(x, c, o)
     sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, 0.0, 0.0, 0.0, k1)
     for i in range(N_STATE6):
         xs[i] = x[i] + 0.5 * h * k1[i]
@@ -334,6 +347,12 @@ class SixDofModel:
     ----------
     params : SixDofParams
         The vehicle's primitive parameters (:func:`afsmc.params.load_sixdof_params`).
+    U : float
+        The forward speed (m/s, finite, > 0) the propeller holds in level flight (its trim,
+        :func:`sixdof_trim`) when the plant is flown (:func:`afsmc.sim.simulate`), and the
+        speed the depth laws are designed for (default DEFAULT_SPEED, 1.5 m/s).
+    rpm : float, optional
+        The propeller command (rpm) instead of the trim's at U.
 
     Attributes
     ----------
@@ -348,12 +367,20 @@ class SixDofModel:
 
     DEPTH_BELOW_SURFACE: ClassVar[bool] = True
     params: SixDofParams
+    U: float = DEFAULT_SPEED
+    rpm: float | None = None
     coefficients: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not isinstance(self.params, SixDofParams):
             raise InputError("<argument>", "params", "a SixDofParams",
                              type(self.params).__name__)
+        if not (isinstance(self.U, (int, float)) and math.isfinite(self.U) and self.U > 0):
+            raise InputError("<argument>", "U", "a finite forward speed > 0 m/s", repr(self.U))
+        if self.rpm is not None and not (isinstance(self.rpm, (int, float))
+                                         and math.isfinite(self.rpm)):
+            raise InputError("<argument>", "rpm", "a finite propeller speed (rpm) or None",
+                             repr(self.rpm))
         object.__setattr__(self, "coefficients", sixdof_coefficients(self.params))
 
     def rhs(self, x, cmd_r: float, cmd_s: float, cmd_n: float, z_ext: float = 0.0,

@@ -14,15 +14,17 @@ from ..control import Controller
 from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..design.trim import MAX_TRIM_ANGLE
 from ..errors import InputError, parse_toml, read_text_file
-from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, WaveField,
-                      linear_model, no_uncertainty, paper_uncertainty)
-from ..params import VehicleParams, available_parameter_sets, load_vehicle_params
+from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, SixDofModel,
+                      WaveField, linear_model, no_uncertainty, paper_uncertainty)
+from ..params import (SixDofParams, VehicleParams, available_parameter_sets,
+                      available_sixdof_sets, load_sixdof_params, load_vehicle_params)
 from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulate
 from ..control.contract import INFO_SIZE
 from ..sim.closed_loop import LOG_COLUMNS
 from ..sim.options import LOG_DTYPES
 from ..sim.missions import MISSION_SEABED
 from ..sim.simulate import check_log_memory, check_start_in_water
+from ..sim.sixdof_plant import HeadingPlan
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                BuildContext, ControllerSpec, SlidingSpec)
 from .gains import Gains, apply_gains
@@ -298,18 +300,67 @@ class Scenario:
             lines += [t] if isinstance(t, str) else t.problems()
         return lines
 
-    def plant(self) -> LinearModel | NonlinearModel:
+    def plant(self) -> LinearModel | NonlinearModel | SixDofModel:
         """The plant the run flies: ``plant.model`` of :meth:`vehicle` at ``plant.speed``.
 
         Returns
         -------
-        LinearModel or NonlinearModel
+        LinearModel, NonlinearModel or SixDofModel
             Eq. (4) (``"linear"``) or the nonlinear model (``"nonlinear"``) of the parameter
-            set with ``uncertainty.coefficient_pct`` applied, at the surge speed (m/s).
+            set with ``uncertainty.coefficient_pct`` applied, at the surge speed (m/s); or
+            (``"6dof"``) the 6-DOF vehicle of :meth:`sixdof_vehicle` at that speed and
+            ``plant.rpm``.
         """
         params, U = self.vehicle(), self.spec.plant.speed
+        if self.spec.plant.model == "6dof":
+            return SixDofModel(self.sixdof_vehicle(), U, self.spec.plant.rpm)
         return linear_model(params, U) if self.spec.plant.model == "linear" else \
             NonlinearModel(params, U)
+
+    def sixdof_vehicle(self) -> SixDofParams:
+        """The 6-DOF parameter set of a ``plant.model = "6dof"`` run: ``plant.sixdof_parameters``
+        (a shipped 6-DOF set's name or a path relative to the file), by default the 6-DOF set
+        of the name ``plant.parameters``.
+
+        Returns
+        -------
+        SixDofParams
+
+        Raises
+        ------
+        InputError
+            Naming ``plant.sixdof_parameters`` (or ``plant.parameters``) when there is no such
+            set or file, or the file is not valid.
+        """
+        given = self.spec.plant.sixdof_parameters
+        name = given if given is not None else self.spec.plant.parameters
+        key = "plant.sixdof_parameters" if given is not None else "plant.parameters"
+        if name in available_sixdof_sets():
+            return load_sixdof_params(name)
+        path = self.folder / name
+        if given is None or not path.is_file():
+            raise InputError(self.source, key, "the name of a 6-DOF parameter set ("
+                             f"{', '.join(available_sixdof_sets())}) or, in "
+                             "plant.sixdof_parameters, a 6-DOF TOML file", repr(name))
+        return load_sixdof_params(path)
+
+    def heading_plan(self) -> HeadingPlan | None:
+        """The 6-DOF plant's heading plan (``[plant.heading]``; heading 0 when the table is
+        left out), None for the other plants.
+
+        Returns
+        -------
+        HeadingPlan or None
+        """
+        if self.spec.plant.model != "6dof":
+            return None
+        h = self.spec.plant.heading
+        if h is None:
+            return HeadingPlan()
+        if h.type == "lawnmower":
+            return HeadingPlan.lawnmower(h.leg_time, h.legs, h.first_deg, h.turn_deg,
+                                         period=h.period)
+        return HeadingPlan.steps(h.times, h.headings_deg, period=h.period)
 
     # -- controller ------------------------------------------------------------------
     def _sliding_spec(self):
@@ -698,7 +749,7 @@ class Scenario:
         return simulate(self.plant(), controller, self.initial_state(), 0.0,
                         self.uncertainty(), disturbance=self.disturbance(),
                         sensors=self.sensors(), seeds=[self.spec.seed], fins=self.fins(),
-                        mission=self.mission(), options=opts)
+                        mission=self.mission(), options=opts, heading=self.heading_plan())
 
     def initial_state(self) -> np.ndarray:
         """[w, q, theta, z] at t = 0.
@@ -761,6 +812,8 @@ class Scenario:
         Returns
         -------
         dict
-            ``fins``, ``mission`` and ``options`` (:meth:`sim_options`).
+            ``fins``, ``mission``, ``options`` (:meth:`sim_options`) and ``heading``
+            (:meth:`heading_plan`).
         """
-        return dict(fins=self.fins(), mission=self.mission(), options=self.sim_options())
+        return dict(fins=self.fins(), mission=self.mission(), options=self.sim_options(),
+                    heading=self.heading_plan())

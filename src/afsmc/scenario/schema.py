@@ -58,17 +58,69 @@ class InitialState(Strict):
         return [self.w, q, th, self.z]
 
 
+class HeadingSpec(Strict):
+    """The 6-DOF plant's heading plan (``[plant.heading]``, afsmc.sim.sixdof_plant.HeadingPlan):
+    ``type = "steps"`` with ``times`` (s, from 0, increasing) and ``headings_deg``, or
+    ``type = "lawnmower"`` with ``leg_time`` (s), ``legs``, ``first_deg``, ``turn_deg``;
+    ``period``: the heading autopilot's sample time (s)."""
+
+    type: Literal["steps", "lawnmower"] = "steps"
+    times: Annotated[list[Time], Field(min_length=1, max_length=10_000)] | None = None
+    headings_deg: Annotated[list[bounded(-36000.0, 36000.0)],
+                            Field(min_length=1, max_length=10_000)] | None = None
+    leg_time: bounded(0.0, MAX_TIME, lo_open=True) | None = None
+    legs: Annotated[int, Field(strict=True, ge=1, le=10_000)] | None = None
+    first_deg: bounded(-360.0, 360.0) = 0.0
+    turn_deg: bounded(-360.0, 360.0) = 180.0
+    period: bounded(MIN_DT, 10.0) = 0.02
+
+    @model_validator(mode="after")
+    def _keys_of_type(self):
+        need = {"steps": ("times", "headings_deg"), "lawnmower": ("leg_time", "legs")}
+        other = {"steps": ("leg_time", "legs"), "lawnmower": ("times", "headings_deg")}
+        for k in need[self.type]:
+            if getattr(self, k) is None:
+                raise ValueError(f"type \"{self.type}\" needs {k}")
+        for k in other[self.type]:
+            if getattr(self, k) is not None:
+                raise ValueError(f"{k} is not a key of type \"{self.type}\"")
+        if self.type == "steps":
+            if len(self.times) != len(self.headings_deg):
+                raise ValueError(f"as many headings_deg as times ({len(self.times)}), not "
+                                 f"{len(self.headings_deg)}")
+            if self.times[0] != 0.0 or any(b <= a for a, b in zip(self.times, self.times[1:])):
+                raise ValueError(f"times increasing from 0 s, not {self.times}")
+        return self
+
+
 class PlantSpec(Strict):
     """``design_point``: the equilibrium the controllers' linear design model is taken about:
     ``"origin"`` (eq. (4): w = theta = 0, fin 0) or ``"trim"`` (the level-flight trim of the
     nonlinear plant at ``speed`` with the constant loads and current; the controllers add its
-    fin angle as feed-forward: afsmc.design.trim, linearize)."""
+    fin angle as feed-forward: afsmc.design.trim, linearize). ``model = "6dof"``: the coupled
+    6-DOF vehicle (afsmc.sim.sixdof_plant) of the 6-DOF set ``sixdof_parameters`` (default:
+    the set of the name ``parameters``), its propeller at ``rpm`` (default: the level trim's
+    at ``speed``), its heading autopilot flying ``[plant.heading]`` (default: heading 0);
+    the depth laws are designed on the vertical-plane set ``parameters``."""
 
-    model: Literal["linear", "nonlinear"] = "linear"
+    model: Literal["linear", "nonlinear", "6dof"] = "linear"
     parameters: Annotated[str, Field(strict=True, min_length=1, max_length=4000)] = "chen2019"
+    sixdof_parameters: Annotated[str, Field(strict=True, min_length=1,
+                                            max_length=4000)] | None = None
     speed: bounded(MIN_SPEED, MAX_SPEED) = 1.5
+    rpm: bounded(-1e5, 1e5) | None = None
     design_point: Literal["origin", "trim"] = "origin"
     initial: InitialState = InitialState()
+    heading: HeadingSpec | None = None
+
+    @model_validator(mode="after")
+    def _sixdof_keys(self):
+        if self.model != "6dof":
+            for k in ("sixdof_parameters", "rpm", "heading"):
+                if getattr(self, k) is not None:
+                    raise ValueError(f"{k} is a key of the 6-DOF plant (model = \"6dof\"), "
+                                     f"not of model = \"{self.model}\"")
+        return self
 
 
 class TrackingSpec(Strict):
@@ -309,6 +361,17 @@ class ScenarioSpec(Strict):
         if self.plant.design_point == "trim" and self.plant.model != "nonlinear":
             _refuse("plant.design_point", "\"origin\" with the linear plant (a trim is an "
                     "equilibrium of the nonlinear plant's buoyancy and fin lift)", "trim")
+        if self.plant.model == "6dof":
+            for key, bad in (("uncertainty.coefficient_pct", self.uncertainty.coefficient_pct),
+                             ("uncertainty.paper", self.uncertainty.paper)):
+                if bad:
+                    _refuse(key, "none with the 6-DOF plant (its coefficients are the 6-DOF "
+                            "set's; change them in a copy of that file)", bad)
+            if self.disturbance.waves.Hs > 0 or self.disturbance.heave_force_amp != 0.0 \
+                    or self.disturbance.pitch_moment_amp != 0.0:
+                _refuse("disturbance", "constant loads and a vertical current only with the "
+                        "6-DOF plant (waves and sinusoidal loads are not modelled on it)",
+                        "waves or a sinusoidal load")
         if self.uncertainty.paper and self.plant.model != "linear":
             _refuse("uncertainty.paper", "false with the nonlinear plant (eq. 5 is the linear "
                     "plant's uncertainty)", True)
@@ -327,7 +390,7 @@ class ScenarioSpec(Strict):
                         f"run (1/duration = {1 / self.duration:g} Hz) and the integration rate "
                         f"(1/dt = {1 / self.dt:g} Hz)", rate)
         sea = SimOptions(**self.boundaries.given()).for_plant(
-            NonlinearModel if self.plant.model == "nonlinear" else LinearModel)
+            LinearModel if self.plant.model == "linear" else NonlinearModel)
         z0 = self.plant.initial.z
         if sea.on_contact == "stop" and not sea.surface_z <= z0 <= sea.seabed_z:
             where = ("below the surface by at least the hull's radius" if z0 < sea.surface_z

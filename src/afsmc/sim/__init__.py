@@ -5,7 +5,8 @@ from .plant import PlantBatch, PlantKind, linear_batch, linear_plant_rhs, plant_
 from .options import SimOptions
 from .sensors import Sensor, Sensors
 from .simulate import RunStatus, SimResult, simulate
+from .sixdof_plant import HeadingPlan, SixDofBatch
 
 __all__ = ["Fins", "Mission", "PlantBatch", "PlantKind", "linear_batch", "linear_plant_rhs",
            "plant_batch", "rk4_step", "RunStatus", "SimOptions", "SimResult", "Sensor",
-           "Sensors", "simulate"]
+           "Sensors", "simulate", "HeadingPlan", "SixDofBatch"]

@@ -51,7 +51,7 @@ def lanes_apply(batch) -> bool:
     """Whether a batch's scenarios can be advanced in lanes: the linear plant (eq. (5)), no
     waves, and no scenario with external loads (``R_LOADS_ON``): what :func:`rk4_lanes`
     computes."""
-    return (batch.kind == PLANT_LINEAR and batch.waves is None
+    return (getattr(batch, "kind", None) == PLANT_LINEAR and batch.waves is None
             and not np.any(batch.rows[:, R_LOADS_ON]))
 
 

@@ -13,8 +13,8 @@ import numpy as np
 
 from ..control.contract import INFO_SIZE, Controller
 from ..errors import InputError
-from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, Uncertainty,
-                      linear_model, no_uncertainty)
+from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, SixDofModel,
+                      Uncertainty, linear_model, no_uncertainty)
 from ..params import VehicleParams
 from . import closed_loop as cl
 from . import lockstep
@@ -25,6 +25,7 @@ from .lanes import LANES, lanes_apply
 from .plant import N_STATE, PlantKind, plant_batch, plant_cache
 from .options import SimOptions
 from .sensors import Sensors, sensor_batch
+from .sixdof_plant import HeadingPlan, initial_state, sixdof_batch
 
 
 class RunStatus(str, enum.Enum):
@@ -449,16 +450,24 @@ def scenario_inputs(model, x0, z_ref, uncertainty, disturbance, params, sensors)
     zr = _batch(np.asarray(z_ref, dtype=float), n, (), "z_ref")
     uncs = _per_scenario(uncertainty, n, no_uncertainty(), Uncertainty, "uncertainty")
     dists = _per_scenario(disturbance, n, Disturbance(), Disturbance, "disturbance")
-    prm = _per_scenario(params, n, model.params, VehicleParams, "params")
+    if isinstance(model, SixDofModel):
+        if params is not None:
+            raise InputError("<argument>", "params", "None with a SixDofModel (its "
+                             "parameters are the model's own)", f"{len(list(params))} sets")
+        prm = [model.params] * n
+    else:
+        prm = _per_scenario(params, n, model.params, VehicleParams, "params")
     sens_list = _per_scenario(sensors, n, Sensors(), Sensors, "sensors")
     return x0b, zr, dists, prm, uncs, sens_list
 
 
-def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt):
-    """(plant batch, sensor arrays, seeds) of n scenarios, as the kernel reads them. The
-    linear plant is eq. (4)/(5) built from each scenario's parameters: a LinearModel with
-    other A, B (one linearised about a trim, in deviations from it) is refused, not flown as
-    something else."""
+def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt, x0, heading=None):
+    """(plant batch, sensor arrays, seeds, initial plant states) of n scenarios, as the
+    kernel reads them. The linear plant is eq. (4)/(5) built from each scenario's parameters:
+    a LinearModel with other A, B (one linearised about a trim, in deviations from it) is
+    refused, not flown as something else. A SixDofModel's batch and initial states are those
+    of :mod:`afsmc.sim.sixdof_plant` (``heading``: its plan; default a constant heading 0);
+    the vertical-plane plants' states are the depth-plane ``x0`` itself."""
     if isinstance(model, LinearModel):
         own = linear_model(model.params, model.U)
         if model.operating_point != ORIGIN or not (np.array_equal(model.A, own.A)
@@ -471,11 +480,18 @@ def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt):
     sens = sensor_batch(sens_list, dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
     seed_arr = scenario_seeds(seeds, rng, len(prm), noisy)
+    if isinstance(model, SixDofModel):
+        plan = heading or HeadingPlan()
+        return (sixdof_batch(model, model.U, plan, dists, model.rpm), sens, seed_arr,
+                initial_state(model, model.U, x0, plan, model.rpm))
+    if heading is not None:
+        raise InputError("<argument>", "heading", "None (a heading plan is flown by the "
+                         "6-DOF plant only)", repr(heading))
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
-    return plant_batch(kind, prm, model.U, uncs, dists, seed_arr), sens, seed_arr
+    return plant_batch(kind, prm, model.U, uncs, dists, seed_arr), sens, seed_arr, x0
 
 
-def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
+def simulate(model: LinearModel | NonlinearModel | SixDofModel, controller: Controller, x0,
              z_ref=0.0, uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, *,
              disturbance: Disturbance | Sequence[Disturbance] | None = None,
              params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
@@ -483,17 +499,20 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
              mission: Mission | None = None,
              rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
              options: SimOptions | None = None, stop: np.ndarray | None = None,
-             **settings) -> SimResult:
+             heading: HeadingPlan | None = None, **settings) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
     ----------
-    model : LinearModel or NonlinearModel
-        The plant: eq. (5) (built from ``params``) or the nonlinear vertical plane.
+    model : LinearModel, NonlinearModel or SixDofModel
+        The plant: eq. (5) (built from ``params``), the nonlinear vertical plane, or the
+        coupled 6-DOF vehicle with its heading autopilot (:mod:`afsmc.sim.sixdof_plant`).
     controller : Controller
         Any law of the contract (:mod:`afsmc.control.contract`).
     x0 : array_like
-        (4,), (5,), (n, 4) or (n, 5): initial [w, q, theta, z(, x_n)].
+        (4,), (5,), (n, 4) or (n, 5): initial [w, q, theta, z(, x_n)] (6-DOF: the rest of
+        the state from the level trim at the model's speed, :func:`afsmc.sim.sixdof_plant.
+        initial_state`).
     z_ref : float or array_like
         (n,) depth offset added to ``mission`` (default mission: constant 0).
     uncertainty : Uncertainty or sequence of Uncertainty, optional
@@ -522,6 +541,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         An int64 array of shape (1,) that another thread may set to 1 to end the runs within
         a few thousand steps (their status: interrupted); default: a private flag (Ctrl-C in
         the calling thread sets it).
+    heading : HeadingPlan, optional
+        The 6-DOF plant's heading reference and autopilot (default: hold heading 0); None
+        for the other plants.
     **settings
         Fields of :class:`SimOptions` (``t_end=10.0``, ``log=False``, ...), applied on top of
         ``options`` (:meth:`SimOptions.replace`).
@@ -546,9 +568,9 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     if len(controller.info_names) > INFO_SIZE:
         raise InputError("<argument>", "controller.info_names", f"at most {INFO_SIZE} names",
                          repr(controller.info_names))
-    if not isinstance(model, (LinearModel, NonlinearModel)):
-        raise InputError("<argument>", "model", "a LinearModel or NonlinearModel",
-                         type(model).__name__)
+    if not isinstance(model, (LinearModel, NonlinearModel, SixDofModel)):
+        raise InputError("<argument>", "model", "a LinearModel, NonlinearModel or "
+                         "SixDofModel", type(model).__name__)
     if options is not None and not isinstance(options, SimOptions):
         raise InputError("<argument>", "options", "an afsmc.sim.SimOptions",
                          type(options).__name__)
@@ -564,7 +586,8 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
     if opts.log:
         check_log_memory(n, n_steps, opts.log_every, columns=len(stored),
                          itemsize=np.dtype(opts.dtype).itemsize)
-    plant, sens, seed_arr = pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, opts.dt)
+    plant, sens, seed_arr, x0_plant = pack_plant(model, prm, uncs, dists, sens_list, seeds,
+                                                 rng, opts.dt, x0b, heading)
     check_start_in_water(x0b, opts, mission)
     t0, t1 = opts.window_bounds
     n_rows = n_steps // opts.log_every + 1 if opts.log else 0
@@ -578,7 +601,7 @@ def simulate(model: LinearModel | NonlinearModel, controller: Controller, x0,
         raise InputError("<argument>", "controller.init()", f"{controller.state_size} numbers",
                          f"shape {state0.shape}")
     args = (plant, controller.params, state0, fins.arrays, sens, seed_arr, mission.arrays(), zr,
-            x0b, n_steps, float(opts.dt), int(ratio), float(controller.dt),
+            x0_plant, n_steps, float(opts.dt), int(ratio), float(controller.dt),
             int(opts.log_every), cl.log_map(stored), t0, t1, run_limits(opts), logs, metrics,
             status, t_div, n_logged)
     if stop is not None and not (isinstance(stop, np.ndarray) and stop.shape == (1,)

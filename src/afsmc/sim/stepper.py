@@ -200,7 +200,8 @@ class PlantStepper:
         if x0b.shape[0] != 1:
             raise InputError("<argument>", "x0", "one initial state (4,) or (5,)",
                              f"shape {np.shape(x0)}")
-        plant, sens_arrays, seeds = pack_plant(model, prm, uncs, dists, sens, [seed], None, dt)
+        plant, sens_arrays, seeds, _ = pack_plant(model, prm, uncs, dists, sens, [seed], None,
+                                                  dt, x0b)
         self.model = model
         self.dt = float(dt)
         self.period = float(period)
