@@ -86,7 +86,7 @@ def heading_init() -> np.ndarray:
     return np.zeros(N_HEADING_STATE)
 
 
-@njit
+@njit(forceinline=True)
 def ssa(angle):
     """The smallest signed angle: ``angle`` mapped to [-pi, pi).
 
@@ -103,7 +103,7 @@ def ssa(angle):
     return angle - 2.0 * math.pi * math.floor((angle + math.pi) / (2.0 * math.pi))
 
 
-@njit
+@njit(forceinline=True)
 def heading_step(p, psi, r, psi_ref, h, state):
     """One call of the heading autopilot (module docstring): the rudder command from the
     states before the call, then the integral and the reference model advanced in place.

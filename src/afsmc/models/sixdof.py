@@ -121,7 +121,7 @@ def sixdof_coefficients(params: SixDofParams) -> np.ndarray:
     return c
 
 
-@njit
+@njit(forceinline=True)
 def _lag(actual, cmd, limit, tau):
     """Rate of a first-order lag from the clipped ``actual`` toward ``cmd``, 0 at a limit when
     it points outward; returns (clipped value, rate)."""
@@ -132,7 +132,7 @@ def _lag(actual, cmd, limit, tau):
     return a, rate
 
 
-@njit
+@njit(forceinline=True)
 def sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx):
     """Right-hand side of the 6-DOF plant of the module docstring; writes dx (15,) and
     returns nothing. Scalar code: it allocates nothing (it may be inlined into a kernel
@@ -158,15 +158,32 @@ def sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx):
         Output (15,): the state's time derivative.
     """
     phi, th, psi = x[PHI], x[THETA], x[PSI]
+    sixdof_rhs_trig(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, math.sin(phi),
+                    math.cos(phi), math.sin(th), math.cos(th), math.sin(psi), math.cos(psi),
+                    dx)
+
+
+@njit(forceinline=True)
+def sixdof_rhs_trig(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, sph, cph, sth, cth, sps,
+                    cps, dx):
+    """:func:`sixdof_rhs` given the sines and cosines of the state's Euler angles (sph =
+    sin(phi), cph = cos(phi), sth, cth of theta, sps, cps of psi): an integrator that carries
+    them from one stage to the next (:mod:`afsmc.sim.sixdof_plant`) saves six calls to the
+    math library per evaluation. Writes dx (15,), returns nothing.
+
+    Parameters
+    ----------
+    x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx
+        As :func:`sixdof_rhs`.
+    sph, cph, sth, cth, sps, cps : float
+        sin and cos of phi, theta and psi (x[PHI], x[THETA], x[PSI]).
+    """
     u, v, w, p, q, r = x[U], x[V], x[W], x[P], x[Q], x[R]
     dmax = c[o + C_DMAX]
     d_r, dx[DELTA_R] = _lag(x[DELTA_R], cmd_r, dmax, c[o + C_TDELTA])
     d_s, dx[DELTA_S] = _lag(x[DELTA_S], cmd_s, dmax, c[o + C_TDELTA])
     n, dx[N_RPM] = _lag(x[N_RPM], cmd_n, c[o + C_NMAX], c[o + C_TN])
 
-    sph, cph = math.sin(phi), math.cos(phi)
-    sth, cth = math.sin(th), math.cos(th)
-    sps, cps = math.sin(psi), math.cos(psi)
     U2 = u * u + v * v + w * w
     Ur = math.sqrt(U2)
 
@@ -216,7 +233,12 @@ def sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx):
     CD = c[o + C_CD0] + CL * CL / c[o + C_PI_E_AR]
     qS = c[o + C_HALF_RHO_S] * U2
     F_D, F_L = qS * CD, qS * CL
-    sa, ca = math.sin(alpha), math.cos(alpha)
+    # sin and cos of alpha = atan2(w, u) without two more calls: w / |(u, w)|, u / |(u, w)|
+    uw = math.sqrt(u * u + w * w)
+    if uw > 0.0:
+        sa, ca = w / uw, u / uw
+    else:
+        sa, ca = 0.0, 1.0                                # atan2(0, 0) = 0
     X_ld = -F_D * ca + F_L * sa
     Z_ld = -F_D * sa - F_L * ca
 
@@ -283,7 +305,7 @@ def sixdof_rhs(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, dx):
     dx[PSI] = sph / cth * q + cph / cth * r
 
 
-@njit
+@njit(forceinline=True)
 def clip_actuators(x, c, o):
     """Clip the actuator states of x (rudder and stern-plane angle, propeller speed) to their
     limits, in place, as PVS's ``dynamics()`` does before each step (s.8).

@@ -19,7 +19,8 @@ The plant's own state px (``N_PX``, layout ``P_*``)::
 Each integration step from t: the heading autopilot, when due (every ``period`` s, from
 t = 0), computes the rudder command from the state at t and the heading plan's reference;
 then one classical RK4 step of [px[0:15], s] with the rudder command, the stern plane u and the
-propeller command held, and the constant loads (heave force, pitch moment, vertical current of
+propeller command held (the Euler angles' sines and cosines evaluated at the step's start and
+turned on to each stage, :func:`turned`), and the constant loads (heave force, pitch moment, vertical current of
 the scenario's :class:`afsmc.models.Disturbance`). The actuator states are clipped to their
 limits before each step, as in the reference traces (:func:`afsmc.models.sixdof.clip_actuators`).
 
@@ -38,8 +39,9 @@ from ..control.heading import N_HEADING_STATE, PSI_D, HeadingParams, heading_ste
 from ..errors import InputError, is_finite_number
 from ..jit import njit
 from ..models import Disturbance
-from ..models.sixdof import (N_COEF6, N_RPM, N_STATE6, PSI, Q, R, THETA, W, X_N, Y_E, Z_D,
-                             SixDofModel, clip_actuators, sixdof_rhs, sixdof_trim)
+from ..models.sixdof import (N_COEF6, N_RPM, N_STATE6, PHI, PSI, Q, R, THETA, W, X_N, Y_E,
+                             Z_D,
+                             SixDofModel, clip_actuators, sixdof_rhs_trig, sixdof_trim)
 from .plant_contract import PlantFunctions, register_plant
 from .status import STATUS_NONFINITE, divergence
 
@@ -287,10 +289,37 @@ def heading_reference(schedule, t):
     return schedule[1, j]
 
 
+#: Below this angle (rad) a stage's sine and cosine are turned on from the step's start by a
+#: series (its first omitted terms are below 1e-20 there); beyond it, evaluated directly.
+SMALL_TURN = 1e-2
+
+
 @njit(forceinline=True)
-def _rhs(px, rudder, u, rpm, row, z_ext, m_ext, v_c, dx):
-    """The 6-DOF right-hand side into dx[0:15] and s' into dx[P_S]."""
-    sixdof_rhs(px, rudder, u, rpm, row, 0, z_ext, m_ext, v_c, dx)
+def turned(s0, c0, a0, a):
+    """(sin a, cos a) from (s0, c0) = (sin a0, cos a0): sin(a0 + d) = s0 cos d + c0 sin d,
+    cos(a0 + d) = c0 cos d - s0 sin d with d = a - a0 and sin d, cos d by their series to the
+    seventh and sixth power when |d| < SMALL_TURN (an RK4 stage turns the Euler angles by about
+    1e-4 rad), else directly. Agrees with math.sin, math.cos to a few units in the last place
+    (tested)."""
+    d = a - a0
+    if abs(d) >= SMALL_TURN:
+        return math.sin(a), math.cos(a)
+    d2 = d * d
+    sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
+    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+    return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+
+
+@njit(forceinline=True)
+def _rhs(x, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, dx):
+    """The 6-DOF right-hand side at the stage state x into dx[0:15], and s' into dx[P_S];
+    the sines and cosines of x's Euler angles turned on from those of px (``trig``, at the
+    step's start)."""
+    sph, cph = turned(trig[0], trig[1], px[PHI], x[PHI])
+    sth, cth = turned(trig[2], trig[3], px[THETA], x[THETA])
+    sps, cps = turned(trig[4], trig[5], px[PSI], x[PSI])
+    sixdof_rhs_trig(x, rudder, u, rpm, row, 0, z_ext, m_ext, v_c, sph, cph, sth, cth, sps, cps,
+                    dx)
     dx[P_S] = math.sqrt(dx[X_N] * dx[X_N] + dx[Y_E] * dx[Y_E])
 
 
@@ -318,16 +347,18 @@ def _advance(t, px, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     z_ext, m_ext, v_c = row[R6_Z], row[R6_M], row[R6_VC]
     clip_actuators(px, row, 0)
     n = P_S + 1
-    _rhs(px, rudder, u, rpm, row, z_ext, m_ext, v_c, k1)
+    trig = (math.sin(px[PHI]), math.cos(px[PHI]), math.sin(px[THETA]), math.cos(px[THETA]),
+            math.sin(px[PSI]), math.cos(px[PSI]))
+    _rhs(px, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k1)
     for r in range(n):
         xs[r] = px[r] + 0.5 * dt * k1[r]
-    _rhs(xs, rudder, u, rpm, row, z_ext, m_ext, v_c, k2)
+    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k2)
     for r in range(n):
         xs[r] = px[r] + 0.5 * dt * k2[r]
-    _rhs(xs, rudder, u, rpm, row, z_ext, m_ext, v_c, k3)
+    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k3)
     for r in range(n):
         xs[r] = px[r] + dt * k3[r]
-    _rhs(xs, rudder, u, rpm, row, z_ext, m_ext, v_c, k4)
+    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k4)
     for r in range(n):
         px[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
 
