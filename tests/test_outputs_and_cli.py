@@ -176,7 +176,7 @@ def test_every_command_has_a_description():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     assert set(sub.choices) == {"paper", "design", "simulate", "compare", "envelope", "bench",
-                                "scenarios", "campaign", "tune", "report", "export"}
+                                "scenarios", "campaign", "tune", "report", "export", "params"}
     for name, p in sub.choices.items():
         assert p.description and len(p.description) > 40, name
     campaign = next(a for a in sub.choices["campaign"]._actions
