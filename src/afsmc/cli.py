@@ -228,6 +228,27 @@ def _cmd_scenarios(args) -> int:
     return EXIT_OK
 
 
+def _print_sixdof(r: dict) -> None:
+    """The 6-DOF measurement (k) of ``afsmc bench`` as a table."""
+    print(f"6-DOF batch (sixdof_lawnmower, {r['cases']} cases of {r['steps_per_case']} steps, "
+          "waves off, best of 2):")
+    print(f"  {'controller':<12}{'CPU scen-steps/s (1 core)':>27}"
+          f"{'scen-steps/s (' + str(r['cores']) + ' cores)':>24}{'vs PVS per CPU':>16}")
+    for name, v in r["controllers"].items():
+        ratio = v.get("vs_pvs_per_cpu")
+        print(f"  {name:<12}{v['cpu_scenario_steps_per_s']:>27,.0f}"
+              f"{v['scenario_steps_per_s']:>24,.0f}"
+              f"{'n/a' if ratio is None else f'{ratio:,.0f}x':>16}")
+    pvs = r.get("pvs")
+    if pvs is None:
+        print("  PythonVehicleSimulator: not measured (--pvs PATH to a checkout of it)")
+    elif "error" in pvs:
+        print(f"  PythonVehicleSimulator: not measured ({pvs['error']})")
+    else:
+        print(f"  PythonVehicleSimulator's loop: {pvs['steps_per_cpu_s']:,.0f} steps per CPU s "
+              f"({pvs['path']})")
+
+
 def _cmd_bench(args) -> int:
     import json
 
@@ -235,7 +256,15 @@ def _cmd_bench(args) -> int:
     from .outputs import json_safe
     if args.scenarios < 1:
         raise InputError("--scenarios", "", "an integer >= 1", str(args.scenarios))
-    r = run_all(args.scenarios)
+    if args.only == "sixdof":
+        from .bench.run import sixdof
+        r = sixdof(pvs=args.pvs)
+        if args.json:
+            print(json.dumps(json_safe(r), allow_nan=False))
+        else:
+            _print_sixdof(r)
+        return EXIT_OK
+    r = run_all(args.scenarios, pvs=args.pvs)
     if args.json:
         print(json.dumps(json_safe(r), allow_nan=False))
         return EXIT_OK
@@ -276,6 +305,7 @@ def _cmd_bench(args) -> int:
         print(f"gym environment ({g['scenario']}, {g['steps']:,} bare steps, per CPU-second): "
               + ", ".join(f"{mode} {g[mode]['steps_per_s']:,.0f}" for mode in
                           ("fin", "residual") if mode in g))
+    _print_sixdof(r["sixdof"])
     return EXIT_OK
 
 
@@ -378,6 +408,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--scenarios", type=int, default=10_000,
                    help="batch size of measurement (d) (default 10,000)")
+    b.add_argument("--only", choices=["sixdof"], default=None,
+                   help="one measurement only: sixdof, the 6-DOF batch (k)")
+    b.add_argument("--pvs", metavar="PATH", default=None,
+                   help="a PythonVehicleSimulator checkout: measure its loop side by side with "
+                        "the 6-DOF batch (it is not a dependency; nothing is downloaded)")
     e = _add(sub, "envelope", "trim fin and pitch against speed and climb rate: the envelope",
              "Trim a parameter set (afsmc.design.trim: the equilibrium of the nonlinear plant) "
              "over a speed range in level flight and over climb rates at one speed, and write "

@@ -236,9 +236,115 @@ def gym_env(steps: int = 200_000) -> dict | None:
     return measure_env_speed(steps=steps)
 
 
-def run_all(scenarios: int = 10_000, progress: bool = True) -> dict:
+#: (k) the 6-DOF batch: sixdof_lawnmower's first SIXDOF_T_END s (three-leg survey at 5 m, RK4
+#: at 5 ms, laws at 0.02 s), its initial depth spread by N(0, 0.2 m).
+SIXDOF_T_END = 30.0
+
+
+def pvs_steps_per_cpu_s(path: str | Path, steps: int = 3000) -> dict:
+    """PythonVehicleSimulator's own main loop (``lib.simulate``: its REMUS 100 with its depth
+    and heading autopilot, forward Euler at its 0.02 s) from a checkout at ``path`` (its
+    ``src`` folder, or the checkout holding it): steps per second of process CPU time. The
+    package is not a dependency; nothing is downloaded.
+
+    Parameters
+    ----------
+    path : str or Path
+        A PythonVehicleSimulator checkout (or its ``src`` folder).
+    steps : int
+        Steps of the timed run.
+
+    Returns
+    -------
+    dict
+        ``steps_per_cpu_s``, ``steps``, ``sample_time_s``, ``path``; or ``error`` (str) when
+        the package cannot be imported from ``path``.
+    """
+    import contextlib
+    import importlib
+    import io
+    root = Path(path)
+    src = root / "src" if (root / "src" / "python_vehicle_simulator").is_dir() else root
+    if not (src / "python_vehicle_simulator").is_dir():
+        return {"error": f"no python_vehicle_simulator package under {root}", "path": str(root)}
+    sys.path.insert(0, str(src))
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            vehicles = importlib.import_module("python_vehicle_simulator.vehicles")
+            lib = importlib.import_module("python_vehicle_simulator.lib")
+            vehicle = vehicles.remus100("depthHeadingAutopilot", 30, 50, 1525, 0.5, 170)
+            lib.simulate(10, 0.02, vehicle)                         # warm
+            c0 = time.process_time()
+            lib.simulate(steps, 0.02, vehicle)
+            cpu = time.process_time() - c0
+    except Exception as exc:                                        # noqa: BLE001
+        return {"error": f"{type(exc).__name__}: {exc}", "path": str(root)}
+    finally:
+        sys.path.remove(str(src))
+    return {"steps_per_cpu_s": steps / cpu, "steps": steps, "sample_time_s": 0.02,
+            "path": str(root)}
+
+
+def sixdof(cases: int = 256, rounds: int = 2, pvs: str | Path | None = None) -> dict:
+    """(k) The 6-DOF plant through the batch kernel, waves off: ``cases`` scenarios of
+    sixdof_lawnmower (SIXDOF_T_END s) under the AFSMC and under the PID (Fossen's autopilot),
+    scenario-steps per second of thread CPU on one core and of wall time on all cores, best
+    of ``rounds``; side by side with PythonVehicleSimulator's loop when ``pvs`` names a
+    checkout of it (:func:`pvs_steps_per_cpu_s`), and the ratio per CPU second.
+
+    Parameters
+    ----------
+    cases : int
+        Scenarios per batch.
+    rounds : int
+        Repeats (the best is kept).
+    pvs : str or Path, optional
+        A PythonVehicleSimulator checkout; None: not measured.
+
+    Returns
+    -------
+    dict
+        Per controller ``cpu_scenario_steps_per_s`` (1 core), ``scenario_steps_per_s`` (all
+        cores, wall); ``pvs`` (:func:`pvs_steps_per_cpu_s`, or None) and, when measured,
+        ``vs_pvs_per_cpu`` per controller.
+    """
+    from ..scenario import Scenario
+    sc = Scenario.load("sixdof_lawnmower")
+    opts = sc.run_options()
+    short = {**opts, "options": opts["options"].replace(t_end=SIXDOF_T_END, log=False)}
+    steps = int(round(SIXDOF_T_END / sc.spec.dt))
+    rng = np.random.default_rng(0)
+    x0 = np.tile(np.r_[sc.initial_state(), 0.0], (cases, 1))
+    x0[:, 3] += rng.normal(0.0, 0.2, cases)
+    cores = os.cpu_count() or 1
+    out: dict = {"cases": cases, "steps_per_case": steps, "cores": cores, "controllers": {}}
+    pvs_result = pvs_steps_per_cpu_s(pvs) if pvs is not None else None
+    for name in ("afsmc", "pid"):
+        ctrl = sc.controller_named(name)[0]
+        simulate(sc.plant(), ctrl, x0[:2], 0.0, **{**short, "options":
+                                                    short["options"].replace(t_end=0.1)})
+        cpu, wall = math.inf, math.inf
+        for _ in range(rounds):
+            cpu = min(cpu, simulate(sc.plant(), ctrl, x0, 0.0, workers=1,
+                                    **short).kernel_cpu_s)
+            w0 = time.perf_counter()
+            simulate(sc.plant(), ctrl, x0, 0.0, workers=cores, **short)
+            wall = min(wall, time.perf_counter() - w0)
+        got = {"cpu_scenario_steps_per_s": cases * steps / cpu,
+               "scenario_steps_per_s": cases * steps / wall}
+        if pvs_result and "steps_per_cpu_s" in pvs_result:
+            got["vs_pvs_per_cpu"] = got["cpu_scenario_steps_per_s"] / \
+                pvs_result["steps_per_cpu_s"]
+        out["controllers"][name] = got
+    out["pvs"] = pvs_result
+    return out
+
+
+def run_all(scenarios: int = 10_000, progress: bool = True,
+            pvs: str | Path | None = None) -> dict:
     """Every measurement of ``afsmc bench``, one stage after the other (minutes in all),
-    with a progress bar on stderr naming the stage that runs (``progress``)."""
+    with a progress bar on stderr naming the stage that runs (``progress``); ``pvs``: a
+    PythonVehicleSimulator checkout to measure side by side with the 6-DOF batch."""
     from tqdm import tqdm
     cores = os.cpu_count() or 1
     stages = (("single", "(a) one compiled run", single),
@@ -252,6 +358,7 @@ def run_all(scenarios: int = 10_000, progress: bool = True) -> dict:
               ("tune_trial", "(g) one tuning trial", tune_trial),
               ("batch_cpu", "(i) batch CPU per step", batch_cpu),
               ("gym_env", "(j) the gym environment", gym_env),
+              ("sixdof", "(k) the 6-DOF batch", lambda: sixdof(pvs=pvs)),
               ("first_run", "(h) afsmc paper on an empty cache, then warm", first_run))
     got = {}
     with tqdm(total=len(stages), unit="stage", file=sys.stderr, disable=not progress,
@@ -280,6 +387,7 @@ def run_all(scenarios: int = 10_000, progress: bool = True) -> dict:
         "tune_trial": got["tune_trial"],
         "batch_steps_per_cpu_s": got["batch_cpu"],
         "gym_env": got["gym_env"],
+        "sixdof": got["sixdof"],
         **got["first_run"],
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
