@@ -356,3 +356,25 @@ def test_actuators_stop_at_their_limits():
     assert x[DELTA_S] == pytest.approx(-PARAMS.delta_max)
     assert x[N_RPM] == pytest.approx(PARAMS.n_max)
     assert isinstance(PARAMS, SixDofParams) and x[PHI] != 0.0
+
+
+
+def test_cross_flow_closed_form_equals_the_strip_sum():
+    """Where v + x_k r has one sign on every strip, the 21 strips are summed in closed form
+    (sum x_k = sum x_k^3 = 0 on the symmetric stations); the sums must equal the strips summed
+    one by one, on both sides of |v| = |r| L/2 and at its edge."""
+    from afsmc.models import sixdof as S6
+    p = load_sixdof_params("remus100_fossen")
+    c = S6.sixdof_coefficients(p)
+    half = p.length / 2
+    xk = -half + (p.length / 20) * np.arange(21)
+    rng = np.random.default_rng(3)
+    cases = [(0.1, 0.04), (-0.1, 0.04), (0.01, -0.3), (0.0, 0.0), (0.08, 0.1), (0.0, 0.2),
+             (half * 0.05, 0.05), (-half * 0.05, 0.05)]
+    cases += [tuple(rng.normal(0, 0.1, 2)) for _ in range(40)]
+    for v, r in cases:
+        a = v + xk * r
+        want = (np.sum(np.abs(a) * a), np.sum(xk * np.abs(a) * a))
+        for f in (S6.cross_flow_sums, S6.cross_flow_sums.py_func):
+            got = f(v, r, c, 0)
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-15), (v, r)

@@ -76,7 +76,7 @@ C_MRB = 36                       # M_RB (36), symmetric
  C_FIN_R, C_FIN_S, C_XR, C_XS,                       # rho A CL / 2 of rudder, stern plane
  C_RHO_DP4, C_RHO_DP5, C_DP, C_TD, C_WAKE,
  C_KT0, C_KQ0, C_KT_SLOPE, C_KQ_SLOPE, C_QSCALE,     # slopes (K_max - K_0) / J_max
- C_TDELTA, C_TN, C_DMAX, C_NMAX, N_COEF6) = range(72, 72 + 47)
+ C_TDELTA, C_TN, C_DMAX, C_NMAX, C_S2, N_COEF6) = range(72, 72 + 48)
 
 
 def sixdof_coefficients(params: SixDofParams) -> np.ndarray:
@@ -108,6 +108,8 @@ def sixdof_coefficients(params: SixDofParams) -> np.ndarray:
     c[C_PI_E_AR] = math.pi * p.e_O * p.AR
     c[C_XFLOW] = 0.5 * p.rho * p.diameter * p.Cd_2D * dx
     c[C_HALF_L], c[C_DX] = p.length / 2, dx
+    stations = -p.length / 2 + dx * np.arange(N_STATIONS)
+    c[C_S2] = float(np.sum(stations ** 2))          # sum x_k^2 of the strip stations
     c[C_FIN_R] = 0.5 * p.rho * 2 * p.S_fin * p.CL_delta_r
     c[C_FIN_S] = 0.5 * p.rho * 2 * p.S_fin * p.CL_delta_s
     c[C_XR], c[C_XS] = p.x_r, p.x_s
@@ -130,6 +132,45 @@ def _lag(actual, cmd, limit, tau):
     if (a >= limit and rate > 0.0) or (a <= -limit and rate < 0.0):
         rate = 0.0
     return a, rate
+
+
+@njit(forceinline=True)
+def cross_flow_sums(v, r, c, o):
+    """(sum_k |a_k| a_k, sum_k x_k |a_k| a_k) over the 21 strips, a_k = v + x_k r (s.5).
+    When a_k has one sign on every strip (|v| >= |r| L/2) they are, exactly,
+    sign (21 v^2 + S2 r^2) and sign 2 S2 v r: the stations are symmetric (sum x_k = 0,
+    sum x_k^3 = 0) and S2 = sum x_k^2; else the strips are summed one by one.
+
+    Parameters
+    ----------
+    v : float
+        Sway velocity (m/s).
+    r : float
+        Yaw rate (rad/s).
+    c : ndarray
+        Coefficients (:func:`sixdof_coefficients`) from offset ``o``.
+    o : int
+        Offset of the coefficients in ``c``.
+
+    Returns
+    -------
+    tuple of float
+        The two sums (m^2/s^2, m^3/s^2).
+    """
+    half_l = c[o + C_HALF_L]
+    if abs(v) >= abs(r) * half_l:
+        sgn = 1.0 if v >= 0.0 else -1.0
+        return (sgn * (N_STATIONS * v * v + c[o + C_S2] * r * r),
+                sgn * 2.0 * c[o + C_S2] * v * r)
+    ysum = 0.0
+    nsum = 0.0
+    for i in range(N_STATIONS):
+        xk = -half_l + i * c[o + C_DX]
+        vr = v + xk * r
+        s = abs(vr) * vr
+        ysum += s
+        nsum += xk * s
+    return ysum, nsum
 
 
 @njit(forceinline=True)
@@ -236,21 +277,15 @@ def sixdof_rhs_trig(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, sph, cph, s
     # sin and cos of alpha = atan2(w, u) without two more calls: w / |(u, w)|, u / |(u, w)|
     uw = math.sqrt(u * u + w * w)
     if uw > 0.0:
-        sa, ca = w / uw, u / uw
+        inv_uw = 1.0 / uw
+        sa, ca = w * inv_uw, u * inv_uw
     else:
         sa, ca = 0.0, 1.0                                # atan2(0, 0) = 0
     X_ld = -F_D * ca + F_L * sa
     Z_ld = -F_D * sa - F_L * ca
 
     # cross-flow drag, 21 strips (s.5)
-    ysum = 0.0
-    nsum = 0.0
-    for i in range(N_STATIONS):
-        xk = -c[o + C_HALF_L] + i * c[o + C_DX]
-        vr = v + xk * r
-        s = abs(vr) * vr
-        ysum += s
-        nsum += xk * s
+    ysum, nsum = cross_flow_sums(v, r, c, o)
     Y_h = -c[o + C_XFLOW] * ysum
     N_h = -c[o + C_XFLOW] * nsum
 
@@ -273,7 +308,7 @@ def sixdof_rhs_trig(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, sph, cph, s
     X_r = -c[o + C_FIN_R] * Urh2 * d_r * d_r
     Z_s = -c[o + C_FIN_S] * Urv2 * d_s
     X_s = -c[o + C_FIN_S] * Urv2 * d_s * d_s
-    n_s = n / 60.0
+    n_s = n * (1.0 / 60.0)                              # rev/s
     Va = c[o + C_WAKE] * Ur
     if n_s > 0.0:
         lin = Va / c[o + C_DP] * abs(n_s)
@@ -300,9 +335,10 @@ def sixdof_rhs_trig(x, cmd_r, cmd_s, cmd_n, c, o, z_ext, m_ext, v_c, sph, cph, s
     dx[Y_E] = (sps * cth * u + (cps * cph + sph * sth * sps) * v
                + (sth * sps * cph - cps * sph) * w)
     dx[Z_D] = -sth * u + cth * sph * v + cth * cph * w + v_c
-    dx[PHI] = p + sph * sth / cth * q + cph * sth / cth * r
+    inv_cth = 1.0 / cth
+    dx[PHI] = p + (sph * q + cph * r) * sth * inv_cth
     dx[THETA] = cph * q - sph * r
-    dx[PSI] = sph / cth * q + cph / cth * r
+    dx[PSI] = (sph * q + cph * r) * inv_cth
 
 
 @njit(forceinline=True)
