@@ -86,11 +86,14 @@ def design_for(scenario, controller: str, fingerprint: str):
 
 
 def schema(plan: CampaignPlan) -> pa.Schema:
-    """The columns of a chunk table: case, controller, seed, factors, status, failed,
-    t_diverged, feasible, warnings and the metrics."""
+    """The columns of a chunk table: case, controller, seed, vehicle (the name of the case's
+    parameter set), factors (a choice of strings as strings), status, failed, t_diverged,
+    feasible, warnings and the metrics."""
     fields = [pa.field("case", pa.int64()), pa.field("controller", pa.string()),
-              pa.field("seed", pa.int64())]
-    fields += [pa.field(name, pa.float64()) for name in plan.spec.factor_names]
+              pa.field("seed", pa.int64()), pa.field("vehicle", pa.string())]
+    text = set(plan.spec.text_factors)
+    fields += [pa.field(name, pa.string() if name in text else pa.float64())
+               for name in plan.spec.factor_names]
     fields += [pa.field("status", pa.string()), pa.field("failed", pa.bool_()),
                pa.field("t_diverged", pa.float64()), pa.field("feasible", pa.bool_()),
                pa.field("warnings", pa.string())]
@@ -270,15 +273,18 @@ def run_chunk(plan: CampaignPlan, chunk: int, workers: int = 1,
 def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> pa.Table:
     cols: dict[str, list] = {f.name: [] for f in schema(plan)}
     for k, case in enumerate(cases):
-        over = plan.values[case]
+        over = plan.overrides(case)
+        text = set(plan.spec.text_factors)
+        vehicle = scenarios[k].vehicle_name()
         for name in plan.spec.controllers:
             res, j, step_mission = results[(k, name)]
             st = res.status[j]
             cols["case"].append(case)
             cols["controller"].append(name)
             cols["seed"].append(scenarios[k].spec.seed)
-            for f, v in zip(plan.spec.factor_names, over):
-                cols[f].append(float(v))
+            cols["vehicle"].append(vehicle)
+            for f, v in over.items():
+                cols[f].append(v if f in text else float(v))
             cols["status"].append(STATUS_CODES[st])
             cols["failed"].append(st is not RunStatus.OK)
             td = float(res.t_diverged[j])

@@ -18,3 +18,32 @@ METRIC_NAMES = tuple(m for m, _ in METRICS)
 ONLINE_NAMES = {"peak_fin": "max_abs_u", "fin_total_variation": "total_variation_u",
                 "rms_fin": "rms_u", "rms_fin_rate": "rms_u_rate",
                 "fin_reversal_rate": "reversals_per_s"}
+
+
+def factor_numbers(column):
+    """A factor column as numbers: itself, or for a factor of strings (parameter sets) the
+    index of each value among the sorted distinct values.
+
+    Parameters
+    ----------
+    column : pandas.Series or array-like
+        The factor's column of a campaign table (NaN or None where missing).
+
+    Returns
+    -------
+    values : ndarray of float
+        The numbers (NaN where missing).
+    labels : list of str or None
+        The distinct strings, the value of index i being ``labels[i]``; None for a numeric
+        factor.
+    """
+    import numpy as np
+    raw = np.asarray(column, dtype=object)
+    present = [v for v in raw if v is not None and not (isinstance(v, float) and v != v)]
+    if not any(isinstance(v, str) for v in present):
+        return np.asarray(column, dtype=float), None
+    labels = sorted({str(v) for v in present})
+    where = {v: float(i) for i, v in enumerate(labels)}
+    out = np.array([where.get(v, np.nan) if isinstance(v, str) else np.nan for v in raw],
+                   dtype=float)
+    return out, labels

@@ -44,7 +44,7 @@ import numpy as np
 from ..errors import InputError
 from ..outputs import atomic_write_bytes, short_number
 from ..sim.online_metrics import HIGHER_IS_BETTER
-from .columns import METRIC_NAMES, METRICS
+from .columns import METRIC_NAMES, METRICS, factor_numbers
 from .summary import CONFIDENCE, paired_interval, quantile_interval, wilson_interval
 
 #: What a bin without a winner says.
@@ -89,8 +89,8 @@ def _check(df, controllers, factors, metric):
         if f not in df.columns or f in reserved:
             raise InputError(_SOURCE, "factors", "factor columns of the table",
                              f"unknown factor {f!r}")
-        if df[f].dtype.kind not in "biuf":
-            raise InputError(_SOURCE, "factors", "a numeric factor",
+        if df[f].dtype.kind not in "biufOUT" and str(df[f].dtype) not in ("string",):
+            raise InputError(_SOURCE, "factors", "a numeric factor or a factor of strings",
                              f"factor {f!r} of type {df[f].dtype}")
     return controllers
 
@@ -116,9 +116,27 @@ def _tables(df, controllers, metric):
 
 
 def _case_values(df, factor, cases):
-    """The factor's value of each case (a factor is per case; the first row's)."""
+    """The factor's value of each case (a factor is per case; the first row's), as numbers
+    (a factor of strings: the index among its sorted values; :func:`_case_labels`)."""
+    return _case_labels(df, factor, cases)[0]
+
+
+def _case_labels(df, factor, cases):
+    """(values, labels) of each case: :func:`afsmc.campaign.columns.factor_numbers`."""
     per_case = df.sort_values(["case", "controller"], kind="stable").groupby("case")[factor]
-    return per_case.first().reindex(cases).to_numpy(dtype=float)
+    return factor_numbers(per_case.first().reindex(cases))
+
+
+def _bins_of(df, factor, cases, bins):
+    """:func:`factor_bins` of a factor over the cases, and the label of each bin (a factor
+    of strings: one bin per value, labelled by it; else None per bin)."""
+    values, labels = _case_labels(df, factor, cases)
+    if labels is None:
+        index, edges, discrete = factor_bins(values, bins)
+        return index, edges, discrete, [None] * len(edges)
+    ok = np.isfinite(values)
+    index = np.where(ok, np.nan_to_num(values), -1).astype(np.int64)
+    return index, [(float(i), float(i)) for i in range(len(labels))], True, list(labels)
 
 
 # --- bins ------------------------------------------------------------------------------------
@@ -284,13 +302,13 @@ def conditional_table(df, controllers, factors, metric: str = "IAE", bins: int =
     cases = loss.index
     rows = []
     for f in factors:
-        index, edges, discrete = factor_bins(_case_values(df, f, cases), bins)
+        index, edges, discrete, labels = _bins_of(df, f, cases, bins)
         for i, (lo, hi) in enumerate(edges):
             group = _group(loss, value, failed, has_row, index == i, controllers,
                            _rng(seed, f, i))
             for r in group:
-                rows.append(dict(factor=f, bin=i, low=lo, high=hi, discrete=discrete, **r,
-                                 metric=metric, confidence=CONFIDENCE))
+                rows.append(dict(factor=f, bin=i, low=lo, high=hi, discrete=discrete,
+                                 value=labels[i], **r, metric=metric, confidence=CONFIDENCE))
     return _frame(rows)
 
 
@@ -326,8 +344,8 @@ def conditional_2d(df, controllers, fx: str, fy: str, metric: str = "IAE", bins:
     controllers = _check(df, controllers, [fx, fy], metric)
     loss, value, failed, has_row = _tables(df, controllers, metric)
     cases = loss.index
-    ix, ex, dx = factor_bins(_case_values(df, fx, cases), bins)
-    iy, ey, dy = factor_bins(_case_values(df, fy, cases), bins)
+    ix, ex, dx, lx = _bins_of(df, fx, cases, bins)
+    iy, ey, dy, ly = _bins_of(df, fy, cases, bins)
     rows = []
     for i, (xlo, xhi) in enumerate(ex):
         for k, (ylo, yhi) in enumerate(ey):
@@ -338,8 +356,9 @@ def conditional_2d(df, controllers, fx: str, fy: str, metric: str = "IAE", bins:
                            _rng(seed, fx, fy, i, k))
             for r in group:
                 rows.append(dict(factor=fx, bin=i, low=xlo, high=xhi, discrete=dx,
-                                 factor_y=fy, bin_y=k, low_y=ylo, high_y=yhi, discrete_y=dy,
-                                 **r, metric=metric, confidence=CONFIDENCE))
+                                 value=lx[i], factor_y=fy, bin_y=k, low_y=ylo, high_y=yhi,
+                                 discrete_y=dy, value_y=ly[k], **r, metric=metric,
+                                 confidence=CONFIDENCE))
     return _frame(rows)
 
 
@@ -373,8 +392,11 @@ def ranked_by_difference(df, controllers, factors, metric: str = "IAE") -> list[
     L = loss.to_numpy()
     out = []
     for f in factors:
-        x = _case_values(df, f, loss.index)
+        x, labels = _case_labels(df, f, loss.index)
         best = 0.0
+        if labels is not None:       # strings have no order: no rank correlation
+            out.append((f, 0.0))
+            continue
         for a in range(len(controllers)):
             for b in range(a + 1, len(controllers)):
                 d = L[:, a] - L[:, b]
@@ -388,8 +410,10 @@ def ranked_by_difference(df, controllers, factors, metric: str = "IAE") -> list[
     return sorted(out, key=lambda r: -r[1])
 
 
-def _range(lo, hi, discrete, last) -> str:
+def _range(lo, hi, discrete, last, value=None) -> str:
     g = short_number
+    if isinstance(value, str):
+        return f"= {value}"
     if discrete:
         return f"= {g(lo)}"
     return f"[{g(lo)}, {g(hi)}{']' if last else ')'}"
@@ -450,7 +474,8 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
         last = int(bins["bin"].max())
         for _, r in bins.iterrows():
             winner, margin = _verdict(r)
-            lines.append(f"| {_range(r['low'], r['high'], r['discrete'], r['bin'] == last)} "
+            where = _range(r["low"], r["high"], r["discrete"], r["bin"] == last, r.get("value"))
+            lines.append(f"| {where} "
                          f"| {r['n_cases']} | {winner} | {margin} |")
         lines.append("")
     if table_2d is not None and len(table_2d):
@@ -466,7 +491,8 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
                       f"cell with fewer than {MIN_PAIRED} cases where two controllers both "
                       "flew is not compared).", "",
                       "| `" + fy + "` \\ `" + fx + "` | " + " | ".join(
-                          _range(r["low"], r["high"], r["discrete"], r["bin"] == xl)
+                          _range(r["low"], r["high"], r["discrete"], r["bin"] == xl,
+                                 r.get("value"))
                           for _, r in xs.iterrows()) + " |",
                       "|---|" + "---|" * len(xs)]
             by = {(int(r["bin"]), int(r["bin_y"])): r for _, r in cells.iterrows()}
@@ -481,7 +507,7 @@ def conditional_markdown(table, table_2d=None, figures=()) -> str:
                         out.append(f"too few to compare ({r['n_cases']})")
                     else:
                         out.append(f"{_verdict(r)[0]} ({r['n_cases']})")
-                lines.append(f"| {_range(ry['low_y'], ry['high_y'], ry['discrete_y'], k == yl)}"
+                lines.append(f"| {_range(ry['low_y'], ry['high_y'], ry['discrete_y'], k == yl, ry.get('value_y'))}"
                              f" | " + " | ".join(out) + " |")
             lines.append("")
     for name in figures:
@@ -542,13 +568,15 @@ def write_conditional(df, controllers, factors, store_or_folder, seed: int,
     if table_2d is not None:
         parts.append(table_2d.assign(kind="2d"))
     data = pd.concat(parts, ignore_index=True)
-    for col in ("factor_y", "bin_y", "low_y", "high_y", "discrete_y"):
+    for col in ("factor_y", "bin_y", "low_y", "high_y", "discrete_y", "value", "value_y"):
         if col not in data.columns:
             data[col] = None
     data["bin_y"] = data["bin_y"].astype("Int64")
     data["discrete_y"] = data["discrete_y"].astype("boolean")
     data["low_y"] = data["low_y"].astype(float)
     data["high_y"] = data["high_y"].astype(float)
+    for col in ("value", "value_y"):               # a string per bin of a factor of strings
+        data[col] = data[col].astype(object).where(data[col].notna(), None)
     buf = io.BytesIO()
     data.to_parquet(buf, index=False)
     files = [folder / PARQUET]

@@ -117,7 +117,9 @@ def _controller_colours(controllers) -> dict:
     return {c: cycle[i % len(cycle)] for i, c in enumerate(controllers)}
 
 
-def _bin_label(lo, hi, discrete) -> str:
+def _bin_label(lo, hi, discrete, value=None) -> str:
+    if isinstance(value, str):                   # a factor of strings: the value itself
+        return value
     return f"{lo:.3g}" if discrete else f"{lo:.3g}-{hi:.3g}"
 
 
@@ -178,7 +180,7 @@ def plot_conditional(table, controllers, store_or_folder, title: str = "",
                 ax.errorbar(x, y, yerr=np.clip(err, 0.0, None), fmt="o", ms=3, capsize=2,
                             color=colours[c], label=c)
         ax.set_xticks(bins["bin"].to_numpy())
-        ax.set_xticklabels([_bin_label(r["low"], r["high"], r["discrete"])
+        ax.set_xticklabels([_bin_label(r["low"], r["high"], r["discrete"], r.get("value"))
                             for _, r in bins.iterrows()], fontsize=7, rotation=20)
         ax.set_xlim(-0.5, max(0, len(bins) - 1) + 0.5)
         ax.set_xlabel(f, fontsize=8)
@@ -249,10 +251,11 @@ def plot_winner_map(table_2d, controllers, store_or_folder, title: str = "",
         ax.set_xlim(0, nx)
         ax.set_ylim(0, ny)
         ax.set_xticks(xs["bin"].to_numpy() + 0.5)
-        ax.set_xticklabels([_bin_label(r["low"], r["high"], r["discrete"])
+        ax.set_xticklabels([_bin_label(r["low"], r["high"], r["discrete"], r.get("value"))
                             for _, r in xs.iterrows()], fontsize=7, rotation=20)
         ax.set_yticks(ys["bin_y"].to_numpy() + 0.5)
-        ax.set_yticklabels([_bin_label(r["low_y"], r["high_y"], r["discrete_y"])
+        ax.set_yticklabels([_bin_label(r["low_y"], r["high_y"], r["discrete_y"],
+                                       r.get("value_y"))
                             for _, r in ys.iterrows()], fontsize=7)
         ax.set_xlabel(fx, fontsize=8)
         ax.set_ylabel(fy, fontsize=8)

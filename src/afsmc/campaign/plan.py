@@ -19,7 +19,9 @@ generator of the root ``SeedSequence(seed)`` as its ``seed``.
 Values. Each design gives points u in [0, 1)^d; factor j maps u_j through its inverse
 distribution function (uniform, log-uniform, normal, truncated normal: ``scipy.stats``;
 choice: value floor(u k)). A grid design takes the product of the grids, the first factor
-slowest.
+slowest. A choice or grid of strings (parameter sets: ``plant.parameters``) holds the index of
+the value in the plan's array; :meth:`CampaignPlan.overrides` gives the string. A relative
+path among such values is read from the campaign file's folder (made absolute in the plan).
 """
 from __future__ import annotations
 
@@ -39,7 +41,11 @@ from ..errors import InputError, parse_toml, read_input_bytes, read_text_file
 from ..params import available_parameter_sets
 from ..scenario import Gains, Scenario, apply_gains
 from ..scenario.shipped import scenario_path, shipped_scenarios
-from .spec import CampaignSpec, load_campaign
+from .spec import CampaignSpec, is_text_factor, load_campaign
+
+#: Scenario keys whose string values are file paths (made absolute against the campaign
+#: file's folder when a factor gives them).
+_PATH_KEYS = ("plant.parameters", "mission.profile_csv")
 
 #: spawn_key component of a case's factor draws under design = "monte_carlo".
 FACTOR_STREAM = 0
@@ -124,11 +130,38 @@ def factor_values(spec: CampaignSpec, u: np.ndarray) -> np.ndarray:
                                 f.low, f.high)
         elif kind == "choice":
             k = len(f.values)
-            out[:, j] = np.asarray(f.values, dtype=float)[np.minimum((u[:, j] * k).astype(int),
-                                                                     k - 1)]
+            out[:, j] = _choices(f)[np.minimum((u[:, j] * k).astype(int), k - 1)]
         else:                                                     # grid: u holds indices
-            out[:, j] = np.asarray(f.values, dtype=float)[u[:, j].astype(int)]
+            out[:, j] = _choices(f)[u[:, j].astype(int)]
     return out
+
+
+def _choices(f) -> np.ndarray:
+    """The values of a choice or grid as numbers: themselves, or the indices of strings."""
+    if is_text_factor(f):
+        return np.arange(len(f.values), dtype=float)
+    return np.asarray(f.values, dtype=float)
+
+
+def factor_value(f, v: float):
+    """The scenario value of factor ``f`` at its plan value ``v``: the string of a choice
+    or grid of strings (``v`` its index), an integer for integer values, else the float.
+
+    Parameters
+    ----------
+    f : Uniform, LogUniform, Normal, TruncatedNormal, Choice or Grid
+        The factor.
+    v : float
+        Its value in the plan's array.
+
+    Returns
+    -------
+    str, int or float
+        The value a case's scenario takes.
+    """
+    if is_text_factor(f):
+        return f.values[int(round(v))]
+    return int(round(v)) if _integer_factor(f) else float(v)
 
 
 def _integer_factor(f) -> bool:
@@ -138,8 +171,8 @@ def _integer_factor(f) -> bool:
 
 def set_key(raw: dict, path: str, value, source: str, key: str) -> None:
     """Set the dotted ``path`` of the scenario document ``raw`` to ``value`` (in place),
-    creating tables on the way; refuse a path through a value that is not a table, or onto
-    one that is not a number."""
+    creating tables on the way; refuse a path through a value that is not a table, a number
+    onto a key that is not a number, or a string onto a key that is not a string."""
     node = raw
     parts = path.split(".")
     for j, part in enumerate(parts[:-1]):
@@ -151,7 +184,12 @@ def set_key(raw: dict, path: str, value, source: str, key: str) -> None:
                              "numeric key", f"'{'.'.join(parts[:j + 1])}' is not a table")
         node = nxt
     old = node.get(parts[-1])
-    if old is not None and (isinstance(old, bool) or not isinstance(old, (int, float))):
+    if isinstance(value, str):
+        if old is not None and not isinstance(old, str):
+            kind = "a table" if isinstance(old, dict) else f"{type(old).__name__} {old!r}"
+            raise InputError(source, key, "a text key of the scenario for string values "
+                             "(plant.parameters)", kind)
+    elif old is not None and (isinstance(old, bool) or not isinstance(old, (int, float))):
         kind = "a table" if isinstance(old, dict) else f"{type(old).__name__} {old!r}"
         raise InputError(source, key, "a numeric key of the scenario", kind)
     node[parts[-1]] = value
@@ -236,9 +274,9 @@ class CampaignPlan:
         """
         return case_seed(self.spec.seed, case)
 
-    def overrides(self, case: int) -> dict[str, float | int]:
+    def overrides(self, case: int) -> dict[str, float | int | str]:
         """The factor values of ``case`` by dotted key (integers where the factor's values
-        are integers).
+        are integers, strings where they are strings).
 
         Parameters
         ----------
@@ -250,11 +288,8 @@ class CampaignPlan:
         dict
             Dotted scenario key -> the case's value, in the factors' order.
         """
-        out = {}
-        for j, (name, f) in enumerate(self.spec.factors.items()):
-            v = float(self.values[case, j])
-            out[name] = int(round(v)) if _integer_factor(f) else v
-        return out
+        return {name: factor_value(f, float(self.values[case, j]))
+                for j, (name, f) in enumerate(self.spec.factors.items())}
 
     def case_document(self, case: int) -> dict:
         """The scenario document of ``case``: the base with the factor values and the case
@@ -320,6 +355,10 @@ class CampaignPlan:
                    "scenario": {k: v for k, v in self.base_raw.items()
                                 if k != "requirements"},
                    "vehicle": {k: repr(v) for k, v in sorted(vars(vehicle).items())}}
+        for name, f in self.spec.factors.items():       # every parameter set a factor names
+            if name == "plant.parameters" and is_text_factor(f):
+                payload[f"vehicles.{name}"] = {
+                    value: _vehicle_repr(self, name, value) for value in f.values}
         mission = self.base_raw.get("mission")
         if isinstance(mission, dict) and isinstance(mission.get("profile_csv"), str):
             try:
@@ -329,6 +368,32 @@ class CampaignPlan:
                 payload["profile_csv"] = None
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _vehicle_repr(plan: "CampaignPlan", name: str, value: str):
+    """The values of the parameter set a factor names (None if it cannot be read)."""
+    raw = copy.deepcopy(plan.base_raw)
+    set_key(raw, name, value, plan.source, f"factors.{name}")
+    try:
+        vehicle = Scenario.from_dict(raw, Path(plan.base_source).parent,
+                                     plan.base_source).base_vehicle()
+    except InputError:
+        return None
+    return {k: repr(v) for k, v in sorted(vars(vehicle).items())}
+
+
+def _absolute_factors(spec: CampaignSpec, folder: Path) -> CampaignSpec:
+    """``spec`` with the relative file paths among its string factor values (parameter
+    files, seabed profiles) made absolute against the campaign file's folder."""
+    factors = {}
+    for name, f in spec.factors.items():
+        if is_text_factor(f) and name in _PATH_KEYS:
+            values = [v if (name == "plant.parameters" and v in available_parameter_sets())
+                      or Path(v).is_absolute() else str((folder / v).resolve())
+                      for v in f.values]
+            f = type(f).model_validate({**f.model_dump(), "values": values})
+        factors[name] = f
+    return spec.model_copy(update={"factors": factors})
 
 
 def make_plan(spec: CampaignSpec, folder: Path, source: str,
@@ -373,6 +438,7 @@ def make_plan(spec: CampaignSpec, folder: Path, source: str,
     base_raw = apply_gains(_absolute(raw, path.parent), gains)
     base_source = str(path) if gains is None else f"{path} with gains {gains.source}"
     Scenario.from_dict(base_raw, path.parent, base_source).check()
+    spec = _absolute_factors(spec, Path(folder))
     values = factor_values(spec, unit_points(spec))
     plan = CampaignPlan(spec, source, base_raw, str(path), values)
     values.setflags(write=False)
@@ -422,14 +488,19 @@ def _check_factors(plan: CampaignPlan) -> None:
     for j, (name, f) in enumerate(spec.factors.items()):
         key = f"factors.{name}"
         column = plan.values[:, j]
-        for label, v in (("smallest", float(column.min())), ("largest", float(column.max()))):
+        if is_text_factor(f):                            # every string the cases take
+            checks = [(f"value {f.values[int(i)]!r}", float(i)) for i in np.unique(column)]
+        else:
+            checks = [("smallest", float(column.min())), ("largest", float(column.max()))]
+        for label, v in checks:
             raw = copy.deepcopy(plan.base_raw)
-            value = int(round(v)) if _integer_factor(f) else v
+            value = factor_value(f, v)
             set_key(raw, name, value, plan.source, key)
             try:
                 scenario = Scenario.from_dict(raw, Path(plan.base_source).parent,
                                               plan.base_source)
                 scenario.check()
+                scenario.vehicle()
                 for c in spec.controllers:
                     scenario.controller_named(c)
             except InputError as exc:
@@ -440,9 +511,9 @@ def _check_factors(plan: CampaignPlan) -> None:
                 at = "" if exc.key == name else f" (then {exc.key}: {exc.found})"
                 hint = " (an integer key: use a choice or grid of integers)" \
                     if "integer" in exc.expected and isinstance(value, float) else ""
+                what = f"the {label}" if is_text_factor(f) else f"{value!r}, the {label} value"
                 raise InputError(plan.source, key, f"values the scenario accepts: "
-                                 f"{exc.expected}{hint}", f"{value!r}, the {label} value the "
-                                 f"cases take{at}") from None
+                                 f"{exc.expected}{hint}", f"{what} the cases take{at}") from None
 
 
 def plan_from_manifest(manifest: dict) -> CampaignPlan:

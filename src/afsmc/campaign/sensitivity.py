@@ -47,6 +47,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..outputs import format_number, short_number
+from .columns import factor_numbers
 
 #: Metrics analysed by default: continuous, and a value for every run that flew to the end.
 DEFAULT_METRICS = ("IAE", "rms_depth_error", "rms_fin", "fin_total_variation",
@@ -187,7 +188,7 @@ def sensitivity_rows(df, plan_or_manifest, controllers, metrics=DEFAULT_METRICS,
             if design == "saltelli":
                 rows += _sobol_rows(c, metric, factors, problem, sub, y, n_cases, s)
             else:
-                x = sub[list(factors)].to_numpy(dtype=float, na_value=np.nan)
+                x = np.column_stack([factor_numbers(sub[f])[0] for f in factors])
                 rows += _rbd_rows(c, metric, factors, problem, x, y, s)
     return rows
 

@@ -36,9 +36,23 @@ RESERVED_KEYS = ("seed", "schema_version", "name", "description")
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
-# integers stay integers (a choice among integer values can drive an integer key)
-Value = Union[Annotated[int, Field(strict=True)], Number]
+# integers stay integers (a choice among integer values can drive an integer key); strings
+# are the values of a text key (``plant.parameters``: parameter sets by name or path)
+Word = Annotated[str, Field(strict=True, min_length=1, max_length=4000)]
+Value = Union[Annotated[int, Field(strict=True)], Number, Word]
 Values = Annotated[list[Value], Field(min_length=1, max_length=100_000)]
+
+
+def _same_kind(values: list) -> list:
+    """Refuse a list mixing strings and numbers (a factor's values are of one kind), and a
+    string given twice (each case would then be one of them)."""
+    words = [isinstance(v, str) for v in values]
+    if any(words) and not all(words):
+        raise ValueError("values of one kind: all numbers or all strings (parameter sets), "
+                         f"found {values!r}")
+    if all(words) and len(set(values)) != len(values):
+        raise ValueError(f"each value once, found {values!r}")
+    return values
 
 
 class _Interval(Strict):
@@ -82,10 +96,22 @@ class TruncatedNormal(_Interval):
 
 
 class Choice(Strict):
-    """One of ``values``, each equally likely."""
+    """One of ``values``, each equally likely: numbers, or strings for a text key
+    (``plant.parameters``: a parameter set by name or by path, relative to the campaign
+    file)."""
 
     distribution: Literal["choice"]
     values: Values
+
+    @model_validator(mode="after")
+    def _kind(self):
+        _same_kind(self.values)
+        return self
+
+    @property
+    def text(self) -> bool:
+        """Whether the values are strings (parameter sets)."""
+        return isinstance(self.values[0], str)
 
 
 class Grid(Strict):
@@ -93,6 +119,16 @@ class Grid(Strict):
 
     distribution: Literal["grid"]
     values: Values
+
+    @model_validator(mode="after")
+    def _kind(self):
+        _same_kind(self.values)
+        return self
+
+    @property
+    def text(self) -> bool:
+        """Whether the values are strings (parameter sets)."""
+        return isinstance(self.values[0], str)
 
 
 Factor = Annotated[Union[Uniform, LogUniform, Normal, TruncatedNormal, Choice, Grid],
@@ -202,6 +238,28 @@ class CampaignSpec(Strict):
     def factor_names(self) -> tuple[str, ...]:
         """The factors' dotted keys, in the file's order (the plan's columns)."""
         return tuple(self.factors)
+
+    @property
+    def text_factors(self) -> tuple[str, ...]:
+        """The factors whose values are strings (a choice or grid of parameter sets): their
+        plan column holds the index of the value, their table column the value."""
+        return tuple(k for k, f in self.factors.items() if is_text_factor(f))
+
+
+def is_text_factor(factor) -> bool:
+    """Whether a factor's values are strings (a choice or grid of parameter sets).
+
+    Parameters
+    ----------
+    factor : Uniform, LogUniform, Normal, TruncatedNormal, Choice or Grid
+        A validated factor.
+
+    Returns
+    -------
+    bool
+        True for a choice or grid of strings.
+    """
+    return getattr(factor, "text", False)
 
 
 class _Located(ValueError):

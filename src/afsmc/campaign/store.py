@@ -35,7 +35,8 @@ CHUNKS = "chunks"
 FORMAT = 1
 #: What a chunk's rows mean (columns, statuses, metric definitions); raised whenever that
 #: changes, so that a folder begun by other code is not resumed into a mixed table.
-RESULTS_VERSION = 4              # 3: surface and seabed statuses; 4: issue 34 metrics
+RESULTS_VERSION = 5              # 3: surface and seabed statuses; 4: issue 34 metrics;
+#                                  5: the vehicle column, string factors
 #: Libraries whose version can change a chunk's numbers (designs, distributions, kernel).
 NUMERIC_LIBRARIES = ("numpy", "scipy", "numba")
 

@@ -31,7 +31,7 @@ from scipy import stats
 
 from ..outputs import format_number, short_number
 from ..sim.online_metrics import HIGHER_IS_BETTER
-from .columns import METRIC_NAMES, METRICS
+from .columns import METRIC_NAMES, METRICS, factor_numbers
 from .store import CampaignStore, load
 
 CONFIDENCE = 0.95
@@ -194,13 +194,16 @@ def summarize(df, controllers, seed: int) -> list[dict]:
 
 def ranked_factors(df, factors) -> list[tuple[str, float, str]]:
     """Factors by |Spearman rank correlation| with failure (pooled over controllers), or
-    with IAE when no run failed (or every run did): (name, rho, against)."""
+    with IAE when no run failed (or every run did): (name, rho, against). Factors of
+    strings (parameter sets) are left out: their values have no order."""
     failed = df["failed"].to_numpy(dtype=float)
     against = "failure" if 0 < failed.sum() < len(failed) else "IAE"
     y = failed if against == "failure" else df["IAE"].to_numpy(dtype=float)
     out = []
     for f in factors:
-        x = df[f].to_numpy(dtype=float)
+        x, labels = factor_numbers(df[f])
+        if labels is not None:        # strings (parameter sets) have no order: no rank
+            continue                  # correlation; "Where each controller wins" has them
         ok = np.isfinite(x) & np.isfinite(y)
         if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
             rho = 0.0

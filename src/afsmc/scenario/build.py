@@ -133,25 +133,58 @@ class Scenario:
         Returns
         -------
         VehicleParams
-            The parameter set ``plant.parameters`` names, as the file holds it (no
-            ``uncertainty.coefficient_pct`` change: :meth:`vehicle` applies those).
+            The parameter set ``plant.parameters`` names, with the values of
+            ``[plant.coefficients]`` laid over it (their sources say "changed by the
+            user"); no ``uncertainty.coefficient_pct`` change: :meth:`vehicle` applies those.
 
         Raises
         ------
         InputError
             If the set is neither a shipped name nor a readable parameter file (naming this
-            scenario and ``plant.parameters``), or a value inside the parameter file is refused
-            (naming that file and its key).
+            scenario and ``plant.parameters``), a value inside the parameter file is refused
+            (naming that file and its key), or a ``[plant.coefficients]`` value makes the set
+            invalid (naming ``plant.coefficients.NAME``).
         """
         p = self.spec.plant.parameters
         where = p if p in available_parameter_sets() else self.folder / p
         try:
-            return load_vehicle_params(where)
+            params = load_vehicle_params(where)
         except InputError as exc:
             if exc.key != "<file>" or exc.source != str(where):
                 raise                           # a mistake inside the parameter file: names it
             raise InputError(self.source, "plant.parameters", exc.expected,
                              f"{p!r}: {exc.found}") from None
+        return self._with_coefficients(params)
+
+    def vehicle_name(self) -> str:
+        """The name of the vehicle flown, as results name it.
+
+        Returns
+        -------
+        str
+            The parameter set's ``name`` (``"remus100_fossen"``), followed by " (changed)"
+            when ``[plant.coefficients]`` changes it (the campaign table's ``vehicle``
+            column).
+        """
+        name = self.base_vehicle().name
+        return f"{name} (changed)" if self.spec.plant.coefficients else name
+
+    def _with_coefficients(self, params: VehicleParams) -> VehicleParams:
+        """``params`` with ``[plant.coefficients]`` laid over it (validated like a file: a
+        value of the wrong sign is refused naming ``plant.coefficients.NAME``)."""
+        given = self.spec.plant.coefficients
+        if not given:
+            return params
+        changes = dict(given)
+        if "mass" in given and "weight" not in given:    # W = m g: the weight follows the mass
+            changes["weight"] = params.weight * given["mass"] / params.mass
+        try:
+            return params.replace(**changes)
+        except InputError as exc:
+            name = exc.key.rsplit(".", 1)[-1]
+            key = "plant.coefficients" + (f".{name}" if name in given else "")
+            raise InputError(self.source, key, f"{exc.expected} (in {exc.key} of "
+                             f"'{params.name}', after the change)", exc.found) from None
 
     def vehicle(self) -> VehicleParams:
         """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied.
@@ -188,7 +221,8 @@ class Scenario:
                              exc.found) from None
 
     def design_model(self) -> LinearModel:
-        """The nominal linear model the controllers are designed on (no coefficient change):
+        """The nominal linear model the controllers are designed on (``[plant.coefficients]``
+        included, no ``uncertainty.coefficient_pct`` change):
         eq. (4) about the origin, or the nonlinear plant linearised about its level-flight
         trim (``plant.design_point = "trim"``).
 

@@ -69,6 +69,11 @@ class PlantSpec(Strict):
     speed: bounded(MIN_SPEED, MAX_SPEED) = 1.5
     design_point: Literal["origin", "trim"] = "origin"
     initial: InitialState = InitialState()
+    #: ``[plant.coefficients]``: coefficient name -> its value (SI units, any sign the set's
+    #: schema allows), laid over the parameter set: the vehicle flown and designed on
+    #: (afsmc.scenario.build.Scenario.base_vehicle; docs/scenarios.md).
+    coefficients: dict[Literal[COEFFICIENTS],  # type: ignore[valid-type]
+                       Annotated[float, Field(strict=True, allow_inf_nan=False)]] = {}
 
 
 class TrackingSpec(Strict):
