@@ -130,7 +130,9 @@ def _cmd_compare(args) -> int:
     from .scenario import Scenario
     from .sim.simulate import log_bytes
     names = parse_controllers(args.controllers)
-    scenario = Scenario.load(args.scenario, _gains(args))
+    plant = {k: v for k, v in (("parameters", args.parameters), ("speed", args.speed))
+             if v is not None}
+    scenario = Scenario.load(args.scenario, _gains(args), plant)
     scenario.check()
     seeds = comparison_seeds(scenario, args.seeds)
     built = build_controllers(scenario, names)          # every design before any run
@@ -316,6 +318,12 @@ def _add(sub, name: str, help_: str, description: str, func):
 _out_options = add_out_options
 
 
+def _parameter_sets() -> str:
+    """The shipped parameter sets' names, comma-separated (for help texts)."""
+    from .params import available_parameter_sets      # lazy: numpy only when the parser is built
+    return ", ".join(available_parameter_sets())
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     parser = argparse.ArgumentParser(prog="afsmc", description=DESCRIPTION, epilog=EPILOG,
@@ -369,6 +377,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "after it; under each seed every controller sees the same noise and "
                         "waves): per-seed rows, medians over the seeds with intervals, paired "
                         "comparisons (default 1)")
+    c.add_argument("--parameters", metavar="NAME_OR_PATH",
+                   help=f"fly another vehicle: a shipped parameter set ({_parameter_sets()}) "
+                        "or a parameter TOML file, in place of the scenario's "
+                        "plant.parameters (the designs are taken on it)")
+    c.add_argument("--speed", type=float, metavar="M_S",
+                   help="in place of the scenario's plant.speed, m/s (a vehicle's design "
+                        "speed: afsmc params show NAME, docs/vehicles.md)")
     add_gains_option(c)
     _out_options(c, "comparison")
     b = _add(sub, "bench", "measure speed (BENCHMARKS.md)",
@@ -384,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
              "envelope.csv, envelope.json and envelope.png (the feasible region shaded, the "
              "limits drawn). Prints the slowest speed at which depth can be held.",
              _cmd_envelope)
-    e.add_argument("parameters", help="a shipped parameter set (chen2019, prestero2001) or a "
+    e.add_argument("parameters", help=f"a shipped parameter set ({_parameter_sets()}) or a "
                                       "parameter TOML file")
     e.add_argument("--fin-max-deg", type=float, default=15.0,
                    help="stern-plane limit, deg (default 15)")
@@ -422,7 +437,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "file) with its value (SI units), unit and source, then the set's notes.",
                      _cmd_params, EPILOG)
     sh.add_argument("parameters", metavar="NAME_OR_PATH",
-                    help="a shipped parameter set (afsmc params list) or a parameter TOML file")
+                    help=f"a shipped parameter set ({_parameter_sets()}; afsmc params list) "
+                         "or a parameter TOML file")
     sh.add_argument("--json", action="store_true", help="print one JSON object")
     _add(sub, "scenarios", "list the shipped example scenarios",
          "List the example scenarios shipped with the package (use a name wherever a "

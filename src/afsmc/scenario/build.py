@@ -66,9 +66,11 @@ class Scenario:
     source: str
 
     @classmethod
-    def load(cls, name_or_path, gains: Gains | None = None) -> "Scenario":
+    def load(cls, name_or_path, gains: Gains | None = None,
+             plant: dict | None = None) -> "Scenario":
         """A shipped scenario by name or a file; ``gains``: an overlay laid over it
-        (:mod:`afsmc.scenario.gains`).
+        (:mod:`afsmc.scenario.gains`); ``plant``: ``[plant]`` keys laid over it (another
+        vehicle: ``{"parameters": "npsauv2", "speed": 1.634}``).
 
         Parameters
         ----------
@@ -78,12 +80,17 @@ class Scenario:
         gains : Gains or None
             A gains overlay (:func:`afsmc.scenario.load_gains`) laid over the document before
             it is validated (:func:`afsmc.scenario.apply_gains`); None: the file as it is.
+        plant : dict or None
+            Keys of ``[plant]`` (``parameters``, ``speed``, ...) that replace the file's,
+            validated with the rest; a relative ``parameters`` path is read from the current
+            folder. None: the file's.
 
         Returns
         -------
         Scenario
             The validated scenario; its ``folder`` is the file's folder and its ``source``
-            the name or path given (followed by "with gains FILE" with an overlay).
+            the name or path given (followed by "with gains FILE" with an overlay, and by
+            "with plant.KEY = VALUE" for each ``plant`` key).
 
         Raises
         ------
@@ -91,12 +98,24 @@ class Scenario:
             If the file does not exist, cannot be read or parsed, or is not a valid scenario
             (with the overlay), naming the file and the key.
         """
-        if gains is None:
+        if gains is None and not plant:
             spec, folder = load_scenario(name_or_path)
             return cls(spec, folder, str(name_or_path))
         path = scenario_path(name_or_path)
-        raw = apply_gains(parse_toml(read_text_file(path), str(path)), gains)
-        source = f"{name_or_path} with gains {gains.source}"
+        raw = parse_toml(read_text_file(path), str(path))
+        source = str(name_or_path)
+        if gains is not None:
+            raw = apply_gains(raw, gains)
+            source += f" with gains {gains.source}"
+        if plant:
+            table = raw.get("plant", {})
+            table = dict(table) if isinstance(table, dict) else {}
+            for key, value in plant.items():
+                if key == "parameters" and str(value) not in available_parameter_sets():
+                    value = str(Path(value).resolve())     # from the current folder
+                table[key] = value
+                source += f" with plant.{key} = {value}"
+            raw = {**raw, "plant": table}
         return cls(validate_scenario(raw, source), path.parent, source)
 
     @classmethod
