@@ -7,6 +7,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from pandas.api.types import is_string_dtype
 
 from afsmc.campaign import load, load_plan, run_campaign
 from afsmc.campaign.chunk import design_for, design_key
@@ -99,7 +100,7 @@ def ran(tmp_path_factory):
 def test_every_case_names_its_vehicle_and_the_factor_its_value(ran):
     path, df, _ = ran
     plan = load_plan(path)
-    assert df["plant.parameters"].dtype == object and df["vehicle"].dtype == object
+    assert is_string_dtype(df["plant.parameters"]) and is_string_dtype(df["vehicle"])
     for case in range(plan.n_cases):
         row = df[df["case"] == case].iloc[0]
         value = plan.overrides(case)["plant.parameters"]
@@ -230,13 +231,13 @@ def test_a_bad_coefficient_is_refused_naming_its_key(tmp_path, capsys, line, key
     ('[factors."plant.parameters"]\ndistribution = "choice"\nvalues = ["prestero2001", 1.0]',
      "factors.plant.parameters", "one kind"),
     ('[factors."plant.parameters"]\ndistribution = "choice"\nvalues = [1.0, 2.0]',
-     "factors.plant.parameters", "1.0"),
+     "factors.plant.parameters", "found str 'prestero2001'"),
     ('[factors."plant.speed"]\ndistribution = "choice"\nvalues = ["fast", "slow"]',
      "factors.plant.speed", "text key"),
     ('[factors."plant.parameters"]\ndistribution = "choice"\nvalues = ["npsauv2", "npsauv2"]',
      "factors.plant.parameters", "each value once"),
     ('[factors."plant.coefficients.Z_ww"]\ndistribution = "uniform"\nlow = -10.0\nhigh = 10.0',
-     "factors.plant.coefficients.Z_ww", "10.0"),
+     "factors.plant.coefficients.Z_ww", "<= 0"),
 ])
 def test_bad_vehicle_factors_are_refused_naming_the_factor(tmp_path, capsys, factor, key, text):
     head = CAMPAIGN.split("[factors.")[0]

@@ -89,7 +89,8 @@ def _check(df, controllers, factors, metric):
         if f not in df.columns or f in reserved:
             raise InputError(_SOURCE, "factors", "factor columns of the table",
                              f"unknown factor {f!r}")
-        if df[f].dtype.kind not in "biufOUT" and str(df[f].dtype) not in ("string",):
+        from pandas.api.types import is_numeric_dtype, is_string_dtype
+        if not (is_numeric_dtype(df[f]) or is_string_dtype(df[f])):
             raise InputError(_SOURCE, "factors", "a numeric factor or a factor of strings",
                              f"factor {f!r} of type {df[f].dtype}")
     return controllers
