@@ -235,7 +235,7 @@ def test_a_bad_coefficient_is_refused_naming_its_key(tmp_path, capsys, line, key
     ('[factors."plant.speed"]\ndistribution = "choice"\nvalues = ["fast", "slow"]',
      "factors.plant.speed", "text key"),
     ('[factors."plant.parameters"]\ndistribution = "choice"\nvalues = ["npsauv2", "npsauv2"]',
-     "factors.plant.parameters", "each value once"),
+     "factors.plant.parameters", "each parameter set once"),
     ('[factors."plant.coefficients.Z_ww"]\ndistribution = "uniform"\nlow = -10.0\nhigh = 10.0',
      "factors.plant.coefficients.Z_ww", "<= 0"),
 ])

@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import (Field, StrictBool, ValidationError,
+from pydantic import (Field, StrictBool, ValidationError, field_validator,
                       model_validator)
 
 from ..errors import InputError, parse_toml, read_text_file, short_repr
@@ -48,10 +48,9 @@ def _same_kind(values: list) -> list:
     string given twice (each case would then be one of them)."""
     words = [isinstance(v, str) for v in values]
     if any(words) and not all(words):
-        raise ValueError("values of one kind: all numbers or all strings (parameter sets), "
-                         f"found {values!r}")
+        raise ValueError("values of one kind: all numbers or all strings (parameter sets)")
     if all(words) and len(set(values)) != len(values):
-        raise ValueError(f"each value once, found {values!r}")
+        raise ValueError("each parameter set once")
     return values
 
 
@@ -103,10 +102,10 @@ class Choice(Strict):
     distribution: Literal["choice"]
     values: Values
 
-    @model_validator(mode="after")
-    def _kind(self):
-        _same_kind(self.values)
-        return self
+    @field_validator("values")
+    @classmethod
+    def _kind(cls, values):
+        return _same_kind(values)
 
     @property
     def text(self) -> bool:
@@ -120,10 +119,10 @@ class Grid(Strict):
     distribution: Literal["grid"]
     values: Values
 
-    @model_validator(mode="after")
-    def _kind(self):
-        _same_kind(self.values)
-        return self
+    @field_validator("values")
+    @classmethod
+    def _kind(cls, values):
+        return _same_kind(values)
 
     @property
     def text(self) -> bool:
