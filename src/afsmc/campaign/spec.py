@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import (Field, StrictBool, ValidationError,
+from pydantic import (Field, StrictBool, ValidationError, field_validator,
                       model_validator)
 
 from ..errors import InputError, parse_toml, read_text_file, short_repr
@@ -36,9 +36,22 @@ RESERVED_KEYS = ("seed", "schema_version", "name", "description")
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
-# integers stay integers (a choice among integer values can drive an integer key)
-Value = Union[Annotated[int, Field(strict=True)], Number]
+# integers stay integers (a choice among integer values can drive an integer key); strings
+# are the values of a text key (``plant.parameters``: parameter sets by name or path)
+Word = Annotated[str, Field(strict=True, min_length=1, max_length=4000)]
+Value = Union[Annotated[int, Field(strict=True)], Number, Word]
 Values = Annotated[list[Value], Field(min_length=1, max_length=100_000)]
+
+
+def _same_kind(values: list) -> list:
+    """Refuse a list mixing strings and numbers (a factor's values are of one kind), and a
+    string given twice (each case would then be one of them)."""
+    words = [isinstance(v, str) for v in values]
+    if any(words) and not all(words):
+        raise ValueError("values of one kind: all numbers or all strings (parameter sets)")
+    if all(words) and len(set(values)) != len(values):
+        raise ValueError("each parameter set once")
+    return values
 
 
 class _Interval(Strict):
@@ -82,10 +95,22 @@ class TruncatedNormal(_Interval):
 
 
 class Choice(Strict):
-    """One of ``values``, each equally likely."""
+    """One of ``values``, each equally likely: numbers, or strings for a text key
+    (``plant.parameters``: a parameter set by name or by path, relative to the campaign
+    file)."""
 
     distribution: Literal["choice"]
     values: Values
+
+    @field_validator("values")
+    @classmethod
+    def _kind(cls, values):
+        return _same_kind(values)
+
+    @property
+    def text(self) -> bool:
+        """Whether the values are strings (parameter sets)."""
+        return isinstance(self.values[0], str)
 
 
 class Grid(Strict):
@@ -93,6 +118,16 @@ class Grid(Strict):
 
     distribution: Literal["grid"]
     values: Values
+
+    @field_validator("values")
+    @classmethod
+    def _kind(cls, values):
+        return _same_kind(values)
+
+    @property
+    def text(self) -> bool:
+        """Whether the values are strings (parameter sets)."""
+        return isinstance(self.values[0], str)
 
 
 Factor = Annotated[Union[Uniform, LogUniform, Normal, TruncatedNormal, Choice, Grid],
@@ -202,6 +237,28 @@ class CampaignSpec(Strict):
     def factor_names(self) -> tuple[str, ...]:
         """The factors' dotted keys, in the file's order (the plan's columns)."""
         return tuple(self.factors)
+
+    @property
+    def text_factors(self) -> tuple[str, ...]:
+        """The factors whose values are strings (a choice or grid of parameter sets): their
+        plan column holds the index of the value, their table column the value."""
+        return tuple(k for k, f in self.factors.items() if is_text_factor(f))
+
+
+def is_text_factor(factor) -> bool:
+    """Whether a factor's values are strings (a choice or grid of parameter sets).
+
+    Parameters
+    ----------
+    factor : Uniform, LogUniform, Normal, TruncatedNormal, Choice or Grid
+        A validated factor.
+
+    Returns
+    -------
+    bool
+        True for a choice or grid of strings.
+    """
+    return getattr(factor, "text", False)
 
 
 class _Located(ValueError):

@@ -68,9 +68,11 @@ class Scenario:
     source: str
 
     @classmethod
-    def load(cls, name_or_path, gains: Gains | None = None) -> "Scenario":
+    def load(cls, name_or_path, gains: Gains | None = None,
+             plant: dict | None = None) -> "Scenario":
         """A shipped scenario by name or a file; ``gains``: an overlay laid over it
-        (:mod:`afsmc.scenario.gains`).
+        (:mod:`afsmc.scenario.gains`); ``plant``: ``[plant]`` keys laid over it (another
+        vehicle: ``{"parameters": "npsauv2", "speed": 1.634}``).
 
         Parameters
         ----------
@@ -80,12 +82,17 @@ class Scenario:
         gains : Gains or None
             A gains overlay (:func:`afsmc.scenario.load_gains`) laid over the document before
             it is validated (:func:`afsmc.scenario.apply_gains`); None: the file as it is.
+        plant : dict or None
+            Keys of ``[plant]`` (``parameters``, ``speed``, ...) that replace the file's,
+            validated with the rest; a relative ``parameters`` path is read from the current
+            folder. None: the file's.
 
         Returns
         -------
         Scenario
             The validated scenario; its ``folder`` is the file's folder and its ``source``
-            the name or path given (followed by "with gains FILE" with an overlay).
+            the name or path given (followed by "with gains FILE" with an overlay, and by
+            "with plant.KEY = VALUE" for each ``plant`` key).
 
         Raises
         ------
@@ -93,12 +100,24 @@ class Scenario:
             If the file does not exist, cannot be read or parsed, or is not a valid scenario
             (with the overlay), naming the file and the key.
         """
-        if gains is None:
+        if gains is None and not plant:
             spec, folder = load_scenario(name_or_path)
             return cls(spec, folder, str(name_or_path))
         path = scenario_path(name_or_path)
-        raw = apply_gains(parse_toml(read_text_file(path), str(path)), gains)
-        source = f"{name_or_path} with gains {gains.source}"
+        raw = parse_toml(read_text_file(path), str(path))
+        source = str(name_or_path)
+        if gains is not None:
+            raw = apply_gains(raw, gains)
+            source += f" with gains {gains.source}"
+        if plant:
+            table = raw.get("plant", {})
+            table = dict(table) if isinstance(table, dict) else {}
+            for key, value in plant.items():
+                if key == "parameters" and str(value) not in available_parameter_sets():
+                    value = str(Path(value).resolve())     # from the current folder
+                table[key] = value
+                source += f" with plant.{key} = {value}"
+            raw = {**raw, "plant": table}
         return cls(validate_scenario(raw, source), path.parent, source)
 
     @classmethod
@@ -135,25 +154,58 @@ class Scenario:
         Returns
         -------
         VehicleParams
-            The parameter set ``plant.parameters`` names, as the file holds it (no
-            ``uncertainty.coefficient_pct`` change: :meth:`vehicle` applies those).
+            The parameter set ``plant.parameters`` names, with the values of
+            ``[plant.coefficients]`` laid over it (their sources say "changed by the
+            user"); no ``uncertainty.coefficient_pct`` change: :meth:`vehicle` applies those.
 
         Raises
         ------
         InputError
             If the set is neither a shipped name nor a readable parameter file (naming this
-            scenario and ``plant.parameters``), or a value inside the parameter file is refused
-            (naming that file and its key).
+            scenario and ``plant.parameters``), a value inside the parameter file is refused
+            (naming that file and its key), or a ``[plant.coefficients]`` value makes the set
+            invalid (naming ``plant.coefficients.NAME``).
         """
         p = self.spec.plant.parameters
         where = p if p in available_parameter_sets() else self.folder / p
         try:
-            return load_vehicle_params(where)
+            params = load_vehicle_params(where)
         except InputError as exc:
             if exc.key != "<file>" or exc.source != str(where):
                 raise                           # a mistake inside the parameter file: names it
             raise InputError(self.source, "plant.parameters", exc.expected,
                              f"{p!r}: {exc.found}") from None
+        return self._with_coefficients(params)
+
+    def vehicle_name(self) -> str:
+        """The name of the vehicle flown, as results name it.
+
+        Returns
+        -------
+        str
+            The parameter set's ``name`` (``"remus100_fossen"``), followed by " (changed)"
+            when ``[plant.coefficients]`` changes it (the campaign table's ``vehicle``
+            column).
+        """
+        name = self.base_vehicle().name
+        return f"{name} (changed)" if self.spec.plant.coefficients else name
+
+    def _with_coefficients(self, params: VehicleParams) -> VehicleParams:
+        """``params`` with ``[plant.coefficients]`` laid over it (validated like a file: a
+        value of the wrong sign is refused naming ``plant.coefficients.NAME``)."""
+        given = self.spec.plant.coefficients
+        if not given:
+            return params
+        changes = dict(given)
+        if "mass" in given and "weight" not in given:    # W = m g: the weight follows the mass
+            changes["weight"] = params.weight * given["mass"] / params.mass
+        try:
+            return params.replace(**changes)
+        except InputError as exc:
+            name = exc.key.rsplit(".", 1)[-1]
+            key = "plant.coefficients" + (f".{name}" if name in given else "")
+            raise InputError(self.source, key, f"{exc.expected} (in {exc.key} of "
+                             f"'{params.name}', after the change)", exc.found) from None
 
     def vehicle(self) -> VehicleParams:
         """The plant's parameters: the set with ``uncertainty.coefficient_pct`` applied.
@@ -190,7 +242,8 @@ class Scenario:
                              exc.found) from None
 
     def design_model(self) -> LinearModel:
-        """The nominal linear model the controllers are designed on (no coefficient change):
+        """The nominal linear model the controllers are designed on (``[plant.coefficients]``
+        included, no ``uncertainty.coefficient_pct`` change):
         eq. (4) about the origin, or the nonlinear plant linearised about its level-flight
         trim (``plant.design_point = "trim"``).
 

@@ -112,6 +112,11 @@ class PlantSpec(Strict):
     design_point: Literal["origin", "trim"] = "origin"
     initial: InitialState = InitialState()
     heading: HeadingSpec | None = None
+    #: ``[plant.coefficients]``: coefficient name -> its value (SI units, any sign the set's
+    #: schema allows), laid over the parameter set: the vehicle flown and designed on
+    #: (afsmc.scenario.build.Scenario.base_vehicle; docs/scenarios.md).
+    coefficients: dict[Literal[COEFFICIENTS],  # type: ignore[valid-type]
+                       Annotated[float, Field(strict=True, allow_inf_nan=False)]] = {}
 
     @model_validator(mode="after")
     def _sixdof_keys(self):
@@ -363,7 +368,8 @@ class ScenarioSpec(Strict):
                     "equilibrium of the nonlinear plant's buoyancy and fin lift)", "trim")
         if self.plant.model == "6dof":
             for key, bad in (("uncertainty.coefficient_pct", self.uncertainty.coefficient_pct),
-                             ("uncertainty.paper", self.uncertainty.paper)):
+                             ("uncertainty.paper", self.uncertainty.paper),
+                             ("plant.coefficients", self.plant.coefficients)):
                 if bad:
                     _refuse(key, "none with the 6-DOF plant (its coefficients are the 6-DOF "
                             "set's; change them in a copy of that file)", bad)
