@@ -8,9 +8,10 @@ from .smc import SMCDesign, smc_design, solve_riccati
 from .super_twisting import SuperTwistingGains, super_twisting_gains
 from .surface import SlidingSurface, sliding_surface
 from .trim import NoTrimError, Trim, linearize, trim
+from .surge_trim import SurgeTrim, steady_speed, surge_trim
 
 __all__ = ["ADRCDesign", "adrc_design", "augment_with_integral", "LQRDesign", "lqr_design",
            "PIDDesign", "pid_design", "RegularForm", "paper_transform", "qr_transform",
            "regular_form", "SlidingSurface", "sliding_surface", "SMCDesign", "smc_design",
            "solve_riccati", "SuperTwistingGains", "super_twisting_gains", "NoTrimError", "Trim",
-           "linearize", "trim"]
+           "linearize", "trim", "SurgeTrim", "steady_speed", "surge_trim"]

@@ -9,8 +9,11 @@ An optional ``[sources]`` table states where each coefficient comes from: its ke
 coefficient names (``Z_ww = "Prestero (2001), Table C.2"``), plus an optional ``notes`` string.
 A coefficient the table does not name has the source :data:`NOT_STATED`; a key that is not a
 coefficient is refused. Every shipped set states a source for every coefficient (tested).
-Two coefficients are optional (:data:`OPTIONAL_DEFAULTS`): the speed-independent linear
-damping ``Z_w`` and ``M_q`` of ``[linear_damping]``, 0 when a file leaves them out.
+Some coefficients are optional (:data:`OPTIONAL_DEFAULTS`, declared there once): the
+speed-independent linear damping ``Z_w`` and ``M_q`` of ``[linear_damping]``, and the surge
+coefficients of the tables ``[surge]`` and ``[propeller]`` (the surge plant,
+:mod:`afsmc.models.surge`), which a file may leave out whole. A set without surge data (``X_uu``
+0) flies the vertical-plane plants only.
 """
 from __future__ import annotations
 
@@ -37,10 +40,17 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "quadratic_damping": {"Z_ww": "nonpositive", "Z_qq": "any", "M_ww": "any",
                           "M_qq": "nonpositive"},
     "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
+    "surge": {"X_udot": "nonpositive", "X_uu": "nonpositive", "X_u": "nonpositive",
+              "X_u_fade": "nonnegative", "X_wq": "any", "X_qq": "any",
+              "X_uu_dsds": "nonpositive"},
+    "propeller": {"T_nn": "nonnegative", "T_nu": "any", "t_d": "fraction"},
 }
 #: The coefficients a file may leave out, and the value they then take (SI units): the
-#: speed-independent linear damping in heave (kg/s) and pitch (kg m^2/s) of Fossen's models.
-OPTIONAL_DEFAULTS: dict[str, float] = {"Z_w": 0.0, "M_q": 0.0}
+#: speed-independent linear damping in heave (kg/s) and pitch (kg m^2/s) of Fossen's models,
+#: and every surge and propeller coefficient (0: no surge data, no propeller).
+OPTIONAL_DEFAULTS: dict[str, float] = {
+    "Z_w": 0.0, "M_q": 0.0, "X_udot": 0.0, "X_uu": 0.0, "X_u": 0.0, "X_u_fade": 0.0,
+    "X_wq": 0.0, "X_qq": 0.0, "X_uu_dsds": 0.0, "T_nn": 0.0, "T_nu": 0.0, "t_d": 0.0}
 #: The source of a coefficient whose file has no ``[sources]`` entry for it.
 NOT_STATED = "not stated"
 #: The source of a coefficient :meth:`VehicleParams.replace` changed.
@@ -51,7 +61,8 @@ MAX_MAGNITUDE = 1e9
 G = 9.81
 WEIGHT_TOLERANCE = 0.01
 _EXPECT = {"positive": "a finite number > 0", "nonpositive": "a finite number <= 0 "
-           "(hydrodynamic added mass / damping opposes motion)", "any": "a finite number"}
+           "(hydrodynamic added mass / damping opposes motion)", "any": "a finite number",
+           "nonnegative": "a finite number >= 0", "fraction": "a finite number in [0, 1)"}
 
 
 class Sources(Mapping):
@@ -156,6 +167,25 @@ class VehicleParams:
     Z_uu_ds, M_uu_ds : float
         Stern-plane heave force and pitch moment per U^2 delta_s, kg / (m rad) and kg / rad
         (not both zero).
+    X_udot : float
+        Added mass in surge, kg (<= 0; optional, default 0; table ``[surge]``).
+    X_uu : float
+        X_u|u|, quadratic axial drag, kg / m (<= 0; 0: the set has no surge data).
+    X_u : float
+        Linear axial damping, kg / s (<= 0), faded as exp(-X_u_fade |u|).
+    X_u_fade : float
+        The fade of X_u, s / m (>= 0; Fossen's REMUS 100: 3).
+    X_wq, X_qq : float
+        Added-mass surge force per w q (kg / rad) and q^2 (kg m / rad^2).
+    X_uu_dsds : float
+        Stern-plane drag per u^2 delta_s^2, kg / (m rad^2) (<= 0).
+    T_nn : float
+        Propeller thrust per n|n| at zero advance, N / (rev/s)^2 (>= 0; table
+        ``[propeller]``; 0: no propeller model, the surge plant holds a thrust command).
+    T_nu : float
+        Thrust per |n| u (the advance speed's share, linear in J), N s / (m rev).
+    t_d : float
+        Thrust deduction number, in [0, 1).
     sources : Sources
         Where each coefficient comes from (read-only mapping, every coefficient a key;
         :data:`NOT_STATED` where the file says nothing, :data:`CHANGED_BY_USER` after
@@ -190,6 +220,16 @@ class VehicleParams:
     M_uu_ds: float
     Z_w: float = OPTIONAL_DEFAULTS["Z_w"]
     M_q: float = OPTIONAL_DEFAULTS["M_q"]
+    X_udot: float = OPTIONAL_DEFAULTS["X_udot"]
+    X_uu: float = OPTIONAL_DEFAULTS["X_uu"]
+    X_u: float = OPTIONAL_DEFAULTS["X_u"]
+    X_u_fade: float = OPTIONAL_DEFAULTS["X_u_fade"]
+    X_wq: float = OPTIONAL_DEFAULTS["X_wq"]
+    X_qq: float = OPTIONAL_DEFAULTS["X_qq"]
+    X_uu_dsds: float = OPTIONAL_DEFAULTS["X_uu_dsds"]
+    T_nn: float = OPTIONAL_DEFAULTS["T_nn"]
+    T_nu: float = OPTIONAL_DEFAULTS["T_nu"]
+    t_d: float = OPTIONAL_DEFAULTS["t_d"]
     sources: Sources = field(default_factory=Sources)
     notes: str = ""
 
@@ -251,7 +291,9 @@ COEFFICIENT_UNITS: dict[str, str] = {
     "x_B": "m", "z_B": "m", "Z_wdot": "kg", "Z_qdot": "kg m/rad", "M_wdot": "kg m",
     "M_qdot": "kg m^2/rad", "Z_uw": "kg/m", "Z_uq": "kg/rad", "M_uw": "kg", "M_uq": "kg m/rad",
     "Z_w": "kg/s", "M_q": "kg m^2/(s rad)", "Z_ww": "kg/m", "Z_qq": "kg m/rad^2", "M_ww": "kg",
-    "M_qq": "kg m^2/rad^2", "Z_uu_ds": "kg/(m rad)", "M_uu_ds": "kg/rad"}
+    "M_qq": "kg m^2/rad^2", "Z_uu_ds": "kg/(m rad)", "M_uu_ds": "kg/rad", "X_udot": "kg",
+    "X_uu": "kg/m", "X_u": "kg/s", "X_u_fade": "s/m", "X_wq": "kg/rad", "X_qq": "kg m/rad^2",
+    "X_uu_dsds": "kg/(m rad^2)", "T_nn": "N/(rev/s)^2", "T_nu": "N s/(m rev)", "t_d": "-"}
 #: The file table of each coefficient.
 COEFFICIENT_TABLES: dict[str, str] = {k: t for t, ks in _SCHEMA.items() for k in ks}
 
@@ -321,6 +363,8 @@ def _from_raw(raw: dict, source: str) -> VehicleParams:
             raise InputError(source, key, f"one of {sorted(allowed)}", "an unknown key")
     for table, keys in _SCHEMA.items():
         section = raw.get(table)
+        if section is None and all(k in OPTIONAL_DEFAULTS for k in keys):
+            section = {}                         # an optional table left out whole
         if not isinstance(section, dict):
             raise InputError(source, table, "a table of coefficients", repr(section))
         for key in section:
@@ -374,6 +418,10 @@ def _check(data: dict, source: str) -> None:
             ok = value > 0
         if ok and constraint == "nonpositive":
             ok = value <= 0
+        if ok and constraint == "nonnegative":
+            ok = value >= 0
+        if ok and constraint == "fraction":
+            ok = 0 <= value < 1
         if not ok:
             raise InputError(source, keyed[key], _EXPECT[constraint], short_repr(value))
         if abs(value) > MAX_MAGNITUDE:

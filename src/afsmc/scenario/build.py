@@ -15,7 +15,7 @@ from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..design.trim import MAX_TRIM_ANGLE
 from ..errors import InputError, parse_toml, read_text_file
 from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, SixDofModel,
-                      WaveField, linear_model, no_uncertainty, paper_uncertainty)
+                      SurgeModel, WaveField, linear_model, no_uncertainty, paper_uncertainty)
 from ..params import (SixDofParams, VehicleParams, available_parameter_sets,
                       available_sixdof_sets, load_sixdof_params, load_vehicle_params)
 from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulate
@@ -25,6 +25,8 @@ from ..sim.options import LOG_DTYPES
 from ..sim.missions import MISSION_SEABED
 from ..sim.simulate import check_log_memory, check_start_in_water
 from ..sim.sixdof_plant import HeadingPlan
+from ..sim.surge_plant import command as surge_command, operating_speed
+from ..design.surge_trim import steady_speed
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                BuildContext, ControllerSpec, SlidingSpec)
 from .gains import Gains, apply_gains
@@ -197,7 +199,7 @@ class Scenario:
         Returns
         -------
         LinearModel
-            The model of :meth:`base_vehicle` at ``plant.speed`` (m/s): ``linear_model``
+            The model of :meth:`base_vehicle` at :meth:`design_speed` (m/s): ``linear_model``
             (operating point at the origin), or ``linearize`` about :meth:`design_trim`.
 
         Raises
@@ -208,13 +210,54 @@ class Scenario:
         """
         if self.spec.plant.design_point == "trim":
             return linearize(self.base_vehicle(), self.design_trim())
-        return linear_model(self.base_vehicle(), self.spec.plant.speed)
+        return linear_model(self.base_vehicle(), self.design_speed())
+
+    def surge_model(self, params: VehicleParams | None = None) -> SurgeModel:
+        """The surge plant of ``params`` (default :meth:`vehicle`) at ``plant.speed`` and
+        ``plant.rpm`` (``plant.model = "surge"``).
+
+        Parameters
+        ----------
+        params : VehicleParams, optional
+
+        Returns
+        -------
+        SurgeModel
+
+        Raises
+        ------
+        InputError
+            Naming ``plant.model`` for a set without surge data (the message names the
+            missing coefficient, ``surge.X_uu``), ``plant.rpm`` for an rpm given to a set
+            without a propeller model.
+        """
+        params = self.vehicle() if params is None else params
+        try:
+            return SurgeModel(params, self.spec.plant.speed, self.spec.plant.rpm)
+        except InputError as exc:
+            key = "plant.rpm" if exc.key == "rpm" else "plant.model"
+            raise InputError(self.source, key, f"{exc.expected} (in '{params.name}': "
+                             f"{exc.key})", exc.found) from None
+
+    def design_speed(self) -> float:
+        """The speed (m/s) the controllers are designed at: ``plant.speed``; on the surge plant
+        the level-flight speed of its propeller command (``plant.speed`` for the default
+        command, the steady speed of ``plant.rpm`` otherwise: afsmc.sim.surge_plant.
+        operating_speed).
+
+        Returns
+        -------
+        float
+        """
+        if self.spec.plant.model == "surge":
+            return operating_speed(self.surge_model(self.base_vehicle()))
+        return self.spec.plant.speed
 
     def _trim(self, params: VehicleParams, climb_rate: float = 0.0) -> Trim:
-        """The trim of ``params`` at the scenario's speed, constant loads and current, checked
-        against its fin and pitch limits."""
+        """The trim of ``params`` at the scenario's design speed, constant loads and current,
+        checked against its fin and pitch limits."""
         s, d = self.spec, self.spec.disturbance
-        return trim(params, s.plant.speed, climb_rate=climb_rate,
+        return trim(params, self.design_speed(), climb_rate=climb_rate,
                     loads=(d.heave_force, d.pitch_moment), current=d.vertical_current,
                     fin_limit=math.radians(s.fins.max_deg),
                     pitch_limit=math.radians(s.max_pitch_deg))
@@ -267,6 +310,8 @@ class Scenario:
             has no trim with |pitch| and |fin| <= ``MAX_TRIM_ANGLE`` (60 deg). Empty for
             the linear plant.
         """
+        if self.spec.plant.model == "surge":
+            return self._surge_feasibility()
         if self.spec.plant.model != "nonlinear":
             return []
         params = self.vehicle()
@@ -281,6 +326,29 @@ class Scenario:
                     f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
                 out.append(f"{what} at {self.spec.plant.speed:g} m/s has no trim with |pitch| "
                            f"and |fin| <= {math.degrees(MAX_TRIM_ANGLE):g} deg ({exc.found})")
+        return out
+
+    def _surge_feasibility(self) -> list[Trim | str]:
+        """:meth:`feasibility` on the surge plant: each flight at the steady speed of the
+        fixed propeller command (afsmc.design.steady_speed), not at ``plant.speed``."""
+        s, d = self.spec, self.spec.disturbance
+        model = self.surge_model()
+        rpm, T = surge_command(model)
+        cmd = dict(rpm=rpm) if model.has_propeller else dict(thrust=T)
+        dive, climb = self.mission().steady_rates(s.plant.speed, s.plant.initial.z)
+        out: list[Trim | str] = []
+        for rate in [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else []):
+            try:
+                out.append(steady_speed(model.params, climb_rate=rate, guess=model.U,
+                                        loads=(d.heave_force, d.pitch_moment),
+                                        current=d.vertical_current,
+                                        fin_limit=math.radians(s.fins.max_deg),
+                                        pitch_limit=math.radians(s.max_pitch_deg), **cmd).trim)
+            except NoTrimError as exc:
+                what = "holding depth" if rate == 0 else \
+                    f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
+                out.append(f"{what} at the fixed propeller command has no steady flight "
+                           f"({exc.found})")
         return out
 
     def feasibility_warnings(self) -> list[str]:
@@ -300,7 +368,7 @@ class Scenario:
             lines += [t] if isinstance(t, str) else t.problems()
         return lines
 
-    def plant(self) -> LinearModel | NonlinearModel | SixDofModel:
+    def plant(self) -> LinearModel | NonlinearModel | SixDofModel | SurgeModel:
         """The plant the run flies: ``plant.model`` of :meth:`vehicle` at ``plant.speed``.
 
         Returns
@@ -309,9 +377,11 @@ class Scenario:
             Eq. (4) (``"linear"``) or the nonlinear model (``"nonlinear"``) of the parameter
             set with ``uncertainty.coefficient_pct`` applied, at the surge speed (m/s); or
             (``"6dof"``) the 6-DOF vehicle of :meth:`sixdof_vehicle` at that speed and
-            ``plant.rpm``.
+            ``plant.rpm``; or (``"surge"``) :meth:`surge_model`.
         """
         params, U = self.vehicle(), self.spec.plant.speed
+        if self.spec.plant.model == "surge":
+            return self.surge_model(params)
         if self.spec.plant.model == "6dof":
             return SixDofModel(self.sixdof_vehicle(), U, self.spec.plant.rpm)
         return linear_model(params, U) if self.spec.plant.model == "linear" else \

@@ -101,9 +101,13 @@ class PlantSpec(Strict):
     6-DOF vehicle (afsmc.sim.sixdof_plant) of the 6-DOF set ``sixdof_parameters`` (default:
     the set of the name ``parameters``), its propeller at ``rpm`` (default: the level trim's
     at ``speed``), its heading autopilot flying ``[plant.heading]`` (default: heading 0);
-    the depth laws are designed on the vertical-plane set ``parameters``."""
+    the depth laws are designed on the vertical-plane set ``parameters``. ``model =
+    "surge"``: the vertical plane with a surge state and a propeller (afsmc.sim.surge_plant)
+    of a set with surge data, its propeller at ``rpm`` (default: the level trim's at
+    ``speed``; a set without a propeller model holds the thrust that balances its drag there);
+    the laws are designed at the level-flight speed of that command."""
 
-    model: Literal["linear", "nonlinear", "6dof"] = "linear"
+    model: Literal["linear", "nonlinear", "6dof", "surge"] = "linear"
     parameters: Annotated[str, Field(strict=True, min_length=1, max_length=4000)] = "chen2019"
     sixdof_parameters: Annotated[str, Field(strict=True, min_length=1,
                                             max_length=4000)] | None = None
@@ -116,10 +120,13 @@ class PlantSpec(Strict):
     @model_validator(mode="after")
     def _sixdof_keys(self):
         if self.model != "6dof":
-            for k in ("sixdof_parameters", "rpm", "heading"):
+            for k in ("sixdof_parameters", "heading"):
                 if getattr(self, k) is not None:
                     raise ValueError(f"{k} is a key of the 6-DOF plant (model = \"6dof\"), "
                                      f"not of model = \"{self.model}\"")
+        if self.model not in ("6dof", "surge") and self.rpm is not None:
+            raise ValueError("rpm is a key of the plants with a propeller (model = \"6dof\" "
+                             f"or \"surge\"), not of model = \"{self.model}\"")
         return self
 
 
@@ -358,9 +365,16 @@ class ScenarioSpec(Strict):
                                             <= self.duration):
             _refuse("window", f"[t0, t1] with t0 + dt <= t1 <= duration ({self.duration} s)",
                     list(self.window))
-        if self.plant.design_point == "trim" and self.plant.model != "nonlinear":
+        if self.plant.design_point == "trim" and self.plant.model not in ("nonlinear",
+                                                                           "surge"):
             _refuse("plant.design_point", "\"origin\" with the linear plant (a trim is an "
                     "equilibrium of the nonlinear plant's buoyancy and fin lift)", "trim")
+        if self.plant.model == "surge" and (
+                self.disturbance.waves.Hs > 0 or self.disturbance.heave_force_amp != 0.0
+                or self.disturbance.pitch_moment_amp != 0.0):
+            _refuse("disturbance", "constant loads and a vertical current only with the "
+                    "surge plant (waves and sinusoidal loads are not modelled on it)",
+                    "waves or a sinusoidal load")
         if self.plant.model == "6dof":
             for key, bad in (("uncertainty.coefficient_pct", self.uncertainty.coefficient_pct),
                              ("uncertainty.paper", self.uncertainty.paper)):

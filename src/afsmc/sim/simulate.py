@@ -14,7 +14,7 @@ import numpy as np
 from ..control.contract import INFO_SIZE, Controller
 from ..errors import InputError
 from ..models import (ORIGIN, Disturbance, LinearModel, NonlinearModel, SixDofModel,
-                      Uncertainty, linear_model, no_uncertainty)
+                      SurgeModel, Uncertainty, linear_model, no_uncertainty)
 from ..params import VehicleParams
 from . import closed_loop as cl
 from . import lockstep
@@ -26,6 +26,7 @@ from .plant import N_STATE, PlantKind, plant_batch, plant_cache
 from .options import SimOptions
 from .sensors import Sensors, sensor_batch
 from .sixdof_plant import HeadingPlan, initial_state, sixdof_batch
+from . import surge_plant
 
 
 class RunStatus(str, enum.Enum):
@@ -467,7 +468,8 @@ def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt, x0, heading=N
     a LinearModel with other A, B (one linearised about a trim, in deviations from it) is
     refused, not flown as something else. A SixDofModel's batch and initial states are those
     of :mod:`afsmc.sim.sixdof_plant` (``heading``: its plan; default a constant heading 0);
-    the vertical-plane plants' states are the depth-plane ``x0`` itself."""
+    A SurgeModel's are those of :mod:`afsmc.sim.surge_plant` (x0 and the speed u); the
+    vertical-plane plants' states are the depth-plane ``x0`` itself."""
     if isinstance(model, LinearModel):
         own = linear_model(model.params, model.U)
         if model.operating_point != ORIGIN or not (np.array_equal(model.A, own.A)
@@ -487,11 +489,14 @@ def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt, x0, heading=N
     if heading is not None:
         raise InputError("<argument>", "heading", "None (a heading plan is flown by the "
                          "6-DOF plant only)", repr(heading))
+    if isinstance(model, SurgeModel):
+        return (surge_plant.surge_batch(model, prm, dists), sens, seed_arr,
+                surge_plant.initial_state(model, x0))
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
     return plant_batch(kind, prm, model.U, uncs, dists, seed_arr), sens, seed_arr, x0
 
 
-def simulate(model: LinearModel | NonlinearModel | SixDofModel, controller: Controller, x0,
+def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, controller: Controller, x0,
              z_ref=0.0, uncertainty: Uncertainty | Sequence[Uncertainty] | None = None, *,
              disturbance: Disturbance | Sequence[Disturbance] | None = None,
              params: Sequence[VehicleParams] | None = None, fins: Fins | None = None,
@@ -504,15 +509,16 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel, controller: Cont
 
     Parameters
     ----------
-    model : LinearModel, NonlinearModel or SixDofModel
-        The plant: eq. (5) (built from ``params``), the nonlinear vertical plane, or the
-        coupled 6-DOF vehicle with its heading autopilot (:mod:`afsmc.sim.sixdof_plant`).
+    model : LinearModel, NonlinearModel, SixDofModel or SurgeModel
+        The plant: eq. (5) (built from ``params``), the nonlinear vertical plane, the
+        coupled 6-DOF vehicle with its heading autopilot (:mod:`afsmc.sim.sixdof_plant`), or
+        the vertical plane with a surge state and a propeller (:mod:`afsmc.sim.surge_plant`).
     controller : Controller
         Any law of the contract (:mod:`afsmc.control.contract`).
     x0 : array_like
         (4,), (5,), (n, 4) or (n, 5): initial [w, q, theta, z(, x_n)] (6-DOF: the rest of
         the state from the level trim at the model's speed, :func:`afsmc.sim.sixdof_plant.
-        initial_state`).
+        initial_state`; surge: u the command's level-flight speed).
     z_ref : float or array_like
         (n,) depth offset added to ``mission`` (default mission: constant 0).
     uncertainty : Uncertainty or sequence of Uncertainty, optional
@@ -568,9 +574,9 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel, controller: Cont
     if len(controller.info_names) > INFO_SIZE:
         raise InputError("<argument>", "controller.info_names", f"at most {INFO_SIZE} names",
                          repr(controller.info_names))
-    if not isinstance(model, (LinearModel, NonlinearModel, SixDofModel)):
-        raise InputError("<argument>", "model", "a LinearModel, NonlinearModel or "
-                         "SixDofModel", type(model).__name__)
+    if not isinstance(model, (LinearModel, NonlinearModel, SixDofModel, SurgeModel)):
+        raise InputError("<argument>", "model", "a LinearModel, NonlinearModel, "
+                         "SixDofModel or SurgeModel", type(model).__name__)
     if options is not None and not isinstance(options, SimOptions):
         raise InputError("<argument>", "options", "an afsmc.sim.SimOptions",
                          type(options).__name__)
