@@ -39,11 +39,11 @@ _SCHEMA: dict[str, dict[str, str]] = {
                        "Z_w": "nonpositive", "M_q": "nonpositive"},
     "quadratic_damping": {"Z_ww": "nonpositive", "Z_qq": "any", "M_ww": "any",
                           "M_qq": "nonpositive"},
-    "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
     "surge": {"X_udot": "nonpositive", "X_uu": "nonpositive", "X_u": "nonpositive",
               "X_u_fade": "nonnegative", "X_wq": "any", "X_qq": "any",
               "X_uu_dsds": "nonpositive"},
     "propeller": {"T_nn": "nonnegative", "T_nu": "any", "t_d": "fraction"},
+    "fins": {"Z_uu_ds": "any", "M_uu_ds": "any"},
 }
 #: The coefficients a file may leave out, and the value they then take (SI units): the
 #: speed-independent linear damping in heave (kg/s) and pitch (kg m^2/s) of Fossen's models,
