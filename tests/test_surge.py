@@ -202,3 +202,9 @@ def test_what_the_surge_plant_does_not_model_is_refused():
         simulate(SurgeModel(p), sc.controller(), [0, 0, 0, 10.0], disturbance=Disturbance(
             waves=WaveField(Hs=1.0)), seeds=[1], t_end=1.0, dt=0.005)
     assert NonlinearModel(p, 1.5).U == 1.5
+
+
+def test_envelope_surge_lines():
+    from afsmc.analysis.envelope import surge_summary
+    lines = surge_summary(load_vehicle_params("remus100_fossen"), 1.5, math.radians(15.0))
+    assert "896.24 rpm" in lines[0] and "-1.54 %" in lines[1] and "beyond the limits" in lines[1]

@@ -191,7 +191,7 @@ def _compare_seeds(scenario, built, seeds, out: Path, overwrite: bool, need: int
 def _cmd_envelope(args) -> int:
     import math
 
-    from .analysis.envelope import flight_envelope, summary, write_envelope
+    from .analysis.envelope import flight_envelope, summary, surge_summary, write_envelope
     from .outputs import output_folder
     from .params import load_vehicle_params
     params = load_vehicle_params(args.parameters)
@@ -218,6 +218,10 @@ def _cmd_envelope(args) -> int:
     with output_folder(out, "envelope", args.overwrite, need_bytes=2**20) as tmp:
         paths = write_envelope(env, tmp)
     print("\n".join(summary(env)))
+    if args.plant == "surge":
+        print("\n".join(surge_summary(params, args.speed, math.radians(args.fin_max_deg),
+                                      math.radians(args.pitch_max_deg),
+                                      (args.heave_force, args.pitch_moment), args.current)))
     _print_written(out, [p.name for p in paths])
     return EXIT_OK
 
@@ -400,6 +404,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="constant external pitch moment, N m (default 0)")
     e.add_argument("--current", type=float, default=0.0,
                    help="vertical current, m/s (down positive; default 0)")
+    e.add_argument("--plant", choices=("nonlinear", "surge"), default="nonlinear",
+                   help="surge: also print the propeller command of level flight at --speed "
+                        "and, at that fixed command, the steady speed and fin of 0.25 and "
+                        "0.5 m/s dives and climbs (the surge plant; default nonlinear)")
     _out_options(e, "envelope")
     from .campaign.commands import add_parser as add_campaign_parser
     add_campaign_parser(sub, EPILOG)

@@ -276,3 +276,66 @@ def summary(env: Envelope) -> list[str]:
     else:
         lines.append(f"  at {env.speed:g} m/s: no feasible steady climb or dive in the sweep")
     return lines
+
+
+#: Climb rates (m/s) of the surge plant's fixed-command lines (``afsmc envelope --plant surge``).
+SURGE_CLIMB_RATES = (-0.5, -0.25, 0.25, 0.5)
+
+
+def surge_summary(params: VehicleParams, U: float, fin_limit: float,
+                  pitch_limit: float = math.inf, loads=(0.0, 0.0), current: float = 0.0,
+                  climb_rates=SURGE_CLIMB_RATES) -> list[str]:
+    """The lines ``afsmc envelope --plant surge`` adds: the propeller command that holds ``U``
+    in level flight (:func:`afsmc.design.surge_trim`), and at that fixed command the steady
+    speed and fin of each climb rate (:func:`afsmc.design.steady_speed`) against the fin a
+    constant speed U would need.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        A set with surge data.
+    U : float
+        The speed of the level trim (m/s).
+    fin_limit, pitch_limit : float
+        Limits (rad).
+    loads : (float, float)
+        Constant heave force (N) and pitch moment (N m).
+    current : float
+        Vertical current (m/s, down positive).
+    climb_rates : sequence of float
+        Steady vertical speeds (m/s, up positive).
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    InputError
+        For a set without surge data (naming ``surge.X_uu``), or no level trim at U.
+    """
+    from ..design import steady_speed, surge_trim
+    kw = dict(loads=loads, current=current)
+    lv = surge_trim(params, U, **kw)
+    prop = params.T_nn > 0
+    cmd = dict(rpm=lv.rpm) if prop else dict(thrust=lv.thrust)
+    what = f"{lv.rpm:.2f} rpm" if prop else f"a thrust command of {lv.thrust:.4g} N"
+    lines = [f"  surge plant: level flight at {U:g} m/s needs {what} (fin "
+             f"{math.degrees(lv.fin):.2f} deg); at that fixed command:"]
+    for rate in climb_rates:
+        verb = "climbing" if rate > 0 else "diving"
+        try:
+            s = steady_speed(params, climb_rate=rate, guess=U, fin_limit=fin_limit,
+                             pitch_limit=pitch_limit, **cmd, **kw)
+        except NoTrimError:
+            lines.append(f"    {verb} at {abs(rate):.2f} m/s: no steady flight")
+            continue
+        try:
+            same = f"{math.degrees(trim(params, U, climb_rate=rate, **kw).fin):.2f} deg"
+        except NoTrimError:
+            same = "no trim"
+        ok = "" if s.trim.feasible else " (beyond the limits)"
+        lines.append(f"    {verb} at {abs(rate):.2f} m/s: {s.U:.4f} m/s "
+                     f"({100 * (s.U / U - 1):+.2f} %), fin {math.degrees(s.fin):.2f} deg"
+                     f"{ok}; at constant speed {same}")
+    return lines
