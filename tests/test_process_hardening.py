@@ -208,16 +208,16 @@ def test_bench_names_each_stage_on_stderr(monkeypatch, capsys):
     for name, result in (("single", (1.0, z)), ("reference", (2.0, z)), ("skfuzzy", None),
                          ("batch", (3.0, 7)), ("per_controller", {}), ("campaign", {}),
                          ("tune_trial", {}), ("batch_cpu", {}), ("gym_env", None),
-                         ("first_run", {"first_run_cpu_s": 1.0})):
+                         ("sixdof", {}), ("first_run", {"first_run_cpu_s": 1.0})):
         monkeypatch.setattr(run, name, fake(result))
     r = run.run_all(scenarios=12)
     err = capsys.readouterr().err
     for what in ("(a) one compiled run", "(b) the NumPy reference loop", "(c) scikit-fuzzy",
                  "(d) a batch of 12 on 1 core", "(e) every controller", "(f) the campaign",
                  "(g) one tuning trial", "(i) batch CPU", "(j) the gym environment",
-                 "(h) afsmc paper"):
+                 "(k) the 6-DOF batch", "(h) afsmc paper"):
         assert f"afsmc bench: {what}" in err, err
-    assert "11/11 stages" in err
+    assert "12/12 stages" in err
     assert r["batch_scenario_steps_per_s"] == 3.0 and r["first_run_cpu_s"] == 1.0
     assert r["speedup_vs_reference"] == 0.5 and r["batch_scenarios_ok"] == 7
     run.run_all(scenarios=12, progress=False)

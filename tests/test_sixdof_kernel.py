@@ -12,7 +12,9 @@ from afsmc.control import PID
 from afsmc.design import pid_design
 from afsmc.design.pid import PID_PRESETS
 from afsmc.errors import InputError
-from afsmc.models import Disturbance, NonlinearModel, SixDofModel, linear_model
+from afsmc.control import HeadingParams
+from afsmc.models import (Disturbance, NonlinearModel, SixDofModel, linear_model,
+                          paper_uncertainty)
 from afsmc.models.environment import WaveField
 from afsmc.params import load_sixdof_params, load_vehicle_params
 from afsmc.scenario import Scenario
@@ -143,6 +145,16 @@ def test_what_the_6dof_plant_does_not_model_is_refused():
                  [0, 0, 0, 10.0], heading=HeadingPlan(), t_end=1.0, dt=0.005)
     with pytest.raises(InputError, match="U"):
         SixDofModel(load_sixdof_params("remus100_fossen"), U=-1.0)
+    with pytest.raises(InputError, match="uncertainty"):
+        simulate(model, ctrl, [0, 0, 0, 10.0], 0.0, paper_uncertainty(), t_end=1.0, dt=0.005)
+    with pytest.raises(InputError, match="heading.period"):     # 0.03 s is not k x 0.02 s
+        simulate(model, ctrl, [0, 0, 0, 10.0], heading=HeadingPlan(period=0.03), t_end=1.0,
+                 dt=0.02)
+    with pytest.raises(InputError, match="params.K_nomoto"):
+        HeadingPlan(gains=HeadingParams(K_nomoto=0.0))
+    with pytest.raises(InputError, match="params"):
+        simulate(model, ctrl, [0, 0, 0, 10.0], params=load_vehicle_params("prestero2001"),
+                 t_end=1.0, dt=0.005)
 
 
 def _doc(**plant):
@@ -153,17 +165,22 @@ def _doc(**plant):
             "mission": {"type": "constant", "depth": 5.0}}
 
 
-@pytest.mark.parametrize("change, key", [
-    (dict(model="nonlinear", rpm=900.0), "plant"),
-    (dict(heading={"type": "steps", "times": [1.0], "headings_deg": [0.0]}), "plant.heading"),
-    (dict(heading={"type": "lawnmower", "legs": 2}), "plant.heading"),
+@pytest.mark.parametrize("change, key, words", [
+    (dict(model="nonlinear", heading={"type": "steps", "times": [0.0], "headings_deg": [0.0]}),
+     "plant", "heading is a key of the 6-DOF plant"),
+    (dict(model="nonlinear", rpm=900.0), "plant", "rpm is a key of the plants with a propeller"),
+    (dict(heading={"type": "steps", "times": [1.0], "headings_deg": [0.0]}), "plant.heading",
+     "times increasing from 0 s"),
+    (dict(heading={"type": "lawnmower", "legs": 2}), "plant.heading", "needs leg_time"),
     (dict(heading={"type": "steps", "times": [0.0], "headings_deg": [0.0], "legs": 2}),
-     "plant.heading"),
+     "plant.heading", "legs is not a key of type"),
+    (dict(heading={"type": "steps", "times": [0.0], "headings_deg": [0.0], "period": 0.0125}),
+     "plant.heading.period", "whole multiple of dt"),
 ])
-def test_scenario_plant_keys_are_checked(tmp_path, change, key):
+def test_scenario_plant_keys_are_checked(tmp_path, change, key, words):
     with pytest.raises(InputError) as err:
         Scenario.from_dict(_doc(**change), tmp_path, "s.toml")
-    assert err.value.key.startswith(key)
+    assert err.value.key == key and words in str(err.value), str(err.value)
 
 
 def test_scenario_refuses_what_the_6dof_plant_cannot_fly(tmp_path):

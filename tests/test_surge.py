@@ -17,7 +17,9 @@ from afsmc.params import load_vehicle_params
 from afsmc.scenario import Scenario
 from afsmc.sim import Mission, simulate
 from afsmc.sim.plant import plant_batch, PlantKind, rk4_step
-from afsmc.sim.surge_plant import SurgeBatch, _advance, initial_state
+from afsmc.sim.surge_plant import SurgeBatch, _advance, initial_state, surge_batch
+from afsmc.sim.surge_plant import command as surge_command
+from afsmc.models.nonlinear import C_U
 from afsmc.models import no_uncertainty
 
 SETS = ("remus100_fossen", "prestero2001")
@@ -153,7 +155,8 @@ def test_the_surge_state_moves_and_the_design_speed_is_the_operating_point():
     assert U == pytest.approx(steady_speed(p, rpm=1100.0).U, abs=1e-12) and 1.8 < U < 1.9
     assert sc.design_model().U == U
     model = sc.plant()
-    px = initial_state(model, np.zeros((1, 5)))
+    px = initial_state(model, np.zeros((1, 5)), surge_batch(model, [model.params],
+                                                           [Disturbance()]))
     assert px[0, 5] == U
     r = simulate(model, sc.controller(), [0, 0, 0, 10.0], mission=Mission.steps(
         [0.0, 1.0], [10.0, 14.0]), t_end=20.0, dt=0.005, log=False)
@@ -173,20 +176,21 @@ def test_sets_the_surge_plant_cannot_fly_are_refused(change, key):
         assert "surge.X_uu" in str(err.value)
 
 
-@pytest.mark.parametrize("doc_change, key", [
-    (dict(plant={"model": "nonlinear", "rpm": 900.0}), "plant"),
+@pytest.mark.parametrize("doc_change, key, words", [
+    (dict(plant={"model": "nonlinear", "rpm": 900.0}), "plant", "rpm is a key"),
     (dict(plant={"model": "surge", "heading": {"type": "steps", "times": [0.0],
-                                               "headings_deg": [0.0]}}), "plant"),
-    (dict(disturbance={"waves": {"Hs": 1.0}}), "disturbance"),
-    (dict(plant={"model": "surge", "rpm": math.inf}), "plant.rpm"),
+                                               "headings_deg": [0.0]}}), "plant",
+     "heading is a key of the 6-DOF plant"),
+    (dict(disturbance={"waves": {"Hs": 1.0}}), "disturbance", "waves"),
+    (dict(plant={"model": "surge", "rpm": math.inf}), "plant.rpm", "rpm"),
 ])
-def test_scenario_keys_are_checked(doc_change, key):
+def test_scenario_keys_are_checked(doc_change, key, words):
     doc = _doc()
     for k, v in doc_change.items():
         doc[k] = {**doc.get(k, {}), **v}
     with pytest.raises(InputError) as err:
         Scenario.from_dict(doc, ".", "s.toml")
-    assert err.value.key.startswith(key)
+    assert err.value.key == key and words in str(err.value), str(err.value)
 
 
 def test_what_the_surge_plant_does_not_model_is_refused():
@@ -201,10 +205,29 @@ def test_what_the_surge_plant_does_not_model_is_refused():
     with pytest.raises(InputError, match="waves"):
         simulate(SurgeModel(p), sc.controller(), [0, 0, 0, 10.0], disturbance=Disturbance(
             waves=WaveField(Hs=1.0)), seeds=[1], t_end=1.0, dt=0.005)
-    assert NonlinearModel(p, 1.5).U == 1.5
 
 
 def test_envelope_surge_lines():
     from afsmc.analysis.envelope import surge_summary
     lines = surge_summary(load_vehicle_params("remus100_fossen"), 1.5, math.radians(15.0))
     assert "896.24 rpm" in lines[0] and "-1.54 %" in lines[1] and "beyond the limits" in lines[1]
+
+
+def test_a_case_gets_the_same_command_and_speed_alone_as_in_a_batch():
+    """The command is the nominal set's (its level trim at plant.speed), whatever the
+    coefficients a case flies; each row's speed is a function of its own set: so a case of a
+    campaign flies the same numbers alone as in any group (review of issue 33)."""
+    base = _doc()
+    cases = []
+    for pct in (20.0, -20.0):
+        doc = {**base, "uncertainty": {"coefficient_pct": {"X_uu": pct}}}
+        cases.append(Scenario.from_dict(doc, ".", f"s{pct}.toml"))
+    nominal = Scenario.from_dict(base, ".", "s.toml").plant()
+    rpm = surge_command(nominal)[0]
+    for sc in cases:
+        assert surge_command(sc.plant())[0] == rpm
+    params = [sc.vehicle() for sc in cases]
+    group = surge_batch(cases[0].plant(), params, [Disturbance()] * 2)
+    alone = surge_batch(cases[1].plant(), params[1:], [Disturbance()])
+    assert np.array_equal(group.rows[1], alone.rows[0])
+    assert group.rows[0, C_U] != group.rows[1, C_U]      # the drag changed: another speed

@@ -197,7 +197,7 @@ def prepare_cases(plan: CampaignPlan, cases: Sequence[int], label,
     for sc in scenarios:
         if stop is not None and stop[0] != 0:
             raise Interrupted(f"{label} was stopped while being prepared")
-        if plan.spec.feasibility and sc.spec.plant.model == "nonlinear":
+        if plan.spec.feasibility and sc.spec.plant.model in ("nonlinear", "surge"):
             lines = sc.feasibility_warnings()
             feasible.append(not lines)
             notes.append("; ".join(lines))

@@ -325,7 +325,7 @@ def _place_heave_pitch(A, B, w, zeta, ki_ratio) -> tuple[float, float, float]:
 #: remus100_fossen_parameters.md, s. 9): Kp_z = 0.1 rad/m, T_z = 100 s, a depth-command
 #: filter of 0.02 rad/s, and the stated pitch gains Kp 5, Kd 2 s, Ki 0.3 1/s with heave-velocity
 #: feedback K_w 5 rad per m/s (method ``"given"``). theta_max = 30 deg is afsmc's limit (his
-#: law has none). It reproduces his closed-loop trace (tests/test_sixdof_autopilot.py).
+#: law has none). It reproduces his closed-loop trace (tests/test_sixdof_kernel.py).
 #:
 #: ``fossen_rule``: his pole-placement rule instead of stated gains (handbook ch. 16; the MSS
 #: MATLAB ``SIMremus100`` sets the pitch gains from M55 w_n^2 and 2 zeta w_n M55): w_n = 0.8

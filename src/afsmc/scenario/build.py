@@ -15,7 +15,8 @@ from ..design import NoTrimError, RegularForm, SMCDesign, Trim, linearize, trim
 from ..design.trim import MAX_TRIM_ANGLE
 from ..errors import InputError, parse_toml, read_text_file
 from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, SixDofModel,
-                      SurgeModel, WaveField, linear_model, no_uncertainty, paper_uncertainty)
+                      SurgeModel, WaveField, linear_model, no_uncertainty, paper_uncertainty,
+                      sixdof_trim)
 from ..params import (SixDofParams, VehicleParams, available_parameter_sets,
                       available_sixdof_sets, load_sixdof_params, load_vehicle_params)
 from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulate
@@ -286,7 +287,16 @@ class Scenario:
         """
         params = self.vehicle() if params is None else params
         try:
-            return SurgeModel(params, self.spec.plant.speed, self.spec.plant.rpm)
+            nominal = SurgeModel(self.base_vehicle(), self.spec.plant.speed, self.spec.plant.rpm)
+            if params == nominal.params:
+                return nominal
+            # the command is the nominal set's (its level trim at plant.speed unless plant.rpm
+            # is given), whatever the coefficients flown: a case of a campaign then gets the
+            # same command alone as in any batch (afsmc.sim.surge_plant.row_speed)
+            rpm, thrust = surge_command(nominal)
+            prop = nominal.has_propeller
+            return SurgeModel(params, self.spec.plant.speed, rpm if prop else None,
+                              None if prop else thrust)
         except InputError as exc:
             key = "plant.rpm" if exc.key == "rpm" else "plant.model"
             raise InputError(self.source, key, f"{exc.expected} (in '{params.name}': "
@@ -436,7 +446,14 @@ class Scenario:
         if self.spec.plant.model == "surge":
             return self.surge_model(params)
         if self.spec.plant.model == "6dof":
-            return SixDofModel(self.sixdof_vehicle(), U, self.spec.plant.rpm)
+            model = SixDofModel(self.sixdof_vehicle(), U, self.spec.plant.rpm)
+            try:
+                sixdof_trim(model.params, U)          # the run starts from this trim
+            except InputError as exc:
+                raise InputError(self.source, "plant.speed", f"{exc.expected} (the 6-DOF "
+                                 "plant starts from its level trim at plant.speed)",
+                                 exc.found) from None
+            return model
         return linear_model(params, U) if self.spec.plant.model == "linear" else \
             NonlinearModel(params, U)
 

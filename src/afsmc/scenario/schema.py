@@ -380,6 +380,11 @@ class ScenarioSpec(Strict):
             _refuse("disturbance", "constant loads and a vertical current only with the "
                     "surge plant (waves and sinusoidal loads are not modelled on it)",
                     "waves or a sinusoidal load")
+        if self.plant.model == "6dof" and self.plant.heading is not None:
+            ratio = self.plant.heading.period / self.dt
+            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                _refuse("plant.heading.period", f"a whole multiple of dt ({self.dt} s): the "
+                        "heading autopilot is called at a step", self.plant.heading.period)
         if self.plant.model == "6dof":
             for key, bad in (("uncertainty.coefficient_pct", self.uncertainty.coefficient_pct),
                              ("uncertainty.paper", self.uncertainty.paper),

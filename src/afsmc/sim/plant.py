@@ -506,6 +506,29 @@ def _add_scaled(x, a, k):
 
 
 @njit(forceinline=True)
+def rk4_array_stage(stage, n, x, xs, k, total, dt):
+    """The classical tableau (RK4_A, RK4_B) on state vectors in arrays, for a plant whose
+    right-hand side works on arrays (the 6-DOF and the surge plants): after stage ``stage``'s
+    slope ``k`` (evaluated at ``xs``; stage 0 at x itself), add it into ``total`` with its
+    weight (k1 + 2 k2 + 2 k3 + k4, summed as written) and set ``xs`` to the next stage's state,
+    for the first ``n`` entries. :func:`rk4_array_finish` then takes the step."""
+    w = RK4_B[0] if stage == 0 else rk4_weight(stage)
+    for r in range(n):
+        total[r] = k[r] if stage == 0 else total[r] + w * k[r]
+    if stage < 3:
+        a = RK4_A[0] if stage == 0 else (RK4_A[1] if stage == 1 else RK4_A[2])
+        for r in range(n):
+            xs[r] = x[r] + a * dt * k[r]
+
+
+@njit(forceinline=True)
+def rk4_array_finish(n, x, total, dt):
+    """x <- x + dt / sum(RK4_B) total, for the first ``n`` entries (:func:`rk4_array_stage`)."""
+    for r in range(n):
+        x[r] += dt / RK4_B_SUM * total[r]
+
+
+@njit(forceinline=True)
 def rk4_step(t, x, u, dt, p, i, k1, k2, k3, k4, xs):
     """:func:`rk4_advance` with the waves summed directly (no cache).
 

@@ -454,12 +454,27 @@ def scenario_inputs(model, x0, z_ref, uncertainty, disturbance, params, sensors)
     if isinstance(model, SixDofModel):
         if params is not None:
             raise InputError("<argument>", "params", "None with a SixDofModel (its "
-                             "parameters are the model's own)", f"{len(list(params))} sets")
+                             "parameters are the model's own)", type(params).__name__)
         prm = [model.params] * n
     else:
         prm = _per_scenario(params, n, model.params, VehicleParams, "params")
     sens_list = _per_scenario(sensors, n, Sensors(), Sensors, "sensors")
     return x0b, zr, dists, prm, uncs, sens_list
+
+
+def has_linear_uncertainty(u: Uncertainty) -> bool:
+    """Whether ``u`` changes eq. (5) at all (Delta A, Delta B or N n(t) not zero).
+
+    Parameters
+    ----------
+    u : Uncertainty
+
+    Returns
+    -------
+    bool
+    """
+    return bool(np.any(u.dA_const) or np.any(u.dA_sin) or np.any(u.dB)
+                or (np.any(u.N) and (u.n_const != 0.0 or u.n_amp != 0.0)))
 
 
 def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt, x0, heading=None):
@@ -482,16 +497,26 @@ def pack_plant(model, prm, uncs, dists, sens_list, seeds, rng, dt, x0, heading=N
     sens = sensor_batch(sens_list, dt)
     noisy = bool(np.any(sens.sigma > 0)) or any(d.waves.Hs > 0 for d in dists)
     seed_arr = scenario_seeds(seeds, rng, len(prm), noisy)
+    if isinstance(model, (SixDofModel, SurgeModel)) and any(has_linear_uncertainty(u)
+                                                             for u in uncs):
+        raise InputError("<argument>", "uncertainty", "none with a "
+                         f"{type(model).__name__} (Delta A, Delta B and N n(t) of eq. (5) "
+                         "are the linear plant's)", "a non-zero Uncertainty")
     if isinstance(model, SixDofModel):
         plan = heading or HeadingPlan()
+        ratio = round(plan.period / dt)
+        if ratio < 1 or abs(ratio * dt - plan.period) > 1e-9 * plan.period:
+            raise InputError("<argument>", "heading.period", f"a whole multiple of dt "
+                             f"({dt} s): the heading autopilot is called at a step",
+                             repr(plan.period))
         return (sixdof_batch(model, model.U, plan, dists, model.rpm), sens, seed_arr,
                 initial_state(model, model.U, x0, plan, model.rpm))
     if heading is not None:
         raise InputError("<argument>", "heading", "None (a heading plan is flown by the "
                          "6-DOF plant only)", repr(heading))
     if isinstance(model, SurgeModel):
-        return (surge_plant.surge_batch(model, prm, dists), sens, seed_arr,
-                surge_plant.initial_state(model, x0))
+        batch = surge_plant.surge_batch(model, prm, dists)
+        return batch, sens, seed_arr, surge_plant.initial_state(model, x0, batch)
     kind = PlantKind.LINEAR if isinstance(model, LinearModel) else PlantKind.NONLINEAR
     return plant_batch(kind, prm, model.U, uncs, dists, seed_arr), sens, seed_arr, x0
 

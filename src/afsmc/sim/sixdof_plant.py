@@ -35,13 +35,15 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from ..control.heading import N_HEADING_STATE, PSI_D, HeadingParams, heading_step
+from ..control.heading import (N_HEADING_STATE, PSI_D, HeadingAutopilot, HeadingParams,
+                              heading_step)
 from ..errors import InputError, is_finite_number
 from ..jit import njit
 from ..models import Disturbance
 from ..models.sixdof import (N_COEF6, N_RPM, N_STATE6, PHI, PSI, Q, R, THETA, W, X_N, Y_E,
                              Z_D,
                              SixDofModel, clip_actuators, sixdof_rhs_trig, sixdof_trim)
+from .plant import rk4_array_finish, rk4_array_stage
 from .plant_contract import PlantFunctions, register_plant
 from .status import STATUS_NONFINITE, divergence
 
@@ -103,9 +105,7 @@ class HeadingPlan:
         if not (is_finite_number(self.period) and self.period > 0):
             raise InputError("<argument>", "heading.period", "a finite time > 0 s",
                              repr(self.period))
-        if not isinstance(self.gains, HeadingParams):
-            raise InputError("<argument>", "heading.gains", "a HeadingParams",
-                             type(self.gains).__name__)
+        object.__setattr__(self, "gains", HeadingAutopilot(self.gains).params)  # checked
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "headings", heads)
 
@@ -349,18 +349,12 @@ def _advance(t, px, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     n = P_S + 1
     trig = (math.sin(px[PHI]), math.cos(px[PHI]), math.sin(px[THETA]), math.cos(px[THETA]),
             math.sin(px[PSI]), math.cos(px[PSI]))
-    _rhs(px, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k1)
     for r in range(n):
-        xs[r] = px[r] + 0.5 * dt * k1[r]
-    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k2)
-    for r in range(n):
-        xs[r] = px[r] + 0.5 * dt * k2[r]
-    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k3)
-    for r in range(n):
-        xs[r] = px[r] + dt * k3[r]
-    _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k4)
-    for r in range(n):
-        px[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
+        xs[r] = px[r]
+    for stage in range(4):                     # the tableau of afsmc.sim.plant: k2 sums
+        _rhs(xs, px, trig, rudder, u, rpm, row, z_ext, m_ext, v_c, k1)
+        rk4_array_stage(stage, n, px, xs, k1, k2, dt)
+    rk4_array_finish(n, px, k2, dt)
 
 
 @njit(forceinline=True)

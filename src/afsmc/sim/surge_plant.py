@@ -26,6 +26,7 @@ from ..models.surge import (N_SURGE_STATE, S_M, S_VC, S_Z, SURGE_ROW_SIZE, U_STA
                             SurgeModel, check_surge_data, surge_rhs, surge_row)
 from ..models.nonlinear import C_U
 from ..params import VehicleParams
+from .plant import rk4_array_finish, rk4_array_stage
 from .plant_contract import PlantFunctions, register_plant
 from .status import STATUS_BOUND, STATUS_NONFINITE, divergence
 
@@ -110,7 +111,6 @@ def surge_batch(model: SurgeModel, params: Sequence[VehicleParams],
         surge data.
     """
     rpm, T = command(model)
-    U = operating_speed(model)
     rows = np.zeros((len(disturbances), SURGE_ROW_SIZE))
     for i, (p, d) in enumerate(zip(params, disturbances)):
         if d.waves.Hs > 0 or d.heave_force_amp != 0.0 or d.pitch_moment_amp != 0.0:
@@ -118,19 +118,47 @@ def surge_batch(model: SurgeModel, params: Sequence[VehicleParams],
                              "current on the surge plant (waves and sinusoidal loads are not "
                              "modelled on it)", repr(d))
         check_surge_data(p)
-        rows[i] = surge_row(p, U, rpm, T, False, (d.heave_force, d.pitch_moment),
-                            d.vertical_current)
+        if (p.T_nn > 0.0) != model.has_propeller:
+            raise InputError("<argument>", f"params[{i}]", "sets of one kind: all with a "
+                             "propeller model (T_nn > 0) or all with a thrust command, as "
+                             f"the model's '{model.params.name}'", f"'{p.name}'")
+        rows[i] = surge_row(p, row_speed(model, p), rpm, T, False,
+                            (d.heave_force, d.pitch_moment), d.vertical_current)
     return SurgeBatch(rows)
 
 
-def initial_state(model: SurgeModel, x0) -> np.ndarray:
-    """The plant states (n, 6) of depth-plane initial states ``x0`` (n, 5): x0, and u the
-    level-flight speed of the command (:func:`operating_speed`).
+def row_speed(model: SurgeModel, params: VehicleParams) -> float:
+    """The speed (m/s) a scenario of the set ``params`` starts at and its reference is taken
+    at: the level-flight speed of the command of ``model`` (:func:`command`) on that set, so
+    that it depends on the scenario alone, not on the rest of its batch; U itself for the
+    model's own set under its default command.
+
+    Parameters
+    ----------
+    model : SurgeModel
+    params : VehicleParams
+
+    Returns
+    -------
+    float
+    """
+    if params is model.params or params == model.params:
+        return operating_speed(model)
+    rpm, T = command(model)
+    kw = dict(rpm=rpm) if model.has_propeller else dict(thrust=T)
+    return float(steady_speed(params, guess=model.U, **kw).U)
+
+
+def initial_state(model: SurgeModel, x0, batch: SurgeBatch) -> np.ndarray:
+    """The plant states (n, 6) of depth-plane initial states ``x0`` (n, 5): x0, and u each
+    scenario's speed in ``batch`` (:func:`row_speed`).
 
     Parameters
     ----------
     model : SurgeModel
     x0 : ndarray (n, 5)
+    batch : SurgeBatch
+        The scenarios' batch (:func:`surge_batch`).
 
     Returns
     -------
@@ -139,7 +167,7 @@ def initial_state(model: SurgeModel, x0) -> np.ndarray:
     x0 = np.asarray(x0, dtype=float)
     out = np.zeros((x0.shape[0], N_SURGE_STATE))
     out[:, :5] = x0
-    out[:, U_STATE] = operating_speed(model)
+    out[:, U_STATE] = batch.rows[:, C_U]
     return out
 
 
@@ -161,18 +189,12 @@ def _advance(t, px, u, dt, p, i, k1, k2, k3, k4, xs, cache):
     row = p.rows[i]
     z_ext, m_ext, v_c = row[S_Z], row[S_M], row[S_VC]
     n = N_SURGE_STATE
-    surge_rhs(px, u, row, z_ext, m_ext, v_c, k1)
     for r in range(n):
-        xs[r] = px[r] + 0.5 * dt * k1[r]
-    surge_rhs(xs, u, row, z_ext, m_ext, v_c, k2)
-    for r in range(n):
-        xs[r] = px[r] + 0.5 * dt * k2[r]
-    surge_rhs(xs, u, row, z_ext, m_ext, v_c, k3)
-    for r in range(n):
-        xs[r] = px[r] + dt * k3[r]
-    surge_rhs(xs, u, row, z_ext, m_ext, v_c, k4)
-    for r in range(n):
-        px[r] += dt / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
+        xs[r] = px[r]
+    for stage in range(4):                     # the tableau of afsmc.sim.plant: k2 sums
+        surge_rhs(xs, u, row, z_ext, m_ext, v_c, k1)
+        rk4_array_stage(stage, n, px, xs, k1, k2, dt)
+    rk4_array_finish(n, px, k2, dt)
 
 
 @njit(forceinline=True)
