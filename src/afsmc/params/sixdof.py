@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .tables import read_tables
 from ..errors import InputError, is_finite_number, parse_toml, read_text_file, short_repr
 
 SCHEMA_VERSION = 1
@@ -440,32 +441,7 @@ def _parsed(text: str, source: str) -> SixDofParams:
 
 
 def _from_raw(raw: dict, source: str) -> SixDofParams:
-    version = raw.get("schema_version")
-    if version != SCHEMA_VERSION:
-        raise InputError(source, "schema_version", f"{SCHEMA_VERSION}", short_repr(version))
-    data: dict[str, object] = {}
-    for meta in ("name", "source"):
-        value = raw.get(meta)
-        if not isinstance(value, str) or not value:
-            raise InputError(source, meta, "a non-empty string", short_repr(value))
-        data[meta] = value
-    allowed = set(_SCHEMA) | {"schema_version", "name", "source", "sources"}
-    for key in raw:
-        if key not in allowed:
-            raise InputError(source, key, f"one of {sorted(allowed)}", "an unknown key")
-    for table, keys in _SCHEMA.items():
-        section = raw.get(table)
-        if not isinstance(section, dict):
-            raise InputError(source, table, "a table of coefficients", short_repr(section))
-        for key in section:
-            if key not in keys:
-                raise InputError(source, f"{table}.{key}", f"one of {sorted(keys)}",
-                                 "an unknown key")
-        for key in keys:
-            if key not in section:
-                raise InputError(source, f"{table}.{key}", _EXPECT[keys[key]],
-                                 "nothing (missing)")
-            data[key] = section[key]
+    data = read_tables(raw, source, SCHEMA_VERSION, _SCHEMA, _EXPECT)
     data["sources"] = raw.get("sources")
     _check(data, source)
     return SixDofParams(**data)

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .tables import read_tables
 from ..errors import InputError, is_finite_number, parse_toml, read_text_file, short_repr
 
 SCHEMA_VERSION = 1
@@ -348,36 +349,7 @@ def _read(name_or_path: str | Path) -> tuple[str, str]:
 
 
 def _from_raw(raw: dict, source: str) -> VehicleParams:
-    version = raw.get("schema_version")
-    if version != SCHEMA_VERSION:
-        raise InputError(source, "schema_version", f"{SCHEMA_VERSION}", repr(version))
-    data: dict[str, object] = {}
-    for meta in ("name", "source"):
-        value = raw.get(meta)
-        if not isinstance(value, str) or not value:
-            raise InputError(source, meta, "a non-empty string", repr(value))
-        data[meta] = value
-    allowed = set(_SCHEMA) | {"schema_version", "name", "source", "sources"}
-    for key in raw:
-        if key not in allowed:
-            raise InputError(source, key, f"one of {sorted(allowed)}", "an unknown key")
-    for table, keys in _SCHEMA.items():
-        section = raw.get(table)
-        if section is None and all(k in OPTIONAL_DEFAULTS for k in keys):
-            section = {}                         # an optional table left out whole
-        if not isinstance(section, dict):
-            raise InputError(source, table, "a table of coefficients", repr(section))
-        for key in section:
-            if key not in keys:
-                raise InputError(source, f"{table}.{key}", f"one of {sorted(keys)}",
-                                 "an unknown key")
-        for key in keys:
-            if key not in section:
-                if key in OPTIONAL_DEFAULTS:
-                    data[key] = OPTIONAL_DEFAULTS[key]
-                    continue
-                raise InputError(source, f"{table}.{key}", _EXPECT[keys[key]], "nothing (missing)")
-            data[key] = section[key]
+    data = read_tables(raw, source, SCHEMA_VERSION, _SCHEMA, _EXPECT, OPTIONAL_DEFAULTS)
     data["sources"], data["notes"] = _sources_table(raw.get("sources", {}), source)
     return _validated(data, source)
 
