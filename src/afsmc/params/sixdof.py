@@ -21,13 +21,12 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, fields
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .tables import read_tables
-from ..errors import InputError, is_finite_number, parse_toml, read_text_file, short_repr
+from .tables import read_set, read_tables, shipped_sets
+from ..errors import InputError, is_finite_number, parse_toml, short_repr
 
 SCHEMA_VERSION = 1
 
@@ -404,8 +403,7 @@ def available_sixdof_sets() -> list[str]:
     list of str
         The names, sorted (e.g. ``["remus100_fossen"]``).
     """
-    folder = resources.files("afsmc.params").joinpath(*_FOLDER)
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_sets(_FOLDER)
 
 
 def load_sixdof_params(name_or_path: str | Path) -> SixDofParams:
@@ -421,17 +419,7 @@ def load_sixdof_params(name_or_path: str | Path) -> SixDofParams:
     SixDofParams
         The validated set; a file that is not valid raises :class:`afsmc.errors.InputError`.
     """
-    name = str(name_or_path)
-    if name in available_sixdof_sets():
-        res = resources.files("afsmc.params").joinpath(*_FOLDER, f"{name}.toml")
-        text, source = res.read_text(encoding="utf-8"), f"{name}.toml (shipped)"
-    else:
-        path = Path(name)
-        if not path.exists():
-            raise InputError(name, "<file>", "a shipped 6-DOF parameter set "
-                             f"({', '.join(available_sixdof_sets())}) or an existing TOML file",
-                             "no such set or file")
-        text, source = read_text_file(path), str(path)
+    text, source = read_set(name_or_path, _FOLDER, "6-DOF parameter set")
     return _parsed(text, source)
 
 

@@ -6,7 +6,63 @@ Used by :mod:`afsmc.params.vehicle` and :mod:`afsmc.params.sixdof`, each with it
 """
 from __future__ import annotations
 
-from ..errors import InputError, short_repr
+from importlib import resources
+from pathlib import Path
+
+from ..errors import InputError, read_text_file, short_repr
+
+
+def shipped_sets(folder: tuple[str, ...]) -> list[str]:
+    """Names of the sets shipped in the package folder ``afsmc/params/<folder>``.
+
+    Parameters
+    ----------
+    folder : tuple of str
+        The folder's parts below ``afsmc/params`` (``("data",)``, ``("data", "sixdof")``).
+
+    Returns
+    -------
+    list of str
+        The names (file names without ``.toml``), sorted.
+    """
+    here = resources.files("afsmc.params").joinpath(*folder)
+    return sorted(p.name[:-5] for p in here.iterdir() if p.name.endswith(".toml"))
+
+
+def read_set(name_or_path, folder: tuple[str, ...], what: str) -> tuple[str, str]:
+    """(text, source) of a shipped set by name (from ``folder``, :func:`shipped_sets`) or of
+    a TOML file by path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped name, or a file's path.
+    folder : tuple of str
+        Where the shipped sets are (:func:`shipped_sets`).
+    what : str
+        The kind of set, for the message ("parameter set", "6-DOF parameter set").
+
+    Returns
+    -------
+    (str, str)
+        The file's text and its name for messages (``"NAME.toml (shipped)"`` or the path).
+
+    Raises
+    ------
+    InputError
+        For a name that is no shipped set and no existing file (a folder, pipe or device:
+        refused by :func:`afsmc.errors.read_text_file`).
+    """
+    name = str(name_or_path)
+    names = shipped_sets(folder)
+    if name in names:
+        res = resources.files("afsmc.params").joinpath(*folder, f"{name}.toml")
+        return res.read_text(encoding="utf-8"), f"{name}.toml (shipped)"
+    path = Path(name)
+    if not path.exists():
+        raise InputError(name, "<file>", f"a shipped {what} ({', '.join(names)}) or an "
+                         "existing TOML file", "no such set or file")
+    return read_text_file(path), str(path)
 
 
 def read_tables(raw: dict, source: str, version: int, schema: dict[str, dict[str, str]],

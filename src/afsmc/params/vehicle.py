@@ -20,15 +20,16 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .tables import read_tables
-from ..errors import InputError, is_finite_number, parse_toml, read_text_file, short_repr
+from .tables import read_set, read_tables, shipped_sets
+from ..errors import InputError, is_finite_number, parse_toml, short_repr
 
 SCHEMA_VERSION = 1
+#: Where the shipped sets are, below afsmc/params.
+_FOLDER = ("data",)
 
 # table -> key -> (constraint, description). Constraint is "positive", "negative", "any".
 _SCHEMA: dict[str, dict[str, str]] = {
@@ -307,8 +308,7 @@ def available_parameter_sets() -> list[str]:
     list of str
         The names, sorted (e.g. ``["chen2019", "prestero2001"]``).
     """
-    folder = resources.files("afsmc.params") / "data"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_sets(_FOLDER)
 
 
 def load_vehicle_params(name_or_path: str | Path) -> VehicleParams:
@@ -336,16 +336,7 @@ def _parsed(text: str, source: str) -> VehicleParams:
 
 
 def _read(name_or_path: str | Path) -> tuple[str, str]:
-    name = str(name_or_path)
-    if name in available_parameter_sets():
-        res = resources.files("afsmc.params") / "data" / f"{name}.toml"
-        return res.read_text(encoding="utf-8"), f"{name}.toml (shipped)"
-    path = Path(name)
-    if not path.exists():
-        raise InputError(name, "<file>", "a shipped parameter set "
-                         f"({', '.join(available_parameter_sets())}) or an existing TOML file",
-                         "no such set or file")
-    return read_text_file(path), str(path)       # a folder, pipe or device: refused there
+    return read_set(name_or_path, _FOLDER, "parameter set")
 
 
 def _from_raw(raw: dict, source: str) -> VehicleParams:

@@ -45,6 +45,14 @@ class FeasibilityWarning(UserWarning):
 ALWAYS_LOGGED = ("t", "z", "z_ref", "theta", "u_cmd", "u_fin")
 
 
+
+def _flight(rate: float) -> str:
+    """A steady flight in words: "holding depth", "diving at 0.50 m/s", ..."""
+    if rate == 0:
+        return "holding depth"
+    return f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario and everything built from it.
@@ -378,18 +386,22 @@ class Scenario:
         if self.spec.plant.model != "nonlinear":
             return []
         params = self.vehicle()
-        dive, climb = self.mission().steady_rates(self.spec.plant.speed,
-                                                  self.spec.plant.initial.z)
         out: list[Trim | str] = []
-        for rate in [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else []):
+        for rate in self._flight_rates():
             try:
                 out.append(self._trim(params, rate))
             except NoTrimError as exc:
-                what = "holding depth" if rate == 0 else \
-                    f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
-                out.append(f"{what} at {self.spec.plant.speed:g} m/s has no trim with |pitch| "
-                           f"and |fin| <= {math.degrees(MAX_TRIM_ANGLE):g} deg ({exc.found})")
+                out.append(f"{_flight(rate)} at {self.spec.plant.speed:g} m/s has no trim with "
+                           f"|pitch| and |fin| <= {math.degrees(MAX_TRIM_ANGLE):g} deg "
+                           f"({exc.found})")
         return out
+
+    def _flight_rates(self) -> list[float]:
+        """The climb rates (m/s, up positive) :meth:`feasibility` trims: level flight, then
+        the mission's steepest dive and climb when it has them."""
+        dive, climb = self.mission().steady_rates(self.spec.plant.speed,
+                                                  self.spec.plant.initial.z)
+        return [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else [])
 
     def _surge_feasibility(self) -> list[Trim | str]:
         """:meth:`feasibility` on the surge plant: each flight at the steady speed of the
@@ -398,9 +410,8 @@ class Scenario:
         model = self.surge_model()
         rpm, T = surge_command(model)
         cmd = dict(rpm=rpm) if model.has_propeller else dict(thrust=T)
-        dive, climb = self.mission().steady_rates(s.plant.speed, s.plant.initial.z)
         out: list[Trim | str] = []
-        for rate in [0.0] + ([-dive] if dive > 0 else []) + ([climb] if climb > 0 else []):
+        for rate in self._flight_rates():
             try:
                 out.append(steady_speed(model.params, climb_rate=rate, guess=model.U,
                                         loads=(d.heave_force, d.pitch_moment),
@@ -408,10 +419,8 @@ class Scenario:
                                         fin_limit=math.radians(s.fins.max_deg),
                                         pitch_limit=math.radians(s.max_pitch_deg), **cmd).trim)
             except NoTrimError as exc:
-                what = "holding depth" if rate == 0 else \
-                    f"{'climbing' if rate > 0 else 'diving'} at {abs(rate):.2f} m/s"
-                out.append(f"{what} at the fixed propeller command has no steady flight "
-                           f"({exc.found})")
+                out.append(f"{_flight(rate)} at the fixed propeller command has no steady "
+                           f"flight ({exc.found})")
         return out
 
     def feasibility_warnings(self) -> list[str]:
