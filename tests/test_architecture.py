@@ -16,7 +16,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "afsmc"
 #: and the ones below it, never from a layer above.
 LAYERS = (
     {"errors", "jit", "_lazy", "options", "outputs", "__init__", "__main__"},
-    {"params"}, {"models"}, {"design"}, {"fuzzy"}, {"control"}, {"sim"}, {"scenario"},
+    {"params"}, {"models"}, {"design"}, {"fuzzy"}, {"control", "estimators"}, {"sim"}, {"scenario"},
     {"analysis", "campaign", "tune", "report", "export", "interop", "gym"},
     {"bench", "cli"},
 )

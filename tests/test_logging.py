@@ -7,7 +7,7 @@ import pytest
 
 from afsmc.errors import InputError
 from afsmc.sim import simulate
-from afsmc.sim.closed_loop import LOG_COLUMNS
+from afsmc.sim.closed_loop import L_NAV, LOG_COLUMNS
 
 
 def _run(scenario, **kw):
@@ -22,14 +22,15 @@ def full(scenario):
 
 
 def test_default_log_keeps_every_column(full):
-    assert full.log.shape[2] == len(LOG_COLUMNS) and full.log.dtype == np.float64
+    # every column but the navigation layer's, which a run without navigation does not keep
+    assert full.log.shape[2] == L_NAV and full.log.dtype == np.float64
     assert set(full.series(0)) == set(LOG_COLUMNS[:11]) | set(full.info_names)
 
 
 def test_chosen_columns_are_the_same_numbers_in_less_memory(scenario, full):
     few = _run(scenario, log_columns=["z", "s", "u_fin"])
     assert list(few.series(0)) == ["t", "z", "s", "u_fin"]
-    assert few.log.nbytes * len(LOG_COLUMNS) == full.log.nbytes * 4
+    assert few.log.nbytes * L_NAV == full.log.nbytes * 4
     for name, values in few.series(0).items():
         assert np.array_equal(values, full.series(0)[name]), name
     for key in full.metrics:                      # the metrics do not depend on the log

@@ -43,12 +43,15 @@ from .online_metrics import (ACC_SIZE, CONTACT_SURFACE, NO_CONTACT, T_SEABED, T_
 from .plant import N_STATE, reset_plant_cache
 from .plant_contract import (MAX_PLANT_STATE, plant_advance, plant_diverged, plant_project,
                              plant_speed, plant_start, plant_state_length)
-from .sensors import measure
+from .navigation import (NAV_LOG_COLUMNS, NAV_SIZE, nav_command, nav_estimate, nav_fin,
+                         nav_finalize, nav_law_input, nav_measure, nav_record, nav_start,
+                         plant_fin)
+from .online_metrics import METRIC_NAMES
 from .views import view
 
-from .status import (STATUS_BOUND, STATUS_INTERRUPTED, STATUS_NONFINITE, STATUS_OK,  # noqa: F401
-                     STATUS_PITCH, STATUS_SEABED, STATUS_SURFACE, STATUS_TRACKING_LOST,
-                     divergence)
+from .status import (STATUS_BOUND, STATUS_ESTIMATOR, STATUS_INTERRUPTED,  # noqa: F401
+                     STATUS_NONFINITE, STATUS_OK, STATUS_PITCH, STATUS_SEABED, STATUS_SURFACE,
+                     STATUS_TRACKING_LOST, divergence)
 
 
 class RunLimits(NamedTuple):
@@ -82,12 +85,16 @@ class RunLimits(NamedTuple):
 #: The kernel looks at the stop flag every this many steps (about 0.1-1 ms of work).
 STOP_CHECK_EVERY = 1024
 #: Logged columns; ``info0..3`` are the controller's internals (their names: the controller's
-#: ``info_names``, applied by :meth:`afsmc.sim.SimResult.series`).
+#: ``info_names``, applied by :meth:`afsmc.sim.SimResult.series`); then the navigation
+#: layer's (``NAV_LOG_COLUMNS``, kept by a run with navigation only).
 LOG_COLUMNS = ("t", "w", "q", "theta", "z", "x", "z_ref", "theta_ref", "u_cmd", "u_fin",
-               "z_meas") + tuple(f"info{k}" for k in range(INFO_SIZE))
+               "z_meas") + tuple(f"info{k}" for k in range(INFO_SIZE)) + NAV_LOG_COLUMNS
 (L_T, L_W, L_Q, L_TH, L_Z, L_X, L_ZREF, L_THREF, L_UCMD, L_UFIN, L_ZMEAS,
- L_INFO) = range(len(LOG_COLUMNS) - INFO_SIZE + 1)
+ L_INFO) = range(len(LOG_COLUMNS) - INFO_SIZE - len(NAV_LOG_COLUMNS) + 1)
+L_NAV = L_INFO + INFO_SIZE
 N_LOG = len(LOG_COLUMNS)
+#: Where the navigation metrics start in a run's metrics row (after METRIC_NAMES).
+M_NAV = len(METRIC_NAMES)
 #: A run's workspace (:func:`workspace`) is one flat vector: these vectors (name, length), in
 #: this order, each at a fixed offset ``O_*``, then the controller's state (``state_size``)
 #: and its scratch vector (the rest). Fixed offsets let compiled code reach every vector from
@@ -95,7 +102,7 @@ N_LOG = len(LOG_COLUMNS)
 WORK_VECTORS = (("x", N_STATE), ("meas", 4), ("info", INFO_SIZE), ("acc", ACC_SIZE),
                 ("rstate", 2), ("sample", N_LOG), ("k1", MAX_PLANT_STATE),
                 ("k2", MAX_PLANT_STATE), ("k3", MAX_PLANT_STATE), ("k4", MAX_PLANT_STATE),
-                ("xs", MAX_PLANT_STATE), ("px", MAX_PLANT_STATE))
+                ("xs", MAX_PLANT_STATE), ("px", MAX_PLANT_STATE), ("nav", NAV_SIZE))
 
 
 def layout(vectors) -> dict[str, int]:
@@ -125,7 +132,7 @@ WORK_OFFSETS = layout(WORK_VECTORS)
 O_X, O_MEAS, O_INFO, O_ACC = (WORK_OFFSETS[n] for n in ("x", "meas", "info", "acc"))
 O_REF, O_SAMPLE, O_XS = WORK_OFFSETS["rstate"], WORK_OFFSETS["sample"], WORK_OFFSETS["xs"]
 O_K1, O_K2, O_K3, O_K4 = (WORK_OFFSETS[n] for n in ("k1", "k2", "k3", "k4"))
-O_PX = WORK_OFFSETS["px"]
+O_PX, O_NAV = WORK_OFFSETS["px"], WORK_OFFSETS["nav"]
 O_STATE = WORK_OFFSETS["end"]
 
 
@@ -214,7 +221,8 @@ class Views(NamedTuple):
     """The vectors of one run in its workspace (:func:`run_views`): the plant state ``x``,
     the measurements ``meas``, the law's ``scratch``, the controller ``state``, its logged
     internals ``info``, the metric accumulators ``acc``, the reference generator's state
-    ``rstate`` and the log's ``sample``."""
+    ``rstate``, the log's ``sample`` and the navigation layer's block ``nav``
+    (:mod:`afsmc.sim.navigation`)."""
 
     x: np.ndarray
     meas: np.ndarray
@@ -224,6 +232,7 @@ class Views(NamedTuple):
     acc: np.ndarray
     rstate: np.ndarray
     sample: np.ndarray
+    nav: np.ndarray
 
 
 @njit(forceinline=True)
@@ -242,7 +251,7 @@ def run_views(work, n_state):
                  scratch=view(work, O_STATE + n_state, work.shape[0] - O_STATE - n_state),
                  state=view(work, O_STATE, n_state), info=view(work, O_INFO, INFO_SIZE),
                  acc=view(work, O_ACC, ACC_SIZE), rstate=view(work, O_REF, 2),
-                 sample=view(work, O_SAMPLE, N_LOG))
+                 sample=view(work, O_SAMPLE, N_LOG), nav=view(work, O_NAV, NAV_SIZE))
 
 
 @njit(forceinline=True)
@@ -281,10 +290,11 @@ def run_init(work, x0, state0, mission, z_offset, plant, i):
 
 
 @njit(forceinline=True)
-def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views):
+def control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views, limits):
     """What the law sees at step k of scenario i: the sensors sample (into the run's
-    ``meas``), the reference advances; returns (z_ref, theta_ref)."""
-    measure(views.x, k, seed, sensors, i, views.meas)
+    ``meas``; :func:`afsmc.sim.navigation.nav_measure`), the reference advances; returns
+    (z_ref, theta_ref)."""
+    nav_measure(views.x, k, dt, seed, sensors, i, views.meas, views.nav, limits, mission)
     z_ref, v_ref = reference_update(k * dt, views.x[4], U, mission, z_offset, dt,
                                     views.rstate)
     return z_ref, pitch_reference(v_ref, U)
@@ -314,7 +324,7 @@ def contact_status(z, bed_z, limits):
 
 @njit(forceinline=True)
 def control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log, views, z_ref,
-                   th_ref, run):
+                   th_ref, run, sensors):
     """The rest of step k, after the law and the fin (``run``'s ``delta``: the fin angle the
     plant flies this step): the metrics, the tracking clocks, the sea surface and seabed
     (:class:`RunLimits`) and the log take the sample (the plant state at step k, ``views``'
@@ -349,6 +359,7 @@ def control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log,
         sample[L_ZMEAS] = views.meas[3]
         for r in range(INFO_SIZE):
             sample[L_INFO + r] = info[r]
+        nav_record(sensors, views.nav, views.meas, sample, L_NAV)
         store_sample(log, n_logged, columns, sample)
         n_logged += 1
     return status, Run(u_cmd=run.u_cmd, delta=run.delta, n_logged=n_logged, t_out=t_out,
@@ -365,25 +376,31 @@ def control_sample(k, i, cp, fin, sensors, seed, mission, z_offset, U, dt, ratio
     ``run``: the run's loop variables (:class:`Run`, from :func:`run_start`); returns
     (STATUS_OK, STATUS_NONFINITE or a contact that ends the run, the new ones). Called for k = 0, 1, 2, ... in turn, each time with the
     Run the last call returned (the law is due when k reaches ``k_law``)."""
-    z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views)
+    z_ref, th_ref = control_inputs(k, i, sensors, seed, mission, z_offset, U, dt, views,
+                                   limits)
     u_cmd, k_law = run.u_cmd, run.k_law
     if k == k_law:                             # k % ratio == 0: k counts up from 0
         k_law += ratio
-        u_cmd = law_step(cp, views.meas, z_ref, th_ref, period, views.state, views.info,
-                         views.scratch)
+        est = nav_estimate(sensors, i, k * dt, views.x, views.meas, views.nav, period)
+        if est != STATUS_OK:
+            return est, Run(u_cmd=u_cmd, delta=run.delta, n_logged=run.n_logged,
+                            t_out=run.t_out, e_out=run.e_out, t_lost=run.t_lost, k_law=k_law)
+        u_cmd = law_step(cp, nav_law_input(sensors, views.meas, views.nav)[0], z_ref, th_ref,
+                         period, views.state, views.info, views.scratch)
+        u_cmd = nav_command(sensors, views.nav, u_cmd, fin.max_angle)
         if not math.isfinite(u_cmd):
             return STATUS_NONFINITE, Run(u_cmd=u_cmd, delta=run.delta,
                                          n_logged=run.n_logged, t_out=run.t_out,
                                          e_out=run.e_out, t_lost=run.t_lost, k_law=k_law)
-    delta = fin_update(run.delta, u_cmd, dt, fin)
+    delta = nav_fin(sensors, i, k * dt, fin_update(run.delta, u_cmd, dt, fin))
     return control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission, log, views,
                           z_ref, th_ref, Run(u_cmd=u_cmd, delta=delta, n_logged=run.n_logged,
                                              t_out=run.t_out, e_out=run.e_out,
-                                             t_lost=run.t_lost, k_law=k_law))
+                                             t_lost=run.t_lost, k_law=k_law), sensors)
 
 
 @njit(forceinline=True)
-def run_end(status, t_div, run, k, dt, views, metrics):
+def run_end(status, t_div, run, k, dt, views, metrics, sensors):
     """(status, time) of a run that ended at step k, and its metrics written into
     ``metrics``. A run that flew to its end after touching the surface or the seabed
     (``contact_stop`` false) ends with its first contact, at that moment; else one that lost
@@ -397,6 +414,7 @@ def run_end(status, t_div, run, k, dt, views, metrics):
         elif run.t_lost >= 0.0:
             status, t_div = STATUS_TRACKING_LOST, run.t_lost
     metrics_finalize(views.acc, dt, k * dt, metrics)
+    nav_finalize(sensors, views.nav, metrics, M_NAV, k * dt)
     return status, t_div
 
 
@@ -419,6 +437,7 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
     :func:`afsmc.sim.plant.rk4_advance`)."""
     reset_plant_cache(pcache)
     views = run_init(work, x0, state0, mission, z_offset, plant, i)
+    nav_start(sensors, views.nav)
     x = views.x
     px, k1, k2, k3, k4, xs = plant_views(work, plant)
     U = plant_speed(plant, i)
@@ -439,13 +458,14 @@ def run_one(i, plant, cp, state0, fin, sensors, seed, mission, z_offset, x0, n_s
             break
         if k == n_steps:
             break
-        plant_advance(t, px, run.delta, dt, plant, i, k1, k2, k3, k4, xs, pcache)
+        plant_advance(t, px, plant_fin(sensors, i, t, run.delta), dt, plant, i, k1, k2, k3, k4,
+                      xs, pcache)
         plant_project(plant, px, x)
         status = plant_diverged(plant, px, x, limits)
         if status != STATUS_OK:
             t_div = t + dt
             break
-    status, t_div = run_end(status, t_div, run, k, dt, views, metrics)
+    status, t_div = run_end(status, t_div, run, k, dt, views, metrics, sensors)
     return status, t_div, run.n_logged
 
 

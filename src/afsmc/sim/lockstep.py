@@ -162,7 +162,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             iu = np.uint64(i)                 # unsigned: no fix-up for a negative index
             views = run_views(works[lane], n_state)
             z_ref, th_ref = control_inputs(k, i, sensors, seeds[iu], mission, z_offset[iu],
-                                           plant.rows[iu, R_COEF + C_U], dt, views)
+                                           plant.rows[iu, R_COEF + C_U], dt, views, limits)
             ln[lane]["z_ref"], ln[lane]["th_ref"] = z_ref, th_ref
             if k == ln[lane]["k_law"]:       # as closed_loop.control_sample
                 ln[lane]["k_law"] += ratio
@@ -190,7 +190,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
             views = run_views(works[lane], n_state)
             st, run = control_record(k, fin, dt, log_every, columns, t0, t1, limits, mission,
                                      logs[np.uint64(first + lane)], views, ln[lane]["z_ref"],
-                                     ln[lane]["th_ref"], _load_run(ln, lane))
+                                     ln[lane]["th_ref"], _load_run(ln, lane), sensors)
             _save_run(ln, lane, run)
             if st != STATUS_OK:
                 _end_lane(ln, lane, st, t, k)
@@ -218,7 +218,7 @@ def run_block(first, last, plant, cp, state0, fin, sensors, seeds, mission, z_of
         i = first + lane
         views = run_views(works[lane], state0.shape[0])
         st, td = run_end(ln[lane]["status"], ln[lane]["t_div"], _load_run(ln, lane),
-                         ln[lane]["k_end"], dt, views, metrics[i])
+                         ln[lane]["k_end"], dt, views, metrics[i], sensors)
         status[i] = st
         t_div[i] = td
         n_logged[i] = ln[lane]["n_logged"]

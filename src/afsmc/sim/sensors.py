@@ -49,6 +49,21 @@ class Sensor:
     rate_hz : float
         Sample rate (Hz), finite, >= 0; 0: every integration step. The period is rounded to
         a whole number of integration steps (at least one).
+    resolution : float
+        The quantum of the sample (the unit's smallest step, e.g. 0.002 m for a MS5837-30BA
+        pressure sensor), >= 0; 0: none. The sample is rounded to a whole number of quanta.
+    bias_walk : float
+        The bias's random walk, in the channel's unit per sqrt(s) (a gyro's rate random
+        walk), >= 0: at each sample the bias moves by bias_walk sqrt(T) n, T the sample
+        period.
+    spike_prob : float
+        The probability that a sample is a spike (an outlier), in [0, 1].
+    spike_std : float
+        The standard deviation of a spike's size (the channel's unit), >= 0.
+
+    The last four are navigation features (:mod:`afsmc.sim.navigation`): a sensor that uses
+    any of them is flown by the navigation layer, which draws them from streams of their own
+    (the noise of the first three keys is the same draw either way).
 
     Raises
     ------
@@ -59,6 +74,10 @@ class Sensor:
     noise_std: float = 0.0
     bias: float = 0.0
     rate_hz: float = 0.0
+    resolution: float = 0.0
+    bias_walk: float = 0.0
+    spike_prob: float = 0.0
+    spike_std: float = 0.0
 
     def __post_init__(self):
         values = (self.noise_std, self.bias, self.rate_hz)
@@ -67,6 +86,17 @@ class Sensor:
                 and self.noise_std >= 0 and self.rate_hz >= 0):
             raise InputError("<argument>", "sensor", "finite noise_std >= 0, bias, rate_hz >= 0",
                              f"{self.noise_std!r}, {self.bias!r}, {self.rate_hz!r}")
+        for key in ("resolution", "bias_walk", "spike_prob", "spike_std"):
+            v = getattr(self, key)
+            if not (isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+                    and v >= 0 and (key != "spike_prob" or v <= 1)):
+                raise InputError("<argument>", f"sensor.{key}", "a finite number >= 0" +
+                                 (" and <= 1" if key == "spike_prob" else ""), repr(v))
+
+    @property
+    def navigation(self) -> bool:
+        """Whether the sensor uses a navigation feature (resolution, bias walk, spikes)."""
+        return bool(self.resolution or self.bias_walk or self.spike_prob)
 
 
 @dataclass(frozen=True)
@@ -82,13 +112,59 @@ class Sensors:
     theta : Sensor
         Pitch (rad).
     z : Sensor
-        Depth (m, positive down).
+        Depth (m, positive down): the pressure sensor.
+    dvl : bool
+        Whether the vehicle has a DVL, the sensor of w (False: w is never sampled, and a law
+        needs an estimator).
+    dvl_max_altitude : float
+        The DVL's bottom-lock range (m above the seabed, > 0; inf: always locked): above it
+        w is not sampled.
+    dvl_dropout : float
+        The probability that a DVL sample is lost, in [0, 1].
+    wave_pressure : bool
+        The pressure sensor also reads the waves' dynamic pressure head at the vehicle (linear
+        wave theory: eta e^(-k z) per component, the plant's own waves).
+
+    The last four (when not at their defaults) and a channel's navigation features are
+    flown by the navigation layer (:mod:`afsmc.sim.navigation`).
     """
 
     w: Sensor = field(default_factory=Sensor)
     q: Sensor = field(default_factory=Sensor)
     theta: Sensor = field(default_factory=Sensor)
     z: Sensor = field(default_factory=Sensor)
+    dvl: bool = True
+    dvl_max_altitude: float = math.inf
+    dvl_dropout: float = 0.0
+    wave_pressure: bool = False
+
+    def __post_init__(self):
+        for key in ("w", "q", "theta", "z"):
+            if not isinstance(getattr(self, key), Sensor):
+                raise InputError("<argument>", f"sensors.{key}", "a Sensor",
+                                 type(getattr(self, key)).__name__)
+        for key in ("dvl", "wave_pressure"):
+            if not isinstance(getattr(self, key), bool):
+                raise InputError("<argument>", f"sensors.{key}", "true or false",
+                                 repr(getattr(self, key)))
+        alt = self.dvl_max_altitude
+        if not (isinstance(alt, numbers.Real) and not isinstance(alt, bool)
+                and not math.isnan(alt) and alt > 0):
+            raise InputError("<argument>", "sensors.dvl_max_altitude", "a range > 0 m (inf: "
+                             "always locked)", repr(alt))
+        p = self.dvl_dropout
+        if not (isinstance(p, numbers.Real) and not isinstance(p, bool) and 0 <= p <= 1):
+            raise InputError("<argument>", "sensors.dvl_dropout", "a probability in [0, 1]",
+                             repr(p))
+
+    @property
+    def navigation(self) -> bool:
+        """Whether these sensors need the navigation layer (module docstring of
+        :mod:`afsmc.sim.navigation`): a navigation feature of a channel, no DVL, a finite
+        bottom-lock range, DVL dropouts or the waves' pressure."""
+        return (any(getattr(self, c).navigation for c in CHANNELS) or not self.dvl
+                or math.isfinite(self.dvl_max_altitude) or self.dvl_dropout > 0
+                or self.wave_pressure)
 
     def arrays(self, dt: float) -> SensorArrays:
         """These sensors as a batch of one scenario.
@@ -145,6 +221,14 @@ def standard_normal(seed, channel, index):
     u1 = ((key >> uint64(11)) + uint64(1)) * (1.0 / 9007199254740993.0)  # (0, 1]
     u2 = (k2 >> uint64(11)) * (1.0 / 9007199254740992.0)
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@njit(forceinline=True)
+def uniform(seed, channel, index):
+    """U(0, 1) draw number ``index`` of stream (seed, channel), in [0, 1)."""
+    key = _mix(uint64(seed) ^ _mix(uint64(channel) * uint64(0x9E3779B97F4A7C15)
+                                   + uint64(index)))
+    return (key >> uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @njit(forceinline=True)

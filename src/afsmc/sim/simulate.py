@@ -25,6 +25,8 @@ from .lanes import LANES, lanes_apply
 from .plant import N_STATE, PlantKind, plant_batch, plant_cache
 from .options import SimOptions
 from .sensors import Sensors, sensor_batch
+from .navigation import NAV_LOG_COLUMNS, NAV_METRIC_NAMES, Fault, NavArrays, nav_batch
+from ..estimators.contract import Estimator
 from .sixdof_plant import HeadingPlan, initial_state, sixdof_batch
 from . import surge_plant
 
@@ -40,6 +42,7 @@ class RunStatus(str, enum.Enum):
     TRACKING_LOST = "tracking lost (depth error beyond the tolerance for too long)"
     BROKE_SURFACE = "broke the surface (hull out of the water)"
     STRUCK_SEABED = "struck the seabed"
+    ESTIMATOR_DIVERGED = "estimator diverged (non-finite estimate or covariance)"
 
 
 #: The statuses of a contact with the sea surface or the seabed.
@@ -49,7 +52,8 @@ _STATUS = {cl.STATUS_OK: RunStatus.OK, cl.STATUS_NONFINITE: RunStatus.DIVERGED_N
            cl.STATUS_BOUND: RunStatus.DIVERGED_BOUND, cl.STATUS_PITCH: RunStatus.DIVERGED_PITCH,
            cl.STATUS_INTERRUPTED: RunStatus.INTERRUPTED,
            cl.STATUS_TRACKING_LOST: RunStatus.TRACKING_LOST,
-           cl.STATUS_SURFACE: RunStatus.BROKE_SURFACE, cl.STATUS_SEABED: RunStatus.STRUCK_SEABED}
+           cl.STATUS_SURFACE: RunStatus.BROKE_SURFACE, cl.STATUS_SEABED: RunStatus.STRUCK_SEABED,
+           cl.STATUS_ESTIMATOR: RunStatus.ESTIMATOR_DIVERGED}
 
 
 def status_of(code: int) -> RunStatus:
@@ -192,13 +196,14 @@ class SimResult:
 MIN_LOCKSTEP = 2 * LANES
 
 
-def batch_kernel(controller: Controller, plant, n: int):
+def batch_kernel(controller: Controller, plant, n: int, navigation: bool = False):
     """(kernel, per-thread scratch factory, slice alignment) for a batch of n scenarios of
     ``plant`` (a :class:`afsmc.sim.plant.PlantBatch`) under ``controller``: the lockstep
     kernel when its lanes cover the plant and the batch has at least MIN_LOCKSTEP
-    scenarios, else the scalar one. Both give every scenario the same numbers, bit for bit
+    scenarios, else the scalar one (always for a run with navigation,
+    :mod:`afsmc.sim.navigation`). Both give every scenario the same numbers, bit for bit
     (tested)."""
-    if n >= MIN_LOCKSTEP and lanes_apply(plant):
+    if n >= MIN_LOCKSTEP and lanes_apply(plant) and not navigation:
         return (cl.kernel_for(controller, lockstep.run_lanes),
                 lambda: lockstep.lanes_workspace(cl.workspace(controller)), LANES)
     return cl.kernel_for(controller), lambda: (cl.workspace(controller), plant_cache(plant)), 1
@@ -347,19 +352,23 @@ def available_memory() -> int:
 
 
 def resolve_log_columns(columns: Sequence[str] | None, info_names: Sequence[str],
-                        source: str = "<argument>", key: str = "log_columns"
-                        ) -> tuple[tuple[int, ...], tuple[str, ...]]:
+                        source: str = "<argument>", key: str = "log_columns",
+                        navigation: bool = False) -> tuple[tuple[int, ...], tuple[str, ...]]:
     """(indices into ``cl.LOG_COLUMNS``, names) of the columns a log keeps: all of them when
-    ``columns`` is None; else "t" and the named ones, in that order. Names: the plant's and
-    the reference's (``cl.LOG_COLUMNS`` up to the internals) and the controller's
-    ``info_names``. Raises InputError (``source``, ``key``) for an unknown or repeated name."""
+    ``columns`` is None (the navigation columns only for a run with ``navigation``); else
+    "t" and the named ones, in that order. Names: the plant's and the reference's
+    (``cl.LOG_COLUMNS`` up to the internals), the controller's ``info_names`` and, with
+    ``navigation``, ``NAV_LOG_COLUMNS``. Raises InputError (``source``, ``key``) for an
+    unknown or repeated name."""
     base = cl.LOG_COLUMNS[:cl.L_INFO]
+    nav = NAV_LOG_COLUMNS if navigation else ()
     if columns is None:
         names = base + tuple(info_names) + tuple(f"info{k}" for k in
-                                                 range(len(info_names), INFO_SIZE))
-        return tuple(range(len(cl.LOG_COLUMNS))), names
+                                                 range(len(info_names), INFO_SIZE)) + nav
+        return tuple(range(cl.L_NAV + len(nav))), names
     known = {name: k for k, name in enumerate(base)}
     known.update({name: cl.L_INFO + k for k, name in enumerate(info_names)})
+    known.update({name: cl.L_NAV + k for k, name in enumerate(nav)})
     if not isinstance(columns, (list, tuple)) or not all(isinstance(c, str) for c in columns):
         raise InputError(source, key, "a list of column names", repr(columns))
     picked = ["t"] + [c for c in columns if c != "t"]
@@ -529,7 +538,9 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
              mission: Mission | None = None,
              rng: np.random.Generator | None = None, seeds: Sequence[int] | None = None,
              options: SimOptions | None = None, stop: np.ndarray | None = None,
-             heading: HeadingPlan | None = None, **settings) -> SimResult:
+             heading: HeadingPlan | None = None, estimator: Estimator | None = None,
+             faults: Sequence[Fault] | Sequence[Sequence[Fault]] | None = None,
+             offset_free: bool = False, **settings) -> SimResult:
     """Simulate one or many closed-loop scenarios under ``controller``.
 
     Parameters
@@ -575,6 +586,14 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
     heading : HeadingPlan, optional
         The 6-DOF plant's heading reference and autopilot (default: hold heading 0); None
         for the other plants.
+    estimator : Estimator, optional
+        The law flies on its estimate (:mod:`afsmc.estimators`; its period the
+        controller's); default: on the held samples.
+    faults : sequence of Fault, or n sequences of Fault, optional
+        The sensor and fin faults of every scenario, or of each (:class:`afsmc.sim.Fault`).
+    offset_free : bool, optional
+        The law flies the estimate less the estimated trim, and the trim's fin is added to
+        its command (an estimator with load offsets needed).
     **settings
         Fields of :class:`SimOptions` (``t_end=10.0``, ``log=False``, ...), applied on top of
         ``options`` (:meth:`SimOptions.replace`).
@@ -582,7 +601,9 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
     Returns
     -------
     SimResult
-        Statuses, times of divergence, online metrics and the log.
+        Statuses, times of divergence, online metrics and the log. A run with navigation
+        (an estimator, faults, or sensors with :attr:`Sensors.navigation`) also has the
+        metrics ``NAV_METRIC_NAMES`` and logs ``NAV_LOG_COLUMNS``.
 
     Raises
     ------
@@ -613,17 +634,26 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
     mission = mission or Mission.constant(0.0)
     ratio = steps_per_period(controller.dt, opts.dt)
     n_steps = opts.n_steps
-    stored, names = resolve_log_columns(opts.log_columns, controller.info_names)
+    navigating = needs_navigation(sens_list, estimator, faults, offset_free)
+    stored, names = resolve_log_columns(opts.log_columns, controller.info_names,
+                                        navigation=navigating)
     if opts.log:
         check_log_memory(n, n_steps, opts.log_every, columns=len(stored),
                          itemsize=np.dtype(opts.dtype).itemsize)
     plant, sens, seed_arr, x0_plant = pack_plant(model, prm, uncs, dists, sens_list, seeds,
                                                  rng, opts.dt, x0b, heading)
+    nav = navigation_arrays(model, controller, prm, dists, sens_list, estimator, faults,
+                            offset_free, n, opts.dt, plant, seeds, rng)
+    if nav is not None:
+        sens = nav
+        if seeds is None and rng is None and _nav_random(sens_list):
+            scenario_seeds(None, None, n, True)
     check_start_in_water(x0b, opts, mission)
     t0, t1 = opts.window_bounds
     n_rows = n_steps // opts.log_every + 1 if opts.log else 0
     logs = np.full((n, n_rows, len(stored)), np.nan, dtype=opts.dtype)
-    metrics = np.empty((n, len(METRIC_NAMES)))
+    metric_names = METRIC_NAMES + (NAV_METRIC_NAMES if navigating else ())
+    metrics = np.empty((n, len(metric_names)))
     status = np.empty(n, dtype=np.int64)
     t_div = np.empty(n)
     n_logged = np.empty(n, dtype=np.int64)
@@ -639,17 +669,82 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
                                  and stop.dtype == np.int64):
         raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
                          repr(stop))
-    kernel, scratch, align = batch_kernel(controller, plant, n)
+    kernel, scratch, align = batch_kernel(controller, plant, n, navigating)
     kernel_cpu = _run_threaded(n, opts.workers, kernel, scratch, args, stop, align)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
-    metric_arrays = {k: metrics[:, j] for j, k in enumerate(METRIC_NAMES)}
+    metric_arrays = {k: metrics[:, j] for j, k in enumerate(metric_names)}
     if not controller.sliding_variable:
         metric_arrays["E_s"] = np.full(n, np.nan)          # no sliding variable: not applicable
     return SimResult(st, t_div, metric_arrays, logs if opts.log else None, n_logged, (t0, t1),
                      controller.name, tuple(controller.info_names),
                      bool(controller.sliding_variable), kernel_cpu, names, opts.on_contact,
                      opts.surface_z)
+
+
+def needs_navigation(sensors, estimator, faults, offset_free) -> bool:
+    """Whether a run needs the navigation layer (:mod:`afsmc.sim.navigation`): an estimator,
+    faults, offset-free flight, or sensors with :attr:`Sensors.navigation`."""
+    items = [sensors] if isinstance(sensors, Sensors) else list(sensors or ())
+    return bool(estimator is not None or faults or offset_free
+                or any(isinstance(s, Sensors) and s.navigation for s in items))
+
+
+def _nav_random(sensors) -> bool:
+    return any(getattr(s, c).bias_walk or getattr(s, c).spike_prob for s in sensors
+               for c in ("w", "q", "theta", "z")) or any(s.dvl_dropout for s in sensors)
+
+
+def _fault_lists(faults, n: int) -> list[tuple[Fault, ...]]:
+    if faults is None:
+        return [()] * n
+    items = list(faults)
+    if all(isinstance(f, Fault) for f in items):
+        return [tuple(items)] * n
+    if len(items) != n or not all(isinstance(fs, (list, tuple))
+                                  and all(isinstance(f, Fault) for f in fs) for fs in items):
+        raise InputError("<argument>", "faults", f"a sequence of Fault, or {n} sequences of "
+                         "Fault (one per scenario)", repr(faults)[:80])
+    return [tuple(fs) for fs in items]
+
+
+def load_offsets(model, params: VehicleParams, d: Disturbance) -> tuple[float, float]:
+    """The constant heave force (N) and pitch moment (N m) a depth-plane estimator's model
+    lacks in level flight: the disturbance's constant loads, plus on the plants of the sea
+    (not eq. (4)) the net weight W - B and its moment x_G W - x_B B (the restoring terms of
+    :func:`afsmc.models.nonlinear.nonlinear_jacobian` at theta = 0). What the estimation
+    metric ``trim_settle_time`` compares the estimate with."""
+    dz, dm = float(d.heave_force), float(d.pitch_moment)
+    if not isinstance(model, LinearModel):
+        p = params
+        dz += p.weight - p.buoyancy
+        dm += p.x_G * p.weight - p.x_B * p.buoyancy
+    return dz, dm
+
+
+def navigation_arrays(model, controller, prm, dists, sens_list, estimator, faults, offset_free,
+                      n, dt, plant, seeds, rng):
+    """The kernel's :class:`afsmc.sim.navigation.NavArrays` for a run that needs navigation
+    (:func:`needs_navigation`), else None."""
+    if not needs_navigation(sens_list, estimator, faults, offset_free):
+        return None
+    if estimator is not None:
+        if not isinstance(estimator, Estimator):
+            raise InputError("<argument>", "estimator", "an afsmc.estimators.Estimator "
+                             "(KalmanFilter, ComplementaryFilter, ...)",
+                             type(estimator).__name__)
+        if abs(estimator.dt - controller.dt) > 1e-12 * controller.dt:
+            raise InputError("<argument>", "estimator.dt", f"the controller's period "
+                             f"{controller.dt} s (it runs just before the law)",
+                             repr(estimator.dt))
+    if isinstance(model, SixDofModel):
+        raise InputError("<argument>", "estimator / faults / sensors", "none of the "
+                         "navigation layer with the 6-DOF plant (not yet: fly the "
+                         "vertical-plane or surge plants)", "navigation on a SixDofModel")
+    waves = getattr(plant, "waves", None)
+    truth = np.array([load_offsets(model, p, d) for p, d in zip(prm, dists)]).reshape(n, 2)
+    return nav_batch(sens_list, _fault_lists(faults, n), dt, estimator, offset_free, waves,
+                     truth)
 
 
 def run_limits(opts: SimOptions) -> cl.RunLimits:
