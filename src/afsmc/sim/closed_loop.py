@@ -494,18 +494,25 @@ _uncached_kernels: dict = {}
 _uncached_lock = threading.Lock()
 
 
-def kernel_for(controller, kernel=None):
+def kernel_for(controller, kernel=None, estimator=None):
     """The batch kernel (:func:`run_batch`, or ``kernel``: another kernel of the same
-    arguments, :func:`afsmc.sim.lockstep.run_lanes`) for ``controller``: disk-cached with the
-    package when the controller's law is part of afsmc; else (a law in the user's own
+    arguments, :func:`afsmc.sim.lockstep.run_lanes`) for ``controller`` (and ``estimator``,
+    an :class:`afsmc.estimators.Estimator` or None): disk-cached with the package when the
+    controller's law and the estimator's step are part of afsmc; else (one in the user's own
     module, whose edits the package's cache key cannot see) the same kernel compiled in
     memory only."""
     kernel = run_batch if kernel is None else kernel
     module = module_of(controller.law)
-    if module == "afsmc" or module.startswith("afsmc."):
+    if estimator is not None and _in_package(module):
+        module = module_of(estimator.step_function)
+    if _in_package(module):
         return kernel
     with _uncached_lock:                # two threads simulating at once compile it once
         return _uncached_kernel(kernel, module)
+
+
+def _in_package(module: str) -> bool:
+    return module == "afsmc" or module.startswith("afsmc.")
 
 
 def _uncached_kernel(kernel, module: str):
@@ -519,8 +526,8 @@ def _uncached_kernel(kernel, module: str):
             if is_vectorised(kernel):
                 mark_vectorised(compiled)
             _uncached_kernels[kernel] = compiled
-            notice(f"a controller law from {module or 'outside afsmc'} is compiled in memory "
-                   "for each process (the disk cache covers afsmc's own laws)")
+            notice(f"a controller law or estimator from {module or 'outside afsmc'} is "
+                   "compiled in memory for each process (the disk cache covers afsmc's own)")
         else:
             _uncached_kernels[kernel] = kernel
     return _uncached_kernels[kernel]

@@ -196,7 +196,8 @@ class SimResult:
 MIN_LOCKSTEP = 2 * LANES
 
 
-def batch_kernel(controller: Controller, plant, n: int, navigation: bool = False):
+def batch_kernel(controller: Controller, plant, n: int, navigation: bool = False,
+                 estimator: Estimator | None = None):
     """(kernel, per-thread scratch factory, slice alignment) for a batch of n scenarios of
     ``plant`` (a :class:`afsmc.sim.plant.PlantBatch`) under ``controller``: the lockstep
     kernel when its lanes cover the plant and the batch has at least MIN_LOCKSTEP
@@ -206,7 +207,8 @@ def batch_kernel(controller: Controller, plant, n: int, navigation: bool = False
     if n >= MIN_LOCKSTEP and lanes_apply(plant) and not navigation:
         return (cl.kernel_for(controller, lockstep.run_lanes),
                 lambda: lockstep.lanes_workspace(cl.workspace(controller)), LANES)
-    return cl.kernel_for(controller), lambda: (cl.workspace(controller), plant_cache(plant)), 1
+    return (cl.kernel_for(controller, estimator=estimator),
+            lambda: (cl.workspace(controller), plant_cache(plant)), 1)
 
 
 def _slice_edges(n: int, workers: int, align: int) -> np.ndarray:
@@ -669,7 +671,7 @@ def simulate(model: LinearModel | NonlinearModel | SixDofModel | SurgeModel, con
                                  and stop.dtype == np.int64):
         raise InputError("<argument>", "stop", "an int64 numpy array of shape (1,)",
                          repr(stop))
-    kernel, scratch, align = batch_kernel(controller, plant, n, navigating)
+    kernel, scratch, align = batch_kernel(controller, plant, n, navigating, estimator)
     kernel_cpu = _run_threaded(n, opts.workers, kernel, scratch, args, stop, align)
     st = tuple(_STATUS[int(s)] for s in status)
     t_div = np.where(status == cl.STATUS_OK, np.inf, t_div)
