@@ -50,8 +50,8 @@ from pathlib import Path
 import pytest
 
 #: Subpackages whose public API is their ``__all__``.
-PACKAGES = ("params", "models", "design", "fuzzy", "control", "sim", "scenario", "campaign",
-            "tune", "report", "export", "interop", "gym")
+PACKAGES = ("params", "models", "design", "fuzzy", "control", "estimators", "sim", "scenario",
+            "campaign", "tune", "report", "export", "interop", "gym")
 
 #: Subpackages whose ``__init__`` exports nothing: their public submodules are the API.
 MODULES = ("analysis",)

@@ -280,3 +280,18 @@ def test_navigation_is_refused_where_it_does_not_apply(lin, lqr):
                  faults=[Fault("delay", "z", value=10.0)])
     with pytest.raises(InputError, match="sensor.spike_prob"):
         Sensor(spike_prob=2.0)
+
+
+def test_the_six_dof_vehicle_flies_on_an_estimate_without_a_dvl():
+    from afsmc.scenario import Scenario
+    sc = Scenario.load("sixdof_lawnmower")
+    ctrl = sc.controller()
+    sens = noisy(dvl=False)
+    r = simulate(sc.plant(), ctrl, sc.initial_state(), 0.0, sensors=sens, seeds=[1],
+                 estimator=KalmanFilter(sc.design_model(), ctrl.dt), fins=sc.fins(),
+                 mission=sc.mission(), heading=sc.heading_plan(),
+                 options=sc.sim_options(log=True, t_end=30.0))
+    assert r.status == (RunStatus.OK,)
+    s = r.series(0)
+    assert np.all(s["w_meas"] == 0.0)                          # never sampled
+    assert r.metrics["est_rms_w"][0] < 0.05 and r.metrics["est_rms_z"][0] < 0.05

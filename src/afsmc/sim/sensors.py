@@ -61,14 +61,16 @@ class Sensor:
     spike_std : float
         The standard deviation of a spike's size (the channel's unit), >= 0.
 
-    The last four are navigation features (:mod:`afsmc.sim.navigation`): a sensor that uses
-    any of them is flown by the navigation layer, which draws them from streams of their own
-    (the noise of the first three keys is the same draw either way).
-
     Raises
     ------
     InputError
         On creation, for a value that is not a finite number in its range.
+
+    Notes
+    -----
+    The last four are navigation features (:mod:`afsmc.sim.navigation`): a sensor that uses
+    any of them is flown by the navigation layer, which draws them from streams of their own
+    (the noise of the first three keys is the same draw either way).
     """
 
     noise_std: float = 0.0
@@ -125,6 +127,13 @@ class Sensors:
         The pressure sensor also reads the waves' dynamic pressure head at the vehicle (linear
         wave theory: eta e^(-k z) per component, the plant's own waves).
 
+    Raises
+    ------
+    InputError
+        On creation, for a value of the wrong type or out of its range.
+
+    Notes
+    -----
     The last four (when not at their defaults) and a channel's navigation features are
     flown by the navigation layer (:mod:`afsmc.sim.navigation`).
     """

@@ -714,10 +714,15 @@ def load_offsets(model, params: VehicleParams, d: Disturbance) -> tuple[float, f
     """The constant heave force (N) and pitch moment (N m) a depth-plane estimator's model
     lacks in level flight: the disturbance's constant loads, plus on the plants of the sea
     (not eq. (4)) the net weight W - B and its moment x_G W - x_B B (the restoring terms of
-    :func:`afsmc.models.nonlinear.nonlinear_jacobian` at theta = 0). What the estimation
+    :func:`afsmc.models.nonlinear.nonlinear_jacobian` at theta = 0; the 6-DOF set's own for
+    a SixDofModel). What the estimation
     metric ``trim_settle_time`` compares the estimate with."""
     dz, dm = float(d.heave_force), float(d.pitch_moment)
-    if not isinstance(model, LinearModel):
+    if isinstance(model, SixDofModel):
+        p = model.params
+        dz += p.weight - p.buoyancy
+        dm += p.x_g * p.weight - p.x_b * p.buoyancy
+    elif not isinstance(model, LinearModel):
         p = params
         dz += p.weight - p.buoyancy
         dm += p.x_G * p.weight - p.x_B * p.buoyancy
@@ -739,10 +744,6 @@ def navigation_arrays(model, controller, prm, dists, sens_list, estimator, fault
             raise InputError("<argument>", "estimator.dt", f"the controller's period "
                              f"{controller.dt} s (it runs just before the law)",
                              repr(estimator.dt))
-    if isinstance(model, SixDofModel):
-        raise InputError("<argument>", "estimator / faults / sensors", "none of the "
-                         "navigation layer with the 6-DOF plant (not yet: fly the "
-                         "vertical-plane or surge plants)", "navigation on a SixDofModel")
     waves = getattr(plant, "waves", None)
     truth = np.array([load_offsets(model, p, d) for p, d in zip(prm, dists)]).reshape(n, 2)
     return nav_batch(sens_list, _fault_lists(faults, n), dt, estimator, offset_free, waves,
