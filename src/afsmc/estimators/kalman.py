@@ -20,6 +20,10 @@ the filter from its samples (P0 on the channels not sampled).
 The NIS of a step is the sum of nu^2 / S over the samples taken (chi-square with their number
 of degrees of freedom for a consistent filter; the scalar innovations of sequential updates
 are independent).
+
+The start from the samples, the updates (KF-U) and the output are compiled helpers
+(:func:`start_from_samples`, :func:`scalar_updates`, :func:`write_estimate`) that the
+extended filter (:mod:`afsmc.estimators.ekf`), whose measurement model is the same, runs too.
 """
 from __future__ import annotations
 
@@ -60,27 +64,91 @@ class KalmanParams(NamedTuple):
     gate: float         # innovation gate on nu^2 / S (inf: none)
 
 
+@njit(forceinline=True)
+def start_from_samples(P0, R, y, fresh, state, s_x, s_p):
+    """The first step of a filter on the state s = [w, q, theta, z, dZ, dM] kept in ``state``
+    (the estimate from ``s_x``, its covariance, 6x6 row by row, from ``s_p``): s = 0 with the
+    variances ``P0``, then each channel with a sample (``fresh``) set to it, with the variance
+    ``R`` of its measurement. Shared by :func:`kalman_step` and the EKF's step."""
+    for r in range(N_S):
+        state[s_x + r] = 0.0
+        for c in range(N_S):
+            state[s_p + r * N_S + c] = 0.0
+        state[s_p + r * N_S + r] = P0[r]
+    for c in range(4):
+        if fresh[c] != 0.0:
+            state[s_x + c] = y[c]
+            state[s_p + c * N_S + c] = R[c]
+
+
+@njit(forceinline=True)
+def scalar_updates(R, gate, y, fresh, state, s_x, s_p, s_v, s_run):
+    """(KF-U) of the module docstring: the fresh samples ``y`` of channels 0..3 taken one at a
+    time into the estimate (``state`` from ``s_x``) and its covariance (from ``s_p``), the
+    innovation gate and the refusal runs (from ``s_run``, one count per channel) applied;
+    ``s_v``: 6 floats of work space (the gain). Returns (nis, dof, rejected). Shared by
+    :func:`kalman_step` and the EKF's step (the same update on either model)."""
+    nis = 0.0
+    dof = 0.0
+    rejected = 0.0
+    for ch in range(4):
+        if fresh[ch] == 0.0:
+            continue
+        nu = y[ch] - state[s_x + ch]
+        S = state[s_p + ch * N_S + ch] + R[ch]
+        if not math.isfinite(nu):
+            rejected += 1.0
+            continue
+        if not (nu * nu <= gate * S) and state[s_run + ch] < MAX_REFUSED_IN_A_ROW:
+            rejected += 1.0
+            state[s_run + ch] += 1.0
+            continue
+        state[s_run + ch] = 0.0
+        nis += nu * nu / S
+        dof += 1.0
+        for r in range(N_S):
+            state[s_v + r] = state[s_p + r * N_S + ch] / S          # K
+        for r in range(N_S):
+            state[s_x + r] += state[s_v + r] * nu
+        for r in range(N_S):
+            for c in range(r, N_S):
+                p = state[s_p + r * N_S + c] - state[s_v + r] * state[s_v + c] * S
+                state[s_p + r * N_S + c] = p
+                state[s_p + c * N_S + r] = p
+    return nis, dof, rejected
+
+
+@njit(forceinline=True)
+def write_estimate(state, s_x, s_p, nis, dof, rejected, out, info):
+    """``out`` (the estimate from ``s_x``, the [w, q, theta, z] block of the covariance from
+    ``s_p``) and ``info`` (nis, dof, the covariance's trace, rejected) of a step of a filter
+    on s = [w, q, theta, z, dZ, dM]. Shared by :func:`kalman_step` and the EKF's step."""
+    trace = 0.0
+    for r in range(N_S):
+        out[r] = state[s_x + r]
+        trace += state[s_p + r * N_S + r]
+    for r in range(4):
+        for c in range(4):
+            out[OUT_P + r * 4 + c] = state[s_p + r * N_S + c]
+    info[0] = nis
+    info[1] = dof
+    info[2] = trace
+    info[3] = rejected
+
+
 @register_estimator(KalmanParams)
 @njit(forceinline=True)
 def kalman_step(ep, y, fresh, u, dt, state, out, info):
     """One step of the filter (module docstring): predict over the last period with the fin
     ``u``, then the scalar updates of the fresh samples; writes ``out`` and ``info``."""
-    x = state[S_X:S_X + N_S]
     nis = 0.0
     dof = 0.0
     rejected = 0.0
     if state[S_FLAG] == 0.0:
-        for r in range(N_S):
-            x[r] = 0.0
-            for c in range(N_S):
-                state[S_P + r * N_S + c] = 0.0
-            state[S_P + r * N_S + r] = ep.P0[r]
-        for c in range(4):
-            if fresh[c] != 0.0:
-                x[c] = y[c]
-                state[S_P + c * N_S + c] = ep.R[c]
+        start_from_samples(ep.P0, ep.R, y, fresh, state, S_X, S_P)
         state[S_FLAG] = 1.0
     else:
+        x = state[S_X:S_X + N_S]
         v = state[S_V:S_V + N_S]
         for r in range(N_S):                       # (KF-P) s <- Ad s + Bd u
             acc = ep.Bd[r] * u
@@ -102,41 +170,9 @@ def kalman_step(ep, y, fresh, u, dt, state, out, info):
                     acc += state[S_T + r * N_S + m] * ep.Ad[c, m]
                 state[S_P + r * N_S + c] = acc
                 state[S_P + c * N_S + r] = acc
-        for ch in range(4):                        # (KF-U), one channel at a time
-            if fresh[ch] == 0.0:
-                continue
-            nu = y[ch] - x[ch]
-            S = state[S_P + ch * N_S + ch] + ep.R[ch]
-            if not math.isfinite(nu):
-                rejected += 1.0
-                continue
-            if not (nu * nu <= ep.gate * S) and state[S_RUN + ch] < MAX_REFUSED_IN_A_ROW:
-                rejected += 1.0
-                state[S_RUN + ch] += 1.0
-                continue
-            state[S_RUN + ch] = 0.0
-            nis += nu * nu / S
-            dof += 1.0
-            for r in range(N_S):
-                v[r] = state[S_P + r * N_S + ch] / S          # K
-            for r in range(N_S):
-                x[r] += v[r] * nu
-            for r in range(N_S):
-                for c in range(r, N_S):
-                    p = state[S_P + r * N_S + c] - v[r] * v[c] * S
-                    state[S_P + r * N_S + c] = p
-                    state[S_P + c * N_S + r] = p
-    trace = 0.0
-    for r in range(N_S):
-        out[r] = x[r]
-        trace += state[S_P + r * N_S + r]
-    for r in range(4):
-        for c in range(4):
-            out[OUT_P + r * 4 + c] = state[S_P + r * N_S + c]
-    info[0] = nis
-    info[1] = dof
-    info[2] = trace
-    info[3] = rejected
+        nis, dof, rejected = scalar_updates(ep.R, ep.gate, y, fresh, state, S_X, S_P, S_V,
+                                            S_RUN)  # (KF-U)
+    write_estimate(state, S_X, S_P, nis, dof, rejected, out, info)
 
 
 def _positive(value, key: str, source: str = "<argument>") -> float:
@@ -144,6 +180,61 @@ def _positive(value, key: str, source: str = "<argument>") -> float:
             not (math.isfinite(value) and value > 0):
         raise InputError(source, key, "a finite number > 0", repr(value))
     return float(value)
+
+
+#: The default standard deviations of the initial estimate of [w, q, theta, z, dZ, dM]
+#: (m/s, rad/s, rad, m, N, N m) on the channels not sampled at the start.
+DEFAULT_INITIAL_STD = (0.5, 0.2, 0.2, 5.0, 50.0, 20.0)
+
+
+def filter_settings(dt, initial_std, gate) -> tuple[float, np.ndarray, float]:
+    """The settings every Kalman filter on s = [w, q, theta, z, dZ, dM] shares, checked: its
+    period, the standard deviations of its initial estimate and its innovation gate.
+
+    Parameters
+    ----------
+    dt : float
+        The filter's period (s), finite and > 0.
+    initial_std : sequence of 6 floats
+        Standard deviations of the initial estimate, finite and > 0.
+    gate : float
+        The innovation gate on nu^2 / S, > 0 (inf: no gate).
+
+    Returns
+    -------
+    dt : float
+    std : ndarray (6,)
+    gate : float
+
+    Raises
+    ------
+    InputError
+        Naming the key (``dt``, ``initial_std``, ``gate``) of a setting out of range.
+    """
+    dt = _positive(dt, "dt")
+    std = np.array(initial_std, dtype=float).reshape(-1)
+    if std.shape != (N_S,) or not np.all(np.isfinite(std)) or np.any(std <= 0):
+        raise InputError("<argument>", "initial_std", "6 finite numbers > 0",
+                         repr(initial_std))
+    if isinstance(gate, bool) or not isinstance(gate, (int, float)) or \
+            math.isnan(gate) or gate <= 0:
+        raise InputError("<argument>", "gate", "a number > 0 (inf: no gate)", repr(gate))
+    return dt, std, float(gate)
+
+
+def noise_settings(noise: KalmanNoise) -> dict:
+    """The fields of a :class:`~afsmc.design.KalmanNoise` as a plain dict (for ``describe``).
+
+    Parameters
+    ----------
+    noise : KalmanNoise
+
+    Returns
+    -------
+    dict
+        Field name -> value.
+    """
+    return {k: getattr(noise, k) for k in noise.__dataclass_fields__}
 
 
 class KalmanFilter(Estimator):
@@ -177,18 +268,11 @@ class KalmanFilter(Estimator):
     disturbance_states = True
 
     def __init__(self, model: LinearModel, dt: float, noise: KalmanNoise | None = None,
-                 initial_std=(0.5, 0.2, 0.2, 5.0, 50.0, 20.0), gate: float = DEFAULT_GATE):
+                 initial_std=DEFAULT_INITIAL_STD, gate: float = DEFAULT_GATE):
         if not isinstance(model, LinearModel):
             raise InputError("<argument>", "model", "a LinearModel (afsmc.models."
                              "linear_model)", type(model).__name__)
-        dt = _positive(dt, "dt")
-        std = np.array(initial_std, dtype=float).reshape(-1)
-        if std.shape != (N_S,) or not np.all(np.isfinite(std)) or np.any(std <= 0):
-            raise InputError("<argument>", "initial_std", "6 finite numbers > 0",
-                             repr(initial_std))
-        if isinstance(gate, bool) or not isinstance(gate, (int, float)) or \
-                math.isnan(gate) or gate <= 0:
-            raise InputError("<argument>", "gate", "a number > 0 (inf: no gate)", repr(gate))
+        dt, std, gate = filter_settings(dt, initial_std, gate)
         self.design: KalmanDesign = kalman_design(model, dt, noise or KalmanNoise())
         d = self.design
         self._dt = dt
@@ -228,5 +312,5 @@ class KalmanFilter(Estimator):
         n = self.design.noise
         return {"type": self.name, "dt": self.dt, "gate": self.gate,
                 "initial_std": list(self.initial_std),
-                "noise": {k: getattr(n, k) for k in n.__dataclass_fields__}}
+                "noise": noise_settings(n)}
 
