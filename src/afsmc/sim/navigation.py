@@ -278,7 +278,7 @@ def nav_batch(sensors: list[Sensors], faults: list[tuple[Fault, ...]], dt: float
             if target is None or not estimator.disturbance_states:
                 raise InputError("<argument>", "offset_free", "an estimator with load "
                                  "offsets (kalman, ekf)", estimator.name)
-            trim = np.ascontiguousarray(target, dtype=float)
+            trim = np.array(target, dtype=float, order="C")    # writable: one compiled type
     wv = waves if waves is not None else np.zeros((4, n, 0))
     return NavArrays(base, feats, dvl, farr, delayed, np.ascontiguousarray(wv), ep, est0,
                      bool(offset_free), trim, np.ascontiguousarray(truth, dtype=float))

@@ -713,19 +713,19 @@ def _fault_lists(faults, n: int) -> list[tuple[Fault, ...]]:
 def load_offsets(model, params: VehicleParams, d: Disturbance) -> tuple[float, float]:
     """The constant heave force (N) and pitch moment (N m) a depth-plane estimator's model
     lacks in level flight: the disturbance's constant loads, plus on the plants of the sea
-    (not eq. (4)) the net weight W - B and its moment x_G W - x_B B (the restoring terms of
-    :func:`afsmc.models.nonlinear.nonlinear_jacobian` at theta = 0; the 6-DOF set's own for
-    a SixDofModel). What the estimation
+    (not eq. (4)) the net weight W - B and the moment -(x_G W - x_B B) (the restoring terms
+    of :func:`afsmc.models.nonlinear.nonlinear_rhs` at theta = 0; the 6-DOF set's own for a
+    SixDofModel). What the estimation
     metric ``trim_settle_time`` compares the estimate with."""
     dz, dm = float(d.heave_force), float(d.pitch_moment)
     if isinstance(model, SixDofModel):
         p = model.params
         dz += p.weight - p.buoyancy
-        dm += p.x_g * p.weight - p.x_b * p.buoyancy
+        dm -= p.x_g * p.weight - p.x_b * p.buoyancy
     elif not isinstance(model, LinearModel):
         p = params
         dz += p.weight - p.buoyancy
-        dm += p.x_G * p.weight - p.x_B * p.buoyancy
+        dm -= p.x_G * p.weight - p.x_B * p.buoyancy
     return dz, dm
 
 
