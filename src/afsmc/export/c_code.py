@@ -16,6 +16,27 @@ with ``-std=c99 -Wall -Wextra -Werror -O2 -ffp-contract=off``, flies it in close
 the package's plant with fins and noisy sensors, and checks its fin command against the compiled Python
 controller at every sample (:mod:`afsmc.export.c_check`).
 
+With ``estimator=`` (a :class:`~afsmc.estimators.KalmanFilter` or
+:class:`~afsmc.estimators.ComplementaryFilter` at the controller's period) the same files also
+carry the estimator and the navigation step that flies the law on its estimate, as the
+simulator's navigation layer does (:mod:`afsmc.sim.navigation`)::
+
+    void PREFIX_estimator_init(PREFIX_estimator_state *est);
+    int  PREFIX_estimate(PREFIX_estimator_state *est, const PREFIX_real y[4],
+                         const PREFIX_real fresh[4], PREFIX_real u,
+                         PREFIX_real out[PREFIX_EST_OUT_SIZE]);
+    void PREFIX_nav_init(PREFIX_nav_state *nav);
+    int  PREFIX_step_nav(PREFIX_nav_state *nav, const PREFIX_real y[4],
+                         const PREFIX_real fresh[4], const PREFIX_references *ref,
+                         PREFIX_real *fin_command, PREFIX_real est_out[PREFIX_EST_OUT_SIZE]);
+
+``PREFIX_estimate`` is the estimator's compiled step (:mod:`afsmc.estimators.contract`: the
+same state vector, ``out`` and ``info``), written out in C operation for operation from one
+template per estimator (``templates/estimators/NAME.c.j2``, registered in
+:data:`_ESTIMATORS`); ``PREFIX_step_nav`` runs it with the last command clipped to the fins'
+limit, then the law on the estimate (less the estimated trim with ``offset_free``), then adds
+the trim's fin with ``offset_free``: the kernel's ``_estimate_full`` and ``_command_full``.
+
 ``precision="float"`` writes the same code in single precision (``float`` constants and
 arithmetic, the ``f`` functions of ``<math.h>``), for a vehicle computer with a single-precision
 FPU; its deviation from the double build is measured by the same check, not promised.
@@ -33,12 +54,20 @@ from ..control import (ADRC, AFSMC, LQI, LQR, PID, SMC, BoundaryLayerSMC, Contro
                        SuperTwistingSMC)
 from ..control.contract import INFO_SIZE
 from ..errors import InputError
+from ..estimators import ComplementaryFilter, KalmanFilter
+from ..estimators import complementary as _complementary
+from ..estimators import kalman as _kalman
+from ..estimators.contract import EST_INFO_NAMES, EST_INFO_SIZE, EST_OUT, OUT_NAMES, OUT_P
 from ..options import C_PREFIX as DEFAULT_PREFIX
 
 PRECISIONS = ("double", "float")
 NOT_CHECKED = ("Not checked at export. `afsmc export c SCENARIO --check` compiles this code with "
                "the system C compiler and flies it in closed loop against afsmc's plant, "
                "comparing its fin command with the Python controller's at every sample.")
+NOT_CHECKED_NAV = ("Not checked at export. `afsmc export c SCENARIO --estimator NAME --check` "
+                   "compiles this code with the system C compiler and flies it in closed loop "
+                   "against afsmc's plant, comparing its fin command and estimate with the "
+                   "Python estimator's and controller's at every sample.")
 
 #: The law template (``templates/laws/NAME.c.j2``, the name of the module of its Python law,
 #: ``afsmc.control.NAME``) and a one-line description, per noun.
@@ -52,14 +81,65 @@ _LAWS = {
     LQI: ("lqr", "LQR with the depth integral"),
     ADRC: ("adrc", "linear ADRC cascade, Gao 2003"),
 }
-_MATH = {"double": dict(fabs="fabs", sqrt="sqrt", exp="exp", copysign="copysign"),
-         "float": dict(fabs="fabsf", sqrt="sqrtf", exp="expf", copysign="copysignf")}
+_MATH = {"double": dict(fabs="fabs", sqrt="sqrt", exp="exp", copysign="copysign", sin="sin",
+                        cos="cos"),
+         "float": dict(fabs="fabsf", sqrt="sqrtf", exp="expf", copysign="copysignf",
+                       sin="sinf", cos="cosf")}
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
     "if inline int long register restrict return short signed sizeof static struct switch "
     "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split())
 #: A floating literal of the rendered code (made single precision in a float build).
 _FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+
+
+def _kalman_context(est: KalmanFilter) -> dict:
+    p = est.params
+    k = _kalman
+    return {"consts": [_const("EST_AD", p.Ad, "discrete state matrix (KF-3)"),
+                       _const("EST_BD", p.Bd, "discrete fin input (KF-3)"),
+                       _const("EST_QD", p.Qd, "discrete process noise (KF-4)"),
+                       _const("EST_R", p.R, "measurement variances w, q, theta, z (KF-5)"),
+                       _const("EST_P0", p.P0, "initial variances of the states not sampled"),
+                       _const("EST_GATE", p.gate, "innovation gate on nu^2 / S; INFINITY: "
+                              "none")],
+            "layout": {"N": k.N_S, "FLAG": k.S_FLAG, "X": k.S_X, "P": k.S_P, "T": k.S_T,
+                       "V": k.S_V, "RUN": k.S_RUN},
+            "max_refused": k.MAX_REFUSED_IN_A_ROW}
+
+
+def _complementary_context(est: ComplementaryFilter) -> dict:
+    p = est.params
+    assert est.state_size == _complementary.STATE_SIZE
+    return {"consts": [_const("EST_U", p.U, "forward speed (m/s)"),
+                       _const("EST_L1", p.l1, "2 / tau (1/s), (CF-1)"),
+                       _const("EST_L2", p.l2, "1 / tau^2 (1/s^2), (CF-1)"),
+                       _const("EST_DVL_GAIN", p.dvl_gain, "share of a DVL innovation taken")]}
+
+
+#: The estimator template (``templates/estimators/NAME.c.j2``, the name of the module of its
+#: Python step, ``afsmc.estimators.NAME``), a one-line description and the function giving
+#: the template's variables (its ``consts``, and what else it reads), per noun. A template
+#: defines ``static void estimator_update(real *s, const real y[4], const real fresh[4],
+#: real u, real *out, real *info)``: the compiled step of the estimator contract on the state
+#: vector ``s``, with the estimator's period ``EST_DT``; the rest (the public functions,
+#: the navigation step) is the same for every estimator (``navigation.c.j2``).
+_ESTIMATORS = {
+    KalmanFilter: ("kalman", "linear Kalman filter, depth plane + load offsets",
+                   _kalman_context),
+    ComplementaryFilter: ("complementary", "depth-rate complementary filter",
+                          _complementary_context),
+}
+
+
+def estimator_of(estimator) -> tuple:
+    """(template, description, context function) of an estimator the exporter knows."""
+    for cls, entry in _ESTIMATORS.items():
+        if type(estimator) is cls:
+            return entry
+    known = ", ".join(v[0] for v in _ESTIMATORS.values())
+    raise InputError("<argument>", "estimator", f"one of afsmc's estimators ({known})",
+                     type(estimator).__name__)
 
 
 @dataclass(frozen=True)
@@ -76,12 +156,25 @@ class CSource:
         The controller's type (``"afsmc"``, ...).
     files : dict
         File name -> its text.
+    estimator : str
+        The estimator's type (``"kalman"``, ...), "" for the controller alone.
+    offset_free : bool
+        Whether the navigation step flies the estimate less the estimated trim and adds the
+        trim's fin.
+    fin_limit : float
+        The fins' limit (rad; inf: none) the navigation step clips the estimator's ``u`` to.
+    est_state_size : int
+        The estimator's state length (0 without one).
     """
 
     prefix: str
     precision: str
     controller: str
     files: dict
+    estimator: str = ""
+    offset_free: bool = False
+    fin_limit: float = math.inf
+    est_state_size: int = 0
 
     @property
     def header(self) -> str:
@@ -263,27 +356,92 @@ def _single(text: str) -> str:
     return "".join(parts)
 
 
+def _estimator_context(estimator, controller, offset_free, fin_limit) -> dict | None:
+    """The template variables of the estimator and the navigation step (None: no
+    estimator)."""
+    if estimator is None:
+        if offset_free:
+            raise InputError("<argument>", "offset_free", "an estimator with load offsets "
+                             "(kalman)", "no estimator")
+        return None
+    template, doc, context = estimator_of(estimator)
+    if abs(estimator.dt - controller.dt) > 1e-12 * controller.dt:
+        raise InputError("<argument>", "estimator.dt", f"the controller's period "
+                         f"{controller.dt} s", repr(estimator.dt))
+    if isinstance(fin_limit, bool) or not isinstance(fin_limit, (int, float)) or \
+            math.isnan(fin_limit) or not fin_limit > 0:
+        raise InputError("<argument>", "fin_limit", "the fins' limit, a number > 0 rad (inf: "
+                         "none)", repr(fin_limit))
+    trim = None
+    if offset_free:
+        trim = getattr(estimator, "trim_target", None)
+        if trim is None or not estimator.disturbance_states:
+            raise InputError("<argument>", "offset_free", "an estimator with load offsets "
+                             "(kalman)", estimator.name)
+    ctx = {"template": template, "module": template, "doc": doc, "name": estimator.name,
+           "state_size": estimator.state_size, "out_size": EST_OUT, "out_p": OUT_P,
+           "out_names": OUT_NAMES, "info_size": EST_INFO_SIZE, "info_names": EST_INFO_NAMES,
+           "has_covariance": estimator.has_covariance,
+           "disturbance_states": estimator.disturbance_states,
+           "period_lit": literal(estimator.dt), **context(estimator)}
+    nav = [_const("EST_DT", estimator.dt, "estimator period (s): the controller's"),
+           _const("FIN_LIMIT_RAD", fin_limit, "fins' limit (rad): the estimator's u is the "
+                  "last command clipped to it")]
+    if offset_free:
+        nav.append(_const("TRIM_TARGET", trim, "[w_ss, theta_ss, u_ss] = TRIM_TARGET [dZ, dM] "
+                          "(KF-8)"))
+    ctx["consts"] = ctx["consts"] + nav
+    return ctx
+
+
 def generate_c(controller: Controller, *, prefix: str = DEFAULT_PREFIX,
-               precision: str = "double", source: str = "", check: str = "") -> CSource:
-    """The C99 header and source of ``controller`` (module docstring).
+               precision: str = "double", source: str = "", check: str = "",
+               estimator=None, offset_free: bool = False,
+               fin_limit: float = math.inf) -> CSource:
+    """The C99 header and source of ``controller``, and of ``estimator`` with the navigation
+    step when one is given (module docstring).
 
     Parameters
     ----------
-    controller : one of afsmc's controllers (``afsmc.control``), configured
-    prefix : the C names' prefix (``PREFIX_step``, ``PREFIX.h``)
-    precision : "double" or "float"
-    source : where the gains came from (written into the header's comment)
-    check : what the README says about how the code was checked (default: how to check it)
+    controller : Controller
+        One of afsmc's controllers (``afsmc.control``), configured.
+    prefix : str
+        The C names' prefix (``PREFIX_step``, ``PREFIX.h``).
+    precision : str
+        "double" or "float".
+    source : str
+        Where the gains came from (written into the header's comment).
+    check : str
+        What the README says about how the code was checked (default: how to check it).
+    estimator : Estimator, optional
+        A :class:`~afsmc.estimators.KalmanFilter` or
+        :class:`~afsmc.estimators.ComplementaryFilter` at the controller's period: the code
+        also carries ``PREFIX_estimate`` and ``PREFIX_step_nav``.
+    offset_free : bool, optional
+        The navigation step flies the estimate less the estimated trim and adds the trim's
+        fin (an estimator with load offsets needed), as ``simulate(offset_free=True)``.
+    fin_limit : float, optional
+        The fins' limit (rad; default inf: none): the navigation step gives the estimator the
+        last command clipped to it, as the simulator does (``Fins.max_deg`` in radians).
 
     Returns
     -------
-    CSource with ``PREFIX.h``, ``PREFIX.c`` and ``README.md``.
+    CSource
+        ``PREFIX.h``, ``PREFIX.c`` and ``README.md``.
+
+    Raises
+    ------
+    InputError
+        For a controller or estimator the exporter does not know, a bad prefix or precision,
+        an estimator of another period, ``offset_free`` without load offsets, or a fin limit
+        that is not > 0.
     """
     from .. import __version__
     template, doc = law_of(controller)
     prefix = check_prefix(prefix)
     if precision not in PRECISIONS:
         raise InputError("<argument>", "precision", " or ".join(PRECISIONS), repr(precision))
+    est = _estimator_context(estimator, controller, offset_free, fin_limit)
     ctx = {"sliding": False, "fuzzy": False, "integral": False, **_law_context(controller)}
     consts = ctx["consts"] + [_const("PERIOD", controller.dt, "controller period (s)")]
     ctx.update(consts=consts, P=prefix, P_UP=prefix.upper(), law=template, module=template,
@@ -292,12 +450,17 @@ def generate_c(controller: Controller, *, prefix: str = DEFAULT_PREFIX,
                period_lit=literal(controller.dt), state_size=controller.state_size,
                state_names=controller.state_names, info_size=INFO_SIZE,
                info_names=controller.info_names, source=comment_text(source or "afsmc"),
-               check=check or NOT_CHECKED)
+               check=check or (NOT_CHECKED_NAV if est else NOT_CHECKED), est=est, offset_free=bool(offset_free),
+               fin_limit_lit=literal(fin_limit) if est else "")
     env = _environment()
     header = env.get_template("controller.h.j2").render(**ctx)
-    code = _drop_unused(env.get_template("controller.c.j2").render(**ctx), consts)
+    code = _drop_unused(env.get_template("controller.c.j2").render(**ctx),
+                        consts + (est["consts"] if est else []))
     readme = env.get_template("README.md.j2").render(**ctx)
     if precision == "float":
         header, code = _single(header), _single(code)
     files = {f"{prefix}.h": header, f"{prefix}.c": code, "README.md": readme}
-    return CSource(prefix, precision, controller.name, files)
+    return CSource(prefix, precision, controller.name, files,
+                   estimator.name if est else "", bool(offset_free),
+                   float(fin_limit) if est else math.inf,
+                   estimator.state_size if est else 0)

@@ -141,6 +141,41 @@ def loop_advance(ls, work, pcache, a, u_cmd):
     return STATUS_OK
 
 
+def fresh_mask(period_steps, k: int, ratio: int) -> np.ndarray:
+    """Which channels have a new sample at the controller sample of integration step ``k``:
+    1.0 for channel c when it was sampled (every ``period_steps[c]`` steps, from step 0) at a
+    step of (k - ratio, k], the steps since the previous controller sample; at k = 0 every
+    channel (each is sampled at step 0). This is the estimator's ``fresh``
+    (:mod:`afsmc.estimators.contract`) as the navigation layer sets it for sensors without
+    navigation features (:func:`afsmc.sim.navigation.nav_measure`: a channel is marked when it
+    samples and cleared after the estimator's step); with perfect sensors (every period 1)
+    every channel is fresh at every sample.
+
+    Parameters
+    ----------
+    period_steps : sequence of 4 int
+        The channels' sample periods in integration steps (>= 1; ``SensorArrays.period_steps``
+        of one scenario).
+    k : int
+        The integration step of the controller sample (a multiple of ``ratio``), >= 0.
+    ratio : int
+        Integration steps per controller period, >= 1.
+
+    Returns
+    -------
+    ndarray (4,)
+        1.0 for a fresh channel, else 0.0.
+    """
+    k, ratio = int(k), int(ratio)
+    out = np.zeros(4)
+    for c in range(4):
+        p = int(period_steps[c])
+        # a multiple of p in (k - ratio, k]: floor division counts them (k - ratio may be < 0)
+        if k == 0 or k // p != (k - ratio) // p:
+            out[c] = 1.0
+    return out
+
+
 def stepper_kwargs(scenario) -> dict:
     """The keyword arguments of :class:`PlantStepper` for ``scenario`` but the period and
     the seed: its plant, initial state, uncertainty, disturbance, fins, sensors, mission,
@@ -265,6 +300,20 @@ class PlantStepper:
         v = self._ls[LS_MEAS:LS_MEAS + 4]
         v.flags.writeable = False
         return v
+
+    @property
+    def fresh(self) -> np.ndarray:
+        """The channels of :attr:`measured` sampled since the previous controller sample
+        (1.0, else 0.0; every one at the first sample): the estimator's ``fresh`` mask
+        (:func:`fresh_mask` of the sensors' sample periods)."""
+        return fresh_mask(self._arrays.sensors.period_steps[0], int(self._ls[LS_K]),
+                          self._arrays.ratio)
+
+    @property
+    def fin_limit(self) -> float:
+        """The fins' angle limit (rad; inf: none), to which the navigation layer clips the
+        command it gives the estimator as the last period's fin."""
+        return float(self._arrays.fin.max_angle)
 
     @property
     def state(self) -> np.ndarray:
