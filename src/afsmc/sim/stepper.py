@@ -235,6 +235,12 @@ class PlantStepper:
         if x0b.shape[0] != 1:
             raise InputError("<argument>", "x0", "one initial state (4,) or (5,)",
                              f"shape {np.shape(x0)}")
+        if sens[0].navigation:
+            raise InputError("<argument>", "sensors", "sensors without navigation features "
+                             "(a PlantStepper samples as afsmc.sim.sensors does: noise, bias, "
+                             "rate; fly quanta, bias walks, spikes and the DVL's lock in "
+                             "afsmc.sim.simulate)", "a navigation feature "
+                             "(Sensors.navigation)")
         plant, sens_arrays, seeds, _ = pack_plant(model, prm, uncs, dists, sens, [seed], None,
                                                   dt, x0b)
         self.model = model
