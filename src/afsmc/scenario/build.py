@@ -20,6 +20,10 @@ from ..models import (Disturbance, LinearModel, NonlinearModel, OperatingPoint, 
 from ..params import (SixDofParams, VehicleParams, available_parameter_sets,
                       available_sixdof_sets, load_sixdof_params, load_vehicle_params)
 from ..sim import Fins, Mission, Sensor, Sensors, SimOptions, SimResult, simulate
+from ..design.kalman import KalmanNoise
+from ..errors import DesignError
+from ..estimators import Estimator
+from ..sim.navigation import NAV_LOG_COLUMNS, Fault
 from ..control.contract import INFO_SIZE
 from ..sim.closed_loop import LOG_COLUMNS
 from ..sim.options import LOG_DTYPES
@@ -30,6 +34,8 @@ from ..sim.surge_plant import command as surge_command, operating_speed
 from ..design.surge_trim import steady_speed
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                BuildContext, ControllerSpec, SlidingSpec)
+from .estimator_specs import (ESTIMATOR_TYPES, ESTIMATORS, NOISE_KEYS, SETTING_KEYS,
+                              EstimatorContext, estimator_keys, filter_noise)
 from .gains import Gains, apply_gains
 from .load import load_scenario, scenario_path, validate_scenario
 from .schema import ScenarioSpec
@@ -693,11 +699,152 @@ class Scenario:
         -------
         Sensors
             w (m/s), q (rad/s), theta (rad) and z (m), each with the file's ``noise_std``,
-            ``bias`` (the channel's unit) and ``rate_hz`` (Hz).
+            ``bias`` (the channel's unit), ``rate_hz`` (Hz) and navigation features
+            (``resolution``, ``bias_walk``, ``spike_prob``, ``spike_std``), and the DVL's
+            ``dvl``, ``dvl_max_altitude``, ``dvl_dropout`` and ``wave_pressure``.
         """
         s = self.spec.sensors
         return Sensors(**{ch: Sensor(**getattr(s, ch).model_dump())
-                          for ch in ("w", "q", "theta", "z")})
+                          for ch in ("w", "q", "theta", "z")},
+                       dvl=s.dvl, dvl_max_altitude=s.dvl_max_altitude,
+                       dvl_dropout=s.dvl_dropout, wave_pressure=s.wave_pressure)
+
+    # -- navigation ------------------------------------------------------------------
+    def navigation(self) -> bool:
+        """Whether a run of this scenario flies the navigation layer
+        (:mod:`afsmc.sim.navigation`): an estimator, faults, or sensors with navigation
+        features (:attr:`afsmc.sim.Sensors.navigation`). False: today's kernel, bit for bit.
+
+        Returns
+        -------
+        bool
+        """
+        return bool(self.spec.navigation_keys())
+
+    def filter_noise(self) -> KalmanNoise:
+        """The filter's own noise model: the ``[estimator]`` noise keys, the measurement
+        standard deviations defaulting to the scenario's sensors
+        (:func:`afsmc.scenario.estimator_specs.filter_noise`, the rule's one statement).
+
+        Returns
+        -------
+        KalmanNoise
+        """
+        return filter_noise(self.spec.estimator, self.spec.sensors)
+
+    def estimator_settings(self) -> dict | None:
+        """The estimator a run flies on, as plain data: ``type``, ``offset_free``, the
+        settings of ``[estimator]`` and, for a filter with a noise model, the noise model it
+        is given (:meth:`filter_noise`, every key); None for ``type = "none"``.
+
+        Returns
+        -------
+        dict or None
+            What makes two estimators of this scenario the same (a campaign's kernel calls
+            share one), and what reports show.
+        """
+        est = self.spec.estimator
+        if est.type == "none":
+            return None
+        out = {"type": est.type, "offset_free": est.offset_free,
+               **{k: v for k, v in est.given().items() if k not in NOISE_KEYS}}
+        if any(k in NOISE_KEYS for k in estimator_keys(est.type)):
+            noise = self.filter_noise()
+            out["noise"] = {k: getattr(noise, k) for k in NOISE_KEYS}
+        return out
+
+    def estimator(self, controller: Controller | None = None) -> Estimator | None:
+        """The estimator of ``[estimator]`` (None for ``type = "none"``), at the period of
+        ``controller`` (default: ``[controller]``'s), built on the design: the Kalman
+        filter on :meth:`design_model`, the EKF on :meth:`base_vehicle` at
+        :meth:`design_speed`, the complementary filter at :meth:`design_speed`
+        (:data:`afsmc.scenario.estimator_specs.ESTIMATORS`).
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            The law the estimator runs before (its ``dt`` is the estimator's period).
+
+        Returns
+        -------
+        Estimator or None
+
+        Raises
+        ------
+        InputError
+            Naming ``estimator.KEY`` and this scenario, for settings the estimator refuses
+            or a filter design that fails.
+        """
+        est = self.spec.estimator
+        if est.type == "none":
+            return None
+        dt = controller.dt if controller is not None else self.spec.controller.period
+        kind = ESTIMATORS[est.type]
+        settings = {k: v for k, v in est.given().items()
+                    if k not in NOISE_KEYS and k != "offset_free"}
+        ctx = EstimatorContext(self.design_model, self.base_vehicle, self.design_speed(), dt,
+                               self.filter_noise() if any(k in NOISE_KEYS for k in kind.keys)
+                               else None)
+        try:
+            return kind.build(ctx, settings)
+        except InputError as exc:
+            key = exc.key.rsplit(".", 1)[-1]
+            key = f"estimator.{key}" if key in SETTING_KEYS or key in NOISE_KEYS \
+                else "estimator.type"
+            raise InputError(self.source, key, f"{exc.expected} (in the {est.type} "
+                             f"estimator, period {dt:g} s)", exc.found) from None
+        except DesignError as exc:
+            raise InputError(self.source, "estimator.type", f"an estimator whose design works "
+                             f"on this scenario's design model (at {self.design_speed():g} "
+                             "m/s; change its noise keys or the type)", str(exc)) from None
+
+    def faults(self) -> tuple[Fault, ...]:
+        """The faults of ``[faults.NAME]``, in the file's order.
+
+        Returns
+        -------
+        tuple of Fault
+            Empty when the file has none.
+        """
+        return tuple(f.fault() for f in self.spec.faults.values())
+
+    def with_estimator(self, kind: str) -> "Scenario":
+        """This scenario flown on estimator type ``kind`` instead of its own: the settings of
+        its ``[estimator]`` that ``kind`` takes are kept, the others left out (they are the
+        file's settings of another estimator).
+
+        Parameters
+        ----------
+        kind : str
+            A value of :data:`afsmc.scenario.estimator_specs.ESTIMATOR_TYPES`.
+
+        Returns
+        -------
+        Scenario
+            The same scenario (source "... with estimator.type = KIND") or, when ``kind``
+            is its own type, itself.
+
+        Raises
+        ------
+        InputError
+            Naming ``--estimator``, for an unknown type or one the scenario cannot fly (no
+            DVL without an estimator, the 6-DOF plant).
+        """
+        if kind not in ESTIMATOR_TYPES:
+            raise InputError("--estimator", "", "names from " + ", ".join(ESTIMATOR_TYPES),
+                             repr(kind))
+        if kind == self.spec.estimator.type:
+            return self
+        keys = estimator_keys(kind)
+        table = {"type": kind, **{k: v for k, v in self.spec.estimator.given().items()
+                                  if k in keys}}
+        raw = {**self.spec.model_dump(), "estimator": table}
+        source = f"{self.source} with estimator.type = {kind}"
+        try:
+            return Scenario(validate_scenario(raw, source), self.folder, source)
+        except InputError as exc:
+            raise InputError("--estimator", "", f"an estimator this scenario can fly "
+                             f"({exc.key}: {exc.expected})", f"{kind!r}: {exc.found}") from None
 
     def disturbance(self) -> Disturbance:
         """The external loads of the ``[disturbance]`` table.
@@ -784,6 +931,8 @@ class Scenario:
             spec.build(self.build_context(), f"controllers.{name}")
         self.fins()
         self.sensors()
+        self.estimator()
+        self.faults()
         self.disturbance()
         self.mission()
         if log:
@@ -823,10 +972,11 @@ class Scenario:
     def _log_width(self) -> int:
         """At most how many columns a logged run keeps (:meth:`log_columns`)."""
         chosen = self.spec.log_columns
+        every = len(LOG_COLUMNS) + (len(NAV_LOG_COLUMNS) if self.navigation() else 0)
         if chosen is None:
-            return len(LOG_COLUMNS)
+            return every
         width = len((set(ALWAYS_LOGGED) | set(chosen) | {"s"}) - {"internals"})
-        return min(len(LOG_COLUMNS), width + (INFO_SIZE if "internals" in chosen else 0))
+        return min(every, width + (INFO_SIZE if "internals" in chosen else 0))
 
     def check_log(self, runs: int = 1) -> None:
         """Refuse (InputError naming this file) logs of ``runs`` runs of this scenario that
@@ -858,7 +1008,8 @@ class Scenario:
 
     def run(self, log: bool = True, controller: Controller | None = None,
             warn: bool = True) -> SimResult:
-        """Simulate the scenario under its ``[controller]`` (or ``controller``); every random
+        """Simulate the scenario under its ``[controller]`` (or ``controller``), on its
+        ``[estimator]`` with its ``[faults]`` (:meth:`navigation_options`); every random
         draw comes from ``seed`` alone, so two controllers see the same noise and waves.
         With ``warn``, each of :meth:`feasibility_warnings` is issued first as a
         :class:`FeasibilityWarning` (the run still flies; its status says what happened).
@@ -898,7 +1049,30 @@ class Scenario:
         return simulate(self.plant(), controller, self.initial_state(), 0.0,
                         self.uncertainty(), disturbance=self.disturbance(),
                         sensors=self.sensors(), seeds=[self.spec.seed], fins=self.fins(),
-                        mission=self.mission(), options=opts, heading=self.heading_plan())
+                        mission=self.mission(), options=opts, heading=self.heading_plan(),
+                        **self.navigation_options(controller))
+
+    def navigation_options(self, controller: Controller | None = None) -> dict:
+        """The navigation keyword arguments of :func:`afsmc.sim.simulate` for a run under
+        ``controller``: ``estimator`` (:meth:`estimator`), ``faults`` (:meth:`faults`, None
+        when there are none) and ``offset_free``; empty for a scenario without an estimator
+        or faults (the call is then today's).
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            The law flown (its period is the estimator's); default ``[controller]``'s.
+
+        Returns
+        -------
+        dict
+        """
+        est = self.estimator(controller)
+        faults = self.faults()
+        if est is None and not faults:
+            return {}
+        return dict(estimator=est, faults=faults or None,
+                    offset_free=self.spec.estimator.offset_free)
 
     def initial_state(self) -> np.ndarray:
         """[w, q, theta, z] at t = 0.

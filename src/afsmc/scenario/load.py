@@ -83,6 +83,7 @@ def error_at(source: str, key: str, err: dict, docs: str) -> InputError:
     expected = err["msg"].removeprefix("Value error, ").removeprefix("Input should be ")
     value = err.get("input")
     found = (f"a table with keys {short_repr(sorted(value))}" if isinstance(value, dict)
+             else "nothing (missing)" if value is None      # TOML has no null: a key left out
              else f"{short_repr(value)} ({_toml_type(value)})")
     return InputError(source, key, expected, found)
 

@@ -3,8 +3,9 @@
 Units: SI and radians, except keys ending in ``_deg`` (degrees) or ``_deg_s`` (deg/s).
 Every table refuses unknown keys. Types are strict: a number must be a TOML number (an integer
 is accepted where a float is expected), a boolean a TOML boolean; a string such as ``"1.5"`` or
-``"true"`` is refused, never converted. The only string accepted for a number is ``"inf"`` for
-the fin limits. Every number has a physical range (below, and docs/scenarios.md): a value
+``"true"`` is refused, never converted. The only string accepted for a number is ``"inf"``,
+for the keys that allow inf (the fin limits, ``sensors.dvl_max_altitude``, ``estimator.gate``,
+a fault's ``end``). Every number has a physical range (below, and docs/scenarios.md): a value
 outside it (1e308 N, a 1e-300 s step) is a mistake, refused before anything runs.
 """
 from __future__ import annotations
@@ -21,9 +22,11 @@ from ..sim.closed_loop import L_INFO, LOG_COLUMNS
 from ..errors import InputError
 from ..models import LinearModel, NonlinearModel
 from ..sim.missions import MAX_MISSION_POINTS
+from ..sim.navigation import NAV_LOG_COLUMNS
 from ..sim.options import MAX_HULL_RADIUS, ON_CONTACT, SimOptions
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                SURFACE_DEFINING, SURFACE_KEYS, ControllerSpec)
+from .estimator_specs import FAULT_NAME, MAX_FAULTS, EstimatorSpec, FaultSpec, check_delay
 from .ranges import (MAX_DEPTH, MAX_DT, MAX_HS, MAX_SEED, MAX_SPEED, MAX_TIME, MAX_TP, MIN_DT,
                      MIN_SPEED, MIN_TP, Depth, Load, Name, Omega, Strict, Text, Time, bounded)
 
@@ -193,18 +196,57 @@ class FinSpec(Strict):
 
 
 class SensorSpec(Strict):
+    """One channel (afsmc.sim.Sensor), in its unit: noise, bias, rate; and the navigation
+    features (afsmc.sim.navigation): the quantum, the bias's random walk (unit/sqrt(s)),
+    spikes (their probability per sample and the standard deviation of their size)."""
+
     noise_std: bounded(0.0, 1e3) = 0.0
     bias: bounded(-1e3, 1e3) = 0.0
     rate_hz: bounded(0.0, 1e6) = 0.0
+    resolution: bounded(0.0, 1e3) = 0.0
+    bias_walk: bounded(0.0, 1e3) = 0.0
+    spike_prob: bounded(0.0, 1.0) = 0.0
+    spike_std: bounded(0.0, 1e4) = 0.0
+
+    def navigation_keys(self) -> list[str]:
+        """The navigation features this channel uses (not at their defaults)."""
+        return [k for k in NAV_SENSOR_KEYS if getattr(self, k) != 0.0]
+
+
+#: A channel's keys that are navigation features (flown by the navigation layer).
+NAV_SENSOR_KEYS = ("resolution", "bias_walk", "spike_prob", "spike_std")
 
 
 class SensorsSpec(Strict):
-    """Per channel, in its SI unit: w (m/s), q (rad/s), theta (rad), z (m)."""
+    """Per channel, in its SI unit: w (m/s), q (rad/s), theta (rad), z (m); and the DVL
+    (``dvl``: the vehicle has one; ``dvl_max_altitude``: its bottom-lock range, m above the
+    seabed, inf or "inf": always locked; ``dvl_dropout``: the probability a sample is lost)
+    and ``wave_pressure`` (the pressure depth also reads the waves' pressure head)."""
 
     w: SensorSpec = SensorSpec()
     q: SensorSpec = SensorSpec()
     theta: SensorSpec = SensorSpec()
     z: SensorSpec = SensorSpec()
+    dvl: StrictBool = True
+    dvl_max_altitude: bounded(0.0, MAX_DEPTH, lo_open=True, inf=True) = math.inf
+    dvl_dropout: bounded(0.0, 1.0) = 0.0
+    wave_pressure: StrictBool = False
+
+    @field_validator("dvl_max_altitude", mode="before")
+    @classmethod
+    def _inf_allowed(cls, v):
+        return math.inf if isinstance(v, str) and v.strip().lower() == "inf" else v
+
+    def navigation_keys(self) -> list[str]:
+        """The keys of this table that need the navigation layer (afsmc.sim.Sensors.
+        navigation), dotted from ``sensors``."""
+        keys = [f"sensors.{ch}.{k}" for ch in ("w", "q", "theta", "z")
+                for k in getattr(self, ch).navigation_keys()]
+        for key, default in (("dvl", True), ("dvl_max_altitude", math.inf),
+                             ("dvl_dropout", 0.0), ("wave_pressure", False)):
+            if getattr(self, key) != default:
+                keys.append(f"sensors.{key}")
+        return keys
 
 
 class WaveSpec(Strict):
@@ -290,9 +332,10 @@ MissionSpec = Annotated[Union[ConstantMission, StepsMission, RampMission, YoyoMi
                               SeabedMission], Field(discriminator="type")]
 
 
-#: What ``log_columns`` may name: the plant's and the reference's columns, and "internals" (the
-#: controller's logged internals, by their names).
-LOGGABLE = LOG_COLUMNS[:L_INFO] + ("internals",)
+#: What ``log_columns`` may name: the plant's and the reference's columns, "internals" (the
+#: controller's logged internals, by their names) and, for a run with navigation, the
+#: navigation layer's columns (afsmc.sim.navigation.NAV_LOG_COLUMNS).
+LOGGABLE = LOG_COLUMNS[:L_INFO] + ("internals",) + NAV_LOG_COLUMNS
 
 
 class ScenarioSpec(Strict):
@@ -319,6 +362,10 @@ class ScenarioSpec(Strict):
     controllers: dict[Literal[CONTROLLER_TYPES], ControllerSpec] = {}  # type: ignore[valid-type]
     fins: FinSpec = FinSpec()
     sensors: SensorsSpec = SensorsSpec()
+    #: ``[estimator]``: what the law flies on (afsmc.scenario.estimator_specs).
+    estimator: EstimatorSpec = EstimatorSpec()
+    #: ``[faults.NAME]``: the sensor and fin faults of the run, by a name of the file's.
+    faults: dict[Annotated[str, Field(strict=True, max_length=64)], FaultSpec] = {}
     disturbance: DisturbanceSpec = DisturbanceSpec()
     mission: MissionSpec = ConstantMission(type="constant", depth=0.0)
     #: The ``[requirements]`` table: pass/fail bounds a report checks (afsmc.report.requirements,
@@ -414,6 +461,7 @@ class ScenarioSpec(Strict):
                 _refuse(f"sensors.{ch}.rate_hz", f"0 (every step) or between one sample per "
                         f"run (1/duration = {1 / self.duration:g} Hz) and the integration rate "
                         f"(1/dt = {1 / self.dt:g} Hz)", rate)
+        self._navigation_consistent()
         sea = SimOptions(**self.boundaries.given()).for_plant(
             LinearModel if self.plant.model == "linear" else NonlinearModel)
         z0 = self.plant.initial.z
@@ -430,3 +478,66 @@ class ScenarioSpec(Strict):
             _refuse(f"mission.{first[0]}", f"times within the run (<= duration, "
                     f"{self.duration} s)", getattr(m, first[0]))
         return self
+
+    def navigation_keys(self) -> list[str]:
+        """The keys that need the navigation layer (afsmc.sim.navigation): an estimator,
+        faults, offset-free flight, or sensors with navigation features. Empty: the run
+        flies today's kernel, bit for bit."""
+        keys = self.sensors.navigation_keys()
+        if self.estimator.type != "none":
+            keys.insert(0, "estimator.type")
+        keys += [f"faults.{name}" for name in self.faults]
+        return keys
+
+    def _navigation_consistent(self):
+        """The rules across tables of the navigation layer (sensors, estimator, faults)."""
+        nav = self.navigation_keys()
+        if self.plant.model == "6dof" and nav:
+            key = nav[0]
+            _refuse(key, "none of the navigation layer (estimator, faults, DVL and sensor "
+                    "features) with the 6-DOF plant (fly model = \"nonlinear\" or "
+                    "\"surge\")", _value_at(self, key))
+        if not self.sensors.dvl and self.estimator.type == "none":
+            _refuse("sensors.dvl", "true with estimator type \"none\" (a law needs w: without "
+                    "a DVL an estimator gives it from depth and pitch; [estimator] type = "
+                    "\"kalman\")", False)
+        if math.isfinite(self.sensors.dvl_max_altitude) and \
+                self.boundaries.seabed_depth in (None, math.inf) and \
+                self.mission.type != "seabed":
+            _refuse("sensors.dvl_max_altitude", "inf without a seabed (a bottom-lock range "
+                    "needs a bottom: [boundaries] seabed_depth or a seabed mission; "
+                    "sensors.dvl = false for a vehicle that never has bottom lock)",
+                    self.sensors.dvl_max_altitude)
+        est = self.estimator
+        if est.tau is not None:
+            periods = [self.controller.period] + [c.period for c in self.controllers.values()]
+            if not est.tau > 2 * max(periods):
+                _refuse("estimator.tau", f"more than two controller periods (2 x "
+                        f"{max(periods)} s): the filter's Euler step is then stable", est.tau)
+        if len(self.faults) > MAX_FAULTS:
+            _refuse("faults", f"at most {MAX_FAULTS} faults", dict(self.faults))
+        for name, f in self.faults.items():
+            if not FAULT_NAME.fullmatch(name):
+                _refuse(f"faults.{name}", "a name of letters, digits and _, not starting with "
+                        "a digit (the key a campaign factor names: faults.NAME.start)", name)
+            if f.start >= self.duration:
+                _refuse(f"faults.{name}.start", f"a time within the run (< duration, "
+                        f"{self.duration} s)", f.start)
+            if f.kind == "delay":
+                why = check_delay(f.value, self.dt)
+                if why is not None:
+                    _refuse(f"faults.{name}.value", why, f.value)
+        if not nav:
+            for name in self.log_columns or ():
+                if name in NAV_LOG_COLUMNS:
+                    _refuse("log_columns", f"columns of this run ({name} is a column of the "
+                            "navigation layer: an estimator, faults or sensor features)",
+                            name)
+
+
+def _value_at(spec, key: str):
+    """The value of the dotted ``key`` of a validated spec (a table's name: the table)."""
+    node = spec
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else getattr(node, part)
+    return node.model_dump() if hasattr(node, "model_dump") else node
