@@ -1,9 +1,10 @@
 """The sampler: one chunk of cases x controllers through the compiled batch kernel -> a table.
 
 A chunk's cases are grouped by what one kernel call must share (plant kind and speed, fins,
-mission, duration, step, window, limits and the controller); what differs per case inside a
-group (coefficients, disturbance and waves, sensors, initial state, the paper's uncertainty,
-the seed) rides in the batch. Each scenario of a batch is computed on its own from its
+mission, duration, step, window, limits, the controller, the estimator with its noise model,
+and whether the run flies the navigation layer at all); what differs per case inside a
+group (coefficients, disturbance and waves, sensors, faults, initial state, the paper's
+uncertainty, the seed) rides in the batch. Each scenario of a batch is computed on its own from its
 own inputs, so a case's numbers do not depend on its group, chunk, thread or process: the
 same function serves the local executor and Dask workers.
 
@@ -25,7 +26,7 @@ import pyarrow as pa
 
 from ..sim import RunStatus, simulate
 from ..sim.online_metrics import boundary_metrics, pitch_rms
-from .columns import METRIC_NAMES, ONLINE_NAMES
+from .columns import METRIC_NAMES, NAV_METRIC_NAMES, ONLINE_NAMES
 from .plan import CampaignPlan
 
 #: Short status codes stored in the ``status`` column.
@@ -33,11 +34,13 @@ STATUS_CODES = {RunStatus.OK: "ok", RunStatus.DIVERGED_NONFINITE: "diverged_nonf
                 RunStatus.DIVERGED_BOUND: "diverged_bound",
                 RunStatus.DIVERGED_PITCH: "diverged_pitch",
                 RunStatus.TRACKING_LOST: "tracking_lost",
-                RunStatus.BROKE_SURFACE: "broke_surface", RunStatus.STRUCK_SEABED: "struck_seabed"}
+                RunStatus.BROKE_SURFACE: "broke_surface", RunStatus.STRUCK_SEABED: "struck_seabed",
+                RunStatus.ESTIMATOR_DIVERGED: "estimator_diverged"}
 #: Scenario keys that change only the plant batch (per scenario), not the kernel call.
-_PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "seed", "name", "description"}
+_PER_SCENARIO = {"uncertainty", "disturbance", "sensors", "faults", "seed", "name",
+                 "description"}
 #: Scenario keys the controller design never reads.
-_NOT_DESIGN = _PER_SCENARIO | {"mission", "tracking", "window", "duration",
+_NOT_DESIGN = _PER_SCENARIO | {"mission", "tracking", "window", "duration", "estimator",
                                "log_every", "log_dtype", "log_columns", "dt", "max_pitch_deg"}
 
 
@@ -55,9 +58,13 @@ def _key(dump: dict, drop: set, trim: bool) -> str:
 
 
 def group_key(scenario) -> str:
-    """Cases with equal keys can share one kernel call (module docstring)."""
+    """Cases with equal keys can share one kernel call (module docstring): the estimator's
+    settings as built (its noise model follows each case's sensors) and whether the case
+    flies the navigation layer are part of the key, so that a case flies the kernel it
+    flies alone."""
     return _key(scenario.spec.model_dump(), _PER_SCENARIO,
-                scenario.spec.plant.design_point == "trim")
+                scenario.spec.plant.design_point == "trim") + repr(
+        (scenario.navigation(), scenario.estimator_settings()))
 
 
 def design_key(scenario, controller: str) -> str:
@@ -87,17 +94,19 @@ def design_for(scenario, controller: str, fingerprint: str):
 
 def schema(plan: CampaignPlan) -> pa.Schema:
     """The columns of a chunk table: case, controller, seed, vehicle (the name of the case's
-    parameter set), factors (a choice of strings as strings), status, failed, t_diverged,
-    feasible, warnings and the metrics."""
+    parameter set), estimator (its ``estimator.type``), factors (a choice of strings as
+    strings), status, failed, t_diverged, feasible, warnings, the metrics and the navigation
+    metrics (null for a case without navigation)."""
     fields = [pa.field("case", pa.int64()), pa.field("controller", pa.string()),
-              pa.field("seed", pa.int64()), pa.field("vehicle", pa.string())]
+              pa.field("seed", pa.int64()), pa.field("vehicle", pa.string()),
+              pa.field("estimator", pa.string())]
     text = set(plan.spec.text_factors)
     fields += [pa.field(name, pa.string() if name in text else pa.float64())
                for name in plan.spec.factor_names]
     fields += [pa.field("status", pa.string()), pa.field("failed", pa.bool_()),
                pa.field("t_diverged", pa.float64()), pa.field("feasible", pa.bool_()),
                pa.field("warnings", pa.string())]
-    fields += [pa.field(m, pa.float64()) for m in METRIC_NAMES]
+    fields += [pa.field(m, pa.float64()) for m in METRIC_NAMES + NAV_METRIC_NAMES]
     return pa.schema(fields)
 
 
@@ -112,7 +121,7 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool, duration: float
     """The metric columns of scenario k of a batch result (None: not applicable; every
     metric is None for a run cut short by divergence)."""
     if not res.flew_to_end[k]:
-        return {m: None for m in METRIC_NAMES}
+        return {m: None for m in METRIC_NAMES + NAV_METRIC_NAMES}
     m = res.scenario_metrics(k)
     settled = step_mission and math.isfinite(m["settling_time"])
     out = {"IAE": m["IAE"], "ISE": m["ISE"], "rms_depth_error": math.sqrt(m["E_z"]),
@@ -126,7 +135,9 @@ def _metrics(res, k: int, step_mission: bool, fin_limited: bool, duration: float
            "ISE_w": m["ISE_w"], "ISE_q": m["ISE_q"], "ISE_theta": m["ISE_theta"],
            "ISU": m["ISU"], **boundary_metrics(m, None, res.surface_z), "peak_depth_error": m["peak_depth_error"],
            "pitch_rms": pitch_rms(m, duration)}
-    return {name: out[name] for name in METRIC_NAMES}         # the columns' order
+    nav = {name: m[name] if math.isfinite(m.get(name, math.nan)) else None
+           for name in NAV_METRIC_NAMES}                # null: no navigation, not settled
+    return {**{name: out[name] for name in METRIC_NAMES}, **nav}    # the columns' order
 
 
 def _slices(n: int, parts: int) -> list[tuple[int, int]]:
@@ -143,6 +154,7 @@ class CaseInputs(NamedTuple):
     sensors: object
     params: object
     seed: int
+    faults: tuple = ()
 
 
 def case_inputs(scenario) -> CaseInputs:
@@ -150,20 +162,25 @@ def case_inputs(scenario) -> CaseInputs:
     one: the 6-DOF plant flies its own set)."""
     params = None if scenario.spec.plant.model == "6dof" else scenario.vehicle()
     return CaseInputs(scenario.initial_state(), scenario.uncertainty(), scenario.disturbance(),
-                      scenario.sensors(), params, scenario.spec.seed)
+                      scenario.sensors(), params, scenario.spec.seed, scenario.faults())
 
 
 def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int | None = None,
                    stop: np.ndarray | None = None):
     """One kernel call for cases that share ``head``'s :func:`group_key`: metrics only, each
-    with its own parameters, disturbance, uncertainty, sensors, initial state and seed."""
+    with its own parameters, disturbance, uncertainty, sensors, faults, initial state and
+    seed, all on ``head``'s estimator (the group's: its key holds the estimator)."""
+    nav = head.navigation_options(controller)
+    if nav:
+        faults = [c.faults for c in inputs]
+        nav["faults"] = faults if any(faults) else None
     return simulate(head.plant(), controller, np.array([c.x0 for c in inputs]), 0.0,
                     [c.uncertainty for c in inputs],
                     disturbance=[c.disturbance for c in inputs],
                     sensors=[c.sensors for c in inputs],
                     params=None if inputs[0].params is None else [c.params for c in inputs],
                     seeds=[c.seed for c in inputs], log=False, workers=workers, stop=stop,
-                    **head.run_options())
+                    **head.run_options(), **nav)
 
 
 @dataclass(frozen=True)
@@ -280,6 +297,7 @@ def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> p
         over = plan.overrides(case)
         text = set(plan.spec.text_factors)
         vehicle = scenarios[k].vehicle_name()
+        estimator = scenarios[k].spec.estimator.type
         for name in plan.spec.controllers:
             res, j, step_mission = results[(k, name)]
             st = res.status[j]
@@ -287,6 +305,7 @@ def _table(plan, cases: Sequence[int], scenarios, feasible, notes, results) -> p
             cols["controller"].append(name)
             cols["seed"].append(scenarios[k].spec.seed)
             cols["vehicle"].append(vehicle)
+            cols["estimator"].append(estimator)
             for f, v in over.items():
                 cols[f].append(v if f in text else float(v))
             cols["status"].append(STATUS_CODES[st])

@@ -13,6 +13,14 @@ METRICS = (("IAE", "m s"), ("ISE", "m^2 s"), ("rms_depth_error", "m"),
            ("min_depth", "m"), ("max_depth", "m"), ("surface_time", "s"),
            ("surface_clearance", "m"), ("min_clearance", "m"), ("peak_depth_error", "m"), ("pitch_rms", "rad"))
 METRIC_NAMES = tuple(m for m, _ in METRICS)
+#: The navigation metrics (afsmc.sim.navigation.NAV_METRIC_NAMES), with their unit: columns of
+#: the table after METRIC_NAMES, null for a case without navigation (or, trim_settle_time, not
+#: settled by the end). "1": a number without unit (a count, a normalised squared error).
+NAV_METRICS = (("est_rms_w", "m/s"), ("est_rms_q", "rad/s"), ("est_rms_theta", "rad"),
+               ("est_rms_z", "m"), ("nees_mean", "1"), ("nis_mean", "1"),
+               ("nis_dof_mean", "1"), ("trim_settle_time", "s"), ("rejected_samples", "1"),
+               ("est_steps", "1"))
+NAV_METRIC_NAMES = tuple(m for m, _ in NAV_METRICS)
 #: Campaign columns that are an online metric of the kernel (afsmc.sim.online_metrics) under
 #: another name (as in ``metrics.json`` of ``afsmc simulate``).
 ONLINE_NAMES = {"peak_fin": "max_abs_u", "fin_total_variation": "total_variation_u",

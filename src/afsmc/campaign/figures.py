@@ -16,7 +16,7 @@ from .store import CampaignStore, atomic_write_bytes  # noqa: E402
 STATUS_COLOURS = {"ok": "tab:green", "tracking_lost": "tab:orange",
                   "diverged_bound": "tab:red", "diverged_pitch": "tab:purple",
                   "diverged_nonfinite": "black", "broke_surface": "tab:blue",
-                  "struck_seabed": "tab:brown"}
+                  "struck_seabed": "tab:brown", "estimator_diverged": "tab:pink"}
 
 
 def _save(fig, store: CampaignStore, name: str) -> Path:

@@ -188,7 +188,7 @@ def set_key(raw: dict, path: str, value, source: str, key: str) -> None:
         if old is not None and not isinstance(old, str):
             kind = "a table" if isinstance(old, dict) else f"{type(old).__name__} {old!r}"
             raise InputError(source, key, "a text key of the scenario for string values "
-                             "(plant.parameters)", kind)
+                             "(plant.parameters, estimator.type)", kind)
     elif old is not None and (isinstance(old, bool) or not isinstance(old, (int, float))):
         kind = "a table" if isinstance(old, dict) else f"{type(old).__name__} {old!r}"
         raise InputError(source, key, "a numeric key of the scenario", kind)

@@ -48,9 +48,10 @@ def _same_kind(values: list) -> list:
     string given twice (each case would then be one of them)."""
     words = [isinstance(v, str) for v in values]
     if any(words) and not all(words):
-        raise ValueError("values of one kind: all numbers or all strings (parameter sets)")
+        raise ValueError("values of one kind: all numbers or all strings (parameter sets, "
+                         "estimator types)")
     if all(words) and len(set(values)) != len(values):
-        raise ValueError("each parameter set once")
+        raise ValueError("each parameter set once (each string value once)")
     return values
 
 
@@ -97,7 +98,7 @@ class TruncatedNormal(_Interval):
 class Choice(Strict):
     """One of ``values``, each equally likely: numbers, or strings for a text key
     (``plant.parameters``: a parameter set by name or by path, relative to the campaign
-    file)."""
+    file; ``estimator.type``: an estimator)."""
 
     distribution: Literal["choice"]
     values: Values

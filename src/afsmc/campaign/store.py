@@ -35,8 +35,9 @@ CHUNKS = "chunks"
 FORMAT = 1
 #: What a chunk's rows mean (columns, statuses, metric definitions); raised whenever that
 #: changes, so that a folder begun by other code is not resumed into a mixed table.
-RESULTS_VERSION = 5              # 3: surface and seabed statuses; 4: issue 34 metrics;
-#                                  5: the vehicle column, string factors
+RESULTS_VERSION = 6              # 3: surface and seabed statuses; 4: issue 34 metrics;
+#                                  5: the vehicle column, string factors; 6: the estimator
+#                                  column, the navigation metrics, estimator_diverged
 #: Libraries whose version can change a chunk's numbers (designs, distributions, kernel).
 NUMERIC_LIBRARIES = ("numpy", "scipy", "numba")
 
@@ -86,13 +87,13 @@ def campaign_id(manifest: dict) -> str:
     parameter set; cases, chunk size, controllers, factors; afsmc, results version and the
     numeric libraries) and of the columns a chunk holds (:data:`METRIC_NAMES`), so that a
     chunk of another campaign, or of other code, is never taken for one of this campaign."""
-    from .columns import METRIC_NAMES
+    from .columns import METRIC_NAMES, NAV_METRIC_NAMES
     libraries = manifest.get("libraries") or {}
     payload = {k: manifest.get(k) for k in ("fingerprint", "results_version", "afsmc",
                                             "n_cases", "chunk_size", "controllers",
                                             "factors")}
     payload["libraries"] = {lib: libraries.get(lib) for lib in NUMERIC_LIBRARIES}
-    payload["metrics"] = list(METRIC_NAMES)
+    payload["metrics"] = list(METRIC_NAMES + NAV_METRIC_NAMES)
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=repr).encode()
                           ).hexdigest()
 
