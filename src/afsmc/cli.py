@@ -118,72 +118,115 @@ def _cmd_simulate(args) -> int:
 
     print("  " + "  ".join(f"{k} = {shown(k)}" for k in ("E_z", "IAE", "settling_time",
                                                           "overshoot_pct", "max_abs_u")))
+    if scenario.spec.estimator.type != "none":
+        print("  " + _estimator_summary(scenario, m))
     _print_written(out, [p.name for p in paths])
     return EXIT_OK if result.ok[0] else EXIT_DIVERGED
 
 
+def _estimator_summary(scenario, m: dict) -> str:
+    """One line of ``simulate``'s summary: the estimator and its metrics (NEES and NIS with
+    whether each is inside its 95 % chi-square band)."""
+    from .analysis.consistency import consistency
+    est = scenario.spec.estimator
+
+    def value(key, unit=""):
+        v = m.get(key, math.nan)
+        return f"{v:.4g}{unit}" if math.isfinite(v) else "n/a"
+
+    parts = [f"estimator = {est.type}" + (" (offset-free)" if est.offset_free else ""),
+             f"est_rms_w = {value('est_rms_w')}", f"est_rms_z = {value('est_rms_z')}"]
+    bands = {c["statistic"]: c for c in consistency(m)}
+    for name, key in (("NEES", "nees_mean"), ("NIS", "nis_mean")):
+        c = bands.get(name)
+        parts.append(f"{key} = {value(key)}" + (
+            "" if c is None else f" ({'inside' if c['inside'] else 'OUTSIDE'} "
+                                 f"[{c['low']:.3g}, {c['high']:.3g}])"))
+    parts.append("trim_settle_time = " + ("not settled" if m.get("trim_settle_time") ==
+                                           math.inf else value("trim_settle_time")))
+    parts.append(f"rejected_samples = {value('rejected_samples')}")
+    return "  ".join(parts)
+
+
 def _cmd_compare(args) -> int:
-    from .analysis.compare import (build_controllers, comparison_seeds, parse_controllers,
+    from .analysis.compare import (build_controllers, comparison_seeds, estimator_scenarios,
+                                   involves_estimator, parse_controllers, parse_estimators,
                                    run_comparison, write_comparison)
     from .analysis.metrics import worst_step
     from .outputs import output_folder
     from .scenario import Scenario
     from .sim.simulate import log_bytes
     names = parse_controllers(args.controllers)
+    estimators = parse_estimators(args.estimator)
     plant = {k: v for k, v in (("parameters", args.parameters), ("speed", args.speed))
              if v is not None}
     scenario = Scenario.load(args.scenario, _gains(args), plant)
     scenario.check()
+    for flown in estimator_scenarios(scenario, estimators):   # every estimator, built
+        flown.check(log=False)
     seeds = comparison_seeds(scenario, args.seeds)
     built = build_controllers(scenario, names)          # every design before any run
-    scenario.check_log(len(built))
+    scenario.check_log(len(built) * len(estimators or [None]))
     _warn_feasibility(scenario)
     spec = scenario.spec
     need = log_bytes(1, scenario.n_steps, spec.log_every) // 4 + 4 * 2**20
     out = Path(args.out)
     if len(seeds) > 1:
-        return _compare_seeds(scenario, built, seeds, out, args.overwrite, need)
+        return _compare_seeds(scenario, built, seeds, out, args.overwrite, need, estimators)
     with output_folder(out, "compare", args.overwrite, need_bytes=need) as tmp:
-        rows = run_comparison(scenario, built)
+        rows = run_comparison(scenario, built, estimators)
         paths = write_comparison(scenario, rows, tmp)
+    nav = involves_estimator(rows)
     shown = ("IAE", "rms_depth_error", "settling_time", "rms_fin", "chattering_index")
-    print(f"{spec.name}: {len(rows)} controllers, seed {spec.seed} for all "
-          "(same noise and waves)")
-    print(f"  {'controller':<11}{'gains from':<38}" + "".join(f"{k:>18}" for k in shown))
+    nav_shown = ("est_rms_z", "nees_mean", "nis_mean") if nav else ()
+    width = 26 if nav else 11
+    print(f"{spec.name}: {len(rows)} " + (f"runs ({len(built)} controllers x "
+                                          f"{len(rows) // max(1, len(built))} estimators)"
+                                          if nav else "controllers") +
+          f", seed {spec.seed} for all (same noise and waves)")
+    print(f"  {'controller':<{width}}{'gains from':<38}" + "".join(
+        f"{k:>18}" for k in shown + nav_shown))
     for r in rows:
         if r.metrics["IAE"] is None:                  # cut short: no metrics to show
-            print(f"  {r.name:<11}{r.gains_from:<38}  {r.result.message(0)}")
+            print(f"  {r.label:<{width}}{r.gains_from:<38}  {r.result.message(0)}")
             continue
-        values = [worst_step(r.metrics[k]) for k in shown]
+        values = [worst_step(r.metrics[k]) for k in shown] + [r.navigation.get(k)
+                                                              for k in nav_shown]
         cells = ["n/a" if v is None else f"{v:.4g}" for v in values]
         status = "" if r.result.ok[0] else f"  ({r.result.message(0)})"
-        print(f"  {r.name:<11}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells) + status)
+        print(f"  {r.label:<{width}}{r.gains_from:<38}" + "".join(f"{c:>18}" for c in cells)
+              + status)
     _print_written(out, [p.name for p in paths])
     return EXIT_OK
 
 
-def _compare_seeds(scenario, built, seeds, out: Path, overwrite: bool, need: int) -> int:
+def _compare_seeds(scenario, built, seeds, out: Path, overwrite: bool, need: int,
+                   estimators=None) -> int:
     """``compare --seeds N``: every controller under each seed, then the pooled table."""
     from .analysis.compare import POOLED, run_seeds, write_seeds
     from .outputs import output_folder, short_number
     spec = scenario.spec
-    print(f"afsmc: {len(built)} controllers x {len(seeds)} seeds", file=sys.stderr)
+    runs = len(built) * len(estimators or [None])
+    print(f"afsmc: {runs} {'runs' if estimators else 'controllers'} x {len(seeds)} seeds",
+          file=sys.stderr)
     with output_folder(out, "compare", overwrite, need_bytes=need) as tmp:
-        per_seed = run_seeds(scenario, built, seeds)
+        per_seed = run_seeds(scenario, built, seeds, estimators)
         paths, rows = write_seeds(scenario, per_seed, seeds, tmp)
     pooled = {(r["controller"], r["metric"]): r for r in rows}
     shown = POOLED[:4]
+    labels = [r.label for r in per_seed[0]]
+    width = max([11] + [len(x) + 2 for x in labels])
     print(f"{spec.name}: {len(built)} controllers, seeds {seeds[0]}..{seeds[-1]} (the same "
           "noise and waves for all under each seed); median over the seeds [95 %]")
-    print(f"  {'controller':<11}{'failed':>8}" + "".join(f"{k:>30}" for k in shown))
-    for name, _, _ in built:
+    print(f"  {'controller':<{width}}{'failed':>8}" + "".join(f"{k:>30}" for k in shown))
+    for name in labels:
         f = pooled[(name, "failures")]
         cells = []
         for k in shown:
             r = pooled[(name, k)]
             cells.append("n/a" if not r["n"] else f"{short_number(r['value'])} "
                          f"[{short_number(r['ci_low'])}, {short_number(r['ci_high'])}]")
-        print(f"  {name:<11}{round(f['value'] * f['n']):>5}/{f['n']:<2}"
+        print(f"  {name:<{width}}{round(f['value'] * f['n']):>5}/{f['n']:<2}"
               + "".join(f"{c:>30}" for c in cells))
     print("  paired comparisons (best only where separated): comparison.md, paired.csv")
     _print_written(out, [p.name for p in paths])
@@ -411,6 +454,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "after it; under each seed every controller sees the same noise and "
                         "waves): per-seed rows, medians over the seeds with intervals, paired "
                         "comparisons (default 1)")
+    c.add_argument("--estimator", metavar="NAMES",
+                   help="fly every controller on each of these estimators (comma-separated "
+                        "from none|kalman|complementary|ekf (ekf where afsmc has it), e.g. "
+                        "kalman,none: on "
+                        "estimates and on the held samples, side by side) in place of the "
+                        "scenario's [estimator] type; its settings that a type does not take "
+                        "are left out (docs/scenarios.md)")
     c.add_argument("--parameters", metavar="NAME_OR_PATH",
                    help=f"fly another vehicle: a shipped parameter set ({_parameter_sets()}) "
                         "or a parameter TOML file, in place of the scenario's "

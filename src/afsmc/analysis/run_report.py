@@ -12,6 +12,7 @@ from ..options import TIMESERIES_FORMATS
 from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
+from ..sim.navigation import NAV_LOG_COLUMNS
 from .evidence import checks_document, scenario_checks
 from .plots import plot_responses
 from .provenance import run_manifest
@@ -110,7 +111,8 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
                          f"{timeseries!r}")
     out.mkdir(parents=True, exist_ok=True)
     ser = result.series(0)
-    columns = tuple(c for c in TIMESERIES_COLUMNS + tuple(result.info_names) if c in ser)
+    columns = tuple(c for c in TIMESERIES_COLUMNS + tuple(result.info_names) + NAV_LOG_COLUMNS
+                    if c in ser)
     ts = (write_timeseries_csv(out / "timeseries.csv", ser, columns) if timeseries == "csv"
           else write_timeseries_parquet(out / "timeseries.parquet", ser, columns))
     metrics = result.scenario_metrics(0)
@@ -126,6 +128,11 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
                      "lose tracking or touch the surface or the seabed; "
                      "settling_time: never inside the 2 % band; E_*: empty window; "
                      "min_clearance: no seabed)"}
+    if scenario.spec.estimator.type != "none":
+        info["estimator"] = scenario.estimator_settings()
+        info["notes"] += ("; navigation metrics (docs/metrics.md): est_*, nees_mean and "
+                          "trim_settle_time null without an estimate, a covariance or a "
+                          "settled offset estimate")
     mj = write_json(out / "metrics.json", info)
     checks = write_json(out / "checks.json", checks_document([scenario_checks(
         scenario, [(scenario.spec.name, scenario.controller(), result)])]))

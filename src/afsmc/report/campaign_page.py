@@ -13,6 +13,7 @@ from .common import (design_section, provenance_section, ref, requirements_secti
                      scenario_rows)
 from .document import Figure, Para, Section, num, png_figure, png_uri, shown, table, text
 from .folder import Folder, check_fields
+from .navigation import campaign_section
 from .requirements import FAILURE, judge_statistic, parse_requirements
 
 UNITS = dict(METRICS)
@@ -291,8 +292,12 @@ def campaign_page(folder: Folder, requirements=None, resimulate: bool = True):
     answer = _answer(folder, controllers)
     if answer is not None:
         sections.append(answer)
+    df = load(folder.path)
+    nav = campaign_section(df)
+    if nav is not None:
+        sections.append(nav)
     if resimulate:
-        cases, checks = _resimulated(manifest, load(folder.path), controllers)
+        cases, checks = _resimulated(manifest, df, controllers)
         sections.append(cases)
         if checks is not None:
             design = design_section(checks, "the cases flown again (computed by this report)")

@@ -11,6 +11,7 @@ from .common import (design_section, provenance_section, ref, requirements_secti
                      scenario_rows)
 from .document import Items, Para, Section, num, png_figure, table, text
 from .folder import Folder, check_fields
+from .navigation import compare_section, simulate_section
 from .requirements import NOT_MEASURED, judge_run, parse_requirements
 
 RUN_UNITS = dict(RUN_METRICS)
@@ -98,9 +99,10 @@ def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]
               "metrics.json"),
         png_figure(folder.path / "response.png", "Depth, sliding variable (or pitch) and fin "
                                                  "angle against time"))
+    nav = simulate_section(info)
     return (f"afsmc simulate: {info['scenario']}",
             [_requirements(manifest, judge, requirements, "metrics.json"), res,
-             *_common_tail(folder, manifest)])
+             *([nav] if nav is not None else []), *_common_tail(folder, manifest)])
 
 
 def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]:
@@ -113,7 +115,7 @@ def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]
         return worst_step(v) if isinstance(v, list) else v
 
     def judge(r):
-        return [judge_run(r, c["name"], c["status"] == "ok",
+        return [judge_run(r, c.get("label", c["name"]), c["status"] == "ok",
                           value(c, r.metric) if r.metric in c["metrics"] else NOT_MEASURED,
                           cell(i, c, r.metric).ref if r.metric in c["metrics"] else None)
                 for i, c in enumerate(ctrls)]
@@ -130,21 +132,23 @@ def compare_page(folder: Folder, requirements=None) -> tuple[str, list[Section]]
              f"{rec['common_random_numbers']}. Metrics with several depth steps show the worst "
              "step (comparison.csv has each step)."),
         table(("controller", "gains from", "status"),
-              [(c["name"], c["gains_from"], text(c["message"],
+              [(c.get("label", c["name"]), c["gains_from"], text(c["message"],
                                                  "pass" if c["status"] == "ok" else "fail"))
                for c in ctrls], "Controllers", "comparison.json"),
-        table(("metric", *[c["name"] for c in ctrls]), rows,
+        table(("metric", *[c.get("label", c["name"]) for c in ctrls]), rows,
               "Metrics per controller (docs/metrics.md; lower is better, but for min_depth "
               "and min_clearance)", "comparison.json"),
         png_figure(folder.path / "overlay.png", "Depth, pitch and fin angle of every "
                                                 "controller"),
         png_figure(folder.path / "metrics.png", "Each metric over the largest value"))
-    notes = [f"{c['name']}: {k}: {t}" for c in ctrls for k, t in c.get("notes", {}).items()]
+    notes = [f"{c.get('label', c['name'])}: {k}: {t}" for c in ctrls
+             for k, t in c.get("notes", {}).items()]
     if notes:
         res.add(Para("Notes of the comparison:"), Items(tuple(notes)))
+    nav = compare_section(rec)
     return (f"afsmc compare: {rec['scenario']}",
             [_requirements(manifest, judge, requirements, "comparison.json"), res,
-             *_common_tail(folder, manifest)])
+             *([nav] if nav is not None else []), *_common_tail(folder, manifest)])
 
 
 TABLE3 = ("E_z", "E_u", "E_s")
