@@ -492,11 +492,6 @@ class ScenarioSpec(Strict):
     def _navigation_consistent(self):
         """The rules across tables of the navigation layer (sensors, estimator, faults)."""
         nav = self.navigation_keys()
-        if self.plant.model == "6dof" and nav:
-            key = nav[0]
-            _refuse(key, "none of the navigation layer (estimator, faults, DVL and sensor "
-                    "features) with the 6-DOF plant (fly model = \"nonlinear\" or "
-                    "\"surge\")", _value_at(self, key))
         if not self.sensors.dvl and self.estimator.type == "none":
             _refuse("sensors.dvl", "true with estimator type \"none\" (a law needs w: without "
                     "a DVL an estimator gives it from depth and pitch; [estimator] type = "
@@ -534,10 +529,3 @@ class ScenarioSpec(Strict):
                             "navigation layer: an estimator, faults or sensor features)",
                             name)
 
-
-def _value_at(spec, key: str):
-    """The value of the dotted ``key`` of a validated spec (a table's name: the table)."""
-    node = spec
-    for part in key.split("."):
-        node = node.get(part) if isinstance(node, dict) else getattr(node, part)
-    return node.model_dump() if hasattr(node, "model_dump") else node
