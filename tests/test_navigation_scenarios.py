@@ -255,6 +255,20 @@ def test_the_complementary_filter_is_built_at_the_design_speed():
     assert "noise" not in sc.estimator_settings()
 
 
+def test_the_ekf_is_built_on_the_nominal_vehicle_at_the_design_speed():
+    from afsmc.estimators import ExtendedKalmanFilter
+    sc = _scenario(**{"estimator": {"type": "ekf", "offset_free": True, "gate": 30.0},
+                      "uncertainty.coefficient_pct": {"M_uw": 20.0}})
+    ekf = sc.estimator()
+    assert isinstance(ekf, ExtendedKalmanFilter) and ekf.vehicle == sc.base_vehicle()
+    assert ekf.vehicle != sc.vehicle()                    # the plant flies the changed set
+    assert (ekf.U, ekf.dt, ekf.gate) == (1.5, 0.01, 30.0)
+    assert ekf.design.noise == sc.filter_noise()
+    res = sc.run(log=False, warn=False)
+    assert res.ok[0] and res.metrics["est_steps"][0] == 401
+    assert math.isfinite(res.metrics["nees_mean"][0])
+
+
 def test_the_registry_has_one_entry_per_estimator_of_afsmc_estimators():
     import afsmc.estimators as est
     assert ESTIMATOR_TYPES[0] == "none" and {"kalman", "complementary"} <= set(ESTIMATORS)

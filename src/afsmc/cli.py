@@ -456,7 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "comparisons (default 1)")
     c.add_argument("--estimator", metavar="NAMES",
                    help="fly every controller on each of these estimators (comma-separated "
-                        "from none|kalman|complementary|ekf (ekf where afsmc has it), e.g. "
+                        "from none|kalman|ekf|complementary, e.g. "
                         "kalman,none: on "
                         "estimates and on the held samples, side by side) in place of the "
                         "scenario's [estimator] type; its settings that a type does not take "
