@@ -171,8 +171,8 @@ def simulate_group(head, inputs: Sequence[CaseInputs], controller, workers: int 
     with its own parameters, disturbance, uncertainty, sensors, faults, initial state and
     seed, all on ``head``'s estimator (the group's: its key holds the estimator)."""
     nav = head.navigation_options(controller)
-    if nav:
-        faults = [c.faults for c in inputs]
+    faults = [c.faults for c in inputs]
+    if nav or any(faults):
         nav["faults"] = faults if any(faults) else None
     return simulate(head.plant(), controller, np.array([c.x0 for c in inputs]), 0.0,
                     [c.uncertainty for c in inputs],
