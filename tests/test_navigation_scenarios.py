@@ -31,7 +31,7 @@ from afsmc.errors import InputError
 from afsmc.estimators import ComplementaryFilter, KalmanFilter
 from afsmc.scenario import Scenario
 from afsmc.scenario.estimator_specs import ESTIMATOR_TYPES, ESTIMATORS
-from afsmc.sim import Fault, simulate
+from afsmc.sim import Fault, Sensors, simulate
 from afsmc.sim.navigation import NAV_METRIC_NAMES
 
 BASE = """
@@ -479,3 +479,22 @@ def test_consistency_reads_the_metrics():
                         "est_steps": 10, "nis_steps": 9})[0]["n"] == 9
     assert consistency({"est_steps": 0, "nees_mean": None}) == []
     assert all(math.isnan(v) for v in chi2_band(0, 4.0))                  # no steps
+
+
+def test_the_truth_arm_reads_the_true_state_and_keeps_the_fin_faults():
+    """``estimator.type = "truth"``: perfect sensors, no estimator, no sensor faults, the fin
+    faults kept; a run of it is the run of the same scenario without sensors and estimator."""
+    jam = {"kind": "fin_jam", "start": 1.0, "end": 2.0, "value": 0.1}
+    sc = _scenario(**{"estimator.type": "truth", "faults.jam": jam})
+    assert sc.sensors() == Sensors() and sc.estimator() is None
+    assert [f.kind for f in sc.faults()] == ["fin_jam"]
+    assert sc.spec.navigation_keys() == ["faults.jam"]
+    ideal = _doc(estimator=None, faults={"jam": jam})
+    ideal.pop("sensors")
+    a = sc.run(log=True)
+    b = Scenario.from_dict(ideal, ".", "ideal.toml").run(log=True)
+    for name in ("z", "u_cmd", "u_fin"):
+        assert np.array_equal(a.series(0)[name], b.series(0)[name]), name
+    with pytest.raises(InputError, match="estimator"):
+        _scenario(**{"estimator.type": "truth", "estimator.offset_free": True})
+    assert Scenario.load("realistic_navigation").with_estimator("truth").navigation() is False

@@ -53,9 +53,18 @@ def _source_text(args, table: str) -> str:
 
 
 def _estimator(scenario, ctrl, args):
-    """The estimator ``--estimator`` names (None: none), built on the scenario's design
-    model at its design speed, at the controller's period, with its default settings."""
+    """The estimator ``--estimator`` names, built on the scenario's design model at its
+    design speed, at the controller's period, with its default settings; without the option
+    the scenario's own ``[estimator]`` (a kalman or complementary one, with its settings and
+    ``offset_free``; an ekf is refused: it has no C yet); None: none."""
     from ..errors import InputError
+    own = scenario.spec.estimator
+    if args.estimator is None and own.type in ("kalman", "complementary"):
+        args.offset_free = bool(args.offset_free or own.offset_free)
+        return scenario.estimator(ctrl)
+    if args.estimator is None and own.type == "ekf":
+        raise InputError(scenario.source, "estimator.type", "kalman or complementary (the "
+                         "estimators afsmc exports to C; --estimator names one)", "ekf")
     if args.estimator is None:
         if args.offset_free:
             raise InputError("--offset-free", "", "--estimator kalman (an estimator with "

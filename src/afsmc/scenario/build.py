@@ -34,7 +34,8 @@ from ..sim.surge_plant import command as surge_command, operating_speed
 from ..design.surge_trim import steady_speed
 from .controller_specs import (AFSMC_PRESET, CONTROLLER_TYPES, SLIDING_PRESET, SLIDING_TYPES,
                                BuildContext, ControllerSpec, SlidingSpec)
-from .estimator_specs import (ESTIMATOR_TYPES, ESTIMATORS, NOISE_KEYS, SETTING_KEYS,
+from .estimator_specs import (ESTIMATOR_TYPES, ESTIMATORS, NO_ESTIMATOR, NOISE_KEYS,
+                              SETTING_KEYS,
                               EstimatorContext, estimator_keys, filter_noise)
 from .gains import Gains, apply_gains
 from .load import load_scenario, scenario_path, validate_scenario
@@ -701,8 +702,11 @@ class Scenario:
             w (m/s), q (rad/s), theta (rad) and z (m), each with the file's ``noise_std``,
             ``bias`` (the channel's unit), ``rate_hz`` (Hz) and navigation features
             (``resolution``, ``bias_walk``, ``spike_prob``, ``spike_std``), and the DVL's
-            ``dvl``, ``dvl_max_altitude``, ``dvl_dropout`` and ``wave_pressure``.
+            ``dvl``, ``dvl_max_altitude``, ``dvl_dropout`` and ``wave_pressure``; perfect
+            sensors (every step, no noise) with ``estimator.type = "truth"``.
         """
+        if self.spec.estimator.type == "truth":
+            return Sensors()
         s = self.spec.sensors
         return Sensors(**{ch: Sensor(**getattr(s, ch).model_dump())
                           for ch in ("w", "q", "theta", "z")},
@@ -744,7 +748,7 @@ class Scenario:
             share one), and what reports show.
         """
         est = self.spec.estimator
-        if est.type == "none":
+        if est.type in NO_ESTIMATOR:
             return None
         out = {"type": est.type, "offset_free": est.offset_free,
                **{k: v for k, v in est.given().items() if k not in NOISE_KEYS}}
@@ -756,8 +760,10 @@ class Scenario:
     def estimator(self, controller: Controller | None = None) -> Estimator | None:
         """The estimator of ``[estimator]`` (None for ``type = "none"``), at the period of
         ``controller`` (default: ``[controller]``'s), built on the design: the Kalman
-        filter on :meth:`design_model`, the EKF on :meth:`base_vehicle` at
-        :meth:`design_speed`, the complementary filter at :meth:`design_speed`
+        filter on eq. (4) of :meth:`base_vehicle` at :meth:`design_speed` (about the origin
+        whatever ``plant.design_point``: it reads absolute samples, and its load offsets
+        take a trim's), the EKF on :meth:`base_vehicle` at :meth:`design_speed`, the
+        complementary filter at :meth:`design_speed`
         (:data:`afsmc.scenario.estimator_specs.ESTIMATORS`).
 
         Parameters
@@ -776,7 +782,7 @@ class Scenario:
             or a filter design that fails.
         """
         est = self.spec.estimator
-        if est.type == "none":
+        if est.type in NO_ESTIMATOR:
             return None
         dt = controller.dt if controller is not None else self.spec.controller.period
         kind = ESTIMATORS[est.type]
@@ -804,9 +810,12 @@ class Scenario:
         Returns
         -------
         tuple of Fault
-            Empty when the file has none.
+            Empty when the file has none; with ``estimator.type = "truth"`` the fin faults
+            only (the law does not read the sensors).
         """
-        return tuple(f.fault() for f in self.spec.faults.values())
+        fin_only = self.spec.estimator.type == "truth"
+        return tuple(f.fault() for f in self.spec.faults.values()
+                     if not fin_only or f.kind in ("fin_jam", "fin_offset"))
 
     def with_estimator(self, kind: str) -> "Scenario":
         """This scenario flown on estimator type ``kind`` instead of its own: the settings of

@@ -3,11 +3,15 @@ law flies on (:mod:`afsmc.estimators`), its settings, and the sensor and fin fau
 (:class:`afsmc.sim.Fault`).
 
 ``estimator.type`` is ``"none"`` (the default: the law reads the held samples, as without
-these tables) or a name of :data:`ESTIMATORS`, the registry: one line per estimator, giving
+these tables), ``"truth"`` (the law reads the true state: the scenario's sensors and sensor
+faults are left out, its fin faults kept; the paper's assumption, the reference arm of a
+comparison on estimates) or a name of :data:`ESTIMATORS`, the registry: one line per estimator, giving
 the class of :mod:`afsmc.estimators` (an entry whose class is not in this afsmc is left out),
 the keys of ``[estimator]`` it takes and the model it is built on. A key of another type is
-refused. Every estimator runs at the controller's period and is built on the design's model
-(the scenario's design speed; :meth:`afsmc.scenario.Scenario.estimator`).
+refused. Every estimator runs at the controller's period and is built on the design's vehicle
+at the scenario's design speed (:meth:`afsmc.scenario.Scenario.estimator`); the Kalman filter
+on eq. (4) about the origin, whatever the laws' design point: it reads absolute samples and
+the absolute fin, and its load offsets take the trim's.
 
 **The filter's own noise model** (:func:`filter_noise`, the one place of this rule): a filter
 with a noise model (kalman, ekf) takes the process noise densities of ``[estimator]``
@@ -28,6 +32,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .. import estimators
 from ..design.kalman import KalmanNoise
+from ..models import linear_model
 from ..sim.navigation import FAULT_KINDS, MAX_DELAY_STEPS, MAX_FAULTS, Fault
 from ..sim.sensors import CHANNELS
 from .ranges import MAX_LOAD, MAX_TIME, Strict, Time, bounded
@@ -108,14 +113,16 @@ class EstimatorKind:
 #: class is not in :mod:`afsmc.estimators` is left out).
 ESTIMATORS = {name: kind for name, kind in (
     ("kalman", EstimatorKind("KalmanFilter", MODEL_FILTER_KEYS,
-                             lambda c: (c.design_model(), c.dt, c.noise))),
+                             lambda c: (linear_model(c.vehicle(), c.speed), c.dt, c.noise))),
     ("ekf", EstimatorKind("ExtendedKalmanFilter", MODEL_FILTER_KEYS,
                           lambda c: (c.vehicle(), c.speed, c.dt, c.noise))),
     ("complementary", EstimatorKind("ComplementaryFilter", ("tau", "dvl_gain"),
                                     lambda c: (c.speed, c.dt))),
 ) if kind.estimator_class is not None}
 #: The values of ``estimator.type``.
-ESTIMATOR_TYPES = ("none", *ESTIMATORS)
+ESTIMATOR_TYPES = ("none", "truth", *ESTIMATORS)
+#: The types without an estimator: the held samples, the true state.
+NO_ESTIMATOR = ("none", "truth")
 #: The estimators with load-offset states (``offset_free`` needs one).
 OFFSET_ESTIMATORS = tuple(name for name, kind in ESTIMATORS.items()
                           if getattr(kind.estimator_class, "disturbance_states", False))
@@ -134,9 +141,9 @@ def estimator_keys(kind: str) -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        Empty for ``"none"``.
+        Empty for ``"none"`` and ``"truth"``.
     """
-    return () if kind == "none" else ESTIMATORS[kind].keys
+    return () if kind in NO_ESTIMATOR else ESTIMATORS[kind].keys
 
 
 def _refuse(key: str, message: str, value):

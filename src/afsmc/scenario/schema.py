@@ -483,6 +483,9 @@ class ScenarioSpec(Strict):
         """The keys that need the navigation layer (afsmc.sim.navigation): an estimator,
         faults, offset-free flight, or sensors with navigation features. Empty: the run
         flies today's kernel, bit for bit."""
+        if self.estimator.type == "truth":          # true state: sensors are not read
+            return [f"faults.{name}" for name, f in self.faults.items()
+                    if f.kind in ("fin_jam", "fin_offset")]
         keys = self.sensors.navigation_keys()
         if self.estimator.type != "none":
             keys.insert(0, "estimator.type")

@@ -270,6 +270,11 @@ class PlantStepper:
         tolerance is not judged here: only divergence and, with ``on_contact`` "stop", the
         surface and the seabed end the loop (with "fly_on" a contact is not reported: the
         stepper keeps no metrics)."""
+        faults = getattr(scenario, "faults", lambda: ())()
+        if faults:
+            raise InputError(scenario.source, "faults", "no [faults.NAME] tables (a "
+                             "PlantStepper flies no faults: afsmc.sim.simulate does)",
+                             ", ".join(f.kind for f in faults))
         period = scenario.controller().dt if period is None else period
         return cls(period=period, seed=scenario.spec.seed if seed is None else seed,
                    **stepper_kwargs(scenario))
