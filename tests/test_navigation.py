@@ -295,3 +295,18 @@ def test_the_six_dof_vehicle_flies_on_an_estimate_without_a_dvl():
     s = r.series(0)
     assert np.all(s["w_meas"] == 0.0)                          # never sampled
     assert r.metrics["est_rms_w"][0] < 0.05 and r.metrics["est_rms_z"][0] < 0.05
+
+
+def test_a_stuck_sensor_from_the_start_repeats_its_first_sample_and_counts_are_kept(lin, lqr):
+    r = simulate(lin, lqr, [[0, 0, 0, 3.0]] * 2, 3.0, t_end=2.0, dt=DT, log=True,
+                 faults=[[Fault("stuck", "z", 0.0, 1.0)], []], sensors=noisy(), seeds=[3, 3],
+                 estimator=ComplementaryFilter(1.5, PERIOD))
+    s = r.series(0)
+    win = s["t"] < 1.0
+    assert np.all(s["z_meas"][win] == s["z_meas"][0]) and s["z_meas"][0] > 2.5
+    assert math.isnan(r.metrics["trim_settle_time"][0])        # no load offsets to settle
+    kf = simulate(lin, lqr, [0, 0, 0, 3.0], 3.0, t_end=2.0, dt=DT, sensors=noisy(), seeds=[3],
+                  estimator=KalmanFilter(lin, PERIOD))
+    # 10 Hz samples, the law at 10 Hz: a NIS at every step but the first (the start)
+    assert kf.metrics["nis_steps"][0] == kf.metrics["est_steps"][0] - 1
+    assert kf.metrics["nees_steps"][0] == kf.metrics["est_steps"][0]

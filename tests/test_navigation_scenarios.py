@@ -426,7 +426,8 @@ def test_the_report_shows_the_navigation_table_with_its_bands(compared):
     nav = rec["controllers"][0]["navigation"]
     ref = 'data-ref="comparison.json:controllers/0/navigation/nees_mean"'
     assert ref in html and repr(float(nav["nees_mean"])) in html
-    band = [c for c in consistency(nav) if c["statistic"] == "NEES"][0]
+    assert not [c for c in consistency(nav) if c["statistic"] == "NEES"]
+    band = [c for c in consistency(nav) if c["statistic"] == "NIS"][0]
     assert f"[{band['low']:.4g}, {band['high']:.4g}]" in html
 
 
@@ -473,8 +474,9 @@ def test_the_band_of_a_mean_of_chi_squares(n, dof):
 def test_consistency_reads_the_metrics():
     rows = consistency({"nees_mean": 4.1, "nis_mean": 9.0, "nis_dof_mean": 2.0,
                         "est_steps": 1000})
+    # a run's NEES gets no band (its errors are correlated in time): the NIS only
     assert [(r["statistic"], r["inside"], r["n"], r["n_from"]) for r in rows] == [
-        ("NEES", True, 1000, "est_steps"), ("NIS", False, 1000, "est_steps")]
+        ("NIS", False, 1000, "est_steps")]
     assert consistency({"nees_mean": None, "nis_mean": 2.0, "nis_dof_mean": 2.0,
                         "est_steps": 10, "nis_steps": 9})[0]["n"] == 9
     assert consistency({"est_steps": 0, "nees_mean": None}) == []

@@ -416,7 +416,7 @@ def navigation_markdown(rows: Sequence[ComparisonRow]) -> list[str]:
                                          for k in NAV_SHOWN), "NEES in 95 % band",
             "NIS in 95 % band"]
     out = ["", "Navigation (the estimate against the truth; NEES of [w, q, theta, z], 4 "
-           "degrees of freedom, and NIS, against their 95 % chi-square bands: "
+           "degrees of freedom, no per-run band; NIS against its 95 % chi-square band: "
            "docs/metrics.md):", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         bands = {c["statistic"]: c for c in consistency(r.navigation)}

@@ -9,11 +9,11 @@ chi-square with N d degrees of freedom (d the mean degrees of freedom ``nis_dof_
 
     95 % band of the mean NIS = chi2.ppf([0.025, 0.975], N d) / N,
 
-and likewise for the mean NEES of the 4 states [w, q, theta, z] (d = 4). N is the number of
-steps the mean is over: ``nis_steps`` and ``nees_steps`` when the run's metrics have them,
-else the estimator's steps ``est_steps`` (every step of a filter with a covariance has a NEES;
-a step without a new sample has no NIS, so the band is then a little narrower than the exact
-one when some channel is slower than the controller).
+N is the number of steps with a NIS (``nis_steps``; ``est_steps`` for metrics written before
+it existed). The NEES of one run has no such band: successive estimation errors are strongly
+correlated in time, so the mean over one run's steps is not chi2(4 N) / N. Its test is across
+Monte Carlo runs at each time (sec. 5.4; ``tests/test_navigation.py``), so a run's mean NEES
+is shown with its 4 degrees of freedom for reference, without a verdict.
 """
 from __future__ import annotations
 
@@ -97,8 +97,8 @@ def chi2_band(n: float, dof: float, confidence: float = CONFIDENCE) -> tuple[flo
 
 
 def consistency(metrics: dict) -> list[dict]:
-    """The NEES and NIS of a run's metrics against their 95 % chi-square bands (module
-    docstring).
+    """The mean NIS of a run's metrics against its 95 % chi-square band (module docstring:
+    a run's mean NEES has no valid band, and gets no verdict).
 
     Parameters
     ----------
@@ -109,7 +109,7 @@ def consistency(metrics: dict) -> list[dict]:
     Returns
     -------
     list of dict
-        One per statistic the run has (``"NEES"``, ``"NIS"``): ``statistic``, ``value``
+        One per statistic the run has (``"NIS"``): ``statistic``, ``value``
         (the mean), ``dof``, ``n`` (the steps), ``n_from`` (the metric N is read from),
         ``low``, ``high`` and ``inside`` (bool). Empty for a run without them.
     """
@@ -119,8 +119,7 @@ def consistency(metrics: dict) -> list[dict]:
 
     out = []
     steps = number("est_steps")
-    for name, key, dof, count in (("NEES", "nees_mean", NEES_DOF, "nees_steps"),
-                                  ("NIS", "nis_mean", number("nis_dof_mean"), "nis_steps")):
+    for name, key, dof, count in (("NIS", "nis_mean", number("nis_dof_mean"), "nis_steps"),):
         value = number(key)
         n, n_from = (number(count), count) if number(count) is not None else (steps,
                                                                               "est_steps")

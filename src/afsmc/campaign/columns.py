@@ -19,7 +19,7 @@ METRIC_NAMES = tuple(m for m, _ in METRICS)
 NAV_METRICS = (("est_rms_w", "m/s"), ("est_rms_q", "rad/s"), ("est_rms_theta", "rad"),
                ("est_rms_z", "m"), ("nees_mean", "1"), ("nis_mean", "1"),
                ("nis_dof_mean", "1"), ("trim_settle_time", "s"), ("rejected_samples", "1"),
-               ("est_steps", "1"))
+               ("est_steps", "1"), ("nis_steps", "1"), ("nees_steps", "1"))
 NAV_METRIC_NAMES = tuple(m for m, _ in NAV_METRICS)
 #: Campaign columns that are an online metric of the kernel (afsmc.sim.online_metrics) under
 #: another name (as in ``metrics.json`` of ``afsmc simulate``).

@@ -235,6 +235,12 @@ class DepthEnv(gymnasium.Env):
         self._controller_name = self._check_controller_name(controller)
         self._plan = None if campaign is None else campaign_plan(campaign)
         base = self._base = self._base_scenario(scenario)
+        nav = base.spec.navigation_keys()
+        if nav:
+            raise InputError(base.source, nav[0], "no navigation keys (DepthEnv observes the "
+                             "held samples of today's sensors: no estimator, faults or "
+                             "navigation sensor features; afsmc.sim.simulate flies them)",
+                             ", ".join(nav))
         weights = self.reward_weights = _check_weights(reward_weights)
         self._weights = np.array([getattr(weights, name) for name in kn.REWARD_TERMS])
         self._w_div = weights.divergence

@@ -21,9 +21,10 @@ SHOWN = (("est_rms_w", "m/s"), ("est_rms_z", "m"), ("trim_settle_time", "s"),
 CAPTION = ("NEES: the estimate's error e of [w, q, theta, z] normalised by its covariance, "
            "e^T P^-1 e (4 degrees of freedom); NIS: the innovations normalised by their "
            "covariance, per step (degrees of freedom: the samples taken). For a consistent "
-           "filter the mean over N steps lies in its 95 % band chi2.ppf([0.025, 0.975], "
-           "N dof) / N; a NEES above it is an overconfident filter, below it an "
-           "underconfident one")
+           "filter the mean NIS over N steps lies in its 95 % band chi2.ppf([0.025, 0.975], "
+           "N dof) / N; above it the filter is overconfident, below it underconfident. A "
+           "run's NEES has no band (its errors are correlated in time; the NEES test is "
+           "across Monte Carlo runs): it is shown against its 4 degrees of freedom")
 INTRO = ("How the estimator the law flew on followed the truth (est_rms_*: RMS of the "
          "estimate's error over the estimator's steps; trim_settle_time: when the heave-offset "
          "estimate settled within 10 % of the true offset for good; rejected_samples: samples "

@@ -25,7 +25,7 @@ from ..errors import DesignError
 from ..estimators import Estimator
 from ..sim.navigation import NAV_LOG_COLUMNS, Fault
 from ..control.contract import INFO_SIZE
-from ..sim.closed_loop import LOG_COLUMNS
+from ..sim.closed_loop import L_NAV, LOG_COLUMNS
 from ..sim.options import LOG_DTYPES
 from ..sim.missions import MISSION_SEABED
 from ..sim.simulate import check_log_memory, check_start_in_water
@@ -981,7 +981,7 @@ class Scenario:
     def _log_width(self) -> int:
         """At most how many columns a logged run keeps (:meth:`log_columns`)."""
         chosen = self.spec.log_columns
-        every = len(LOG_COLUMNS) + (len(NAV_LOG_COLUMNS) if self.navigation() else 0)
+        every = L_NAV + (len(NAV_LOG_COLUMNS) if self.navigation() else 0)
         if chosen is None:
             return every
         width = len((set(ALWAYS_LOGGED) | set(chosen) | {"s"}) - {"internals"})

@@ -80,7 +80,7 @@ _WALK, _SPIKE, _SPIKE_SIZE, _DROPOUT = 16, 20, 24, 28
 
 #: The navigation block of a run's workspace: (name, length), in order.
 NAV_VECTORS = (("fresh", 4), ("out", EST_OUT), ("info", EST_INFO_SIZE), ("law_y", 4),
-               ("cmd", 2), ("walk", 4), ("stuck", 4), ("stuck_on", 4), ("acc", 16),
+               ("cmd", 2), ("walk", 4), ("stuck", 4), ("stuck_on", 4), ("seen", 4), ("acc", 16),
                ("est", MAX_EST_STATE), ("ring", 4 * (MAX_DELAY_STEPS + 1)))
 
 
@@ -95,20 +95,21 @@ def _offsets(vectors):
 
 NAV_OFFSETS = _offsets(NAV_VECTORS)
 NAV_SIZE = NAV_OFFSETS["end"]
-N_FRESH, N_OUT, N_INFO, N_LAWY, N_CMD, N_WALK, N_STUCK, N_STUCK_ON, N_ACC, N_EST, N_RING = (
-    NAV_OFFSETS[k] for k in ("fresh", "out", "info", "law_y", "cmd", "walk", "stuck",
-                             "stuck_on", "acc", "est", "ring"))
+(N_FRESH, N_OUT, N_INFO, N_LAWY, N_CMD, N_WALK, N_STUCK, N_STUCK_ON, N_SEEN, N_ACC, N_EST,
+ N_RING) = (NAV_OFFSETS[k] for k in ("fresh", "out", "info", "law_y", "cmd", "walk", "stuck",
+                                     "stuck_on", "seen", "acc", "est", "ring"))
 #: The accumulators of the estimation metrics (the ``acc`` vector).
 (A_E2_W, A_E2_Q, A_E2_TH, A_E2_Z, A_N, A_NEES, A_N_NEES, A_NIS, A_DOF, A_REJECTED,
  A_SETTLE, A_NONFINITE, A_N_NIS, A_OUT_NOW) = range(14)
 #: The navigation metrics, after the kernel's METRIC_NAMES: estimation error RMS per state,
 #: the mean NEES (4 degrees of freedom) and NIS (per step; with its mean degrees of freedom),
 #: the time the heave-offset estimate settles within 10 % of the true offset for good
-#: (SETTLE_SHARE, SETTLE_FLOOR; inf: still outside at the last step), the samples refused
-#: (non-finite, or beyond the estimator's gate) and the estimator's steps.
+#: (SETTLE_SHARE, SETTLE_FLOOR; inf: still outside at the last step; NaN for an estimator
+#: without load offsets), the samples refused (non-finite, or beyond the estimator's gate),
+#: the estimator's steps, and the steps the mean NIS and NEES are over.
 NAV_METRIC_NAMES = ("est_rms_w", "est_rms_q", "est_rms_theta", "est_rms_z", "nees_mean",
                     "nis_mean", "nis_dof_mean", "trim_settle_time", "rejected_samples",
-                    "est_steps")
+                    "est_steps", "nis_steps", "nees_steps")
 #: The navigation columns of the log (after the controller's internals).
 NAV_LOG_COLUMNS = ("w_meas", "q_meas", "theta_meas", "w_hat", "q_hat", "theta_hat", "z_hat",
                    "dZ_hat", "dM_hat", "nis", "trace_P")
@@ -188,6 +189,7 @@ class NavArrays(NamedTuple):
     estimator: tuple          # the estimator's parameters (NoEstimator: none)
     est0: np.ndarray          # (est_state,) the estimator's initial state
     offset_free: bool         # the law flies the estimate less the estimated trim
+    offsets: bool             # the estimator estimates load offsets (trim_settle_time)
     trim: np.ndarray          # (3, 2): [w_ss, theta_ss, u_ss] = trim [dZ, dM]
     truth: np.ndarray         # (n, 2): the true constant heave-force and moment offsets
 
@@ -280,8 +282,9 @@ def nav_batch(sensors: list[Sensors], faults: list[tuple[Fault, ...]], dt: float
                                  "offsets (kalman, ekf)", estimator.name)
             trim = np.array(target, dtype=float, order="C")    # writable: one compiled type
     wv = waves if waves is not None else np.zeros((4, n, 0))
+    offsets = bool(estimator is not None and estimator.disturbance_states)
     return NavArrays(base, feats, dvl, farr, delayed, np.ascontiguousarray(wv), ep, est0,
-                     bool(offset_free), trim, np.ascontiguousarray(truth, dtype=float))
+                     bool(offset_free), offsets, trim, np.ascontiguousarray(truth, dtype=float))
 
 
 def _is_nav(nav) -> bool:
@@ -454,15 +457,16 @@ def _measure_full(x, k, dt, seed, nav, i, meas, nb, bed_depth):
         if res > 0.0:
             y = res * math.floor(y / res + 0.5)
         if stuck:
-            if nb[N_STUCK_ON + c] == 0.0:
-                nb[N_STUCK_ON + c] = 1.0
-                nb[N_STUCK + c] = meas[c]
+            if nb[N_STUCK_ON + c] == 0.0:       # the value before the fault, or this one
+                nb[N_STUCK_ON + c] = 1.0         # when the channel had none yet
+                nb[N_STUCK + c] = meas[c] if nb[N_SEEN + c] != 0.0 else y
             y = nb[N_STUCK + c]
         if nan or not math.isfinite(y):
             nb[N_ACC + A_REJECTED] += 1.0
             continue
         meas[c] = y
         nb[N_FRESH + c] = 1.0
+        nb[N_SEEN + c] = 1.0
 
 
 @njit(forceinline=True)
@@ -605,10 +609,12 @@ def _finalize(nav, nb, metrics, at, t_last):
     metrics[at + 5] = nb[a + A_NIS] / n_nis if n_nis > 0 else nan
     metrics[at + 6] = nb[a + A_DOF] / n_nis if n_nis > 0 else nan
     settle = nb[a + A_SETTLE]
-    metrics[at + 7] = nan if n == 0 else (math.inf if nb[a + A_OUT_NOW] != 0.0 else
-                                          max(settle, 0.0))
+    metrics[at + 7] = nan if n == 0 or not nav.offsets else (
+        math.inf if nb[a + A_OUT_NOW] != 0.0 else max(settle, 0.0))
     metrics[at + 8] = nb[a + A_REJECTED]
     metrics[at + 9] = n
+    metrics[at + 10] = n_nis
+    metrics[at + 11] = nb[a + A_N_NEES]
 
 
 @overload(nav_start, inline="always")

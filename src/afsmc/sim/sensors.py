@@ -97,8 +97,9 @@ class Sensor:
 
     @property
     def navigation(self) -> bool:
-        """Whether the sensor uses a navigation feature (resolution, bias walk, spikes)."""
-        return bool(self.resolution or self.bias_walk or self.spike_prob)
+        """Whether the sensor uses a navigation feature (resolution, bias walk, spike
+        probability or size: the same rule as the scenario schema's)."""
+        return bool(self.resolution or self.bias_walk or self.spike_prob or self.spike_std)
 
 
 @dataclass(frozen=True)
