@@ -500,3 +500,13 @@ def test_the_truth_arm_reads_the_true_state_and_keeps_the_fin_faults():
     with pytest.raises(InputError, match="estimator"):
         _scenario(**{"estimator.type": "truth", "estimator.offset_free": True})
     assert Scenario.load("realistic_navigation").with_estimator("truth").navigation() is False
+
+
+def test_simulate_plots_the_estimators_internals(tmp_path):
+    from afsmc.analysis.run_report import write_run
+    sc = _scenario()
+    paths = write_run(sc, sc.run(log=True), tmp_path)
+    assert (tmp_path / "navigation.png") in paths and (tmp_path / "navigation.png").stat().st_size
+    plain = Scenario.from_dict(_plain_doc(), ".", "plain.toml")
+    assert not any(p.name == "navigation.png" for p in write_run(plain, plain.run(log=True),
+                                                                 tmp_path / "plain"))

@@ -186,6 +186,58 @@ def plot_responses(runs: Sequence[tuple[str, SimResult]], path: Path, title: str
     return _save(fig, path, STACKED_MARGINS)
 
 
+def plot_navigation(result: SimResult, path: Path, title: str,
+                    true_offset: float | None = None) -> Path:
+    """The estimator's internals against the truth (scenario 0 of a run with an estimator):
+    (a) depth, its estimate and its samples; (b) heave velocity, its estimate and the DVL's
+    samples; (c) the heave-force offset estimate dZ^ (and the true offset); (d) the NIS of
+    each step and the covariance's trace.
+
+    Parameters
+    ----------
+    result : SimResult
+        A logged run with navigation columns (``z_hat``, ``dZ_hat``, ``nis``, ...).
+    path : Path
+        The PNG to write.
+    title : str
+        The figure's title (cut at 100 characters).
+    true_offset : float, optional
+        The true constant heave-force offset (N), drawn as a line.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    ser = result.series(0)
+    t = ser["t"]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    axes[0].plot(t, ser["z_meas"], ".", ms=1.5, color="0.6", label="sample")
+    axes[0].plot(t, ser["z"], label="true")
+    axes[0].plot(t, ser["z_hat"], "--", label="estimate")
+    axes[1].plot(t, ser["w_meas"], ".", ms=1.5, color="0.6", label="DVL sample (held)")
+    axes[1].plot(t, ser["w"], label="true")
+    axes[1].plot(t, ser["w_hat"], "--", label="estimate")
+    axes[2].plot(t, ser["dZ_hat"], label="estimate dZ^")
+    if true_offset is not None:
+        axes[2].axhline(true_offset, color="k", ls=":", lw=0.8, label="true offset")
+    axes[3].plot(t, ser["nis"], lw=0.6, label="NIS of the step")
+    ax_tr = axes[3].twinx()
+    ax_tr.plot(t, ser["trace_P"], color="C3", lw=0.8, label="trace P")
+    ax_tr.set_ylabel("trace P")
+    axes[0].set_ylabel("depth z (m)")
+    axes[1].set_ylabel("heave w (m/s)")
+    axes[2].set_ylabel("heave-force offset (N)")
+    axes[3].set_ylabel("NIS")
+    axes[3].set_xlabel("time (s)")
+    for ax, tag in zip(axes, "abcd"):
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"({tag})", loc="left", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle(title if len(title) <= 100 else title[:97] + "...")
+    return _save(fig, path, {**STACKED_MARGINS, "right": 0.88})
+
+
 def _plot_terms(ax, terms: TermSet, xlabel: str) -> None:
     lo, hi = terms.universe
     x = np.linspace(lo, hi, 2001)

@@ -13,8 +13,9 @@ from ..outputs import format_number, write_json
 from ..scenario import Scenario
 from ..sim import SimResult
 from ..sim.navigation import NAV_LOG_COLUMNS
+from ..sim.simulate import load_offsets
 from .evidence import checks_document, scenario_checks
-from .plots import plot_responses
+from .plots import plot_navigation, plot_responses
 from .provenance import run_manifest
 
 CSV_CHUNK = 100_000
@@ -81,7 +82,9 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
     """timeseries.csv (or timeseries.parquet: ``timeseries`` of TIMESERIES_FORMATS),
     metrics.json (with the feasibility ``warnings``, default: the scenario's), checks.json
     (the design's checks, :mod:`afsmc.analysis.evidence`), manifest.json
-    (:mod:`afsmc.analysis.provenance`) and response.png for scenario 0 of ``result``.
+    (:mod:`afsmc.analysis.provenance`), response.png and, for a run on an estimator,
+    navigation.png (:func:`afsmc.analysis.plots.plot_navigation`) for scenario 0 of
+    ``result``.
 
     Parameters
     ----------
@@ -99,7 +102,8 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
     Returns
     -------
     list of Path
-        The time series, metrics.json, checks.json, manifest.json and response.png.
+        The time series, metrics.json, checks.json, manifest.json, response.png (and
+        navigation.png).
 
     Raises
     ------
@@ -140,4 +144,11 @@ def write_run(scenario: Scenario, result: SimResult, out: Path,
                           run_manifest("simulate", [(scenario.spec.name, scenario)]))
     fig = plot_responses([(scenario.spec.name, result)], out / "response.png",
                          scenario.spec.description or scenario.spec.name)
-    return [ts, mj, checks, manifest, fig]
+    written = [ts, mj, checks, manifest, fig]
+    if "z_hat" in ser:                       # an estimator: its internals against the truth
+        truth = load_offsets(scenario.plant(), scenario.vehicle(), scenario.disturbance())[0]
+        written.append(plot_navigation(result, out / "navigation.png",
+                                       f"{scenario.spec.name}: the estimate "
+                                       f"({scenario.spec.estimator.type}) against the truth",
+                                       truth))
+    return written

@@ -100,6 +100,10 @@ def simulate_page(folder: Folder, requirements=None) -> tuple[str, list[Section]
         png_figure(folder.path / "response.png", "Depth, sliding variable (or pitch) and fin "
                                                  "angle against time"))
     nav = simulate_section(info)
+    if nav is not None and (folder.path / "navigation.png").exists():
+        nav = nav.add(png_figure(folder.path / "navigation.png", "The estimate against the "
+                                 "truth: depth, heave velocity, the heave-force offset, the "
+                                 "NIS and the covariance's trace"))
     return (f"afsmc simulate: {info['scenario']}",
             [_requirements(manifest, judge, requirements, "metrics.json"), res,
              *([nav] if nav is not None else []), *_common_tail(folder, manifest)])
